@@ -1,0 +1,58 @@
+# libsegmap: the deployable library (no argument parsing, no YAML, no printing),
+# plus segmap_app, the small static library that the executables share
+# (CLI11, YAML <-> config structs, progress), and libsegmap's own executables.
+
+# Sources by concern. Components add their sources to these lists.
+set(SEGMAP_SOURCES
+  src/io/atomic_file.cpp
+  src/io/kitti.cpp
+  src/io/semantic_classes.cpp
+)
+
+add_library(segmap SHARED ${SEGMAP_SOURCES})
+add_library(segmap::segmap ALIAS segmap)
+target_include_directories(segmap PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(segmap
+  PUBLIC Eigen3::Eigen
+  PRIVATE segmap_warnings nanoflann::nanoflann Threads::Threads)
+set_target_properties(segmap PROPERTIES
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  EXPORT_NAME segmap)
+
+add_library(segmap_app STATIC
+  src/app/cli.cpp
+  src/app/progress.cpp
+  src/app/yaml_config.cpp)
+target_link_libraries(segmap_app PUBLIC segmap yaml-cpp CLI11::CLI11 PRIVATE segmap_warnings)
+
+# segmap_add_app(NAME source...) : an executable linked with segmap_app, installed.
+function(segmap_add_app name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE segmap_app segmap_warnings)
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin
+                                           INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+  install(TARGETS ${name} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endfunction()
+
+segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
+
+# --- install as a CMake package: find_package(segmap) gives segmap::segmap ---
+include(CMakePackageConfigHelpers)
+install(TARGETS segmap EXPORT segmapTargets
+  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+  RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+  INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/segmap DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  PATTERN "app" EXCLUDE)
+install(EXPORT segmapTargets NAMESPACE segmap:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/segmap)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/segmapConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/segmapConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/segmap)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/segmapConfigVersion.cmake
+  VERSION ${PROJECT_VERSION} COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/segmapConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/segmapConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/segmap)

@@ -1,0 +1,74 @@
+// segmap-kitti-info: what a KITTI-format sequence folder holds, checked on the way.
+
+#include <cstdio>
+
+#include "segmap/app/cli.hpp"
+#include "segmap/io/kitti.hpp"
+
+using namespace segmap;
+
+namespace {
+
+// "0-5, 15"
+std::string frame_ranges(const std::vector<std::size_t>& frames) {
+  std::string s;
+  for (std::size_t i = 0; i < frames.size();) {
+    std::size_t j = i;
+    while (j + 1 < frames.size() && frames[j + 1] == frames[j] + 1) ++j;
+    if (!s.empty()) s += ", ";
+    s += std::to_string(frames[i]);
+    if (j > i) s += "-" + std::to_string(frames[j]);
+    i = j + 1;
+  }
+  return s;
+}
+
+double trajectory_length(const PoseList& poses) {
+  double len = 0;
+  for (std::size_t i = 1; i < poses.size(); ++i)
+    len += (poses[i].translation() - poses[i - 1].translation()).norm();
+  return len;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Summarise a KITTI odometry sequence (scans, poses, labels) and check its files.",
+               "segmap-kitti-info"};
+  app::CommonOptions common;
+  std::string root, sequence = "00";
+  app::add_common_options(app, common);
+  app.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
+  app.add_option("--sequence", sequence, "Sequence id, e.g. 00")->capture_default_str();
+
+  return app::run(app, argc, argv, [&] {
+    app::set_verbose(common.verbose);
+    io::KittiReaderConfig cfg;
+    if (app::load_or_print(common, cfg)) return 0;
+    if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
+
+    const auto seq = io::KittiSequence::open(root, sequence, cfg);
+    const auto& frames = seq.frames();
+    const auto first = seq.read_scan(frames.front());
+    if (first.dropped_nonfinite)
+      app::warn(seq.scan_path(frames.front()).string() + ": dropped " +
+                std::to_string(first.dropped_nonfinite) + " non-finite points (first at byte offset " +
+                std::to_string(first.first_nonfinite_offset) + ")");
+
+    std::printf("sequence:       %s (%s)\n", sequence.c_str(), seq.sequence_dir().c_str());
+    std::printf("scan files:     %zu (frames %s)\n", frames.size(), frame_ranges(frames).c_str());
+    if (seq.has_poses()) {
+      std::printf("poses:          %zu (%s)\n", seq.num_poses(), seq.poses_path().c_str());
+      std::printf("trajectory:     %.1f m over all poses\n", trajectory_length(seq.poses_cam0()));
+    } else {
+      std::printf("poses:          none (%s not found)\n", seq.poses_path().c_str());
+    }
+    std::printf("times:          %s\n", seq.has_times() ? "times.txt" : "none (10 Hz assumed)");
+    std::printf("first scan:     frame %zu, %zu points\n", frames.front(), first.points.size());
+    std::size_t labelled = 0;
+    for (std::size_t f : frames) labelled += seq.has_label_file(f) ? 1 : 0;
+    std::printf("labels:         %s (%zu of %zu scans)\n", labelled ? "yes" : "no", labelled, frames.size());
+    std::printf("calibration:    Tr%s\n", seq.calibration().P ? " and P0..P3" : " only");
+    return 0;
+  });
+}

@@ -1,0 +1,49 @@
+#pragma once
+// What every segmap-* executable shares: the common options, the config loading
+// order, and the rule "one clear line on stderr and a non-zero exit on error".
+
+#include <functional>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "segmap/app/yaml_config.hpp"
+
+namespace segmap::app {
+
+struct CommonOptions {
+  std::string config_file;
+  std::vector<std::string> overrides;
+  bool verbose = false;
+  bool print_config = false;
+};
+
+/// Adds --config, --set, --verbose and --print-config.
+void add_common_options(CLI::App& app, CommonOptions& opts);
+
+/// Parses the command line and runs `body`. Usage errors print CLI11's message
+/// (exit 2 for bad usage, 0 for --help); any exception becomes one line
+/// "<app>: error: <message>" on stderr and exit code 1.
+int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
+
+/// Loads the config of type S from the common options; with --print-config
+/// prints it as YAML to stdout and returns true (the app should then exit 0).
+template <class S>
+bool load_or_print(const CommonOptions& opts, S& cfg) {
+  cfg = load_config<S>(opts.config_file, opts.overrides);
+  if (opts.print_config) {
+    std::cout << to_yaml(cfg);
+    return true;
+  }
+  return false;
+}
+
+/// Message on stderr prefixed with the program name: "<app>: warning: ...".
+void warn(const std::string& message);
+/// Printed only with --verbose.
+void verbose(const std::string& message);
+void set_verbose(bool on);
+
+}  // namespace segmap::app

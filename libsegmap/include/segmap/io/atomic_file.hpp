@@ -1,0 +1,26 @@
+#pragma once
+// Write-then-rename: a reader never sees a half-written output, and a killed or
+// failing writer (disk full) leaves the previous file, or nothing, in place.
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+namespace segmap::io {
+
+/// Writes `size` bytes to `path` atomically (temporary file in the same folder,
+/// fsync-free flush and check, then rename). Creates missing parent folders.
+/// Throws OutputError naming the file and the system's reason.
+void write_file_atomic(const std::filesystem::path& path, const void* data, std::size_t size);
+inline void write_file_atomic(const std::filesystem::path& path, std::string_view text) {
+  write_file_atomic(path, text.data(), text.size());
+}
+
+/// The temporary name used for `path` while it is being written: `<name>.tmp-<pid>`.
+std::filesystem::path temporary_path_for(const std::filesystem::path& path);
+
+/// Reads a whole file; throws InputError naming the file when it cannot.
+std::string read_file(const std::filesystem::path& path);
+
+}  // namespace segmap::io

@@ -1,0 +1,152 @@
+#pragma once
+// KITTI odometry layout, read and written.
+//
+//   <root>/sequences/<seq>/velodyne/NNNNNN.bin   float32 x y z intensity per return
+//   <root>/sequences/<seq>/labels/NNNNNN.label   SemanticKITTI uint32 per return (optional)
+//   <root>/sequences/<seq>/calib.txt             P0..P3 and Tr (velodyne -> cam0); Tr alone is fine
+//   <root>/sequences/<seq>/times.txt             seconds per frame (optional: 10 Hz assumed)
+//   <root>/poses/<seq>.txt                       3x4 cam0 pose per frame (optional)
+//
+// Scans are read lazily. A scan's frame index is its file name, so an extract that
+// holds only some frames is valid; a present frame without a pose line is an error.
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "segmap/common/types.hpp"
+
+namespace segmap::io {
+
+namespace fs = std::filesystem;
+
+/// Options of the KITTI reader.
+struct KittiReaderConfig {
+  /// Poses file to use instead of <root>/poses/<seq>.txt, e.g. a drifting odometry
+  /// (empty: the default file, if it exists).
+  std::string poses_file;
+  /// Drop NaN/infinite returns (counted in Scan::dropped_nonfinite). When false they are an error.
+  bool drop_nonfinite = true;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("poses_file", poses_file,
+            "Poses file to use instead of <root>/poses/<seq>.txt (empty: that default).");
+    v.field("drop_nonfinite", drop_nonfinite,
+            "Drop NaN/infinite returns with a warning; when false they are an error.");
+  }
+};
+
+/// Calibration of one sequence. Only Tr is required.
+struct Calibration {
+  /// Velodyne -> cam0 (KITTI's Tr): p_cam0 = Tr * p_velo.
+  Pose Tr = Pose::Identity();
+  /// Camera projection matrices P0..P3, when the file has them.
+  std::optional<std::array<Eigen::Matrix<double, 3, 4>, 4>> P;
+};
+
+/// One scan as read from disk.
+struct Scan {
+  std::size_t frame = 0;
+  PointCloud points;
+  /// One per point when the frame has a label file, else empty.
+  std::vector<PointLabel> labels;
+  /// Records in the .bin file, before dropping non-finite ones.
+  std::size_t records_in_file = 0;
+  /// Non-finite returns dropped, and the byte offset of the first one.
+  std::size_t dropped_nonfinite = 0;
+  std::uint64_t first_nonfinite_offset = 0;
+};
+
+Calibration read_calibration(const fs::path& calib_txt);
+/// 3x4 row-major pose per line (12 numbers), as in KITTI's poses/XX.txt.
+PoseList read_poses(const fs::path& poses_txt);
+std::vector<double> read_times(const fs::path& times_txt);
+/// Raw records of a velodyne .bin (nothing dropped). Throws on a size not a multiple of 16.
+PointCloud read_velodyne_bin(const fs::path& bin);
+std::vector<PointLabel> read_labels(const fs::path& label_file);
+
+/// T_w_velo = inv(Tr) * P * Tr for the cam0 pose P.
+Pose velo_pose_from_cam0(const Pose& P_cam0, const Pose& Tr);
+/// The inverse mapping: P = Tr * T_w_velo * inv(Tr).
+Pose cam0_pose_from_velo(const Pose& T_w_velo, const Pose& Tr);
+
+/// A KITTI odometry sequence on disk.
+class KittiSequence {
+ public:
+  /// Indexes the folder (file names and sizes only; no scan is read).
+  /// Throws InputError on a missing folder, bad calib/poses/times, a truncated .bin,
+  /// or a frame beyond the poses or times.
+  static KittiSequence open(const fs::path& root, const std::string& sequence,
+                            const KittiReaderConfig& config = {});
+
+  const std::string& sequence() const { return sequence_; }
+  const fs::path& sequence_dir() const { return dir_; }
+  /// Frame indices of the scans present, ascending.
+  const std::vector<std::size_t>& frames() const { return frames_; }
+  const Calibration& calibration() const { return calib_; }
+
+  bool has_poses() const { return !poses_cam0_.empty(); }
+  std::size_t num_poses() const { return poses_cam0_.size(); }
+  const fs::path& poses_path() const { return poses_path_; }
+  const PoseList& poses_cam0() const { return poses_cam0_; }
+  /// cam0 pose of a frame (KITTI convention). Throws if there is none.
+  const Pose& pose_cam0(std::size_t frame) const;
+  /// Velodyne pose in the world: inv(Tr) * P_frame * Tr.
+  Pose pose_velo(std::size_t frame) const;
+
+  /// True when times.txt exists; otherwise time(frame) = 0.1 * frame.
+  bool has_times() const { return !times_.empty(); }
+  double time(std::size_t frame) const;
+
+  /// True when a labels/ folder with at least one file exists.
+  bool has_labels() const { return has_labels_; }
+  bool has_label_file(std::size_t frame) const;
+
+  fs::path scan_path(std::size_t frame) const;
+  fs::path label_path(std::size_t frame) const;
+
+  /// Reads one scan (and its labels when `with_labels` and the file exists), dropping
+  /// non-finite returns (and their labels) as configured.
+  Scan read_scan(std::size_t frame, bool with_labels = true) const;
+
+ private:
+  KittiSequence() = default;
+  std::string sequence_;
+  fs::path dir_;
+  fs::path poses_path_;
+  KittiReaderConfig config_;
+  std::vector<std::size_t> frames_;
+  Calibration calib_;
+  PoseList poses_cam0_;
+  std::vector<double> times_;
+  bool has_labels_ = false;
+};
+
+/// Writes a sequence in the KITTI layout; every file is written atomically.
+class KittiWriter {
+ public:
+  KittiWriter(const fs::path& root, const std::string& sequence);
+  const fs::path& sequence_dir() const { return dir_; }
+  void write_calibration(const Calibration& calib) const;
+  void write_scan(std::size_t frame, const PointCloud& points) const;
+  void write_labels(std::size_t frame, const std::vector<PointLabel>& labels) const;
+  void write_times(const std::vector<double>& times) const;
+  /// Writes <root>/poses/<seq>.txt (cam0 convention).
+  void write_poses(const PoseList& poses_cam0) const;
+
+ private:
+  fs::path root_, dir_;
+  std::string sequence_;
+};
+
+/// KITTI poses text: 12 numbers per line, enough digits to round-trip doubles.
+std::string format_poses(const PoseList& poses);
+void write_poses_file(const fs::path& path, const PoseList& poses);
+/// "000042"
+std::string frame_name(std::size_t frame);
+
+}  // namespace segmap::io

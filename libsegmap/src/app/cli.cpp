@@ -1,0 +1,53 @@
+#include "segmap/app/cli.hpp"
+
+#include <algorithm>
+
+namespace segmap::app {
+
+namespace {
+std::string g_app_name = "segmap";
+bool g_verbose = false;
+
+std::string one_line(std::string s) {
+  std::replace(s.begin(), s.end(), '\n', ' ');
+  return s;
+}
+}  // namespace
+
+void add_common_options(CLI::App& app, CommonOptions& opts) {
+  app.add_option("--config", opts.config_file, "YAML config file (see configs/); defaults otherwise")
+      ->check(CLI::ExistingFile);
+  app.add_option("--set", opts.overrides,
+                 "Override a config value, KEY=VALUE with a dotted key (repeatable), "
+                 "applied after --config");
+  app.add_flag("--verbose,-v", opts.verbose, "Print more about what is done");
+  app.add_flag("--print-config", opts.print_config,
+               "Print the effective configuration as YAML (usable as --config) and exit");
+}
+
+int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
+  g_app_name = app.get_name();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    return body();
+  } catch (const std::exception& e) {
+    std::cerr << g_app_name << ": error: " << one_line(e.what()) << std::endl;
+    return 1;
+  }
+}
+
+void warn(const std::string& message) {
+  std::cerr << g_app_name << ": warning: " << one_line(message) << std::endl;
+}
+
+void verbose(const std::string& message) {
+  if (g_verbose) std::cerr << g_app_name << ": " << message << std::endl;
+}
+
+void set_verbose(bool on) { g_verbose = on; }
+
+}  // namespace segmap::app

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Installs everything segmap needs from Debian 12's packages. Idempotent, and
+# silent when everything is already there. Needs root (or sudo).
+set -euo pipefail
+
+PACKAGES=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config ccache git
+  # libsegmap, trainer, dataset_tools
+  libtorch-dev
+  libopenblas0-openmp   # only a Recommends of libtorch: without it LibTorch trains ~4x slower
+  libeigen3-dev libnanoflann-dev libhdf5-dev libyaml-cpp-dev libcli11-dev catch2
+  libqhull-dev          # convex hulls and their intersection (ground-truth Jaccard index)
+  libembree-dev         # ray casting in the LiDAR simulator
+  libceres-dev          # pose-graph optimisation
+  libpcl-dev            # batch clustering oracle, ICP refinement
+  # plots and interop checks
+  python3-matplotlib python3-h5py hdf5-tools
+)
+
+missing=()
+for p in "${PACKAGES[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+[ ${#missing[@]} -eq 0 ] && exit 0
+
+SUDO=""
+if [ "$(id -u)" != 0 ]; then
+  command -v sudo >/dev/null || { echo "install-deps: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+  SUDO=sudo
+fi
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}" >&2
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q >/dev/null
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}" >/tmp/segmap-install-deps.log 2>&1 || {
+  tail -n 30 /tmp/segmap-install-deps.log >&2
+  echo "install-deps: apt-get install failed (full log: /tmp/segmap-install-deps.log)" >&2
+  exit 1
+}
+echo "install-deps: done" >&2

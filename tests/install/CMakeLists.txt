@@ -1,0 +1,10 @@
+# libsegmap installs as a CMake package: install the build tree into a temporary
+# prefix, then configure, build and run a tiny consumer project against it.
+add_test(NAME install_and_find_package
+  COMMAND ${CMAKE_COMMAND}
+    -DBUILD_DIR=${CMAKE_BINARY_DIR}
+    -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/run_consumer.cmake)
+set_tests_properties(install_and_find_package PROPERTIES TIMEOUT 300)

@@ -1,0 +1,7 @@
+cmake_minimum_required(VERSION 3.18)
+project(segmap_consumer LANGUAGES CXX)
+set(CMAKE_CXX_STANDARD 17)
+find_package(segmap REQUIRED)
+add_executable(consumer main.cpp)
+target_link_libraries(consumer PRIVATE segmap::segmap)
+set_target_properties(consumer PROPERTIES BUILD_RPATH "${segmap_DIR}/../..")

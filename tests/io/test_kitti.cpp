@@ -1,0 +1,254 @@
+// KITTI reader/writer: round trips on generated data and every bad-input case.
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <random>
+
+#include <catch2/catch.hpp>
+
+#include "segmap/common/error.hpp"
+#include "segmap/io/atomic_file.hpp"
+#include "segmap/io/kitti.hpp"
+#include "test_support.hpp"
+
+using namespace segmap;
+using segmap::test::TempDir;
+using segmap::test::write_text;
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+
+Pose random_pose(std::mt19937& rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Pose T = Pose::Identity();
+  T.linear() = Eigen::Quaterniond(u(rng), u(rng), u(rng), u(rng)).normalized().toRotationMatrix();
+  T.translation() = Eigen::Vector3d(u(rng), u(rng), u(rng)) * 50.0;
+  return T;
+}
+
+PointCloud random_cloud(std::mt19937& rng, std::size_t n) {
+  std::normal_distribution<float> g(0.f, 20.f);
+  PointCloud pc(n);
+  for (auto& p : pc) p = {g(rng), g(rng), g(rng), std::abs(g(rng)) / 40.f};
+  return pc;
+}
+
+// A small labelled sequence "07" with frames {0,1,2,5} and 8 poses and times.
+struct Generated {
+  TempDir dir{"segmap-kitti"};
+  io::Calibration calib;
+  PoseList poses;
+  std::vector<double> times;
+  std::vector<std::size_t> frames{0, 1, 2, 5};
+  std::vector<PointCloud> clouds;
+  std::vector<std::vector<PointLabel>> labels;
+
+  Generated() {
+    std::mt19937 rng(7);
+    calib.Tr = random_pose(rng);
+    std::array<Eigen::Matrix<double, 3, 4>, 4> P;
+    for (auto& m : P) m = random_pose(rng).matrix().topRows<3>();
+    calib.P = P;
+    for (int i = 0; i < 8; ++i) {
+      poses.push_back(random_pose(rng));
+      times.push_back(0.1037 * i);
+    }
+    io::KittiWriter w(dir.path(), "07");
+    w.write_calibration(calib);
+    w.write_poses(poses);
+    w.write_times(times);
+    for (std::size_t f : frames) {
+      clouds.push_back(random_cloud(rng, 100 + 37 * f));
+      std::vector<PointLabel> l(clouds.back().size());
+      for (std::size_t i = 0; i < l.size(); ++i)
+        l[i] = {static_cast<std::uint16_t>(i % 260), static_cast<std::uint16_t>(f * 1000 + i)};
+      labels.push_back(l);
+      w.write_scan(f, clouds.back());
+      w.write_labels(f, l);
+    }
+  }
+  fs::path seq() const { return dir.path() / "sequences" / "07"; }
+};
+
+
+}  // namespace
+
+TEST_CASE("KITTI writer and reader round-trip scans, labels, poses, times and calibration", "[io]") {
+  Generated g;
+  const auto seq = io::KittiSequence::open(g.dir.path(), "07");
+  REQUIRE(seq.frames() == g.frames);
+  REQUIRE(seq.num_poses() == g.poses.size());
+  REQUIRE(seq.has_times());
+  REQUIRE(seq.has_labels());
+  REQUIRE(seq.calibration().P.has_value());
+  CHECK(seq.calibration().Tr.matrix().isApprox(g.calib.Tr.matrix(), 1e-15));
+  for (int i = 0; i < 4; ++i) CHECK((*seq.calibration().P)[i].isApprox((*g.calib.P)[i], 1e-15));
+  for (std::size_t i = 0; i < g.poses.size(); ++i) {
+    CHECK(seq.pose_cam0(i).matrix().isApprox(g.poses[i].matrix(), 1e-15));
+    CHECK(seq.time(i) == Approx(g.times[i]).epsilon(1e-6));
+  }
+  for (std::size_t k = 0; k < g.frames.size(); ++k) {
+    const auto scan = seq.read_scan(g.frames[k]);
+    REQUIRE(scan.points.size() == g.clouds[k].size());
+    REQUIRE(scan.labels.size() == g.labels[k].size());
+    CHECK(scan.dropped_nonfinite == 0);
+    for (std::size_t i = 0; i < scan.points.size(); ++i) {
+      CHECK(std::memcmp(&scan.points[i], &g.clouds[k][i], sizeof(PointXYZI)) == 0);
+      CHECK(scan.labels[i].encode() == g.labels[k][i].encode());
+    }
+  }
+}
+
+TEST_CASE("velodyne pose is inv(Tr) * P * Tr and converts back", "[io]") {
+  std::mt19937 rng(3);
+  const Pose Tr = random_pose(rng), P = random_pose(rng);
+  const Pose T = io::velo_pose_from_cam0(P, Tr);
+  CHECK(T.matrix().isApprox((Tr.inverse() * P * Tr).matrix(), 1e-12));
+  CHECK(io::cam0_pose_from_velo(T, Tr).matrix().isApprox(P.matrix(), 1e-12));
+  // A point seen in the velodyne frame lands where cam0's pose puts it, expressed in cam0's world.
+  const Eigen::Vector3d p_velo(3, -2, 1);
+  const Eigen::Vector3d via_cam = P * (Tr * p_velo);
+  CHECK((Tr * (T * p_velo)).isApprox(via_cam, 1e-9));
+}
+
+TEST_CASE("calib.txt with only Tr is accepted, without Tr it is an error naming the file", "[io]") {
+  Generated g;
+  const std::string tr_line =
+      "Tr: 4.276802385584e-04 -9.999672484946e-01 -8.084491683471e-03 -1.198459927713e-02 "
+      "-7.210626507497e-03 8.081198471645e-03 -9.999413164504e-01 -5.403984729748e-02 "
+      "9.999738645903e-01 4.859485810390e-04 -7.206933692422e-03 -2.921968648686e-01\n";
+  write_text(g.seq() / "calib.txt", tr_line);
+  const auto seq = io::KittiSequence::open(g.dir.path(), "07");
+  CHECK_FALSE(seq.calibration().P.has_value());
+  CHECK(seq.calibration().Tr.matrix()(0, 1) == Approx(-9.999672484946e-01));
+
+  write_text(g.seq() / "calib.txt", "P0: 1 0 0 0 0 1 0 0 0 0 1 0\n");
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                    Contains("calib.txt") && Contains("no 'Tr:'"));
+  write_text(g.seq() / "calib.txt", "Tr: 1 0 0 0 0 1 0 0 0 0 1\n");
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                    Contains("calib.txt:1") && Contains("12 numbers, found 11"));
+}
+
+TEST_CASE("a scan whose size is not a multiple of 16 is an error naming the file", "[io]") {
+  Generated g;
+  const fs::path bin = g.seq() / "velodyne" / "000002.bin";
+  fs::resize_file(bin, fs::file_size(bin) - 5);
+  CHECK_THROWS_AS(io::KittiSequence::open(g.dir.path(), "07"), InputError);
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                    Contains("000002.bin") && Contains("not a multiple of 16"));
+  CHECK_THROWS_WITH(io::read_velodyne_bin(bin), Contains("000002.bin") && Contains("byte"));
+}
+
+TEST_CASE("a label file whose count differs from its scan is an error naming both files", "[io]") {
+  Generated g;
+  const fs::path label = g.seq() / "labels" / "000001.label";
+  fs::resize_file(label, fs::file_size(label) - 8);
+  const auto seq = io::KittiSequence::open(g.dir.path(), "07");
+  CHECK_THROWS_WITH(seq.read_scan(1), Contains("000001.label") && Contains("000001.bin") &&
+                                          Contains("labels but"));
+  CHECK_NOTHROW(seq.read_scan(1, /*with_labels=*/false));
+  fs::resize_file(label, fs::file_size(label) - 1);
+  CHECK_THROWS_WITH(seq.read_scan(1), Contains("000001.label") && Contains("multiple of 4"));
+}
+
+TEST_CASE("poses: a malformed line names file and line, too few poses is an error", "[io]") {
+  Generated g;
+  const fs::path poses = g.dir.path() / "poses" / "07.txt";
+  auto text = io::format_poses(g.poses);
+  std::string bad = text;
+  auto third = bad.find('\n', bad.find('\n') + 1) + 1;  // start of line 3
+  bad.replace(third, bad.find(' ', third) - third, "1.0x");
+  write_text(poses, bad);
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                    Contains("07.txt:3") && Contains("'1.0x' is not a number"));
+
+  std::string short_line = text;
+  short_line.replace(third, short_line.find('\n', third) - third, "1 0 0 0 0 1 0 0 0 0 1");
+  write_text(poses, short_line);
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                    Contains("07.txt:3") && Contains("expected 12 numbers"));
+
+  // Frame 5 exists, so 5 poses (frames 0..4) are too few.
+  PoseList five(g.poses.begin(), g.poses.begin() + 5);
+  io::write_poses_file(poses, five);
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                    Contains("07.txt") && Contains("has 5 poses") && Contains("000005"));
+  // Exactly 6 is enough: an extract may hold fewer scans than poses, never the reverse.
+  PoseList six(g.poses.begin(), g.poses.begin() + 6);
+  io::write_poses_file(poses, six);
+  CHECK_NOTHROW(io::KittiSequence::open(g.dir.path(), "07"));
+
+  write_text(g.seq() / "times.txt", "0.0\n0.1\n");
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"), Contains("times.txt") && Contains("000005"));
+  write_text(g.seq() / "times.txt", "0.0\nnan\n");
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"), Contains("times.txt:2"));
+}
+
+TEST_CASE("a poses file given in the config replaces the default one, a missing one is an error", "[io]") {
+  Generated g;
+  PoseList shifted = g.poses;
+  for (auto& P : shifted) P.translation().x() += 1.0;
+  io::write_poses_file(g.dir.path() / "odometry" / "07.txt", shifted);
+  io::KittiReaderConfig cfg;
+  cfg.poses_file = (g.dir.path() / "odometry" / "07.txt").string();
+  const auto seq = io::KittiSequence::open(g.dir.path(), "07", cfg);
+  CHECK(seq.pose_cam0(3).translation().x() == Approx(g.poses[3].translation().x() + 1.0));
+  cfg.poses_file = (g.dir.path() / "nope.txt").string();
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07", cfg), Contains("nope.txt"));
+}
+
+TEST_CASE("non-finite points are dropped with their labels and counted with the first byte offset", "[io]") {
+  Generated g;
+  PointCloud pc = g.clouds[0];
+  pc[3].x = std::numeric_limits<float>::quiet_NaN();
+  pc[10].z = std::numeric_limits<float>::infinity();
+  io::KittiWriter(g.dir.path(), "07").write_scan(0, pc);
+  const auto seq = io::KittiSequence::open(g.dir.path(), "07");
+  const auto scan = seq.read_scan(0);
+  CHECK(scan.dropped_nonfinite == 2);
+  CHECK(scan.first_nonfinite_offset == 3 * 16);
+  CHECK(scan.records_in_file == pc.size());
+  REQUIRE(scan.points.size() == pc.size() - 2);
+  REQUIRE(scan.labels.size() == pc.size() - 2);
+  CHECK(scan.labels[3].encode() == g.labels[0][4].encode());  // labels stay aligned
+  CHECK(scan.labels[9].encode() == g.labels[0][11].encode());
+
+  io::KittiReaderConfig strict;
+  strict.drop_nonfinite = false;
+  const auto strict_seq = io::KittiSequence::open(g.dir.path(), "07", strict);
+  CHECK_THROWS_WITH(strict_seq.read_scan(0), Contains("000000.bin") && Contains("byte offset 48"));
+}
+
+TEST_CASE("missing folders and empty sequences are clear errors", "[io]") {
+  Generated g;
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "99"), Contains("99/velodyne") && Contains("no such folder"));
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path() / "sequences", "07"), Contains("did you pass the 'sequences' folder"));
+  fs::create_directories(g.dir.path() / "sequences" / "08" / "velodyne");
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "08"), Contains("no NNNNNN.bin scans"));
+  const auto seq = io::KittiSequence::open(g.dir.path(), "07");
+  CHECK_THROWS_WITH(seq.pose_cam0(100), Contains("no pose for frame 100"));
+}
+
+TEST_CASE("without poses and times a sequence still opens, times default to 10 Hz", "[io]") {
+  Generated g;
+  fs::remove(g.dir.path() / "poses" / "07.txt");
+  fs::remove(g.seq() / "times.txt");
+  const auto seq = io::KittiSequence::open(g.dir.path(), "07");
+  CHECK_FALSE(seq.has_poses());
+  CHECK_FALSE(seq.has_times());
+  CHECK(seq.time(5) == Approx(0.5));
+  CHECK_THROWS_AS(seq.pose_velo(0), InputError);
+}
+
+TEST_CASE("atomic writes leave no temporary file and fail cleanly on an unwritable path", "[io]") {
+  TempDir d;
+  io::write_file_atomic(d / "a/b/c.txt", std::string_view("hello"));
+  CHECK(io::read_file(d / "a/b/c.txt") == "hello");
+  CHECK_FALSE(fs::exists(io::temporary_path_for(d / "a/b/c.txt")));
+  write_text(d / "blocker", "x");  // a file where a folder is needed
+  CHECK_THROWS_AS(io::write_file_atomic(d / "blocker/x.txt", std::string_view("y")), OutputError);
+}
