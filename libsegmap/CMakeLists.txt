@@ -2,12 +2,10 @@
 # plus segmap_app, the small static library that the executables share
 # (CLI11, YAML <-> config structs, progress), and libsegmap's own executables.
 
-# Sources by concern. Components add their sources to these lists.
-set(SEGMAP_SOURCES
-  src/io/atomic_file.cpp
-  src/io/kitti.cpp
-  src/io/semantic_classes.cpp
-)
+# Sources by concern: every .cpp under src/<concern>/ (except src/app, which is
+# segmap_app below). A new file needs no edit here; re-run cmake (CONFIGURE_DEPENDS).
+file(GLOB_RECURSE SEGMAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/app/")
 
 add_library(segmap SHARED ${SEGMAP_SOURCES})
 add_library(segmap::segmap ALIAS segmap)
@@ -16,7 +14,7 @@ target_include_directories(segmap PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(segmap
   PUBLIC Eigen3::Eigen
-  PRIVATE segmap_warnings nanoflann::nanoflann Threads::Threads)
+  PRIVATE segmap_warnings nanoflann::nanoflann Threads::Threads hdf5::hdf5_cpp hdf5::hdf5)
 set_target_properties(segmap PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME segmap)

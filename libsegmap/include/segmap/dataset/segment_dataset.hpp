@@ -1,0 +1,77 @@
+#pragma once
+// The training/evaluation dataset: every observation of every segment track, with the
+// ground truth of which segments are the same piece of the world. Written by
+// segmap-dataset (dataset_tools/), read by the trainer, the evaluator and h5py.
+// The HDF5 layout is documented in docs/dataset-format.md.
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "segmap/common/types.hpp"
+#include "segmap/io/semantic_classes.hpp"
+
+namespace segmap::dataset {
+
+/// Version of the HDF5 layout; readers refuse other versions.
+constexpr int kSchemaVersion = 1;
+
+enum class Split : std::uint8_t { kTrain = 0, kValidation = 1 };
+
+/// One observation s_i of a segment track: the segment as it was after some scan.
+struct SegmentObservation {
+  std::uint32_t sequence = 0;  ///< index into SegmentDataset::sequences
+  std::uint32_t track = 0;     ///< segment track id, unique within its sequence
+  std::uint32_t scan = 0;      ///< frame index of the scan after which it was observed
+  double time = 0.0;           ///< seconds (times.txt of the sequence)
+  Pose robot_pose = Pose::Identity();     ///< T_w_velo of that scan
+  Pose T_world_local = Pose::Identity();  ///< points_world = T_world_local * points
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< world frame
+  std::vector<Eigen::Vector3f> points;                 ///< local frame
+  std::uint16_t semantic = 0;  ///< majority SemanticKITTI id (0 when unlabeled)
+  std::uint16_t instance = 0;  ///< majority instance id (0 when unlabeled)
+  SegmentClass segment_class = SegmentClass::kOther;
+  std::int32_t class_id = -1;  ///< training class; -1 when filtered out
+  Split split = Split::kTrain;
+
+  /// Points in the world frame.
+  std::vector<Eigen::Vector3f> world_points() const;
+};
+
+/// Two complete observations of the same piece of the world, from different visits.
+struct Correspondence {
+  std::uint32_t a = 0, b = 0;  ///< observation indices
+  double jaccard = 0.0;        ///< Jaccard index of the two 3D convex hulls
+  double centroid_distance = 0.0;
+  Split split = Split::kTrain;
+};
+
+/// Track `from` was merged into track `into` after scan `scan`.
+struct MergeEvent {
+  std::uint32_t sequence = 0, scan = 0, from = 0, into = 0;
+};
+
+struct SequenceInfo {
+  std::string name;    ///< e.g. "00"
+  std::string source;  ///< the KITTI folder it was extracted from
+};
+
+struct SegmentDataset {
+  std::vector<SequenceInfo> sequences;
+  std::vector<SegmentObservation> observations;
+  std::vector<Correspondence> correspondences;
+  std::vector<MergeEvent> merges;
+  std::int32_t num_classes = 0;  ///< class_id values are 0..num_classes-1
+  std::string config_yaml;       ///< the extraction config, for provenance
+
+  /// Index of the last (most complete) observation of each track, keyed by (sequence, track).
+  std::vector<std::uint32_t> last_observation_of_each() const;
+};
+
+/// Writes atomically (temporary file, then rename). Throws OutputError.
+void write_hdf5(const std::filesystem::path& path, const SegmentDataset& data);
+/// Throws InputError naming the file on a missing, corrupt or truncated file or a wrong schema version.
+SegmentDataset read_hdf5(const std::filesystem::path& path);
+
+}  // namespace segmap::dataset
