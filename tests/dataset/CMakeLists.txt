@@ -1,0 +1,1 @@
+segmap_add_test(test_dataset test_dataset_hdf5.cpp)
