@@ -2,6 +2,7 @@
 # HDF5 output; the segmap-dataset executable.
 add_library(segmap_dataset_tools STATIC
   convex_polytope.cpp
-  ground_truth.cpp)
+  ground_truth.cpp
+  dataset_merge.cpp)
 target_include_directories(segmap_dataset_tools PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(segmap_dataset_tools PUBLIC segmap PRIVATE Qhull::qhullcpp Qhull::qhull_r segmap_warnings)

@@ -137,3 +137,25 @@ TEST_CASE("ground-truth quality counts precision and recall against instances", 
   CHECK(stats[0].tracks == 8);
   CHECK(stats[0].observations == d.observations.size());
 }
+
+#include "dataset_merge.hpp"
+
+TEST_CASE("merging datasets shifts sequence, observation and class indices", "[dataset_tools]") {
+  auto a = two_visits();
+  auto b = two_visits();
+  select_correspondences(a, candidate_pairs(a, {}), {}, {});
+  assign_classes(a, {});
+  select_correspondences(b, candidate_pairs(b, {}), {}, {});
+  assign_classes(b, {});
+  b.sequences[0].name = "05";
+  const auto m = merge_datasets({a, b});
+  REQUIRE(m.sequences.size() == 2);
+  CHECK(m.num_classes == a.num_classes + b.num_classes);
+  REQUIRE(m.observations.size() == a.observations.size() + b.observations.size());
+  const std::size_t n = a.observations.size();
+  CHECK(m.observations[n].sequence == 1);
+  CHECK(m.observations[n].class_id == (b.observations[0].class_id < 0 ? -1 : b.observations[0].class_id + a.num_classes));
+  REQUIRE(m.correspondences.size() == a.correspondences.size() + b.correspondences.size());
+  CHECK(m.correspondences.back().a == b.correspondences.back().a + n);
+  CHECK(m.merges.back().sequence == 1);
+}
