@@ -1,0 +1,132 @@
+#pragma once
+// The local map: a dynamic voxel grid in the world frame around the robot.
+//
+// Points are accumulated into voxels of side `voxel_size_m`, looked up by a hash of
+// their integer grid key. A voxel becomes *active* once it holds `min_points_per_voxel`
+// points; only active voxels are segmented. Each voxel keeps the running mean of its
+// points (its representative point) and the streaming majority of the per-point labels
+// fed with them, so that attributes such as SemanticKITTI labels travel with the
+// voxel into segments. Voxel slots are recycled, so memory is bounded by the largest
+// number of voxels alive at once, which the owner keeps bounded by removing what
+// leaves the radius (see SegmentationPipeline).
+
+#include <cstdint>
+#include <limits>
+#include <unordered_map>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace segmap::mapping {
+
+struct LocalMapConfig {
+  double voxel_size_m = 0.1;
+  int min_points_per_voxel = 1;
+  double radius_m = 50.0;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("voxel_size_m", voxel_size_m, "Side of a voxel of the local map [m].", {0.01, 10.0});
+    v.field("min_points_per_voxel", min_points_per_voxel,
+            "Points a voxel needs before it is active (segmented).", {1, 1000});
+    v.field("radius_m", radius_m,
+            "Radius of the cylinder (vertical axis) around the sensor that the local map keeps [m].",
+            {1.0, 1000.0});
+  }
+};
+
+/// Integer grid coordinates of a voxel.
+struct VoxelKey {
+  std::int32_t x = 0, y = 0, z = 0;
+  bool operator==(const VoxelKey& o) const { return x == o.x && y == o.y && z == o.z; }
+  VoxelKey operator+(const VoxelKey& o) const { return {x + o.x, y + o.y, z + o.z}; }
+};
+
+using VoxelId = std::uint32_t;
+constexpr VoxelId kNoVoxel = std::numeric_limits<VoxelId>::max();
+/// Value of Voxel::segment for a voxel not in any segment.
+constexpr std::uint32_t kNoSegment = 0;
+
+struct Voxel {
+  VoxelKey key;
+  Eigen::Vector3f mean = Eigen::Vector3f::Zero();  ///< running mean of its points, world frame
+  std::uint32_t num_points = 0;
+  /// Streaming (Boyer-Moore) majority of the labels fed with its points: exact whenever one
+  /// label holds more than half of the points.
+  std::uint32_t label = 0;
+  std::uint32_t label_votes = 0;
+  /// Segment id owned by the segmenter (kNoSegment when none).
+  std::uint32_t segment = kNoSegment;
+  /// Surface normal and curvature, filled by segmenters that need them (smoothness).
+  Eigen::Vector3f normal = Eigen::Vector3f::Zero();
+  float curvature = 1.f;
+  std::uint32_t activation_frame = 0;
+  bool active = false;
+  bool alive = false;
+};
+
+class LocalMap {
+ public:
+  explicit LocalMap(const LocalMapConfig& config = {});
+
+  const LocalMapConfig& config() const { return config_; }
+
+  /// Grid key of a world point. Throws InputError beyond +-2^20 voxels from the origin.
+  VoxelKey key_of(const Eigen::Vector3f& p) const;
+  /// Centre of a voxel in the world frame.
+  Eigen::Vector3f center_of(const VoxelKey& k) const;
+
+  /// Adds world points (with one label each, or `labels` null). Voxels that become active
+  /// during this call are appended to `newly_active` (each once), stamped with `frame`.
+  void insert(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint32_t>* labels,
+              std::uint32_t frame, std::vector<VoxelId>& newly_active);
+
+  /// The voxel at `k`, or kNoVoxel.
+  VoxelId find(const VoxelKey& k) const {
+    const auto it = index_.find(pack(k));
+    return it == index_.end() ? kNoVoxel : it->second;
+  }
+  const Voxel& voxel(VoxelId id) const { return voxels_[id]; }
+  Voxel& voxel(VoxelId id) { return voxels_[id]; }
+
+  void remove(VoxelId id);
+  void clear();
+
+  /// Calls f(id, voxel) for every voxel alive.
+  template <class F>
+  void for_each(F&& f) const {
+    for (VoxelId i = 0; i < voxels_.size(); ++i)
+      if (voxels_[i].alive) f(i, voxels_[i]);
+  }
+
+  std::size_t num_voxels() const { return voxels_.size() - free_.size(); }
+  std::size_t num_active() const { return num_active_; }
+  /// Voxel slots allocated (alive + recycled): the memory high-water mark.
+  std::size_t capacity() const { return voxels_.size(); }
+
+ private:
+  static std::uint64_t pack(const VoxelKey& k) {
+    constexpr std::int64_t off = 1 << 20;
+    return (static_cast<std::uint64_t>(k.x + off) << 42) | (static_cast<std::uint64_t>(k.y + off) << 21) |
+           static_cast<std::uint64_t>(k.z + off);
+  }
+  struct Hash {
+    std::size_t operator()(std::uint64_t x) const {
+      x ^= x >> 31;
+      x *= 0x7fb5d329728ea185ULL;
+      x ^= x >> 27;
+      x *= 0x81dadef4bc2dd44dULL;
+      x ^= x >> 33;
+      return static_cast<std::size_t>(x);
+    }
+  };
+
+  LocalMapConfig config_;
+  float inv_voxel_;
+  std::vector<Voxel> voxels_;
+  std::vector<VoxelId> free_;
+  std::unordered_map<std::uint64_t, VoxelId, Hash> index_;
+  std::size_t num_active_ = 0;
+};
+
+}  // namespace segmap::mapping

@@ -1,0 +1,98 @@
+#include "segmap/mapping/local_map.hpp"
+
+#include <cmath>
+#include <string>
+
+#include "segmap/common/error.hpp"
+#include "segmap/config/fields.hpp"
+
+namespace segmap::mapping {
+
+LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
+  config::validate(config_);
+  inv_voxel_ = static_cast<float>(1.0 / config_.voxel_size_m);
+  index_.max_load_factor(0.5f);
+}
+
+VoxelKey LocalMap::key_of(const Eigen::Vector3f& p) const {
+  const Eigen::Vector3f g = p * inv_voxel_;
+  constexpr float lim = static_cast<float>(1 << 20) - 1.f;
+  if (!(std::abs(g.x()) < lim && std::abs(g.y()) < lim && std::abs(g.z()) < lim))
+    throw InputError("local map: point (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ", " +
+                     std::to_string(p.z()) +
+                     ") is too far from the world origin for the voxel grid (more than 2^20 voxels); "
+                     "check the poses or use a larger local_map.voxel_size_m");
+  return {static_cast<std::int32_t>(std::floor(g.x())), static_cast<std::int32_t>(std::floor(g.y())),
+          static_cast<std::int32_t>(std::floor(g.z()))};
+}
+
+Eigen::Vector3f LocalMap::center_of(const VoxelKey& k) const {
+  const float v = static_cast<float>(config_.voxel_size_m);
+  return {(static_cast<float>(k.x) + 0.5f) * v, (static_cast<float>(k.y) + 0.5f) * v,
+          (static_cast<float>(k.z) + 0.5f) * v};
+}
+
+void LocalMap::insert(const std::vector<Eigen::Vector3f>& points, const std::vector<std::uint32_t>* labels,
+                      std::uint32_t frame, std::vector<VoxelId>& newly_active) {
+  if (labels && labels->size() != points.size())
+    throw InputError("local map: " + std::to_string(labels->size()) + " labels for " +
+                     std::to_string(points.size()) + " points");
+  const std::uint32_t min_pts = static_cast<std::uint32_t>(config_.min_points_per_voxel);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const VoxelKey k = key_of(points[i]);
+    auto [it, inserted] = index_.try_emplace(pack(k), kNoVoxel);
+    if (inserted) {
+      VoxelId id;
+      if (!free_.empty()) {
+        id = free_.back();
+        free_.pop_back();
+        voxels_[id] = Voxel{};
+      } else {
+        id = static_cast<VoxelId>(voxels_.size());
+        voxels_.emplace_back();
+      }
+      voxels_[id].key = k;
+      voxels_[id].alive = true;
+      it->second = id;
+    }
+    Voxel& v = voxels_[it->second];
+    ++v.num_points;
+    v.mean += (points[i] - v.mean) / static_cast<float>(v.num_points);
+    if (labels) {
+      const std::uint32_t l = (*labels)[i];
+      if (v.label_votes == 0) {
+        v.label = l;
+        v.label_votes = 1;
+      } else if (v.label == l) {
+        ++v.label_votes;
+      } else {
+        --v.label_votes;
+      }
+    }
+    if (!v.active && v.num_points >= min_pts) {
+      v.active = true;
+      v.activation_frame = frame;
+      ++num_active_;
+      newly_active.push_back(it->second);
+    }
+  }
+}
+
+void LocalMap::remove(VoxelId id) {
+  Voxel& v = voxels_[id];
+  if (!v.alive) return;
+  index_.erase(pack(v.key));
+  if (v.active) --num_active_;
+  v.alive = false;
+  v.active = false;
+  free_.push_back(id);
+}
+
+void LocalMap::clear() {
+  voxels_.clear();
+  free_.clear();
+  index_.clear();
+  num_active_ = 0;
+}
+
+}  // namespace segmap::mapping
