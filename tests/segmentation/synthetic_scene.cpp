@@ -1,5 +1,6 @@
 #include "synthetic_scene.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -130,9 +131,18 @@ Scene road_scene(double length, unsigned seed, double slope_x, double bump) {
       } else {
         continue;
       }
-      const double gz = s.ground_z(0.5 * (b.lo.x() + b.hi.x()), 0.5 * (b.lo.y() + b.hi.y()));
-      b.lo.z() += gz - 0.3;  // sunk a little so that it stands on the uneven ground
-      b.hi.z() += gz;
+      // Cars have a ground clearance (as measured from the highest ground under them);
+      // walls are sunk into the uneven ground.
+      double gmin = 1e9, gmax = -1e9;
+      for (double fx = 0; fx <= 1.0; fx += 0.25)
+        for (double fy = 0; fy <= 1.0; fy += 0.5) {
+          const double g = s.ground_z(b.lo.x() + fx * (b.hi.x() - b.lo.x()), b.lo.y() + fy * (b.hi.y() - b.lo.y()));
+          gmin = std::min(gmin, g);
+          gmax = std::max(gmax, g);
+        }
+      const double base = b.semantic == 10 ? gmax + 0.25 : gmin - 0.3;
+      b.lo.z() += base;
+      b.hi.z() += base;
       b.instance = instance++;
       s.boxes.push_back(b);
     }

@@ -67,7 +67,7 @@ std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemo
   std::vector<CellGround> cand(ncells);
   for (std::size_t id = 0; id < ncells; ++id) {
     const std::uint32_t b = start[id], e = start[id + 1];
-    if (e - b < static_cast<std::uint32_t>(cfg.min_plane_points)) continue;
+    if (e == b) continue;
     const int i = static_cast<int>(id / static_cast<std::size_t>(side)), j = static_cast<int>(id % static_cast<std::size_t>(side));
     const Eigen::Vector2d cc = centre(i, j);
     const float top = zmin[id] + static_cast<float>(cfg.slab_thickness_m);
@@ -82,23 +82,25 @@ std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemo
       sum2 += q * q.transpose();
       ++n;
     }
-    if (n < cfg.min_plane_points) continue;
     const Eigen::Vector3d mean = sum / n;
+    CellGround g;
+    g.known = true;
+    g.h = mean.z();  // level, at the slab's mean height, unless a plane fits
+    if (n < cfg.min_plane_points) {
+      cand[id] = g;
+      continue;
+    }
     const Eigen::Matrix3d cov = sum2 / n - mean * mean.transpose();
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov);
     Eigen::Vector3d nrm = es.eigenvectors().col(0);
     if (nrm.z() < 0) nrm = -nrm;
-    CellGround g;
+    // Too steep for ground, or a degenerate fit (a thin line of points): the level candidate
+    // stays, still subject to the continuity test below.
     if (nrm.z() >= cos_slope) {
       g.gx = -nrm.x() / nrm.z();
       g.gy = -nrm.y() / nrm.z();
       g.h = mean.z() - g.gx * mean.x() - g.gy * mean.y();
-    } else {
-      // Too steep for ground, or too few directions to tell (a thin line of points): a level
-      // candidate at the slab's mean height, still subject to the continuity test below.
-      g.h = mean.z();
     }
-    g.known = true;
     cand[id] = g;
   }
 

@@ -26,7 +26,7 @@ struct GroundRemovalConfig {
   double slab_thickness_m = 0.3;
   double max_slope_deg = 15.0;
   double max_step_m = 0.25;
-  double height_above_ground_m = 0.2;
+  double height_above_ground_m = 0.15;
   int min_plane_points = 4;
 
   template <class V>
