@@ -15,6 +15,8 @@ target_include_directories(segmap PUBLIC
 target_link_libraries(segmap
   PUBLIC Eigen3::Eigen
   PRIVATE segmap_warnings nanoflann::nanoflann Threads::Threads hdf5::hdf5_cpp hdf5::hdf5)
+# The pose graph (src/localization/pose_graph.cpp); Ceres stays out of the headers.
+target_link_libraries(segmap PRIVATE Ceres::ceres)
 set_target_properties(segmap PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME segmap)

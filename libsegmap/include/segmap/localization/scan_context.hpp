@@ -1,0 +1,78 @@
+#pragma once
+// Scan Context (Kim and Kim, IROS 2018): a global scan descriptor, the baseline that
+// SegMap is compared with. A scan becomes a rings x sectors polar image of the maximum
+// point height per bin (sensor frame, heights offset so that empty bins are 0); the ring
+// key (mean of each ring, rotation invariant) preselects candidates by a kd-tree-free
+// brute force, then the column-shift distance (mean cosine distance of the non-empty
+// sector columns, minimised over all shifts) ranks them. Like LocNet, it can only
+// return the pose of a map scan (corrected by the yaw of the best shift).
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "segmap/common/types.hpp"
+
+namespace segmap::localization {
+
+struct ScanContextConfig {
+  int rings = 20;
+  int sectors = 60;
+  double max_range_m = 80.0;
+  double height_offset_m = 2.0;
+  int candidates = 10;
+  double max_distance = 0.2;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("rings", rings, "Radial bins (published: 20).", {1, 1000});
+    v.field("sectors", sectors, "Angular bins (published: 60).", {1, 3600});
+    v.field("max_range_m", max_range_m, "Outer radius of the image [m] (published: 80).", {1.0, 1000.0});
+    v.field("height_offset_m", height_offset_m,
+            "Added to point heights so that ground returns are positive (sensor height) [m].", {-100.0, 100.0});
+    v.field("candidates", candidates, "Map scans preselected by ring key (published: 10).", {1, 100000});
+    v.field("max_distance", max_distance,
+            "A match is accepted when its column-shift distance is at most this (0..1).", {0.0, 1.0});
+  }
+};
+
+struct ScanContextDescriptor {
+  Eigen::MatrixXf image;    ///< rings x sectors
+  Eigen::VectorXf ring_key; ///< rings
+};
+
+ScanContextDescriptor make_scan_context(const PointCloud& points, const ScanContextConfig& config);
+
+/// Column-shift distance in [0, 1] and the shift (in sectors) of `b` that best matches `a`.
+double scan_context_distance(const ScanContextDescriptor& a, const ScanContextDescriptor& b, int* best_shift = nullptr);
+
+struct ScanContextMatch {
+  bool found = false;
+  std::size_t map_index = 0;   ///< index into the database
+  double distance = 1.0;
+  double yaw_rad = 0.0;        ///< rotation of the query relative to the map scan about z
+};
+
+class ScanContextDatabase {
+ public:
+  explicit ScanContextDatabase(ScanContextConfig config = {});
+  /// Adds a map scan (sensor-frame points) with its pose; returns its index.
+  std::size_t add(const PointCloud& points, const Pose& T_w_sensor);
+  std::size_t add(ScanContextDescriptor descriptor, const Pose& T_w_sensor);
+  std::size_t size() const { return poses_.size(); }
+  const Pose& pose(std::size_t i) const { return poses_[i]; }
+  /// Best map scan for the query; found only when its distance is within max_distance.
+  /// `allowed` (one flag per map scan, optional) excludes scans.
+  ScanContextMatch query(const ScanContextDescriptor& q, const std::vector<std::uint8_t>& allowed = {}) const;
+  /// The pose the baseline reports for a match: the map scan's pose turned by the match's yaw.
+  Pose estimated_pose(const ScanContextMatch& m) const;
+  const ScanContextConfig& config() const { return config_; }
+
+ private:
+  ScanContextConfig config_;
+  std::vector<ScanContextDescriptor> descriptors_;
+  PoseList poses_;
+};
+
+}  // namespace segmap::localization

@@ -1,0 +1,25 @@
+#pragma once
+// Exact maximum clique of an undirected graph.
+//
+// Vertices are visited in a degeneracy ordering (repeatedly remove a vertex of minimum
+// degree); for each vertex v only its neighbours later in the order can join a clique
+// in which v comes first, so each subproblem has at most `degeneracy` vertices. Each
+// subproblem is solved by branch and bound with a greedy-colouring bound on bitsets,
+// and skipped outright when it cannot beat the best clique found so far.
+
+#include <cstdint>
+#include <vector>
+
+namespace segmap::recognition {
+
+/// Undirected graph as adjacency lists (symmetric, no self loops, no duplicates).
+using AdjacencyList = std::vector<std::vector<std::uint32_t>>;
+
+/// Vertices in a degeneracy ordering, and the graph's degeneracy (max core number).
+std::vector<std::uint32_t> degeneracy_ordering(const AdjacencyList& graph, std::uint32_t* degeneracy = nullptr);
+
+/// The vertices of one maximum clique, ascending. Empty for an empty graph.
+/// Throws InputError when the adjacency is not symmetric or names a missing vertex.
+std::vector<std::uint32_t> maximum_clique(const AdjacencyList& graph);
+
+}  // namespace segmap::recognition

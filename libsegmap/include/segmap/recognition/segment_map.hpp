@@ -1,0 +1,104 @@
+#pragma once
+// The target map of segment recognition: one entry per complete segment with its
+// centroid, descriptor and (optionally) semantic class.
+//
+// A new segment whose centroid lies within `duplicate_distance_m` of existing entries
+// replaces them: the newer observation is the more complete one (the original kept
+// 2.0-2.5 m). Replaced entries are masked at once and the storage is compacted when
+// they outnumber the live ones, so memory stays bounded on long runs. Entries are named
+// by a stable `id`; their storage index changes on compaction.
+
+#include <cstdint>
+#include <filesystem>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "segmap/recognition/centroid_index.hpp"
+#include "segmap/recognition/descriptor_index.hpp"
+
+namespace segmap::recognition {
+
+struct SegmentMapConfig {
+  double duplicate_distance_m = 2.0;
+  bool keep_points = false;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("duplicate_distance_m", duplicate_distance_m,
+            "A new segment replaces map segments whose centroids lie within this distance [m] "
+            "(0: keep every segment).",
+            {0.0, 100.0});
+    v.field("keep_points", keep_points,
+            "Keep the points of map segments in memory (needed for ICP refinement; not saved).");
+  }
+};
+
+struct MapSegment {
+  std::uint64_t id = 0;           ///< segment (track) id, unique in the map
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  std::uint64_t frame = 0;        ///< frame of the observation that was described
+  double time = 0.0;              ///< its time [s]
+  std::int16_t semantic_class = -1;  ///< -1: unknown
+  std::uint16_t source = 0;       ///< robot / drive that observed it
+  std::uint32_t num_points = 0;   ///< points of the raw segment (for the size report)
+  std::vector<Eigen::Vector3f> points;  ///< only with keep_points
+};
+
+/// Size of a map against its raw segment points (12 bytes a point, as in the paper).
+struct MapSizeReport {
+  std::size_t segments = 0;
+  std::size_t raw_point_bytes = 0;
+  std::size_t descriptor_bytes = 0;  ///< descriptors + 36 bytes of metadata each (paper: 288 bits)
+  std::size_t file_bytes = 0;        ///< of the saved file (0 before save)
+  double compression() const { return descriptor_bytes ? double(raw_point_bytes) / double(descriptor_bytes) : 0.0; }
+};
+
+class SegmentMap {
+ public:
+  explicit SegmentMap(int descriptor_dim = 0, SegmentMapConfig config = {});
+
+  int descriptor_dim() const { return index_.dim(); }
+  const SegmentMapConfig& config() const { return config_; }
+  /// Live entries.
+  std::size_t size() const { return live_; }
+  /// Storage slots (live + replaced, until compaction). Indices run over [0, slots()).
+  std::size_t slots() const { return entries_.size(); }
+  bool alive(std::uint32_t index) const { return alive_[index] != 0; }
+  const MapSegment& entry(std::uint32_t index) const { return entries_[index]; }
+  Eigen::Map<const Eigen::VectorXf> descriptor(std::uint32_t index) const { return index_.descriptor(index); }
+  const std::vector<std::uint8_t>& alive_mask() const { return alive_; }
+  const DescriptorIndex& descriptors() const { return index_; }
+
+  /// Inserts a segment, replacing duplicates; returns how many were replaced.
+  /// The first insert into an empty map of dimension 0 fixes the dimension.
+  std::size_t insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor);
+
+  /// k nearest live entries of each query column; `allowed` further restricts (one flag per slot).
+  std::vector<std::vector<Neighbor>> knn(const DescriptorMatrix& queries, std::size_t k,
+                                         const std::vector<std::uint8_t>& allowed = {}) const;
+  /// Slot indices of the live entries within `radius` of `p`.
+  std::vector<std::uint32_t> within(const Eigen::Vector3d& p, double radius) const;
+
+  /// Drops replaced entries (indices change).
+  void compact();
+
+  MapSizeReport size_report() const;
+
+  /// Compact binary file (magic, version, dimension, then fixed-size records); atomic.
+  void save(const std::filesystem::path& path) const;
+  /// Throws InputError naming the file on a bad or truncated file.
+  static SegmentMap load(const std::filesystem::path& path, SegmentMapConfig config = {});
+
+ private:
+  SegmentMapConfig config_;
+  std::vector<MapSegment> entries_;
+  std::vector<std::uint8_t> alive_;
+  std::vector<std::uint32_t> kd_id_;     // slot -> CentroidIndex id
+  std::vector<std::uint32_t> slot_of_kd_;  // CentroidIndex id -> slot
+  DescriptorIndex index_;
+  CentroidIndex centroids_;
+  std::size_t live_ = 0;
+};
+
+}  // namespace segmap::recognition

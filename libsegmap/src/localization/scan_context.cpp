@@ -1,0 +1,101 @@
+#include "segmap/localization/scan_context.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+#include "segmap/common/error.hpp"
+
+namespace segmap::localization {
+
+ScanContextDescriptor make_scan_context(const PointCloud& points, const ScanContextConfig& c) {
+  ScanContextDescriptor d;
+  d.image = Eigen::MatrixXf::Zero(c.rings, c.sectors);
+  const double ring_step = c.max_range_m / c.rings;
+  const double sector_step = 2.0 * M_PI / c.sectors;
+  for (const PointXYZI& p : points) {
+    const double r = std::hypot(double(p.x), double(p.y));
+    if (r >= c.max_range_m || r <= 0.0) continue;
+    double a = std::atan2(double(p.y), double(p.x));
+    if (a < 0) a += 2.0 * M_PI;
+    const int ri = std::min(c.rings - 1, static_cast<int>(r / ring_step));
+    const int si = std::min(c.sectors - 1, static_cast<int>(a / sector_step));
+    const float h = static_cast<float>(p.z + c.height_offset_m);
+    if (h > d.image(ri, si)) d.image(ri, si) = h;
+  }
+  d.ring_key = d.image.rowwise().mean();
+  return d;
+}
+
+double scan_context_distance(const ScanContextDescriptor& a, const ScanContextDescriptor& b, int* best_shift) {
+  const Eigen::Index sectors = a.image.cols();
+  if (b.image.cols() != sectors || b.image.rows() != a.image.rows())
+    throw InputError("scan_context_distance: descriptors of different sizes");
+  const Eigen::RowVectorXf na = a.image.colwise().norm(), nb = b.image.colwise().norm();
+  double best = 1.0;
+  int best_s = 0;
+  for (Eigen::Index s = 0; s < sectors; ++s) {
+    double sum = 0;
+    int used = 0;
+    for (Eigen::Index j = 0; j < sectors; ++j) {
+      const Eigen::Index jb = (j + s) % sectors;
+      if (na[j] == 0.f || nb[jb] == 0.f) continue;
+      sum += 1.0 - double(a.image.col(j).dot(b.image.col(jb))) / (double(na[j]) * double(nb[jb]));
+      ++used;
+    }
+    const double dist = used ? sum / used : 1.0;
+    if (dist < best) {
+      best = dist;
+      best_s = static_cast<int>(s);
+    }
+  }
+  if (best_shift) *best_shift = best_s;
+  return best;
+}
+
+ScanContextDatabase::ScanContextDatabase(ScanContextConfig config) : config_(config) {}
+
+std::size_t ScanContextDatabase::add(const PointCloud& points, const Pose& T) {
+  return add(make_scan_context(points, config_), T);
+}
+
+std::size_t ScanContextDatabase::add(ScanContextDescriptor d, const Pose& T) {
+  descriptors_.push_back(std::move(d));
+  poses_.push_back(T);
+  return poses_.size() - 1;
+}
+
+ScanContextMatch ScanContextDatabase::query(const ScanContextDescriptor& q, const std::vector<std::uint8_t>& allowed) const {
+  ScanContextMatch m;
+  if (descriptors_.empty()) return m;
+  std::vector<std::pair<float, std::size_t>> keys;
+  keys.reserve(descriptors_.size());
+  for (std::size_t i = 0; i < descriptors_.size(); ++i) {
+    if (!allowed.empty() && !allowed[i]) continue;
+    keys.push_back({(descriptors_[i].ring_key - q.ring_key).squaredNorm(), i});
+  }
+  const std::size_t nc = std::min<std::size_t>(keys.size(), static_cast<std::size_t>(config_.candidates));
+  std::partial_sort(keys.begin(), keys.begin() + static_cast<std::ptrdiff_t>(nc), keys.end());
+  for (std::size_t c = 0; c < nc; ++c) {
+    int shift = 0;
+    const double d = scan_context_distance(q, descriptors_[keys[c].second], &shift);
+    if (d < m.distance) {
+      m.distance = d;
+      m.map_index = keys[c].second;
+      // Column j of the query matches column j + shift of the map scan: a direction at
+      // angle a in the query frame is at a + shift sectors in the map scan's frame.
+      m.yaw_rad = 2.0 * M_PI * shift / config_.sectors;
+    }
+  }
+  m.found = nc > 0 && m.distance <= config_.max_distance;
+  return m;
+}
+
+Pose ScanContextDatabase::estimated_pose(const ScanContextMatch& m) const {
+  Pose p = poses_.at(m.map_index);
+  p.linear() = p.linear() * Eigen::AngleAxisd(m.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return p;
+}
+
+}  // namespace segmap::localization

@@ -1,0 +1,189 @@
+#include "segmap/recognition/max_clique.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "segmap/common/error.hpp"
+
+namespace segmap::recognition {
+
+namespace {
+
+using Word = std::uint64_t;
+
+struct Bitset {
+  std::vector<Word> w;
+  explicit Bitset(std::size_t n = 0) : w((n + 63) / 64, 0) {}
+  void set(std::size_t i) { w[i >> 6] |= Word{1} << (i & 63); }
+  void reset(std::size_t i) { w[i >> 6] &= ~(Word{1} << (i & 63)); }
+  bool test(std::size_t i) const { return (w[i >> 6] >> (i & 63)) & 1u; }
+  bool any() const {
+    for (Word x : w)
+      if (x) return true;
+    return false;
+  }
+};
+
+// Branch and bound over a small dense subproblem (Tomita's MCQ with colour bounds).
+class DenseCliqueSearch {
+ public:
+  explicit DenseCliqueSearch(std::vector<Bitset> adj) : adj_(std::move(adj)), n_(adj_.size()) {}
+
+  // Finds a clique larger than `lower` (size of the best known elsewhere); returns it, or empty.
+  std::vector<std::uint32_t> run(std::size_t lower) {
+    best_size_ = lower;
+    best_.clear();
+    Bitset p(n_);
+    for (std::size_t i = 0; i < n_; ++i) p.set(i);
+    current_.clear();
+    expand(p);
+    return best_;
+  }
+
+ private:
+  // Greedy colouring of the candidate set: order[] by colour class, colour[] the bound.
+  void colour_sort(const Bitset& p, std::vector<std::uint32_t>& order, std::vector<std::uint32_t>& colour) const {
+    order.clear();
+    colour.clear();
+    Bitset uncoloured = p;
+    std::uint32_t c = 0;
+    while (uncoloured.any()) {
+      ++c;
+      Bitset q = uncoloured;
+      for (std::size_t wi = 0; wi < q.w.size(); ++wi) {
+        while (q.w[wi]) {
+          const int bit = __builtin_ctzll(q.w[wi]);
+          const std::size_t v = wi * 64 + static_cast<std::size_t>(bit);
+          q.w[wi] &= q.w[wi] - 1;
+          uncoloured.reset(v);
+          order.push_back(static_cast<std::uint32_t>(v));
+          colour.push_back(c);
+          // Remove v's neighbours from this colour class.
+          for (std::size_t k = wi; k < q.w.size(); ++k) q.w[k] &= ~adj_[v].w[k];
+        }
+      }
+    }
+  }
+
+  void expand(Bitset p) {
+    std::vector<std::uint32_t> order, colour;
+    colour_sort(p, order, colour);
+    for (std::size_t idx = order.size(); idx-- > 0;) {
+      if (current_.size() + colour[idx] <= best_size_) return;
+      const std::uint32_t v = order[idx];
+      current_.push_back(v);
+      Bitset np(n_);
+      bool any = false;
+      for (std::size_t k = 0; k < p.w.size(); ++k) {
+        np.w[k] = p.w[k] & adj_[v].w[k];
+        any |= np.w[k] != 0;
+      }
+      if (any) {
+        expand(np);
+      } else if (current_.size() > best_size_) {
+        best_size_ = current_.size();
+        best_ = current_;
+      }
+      current_.pop_back();
+      p.reset(v);
+    }
+  }
+
+  std::vector<Bitset> adj_;
+  std::size_t n_;
+  std::size_t best_size_ = 0;
+  std::vector<std::uint32_t> best_, current_;
+};
+
+void check_graph(const AdjacencyList& g) {
+  const std::size_t n = g.size();
+  for (std::size_t v = 0; v < n; ++v)
+    for (std::uint32_t u : g[v]) {
+      if (u >= n || u == v)
+        throw InputError("maximum_clique: vertex " + std::to_string(v) + " has an invalid neighbour " +
+                         std::to_string(u));
+    }
+}
+
+}  // namespace
+
+std::vector<std::uint32_t> degeneracy_ordering(const AdjacencyList& g, std::uint32_t* degeneracy) {
+  const std::size_t n = g.size();
+  std::vector<std::uint32_t> deg(n);
+  std::uint32_t max_deg = 0;
+  for (std::size_t v = 0; v < n; ++v) {
+    deg[v] = static_cast<std::uint32_t>(g[v].size());
+    max_deg = std::max(max_deg, deg[v]);
+  }
+  // Bucket queue by current degree (Matula & Beck), O(V + E).
+  std::vector<std::vector<std::uint32_t>> buckets(max_deg + 1);
+  for (std::size_t v = 0; v < n; ++v) buckets[deg[v]].push_back(static_cast<std::uint32_t>(v));
+  std::vector<std::uint8_t> removed(n, 0);
+  std::vector<std::uint32_t> order;
+  order.reserve(n);
+  std::uint32_t k = 0, d = 0;
+  while (order.size() < n) {
+    d = std::min(d, max_deg);
+    while (d <= max_deg && buckets[d].empty()) ++d;
+    const std::uint32_t v = buckets[d].back();
+    buckets[d].pop_back();
+    if (removed[v] || deg[v] != d) continue;  // stale entry
+    removed[v] = 1;
+    order.push_back(v);
+    k = std::max(k, d);
+    for (std::uint32_t u : g[v]) {
+      if (removed[u]) continue;
+      --deg[u];
+      buckets[deg[u]].push_back(u);
+    }
+    if (d > 0) --d;
+  }
+  if (degeneracy) *degeneracy = k;
+  return order;
+}
+
+std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g) {
+  check_graph(g);
+  const std::size_t n = g.size();
+  if (n == 0) return {};
+  const std::vector<std::uint32_t> order = degeneracy_ordering(g, nullptr);
+  std::vector<std::uint32_t> position(n);
+  for (std::size_t i = 0; i < n; ++i) position[order[i]] = static_cast<std::uint32_t>(i);
+
+  std::vector<std::uint32_t> best{order.front()};
+  std::vector<std::int32_t> local_index(n, -1);
+  std::vector<std::uint32_t> later;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t v = order[i];
+    later.clear();
+    for (std::uint32_t u : g[v])
+      if (position[u] > i) later.push_back(u);
+    if (later.size() + 1 <= best.size()) continue;  // cannot beat the best clique
+    for (std::size_t a = 0; a < later.size(); ++a) local_index[later[a]] = static_cast<std::int32_t>(a);
+    std::vector<Bitset> adj(later.size(), Bitset(later.size()));
+    for (std::size_t a = 0; a < later.size(); ++a)
+      for (std::uint32_t w : g[later[a]]) {
+        const std::int32_t b = local_index[w];
+        if (b >= 0) adj[a].set(static_cast<std::size_t>(b));
+      }
+    for (std::uint32_t u : later) local_index[u] = -1;
+    DenseCliqueSearch search(std::move(adj));
+    // A clique of the subproblem plus v must exceed best: the subproblem needs > best - 1.
+    const std::vector<std::uint32_t> sub = search.run(best.size() - 1);
+    if (!sub.empty()) {
+      best.clear();
+      best.push_back(v);
+      for (std::uint32_t s : sub) best.push_back(later[s]);
+    }
+  }
+  // Symmetry check on the result only (a full check would cost as much as the search).
+  for (std::size_t a = 0; a < best.size(); ++a)
+    for (std::size_t b = a + 1; b < best.size(); ++b)
+      if (std::find(g[best[b]].begin(), g[best[b]].end(), best[a]) == g[best[b]].end())
+        throw InputError("maximum_clique: adjacency is not symmetric (vertex " + std::to_string(best[a]) +
+                         " lists " + std::to_string(best[b]) + " but not the reverse)");
+  std::sort(best.begin(), best.end());
+  return best;
+}
+
+}  // namespace segmap::recognition

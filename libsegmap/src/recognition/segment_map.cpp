@@ -1,0 +1,162 @@
+#include "segmap/recognition/segment_map.hpp"
+
+#include <cstring>
+#include <string>
+
+#include "segmap/common/error.hpp"
+#include "segmap/io/atomic_file.hpp"
+
+namespace segmap::recognition {
+
+namespace {
+constexpr char kMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'M', '1'};
+constexpr std::uint32_t kVersion = 1;
+// Per record: id u64, centroid 3 x f64, frame u64, time f64, class i16, source u16, num_points u32.
+constexpr std::size_t kRecordHeader = 8 + 24 + 8 + 8 + 2 + 2 + 4;
+
+template <class T>
+void put(std::string& s, const T& v) {
+  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+T get(const std::string& s, std::size_t& off) {
+  T v;
+  std::memcpy(&v, s.data() + off, sizeof(T));
+  off += sizeof(T);
+  return v;
+}
+}  // namespace
+
+SegmentMap::SegmentMap(int descriptor_dim, SegmentMapConfig config)
+    : config_(config), index_(descriptor_dim) {}
+
+std::size_t SegmentMap::insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor) {
+  if (index_.size() == 0 && index_.dim() == 0) index_ = DescriptorIndex(static_cast<int>(descriptor.size()));
+  if (descriptor.size() != index_.dim())
+    throw InputError("SegmentMap::insert: descriptor of " + std::to_string(descriptor.size()) +
+                     " values into a map of dimension " + std::to_string(index_.dim()));
+  std::size_t replaced = 0;
+  if (config_.duplicate_distance_m > 0) {
+    for (std::uint32_t kd : centroids_.radius(segment.centroid, config_.duplicate_distance_m)) {
+      const std::uint32_t slot = slot_of_kd_[kd];
+      alive_[slot] = 0;
+      entries_[slot].points.clear();
+      entries_[slot].points.shrink_to_fit();
+      centroids_.remove(kd);
+      --live_;
+      ++replaced;
+    }
+  }
+  if (!config_.keep_points) segment.points.clear();
+  const std::uint32_t slot = index_.add(descriptor);
+  const std::uint32_t kd = centroids_.add(segment.centroid);
+  entries_.push_back(std::move(segment));
+  alive_.push_back(1);
+  kd_id_.push_back(kd);
+  if (slot_of_kd_.size() <= kd) slot_of_kd_.resize(kd + 1);
+  slot_of_kd_[kd] = slot;
+  ++live_;
+  if (entries_.size() - live_ > std::max<std::size_t>(1024, live_)) compact();
+  return replaced;
+}
+
+std::vector<std::vector<Neighbor>> SegmentMap::knn(const DescriptorMatrix& queries, std::size_t k,
+                                                   const std::vector<std::uint8_t>& allowed) const {
+  if (allowed.empty()) return index_.knn(queries, k, alive_);
+  if (allowed.size() != alive_.size())
+    throw InputError("SegmentMap::knn: 'allowed' has " + std::to_string(allowed.size()) + " flags for " +
+                     std::to_string(alive_.size()) + " slots");
+  std::vector<std::uint8_t> mask(alive_.size());
+  for (std::size_t i = 0; i < mask.size(); ++i) mask[i] = alive_[i] && allowed[i];
+  return index_.knn(queries, k, mask);
+}
+
+std::vector<std::uint32_t> SegmentMap::within(const Eigen::Vector3d& p, double radius) const {
+  std::vector<std::uint32_t> out;
+  for (std::uint32_t kd : centroids_.radius(p, radius)) out.push_back(slot_of_kd_[kd]);
+  return out;
+}
+
+void SegmentMap::compact() {
+  SegmentMap fresh(index_.dim(), config_);
+  SegmentMapConfig no_dups = config_;
+  no_dups.duplicate_distance_m = 0;  // survivors are already unique
+  fresh.config_ = no_dups;
+  for (std::size_t i = 0; i < entries_.size(); ++i)
+    if (alive_[i]) fresh.insert(std::move(entries_[i]), index_.descriptor(static_cast<std::uint32_t>(i)));
+  fresh.config_ = config_;
+  *this = std::move(fresh);
+}
+
+MapSizeReport SegmentMap::size_report() const {
+  MapSizeReport r;
+  for (std::size_t i = 0; i < entries_.size(); ++i) {
+    if (!alive_[i]) continue;
+    ++r.segments;
+    r.raw_point_bytes += std::size_t{12} * entries_[i].num_points;
+  }
+  r.descriptor_bytes = r.segments * (static_cast<std::size_t>(index_.dim()) * 4 + 36);
+  r.file_bytes = 8 + 4 + 4 + 8 + r.segments * (kRecordHeader + static_cast<std::size_t>(index_.dim()) * 4);
+  return r;
+}
+
+void SegmentMap::save(const std::filesystem::path& path) const {
+  std::string s;
+  s.append(kMagic, sizeof(kMagic));
+  put(s, kVersion);
+  put(s, static_cast<std::uint32_t>(index_.dim()));
+  put(s, static_cast<std::uint64_t>(live_));
+  for (std::size_t i = 0; i < entries_.size(); ++i) {
+    if (!alive_[i]) continue;
+    const MapSegment& e = entries_[i];
+    put(s, e.id);
+    for (int d = 0; d < 3; ++d) put(s, e.centroid[d]);
+    put(s, e.frame);
+    put(s, e.time);
+    put(s, e.semantic_class);
+    put(s, e.source);
+    put(s, e.num_points);
+    const auto desc = index_.descriptor(static_cast<std::uint32_t>(i));
+    s.append(reinterpret_cast<const char*>(desc.data()), sizeof(float) * static_cast<std::size_t>(desc.size()));
+  }
+  io::write_file_atomic(path, s);
+}
+
+SegmentMap SegmentMap::load(const std::filesystem::path& path, SegmentMapConfig config) {
+  const std::string s = io::read_file(path);
+  const std::string where = path.string() + ": ";
+  if (s.size() < 24 || std::memcmp(s.data(), kMagic, sizeof(kMagic)) != 0)
+    throw InputError(where + "not a segment map (bad magic; expected a file written by SegmentMap::save)");
+  std::size_t off = 8;
+  const auto version = get<std::uint32_t>(s, off);
+  if (version != kVersion)
+    throw InputError(where + "segment map version " + std::to_string(version) + ", this build reads " +
+                     std::to_string(kVersion));
+  const auto dim = get<std::uint32_t>(s, off);
+  const auto count = get<std::uint64_t>(s, off);
+  const std::size_t rec = kRecordHeader + std::size_t{dim} * 4;
+  if (dim > 100000 || s.size() != off + count * rec)
+    throw InputError(where + "truncated or corrupt segment map: " + std::to_string(s.size()) + " bytes for " +
+                     std::to_string(count) + " segments of dimension " + std::to_string(dim));
+  SegmentMapConfig no_dups = config;
+  no_dups.duplicate_distance_m = 0;
+  SegmentMap map(static_cast<int>(dim), no_dups);
+  Eigen::VectorXf desc(dim);
+  for (std::uint64_t i = 0; i < count; ++i) {
+    MapSegment e;
+    e.id = get<std::uint64_t>(s, off);
+    for (int d = 0; d < 3; ++d) e.centroid[d] = get<double>(s, off);
+    e.frame = get<std::uint64_t>(s, off);
+    e.time = get<double>(s, off);
+    e.semantic_class = get<std::int16_t>(s, off);
+    e.source = get<std::uint16_t>(s, off);
+    e.num_points = get<std::uint32_t>(s, off);
+    std::memcpy(desc.data(), s.data() + off, std::size_t{dim} * 4);
+    off += std::size_t{dim} * 4;
+    map.insert(std::move(e), desc);
+  }
+  map.config_ = config;
+  return map;
+}
+
+}  // namespace segmap::recognition

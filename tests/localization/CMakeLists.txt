@@ -1,0 +1,7 @@
+segmap_add_test(test_localization
+  test_descriptor_index.cpp
+  test_max_clique.cpp
+  test_geometry.cpp
+  test_segment_map.cpp
+  test_pose_graph.cpp
+  test_scan_context.cpp)

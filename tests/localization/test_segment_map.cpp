@@ -1,0 +1,76 @@
+// Segment map: duplicate replacement, masking, compaction, save/load.
+#include <catch2/catch.hpp>
+
+#include "segmap/common/error.hpp"
+#include "segmap/io/atomic_file.hpp"
+#include "segmap/recognition/segment_map.hpp"
+#include "test_support.hpp"
+
+using namespace segmap;
+using namespace segmap::recognition;
+
+TEST_CASE("segment map replaces duplicates by the newer segment", "[localization][map]") {
+  SegmentMap map(8, SegmentMapConfig{2.0, false});
+  for (int i = 0; i < 10; ++i) {
+    MapSegment s;
+    s.id = static_cast<std::uint64_t>(i);
+    s.centroid = Eigen::Vector3d(10.0 * i, 0, 0);
+    s.num_points = 100;
+    CHECK(map.insert(s, Eigen::VectorXf::Constant(8, float(i))) == 0);
+  }
+  MapSegment dup;
+  dup.id = 100;
+  dup.centroid = Eigen::Vector3d(30.5, 0.5, 0);
+  dup.num_points = 200;
+  CHECK(map.insert(dup, Eigen::VectorXf::Constant(8, 3.1f)) == 1);
+  CHECK(map.size() == 10);
+  // Retrieval never returns the replaced segment 3.
+  const auto r = map.knn(DescriptorMatrix::Constant(8, 1, 3.f), 2);
+  REQUIRE(r[0].size() == 2);
+  CHECK(map.entry(r[0][0].index).id == 100);
+  for (const auto& n : r[0]) CHECK(map.entry(n.index).id != 3);
+  CHECK(map.within(Eigen::Vector3d(30, 0, 0), 1.0).size() == 1);
+
+  const auto rep = map.size_report();
+  CHECK(rep.segments == 10);
+  CHECK(rep.raw_point_bytes == 12u * (9 * 100 + 200));
+  CHECK(rep.descriptor_bytes == 10u * (8 * 4 + 36));
+
+  test::TempDir tmp;
+  map.save(tmp / "map.bin");
+  const SegmentMap back = SegmentMap::load(tmp / "map.bin");
+  CHECK(back.size() == 10);
+  CHECK(back.descriptor_dim() == 8);
+  CHECK(std::filesystem::file_size(tmp / "map.bin") == rep.file_bytes);
+  bool found = false;
+  for (std::uint32_t i = 0; i < back.slots(); ++i)
+    if (back.entry(i).id == 100) {
+      found = true;
+      CHECK(back.entry(i).centroid.isApprox(dup.centroid));
+      CHECK(back.descriptor(i)[0] == 3.1f);
+      CHECK(back.entry(i).num_points == 200);
+    }
+  CHECK(found);
+
+  test::write_text(tmp / "bad.bin", "not a map at all, definitely not");
+  CHECK_THROWS_AS(SegmentMap::load(tmp / "bad.bin"), InputError);
+  std::string bytes = io::read_file(tmp / "map.bin");
+  bytes.resize(bytes.size() - 3);
+  io::write_file_atomic(tmp / "cut.bin", bytes);
+  CHECK_THROWS_AS(SegmentMap::load(tmp / "cut.bin"), InputError);
+}
+
+TEST_CASE("segment map stays bounded under repeated replacement", "[localization][map]") {
+  SegmentMap map(4, SegmentMapConfig{1.0, false});
+  for (int round = 0; round < 50; ++round)
+    for (int i = 0; i < 100; ++i) {
+      MapSegment s;
+      s.id = static_cast<std::uint64_t>(round * 1000 + i);
+      s.centroid = Eigen::Vector3d(5.0 * i, 0, 0.01 * round);
+      map.insert(s, Eigen::VectorXf::Constant(4, float(i)));
+    }
+  CHECK(map.size() == 100);
+  CHECK(map.slots() <= 100 + 1100);
+  const auto r = map.knn(DescriptorMatrix::Constant(4, 1, 42.f), 1);
+  CHECK(map.entry(r[0][0].index).id == 49 * 1000 + 42);
+}
