@@ -37,6 +37,7 @@ function(segmap_add_app name)
 endfunction()
 
 segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
+segmap_add_app(segmap-segment apps/segment.cpp)
 
 # --- install as a CMake package: find_package(segmap) gives segmap::segmap ---
 include(CMakePackageConfigHelpers)

@@ -11,7 +11,6 @@ namespace segmap::mapping {
 LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
   config::validate(config_);
   inv_voxel_ = static_cast<float>(1.0 / config_.voxel_size_m);
-  index_.max_load_factor(0.5f);
 }
 
 VoxelKey LocalMap::key_of(const Eigen::Vector3f& p) const {
@@ -38,24 +37,29 @@ void LocalMap::insert(const std::vector<Eigen::Vector3f>& points, const std::vec
     throw InputError("local map: " + std::to_string(labels->size()) + " labels for " +
                      std::to_string(points.size()) + " points");
   const std::uint32_t min_pts = static_cast<std::uint32_t>(config_.min_points_per_voxel);
+  VoxelId last = kNoVoxel;
+  VoxelKey last_key;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const VoxelKey k = key_of(points[i]);
-    auto [it, inserted] = index_.try_emplace(pack(k), kNoVoxel);
-    if (inserted) {
-      VoxelId id;
-      if (!free_.empty()) {
-        id = free_.back();
-        free_.pop_back();
-        voxels_[id] = Voxel{};
-      } else {
-        id = static_cast<VoxelId>(voxels_.size());
-        voxels_.emplace_back();
+    // Consecutive returns of a scan often fall into the same voxel.
+    if (!(last != kNoVoxel && k == last_key)) {
+      const VoxelId next = free_.empty() ? static_cast<VoxelId>(voxels_.size()) : free_.back();
+      bool inserted = false;
+      last = index_.find_or_insert(k.x, k.y, k.z, next, inserted);
+      last_key = k;
+      if (inserted) {
+        if (!free_.empty()) {
+          free_.pop_back();
+          voxels_[last] = Voxel{};
+        } else {
+          voxels_.emplace_back();
+        }
+        voxels_[last].key = k;
+        voxels_[last].alive = true;
       }
-      voxels_[id].key = k;
-      voxels_[id].alive = true;
-      it->second = id;
     }
-    Voxel& v = voxels_[it->second];
+    const VoxelId vid = last;
+    Voxel& v = voxels_[vid];
     ++v.num_points;
     v.mean += (points[i] - v.mean) / static_cast<float>(v.num_points);
     if (labels) {
@@ -73,7 +77,7 @@ void LocalMap::insert(const std::vector<Eigen::Vector3f>& points, const std::vec
       v.active = true;
       v.activation_frame = frame;
       ++num_active_;
-      newly_active.push_back(it->second);
+      newly_active.push_back(vid);
     }
   }
 }
@@ -81,7 +85,7 @@ void LocalMap::insert(const std::vector<Eigen::Vector3f>& points, const std::vec
 void LocalMap::remove(VoxelId id) {
   Voxel& v = voxels_[id];
   if (!v.alive) return;
-  index_.erase(pack(v.key));
+  index_.erase(v.key.x, v.key.y, v.key.z);
   if (v.active) --num_active_;
   v.alive = false;
   v.active = false;

@@ -12,10 +12,11 @@
 
 #include <cstdint>
 #include <limits>
-#include <unordered_map>
 #include <vector>
 
 #include <Eigen/Core>
+
+#include "segmap/mapping/voxel_hash_index.hpp"
 
 namespace segmap::mapping {
 
@@ -43,7 +44,7 @@ struct VoxelKey {
 };
 
 using VoxelId = std::uint32_t;
-constexpr VoxelId kNoVoxel = std::numeric_limits<VoxelId>::max();
+constexpr VoxelId kNoVoxel = VoxelHashIndex::kMissing;
 /// Value of Voxel::segment for a voxel not in any segment.
 constexpr std::uint32_t kNoSegment = 0;
 
@@ -82,10 +83,7 @@ class LocalMap {
               std::uint32_t frame, std::vector<VoxelId>& newly_active);
 
   /// The voxel at `k`, or kNoVoxel.
-  VoxelId find(const VoxelKey& k) const {
-    const auto it = index_.find(pack(k));
-    return it == index_.end() ? kNoVoxel : it->second;
-  }
+  VoxelId find(const VoxelKey& k) const { return index_.find(k.x, k.y, k.z); }
   const Voxel& voxel(VoxelId id) const { return voxels_[id]; }
   Voxel& voxel(VoxelId id) { return voxels_[id]; }
 
@@ -105,27 +103,11 @@ class LocalMap {
   std::size_t capacity() const { return voxels_.size(); }
 
  private:
-  static std::uint64_t pack(const VoxelKey& k) {
-    constexpr std::int64_t off = 1 << 20;
-    return (static_cast<std::uint64_t>(k.x + off) << 42) | (static_cast<std::uint64_t>(k.y + off) << 21) |
-           static_cast<std::uint64_t>(k.z + off);
-  }
-  struct Hash {
-    std::size_t operator()(std::uint64_t x) const {
-      x ^= x >> 31;
-      x *= 0x7fb5d329728ea185ULL;
-      x ^= x >> 27;
-      x *= 0x81dadef4bc2dd44dULL;
-      x ^= x >> 33;
-      return static_cast<std::size_t>(x);
-    }
-  };
-
   LocalMapConfig config_;
   float inv_voxel_;
   std::vector<Voxel> voxels_;
   std::vector<VoxelId> free_;
-  std::unordered_map<std::uint64_t, VoxelId, Hash> index_;
+  VoxelHashIndex index_;
   std::size_t num_active_ = 0;
 };
 
