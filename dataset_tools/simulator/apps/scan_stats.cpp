@@ -1,0 +1,31 @@
+// segmap-scan-stats: realism figures of a KITTI-format sequence, real or simulated
+// (points per scan, range histogram, ground returns, points per beam, intensity).
+
+#include <cstdio>
+
+#include "segmap/app/cli.hpp"
+#include "segmap/io/kitti.hpp"
+#include "segmap/sim/scan_stats.hpp"
+
+using namespace segmap;
+
+int main(int argc, char** argv) {
+  CLI::App app{"Print realism figures of the scans of a KITTI-format sequence.", "segmap-scan-stats"};
+  std::string root, sequence = "00";
+  std::size_t every = 1, max_scans = 0;
+  app.add_option("--kitti", root, "Dataset folder (holds sequences/); required")->required();
+  app.add_option("--sequence", sequence, "Sequence id")->capture_default_str();
+  app.add_option("--every", every, "Use every N-th scan present")->capture_default_str();
+  app.add_option("--max-scans", max_scans, "At most this many scans (0: all)")->capture_default_str();
+  return app::run(app, argc, argv, [&] {
+    const auto seq = io::KittiSequence::open(root, sequence);
+    std::vector<sim::ScanStats> stats;
+    const auto& frames = seq.frames();
+    for (std::size_t i = 0; i < frames.size(); i += std::max<std::size_t>(1, every)) {
+      if (max_scans && stats.size() >= max_scans) break;
+      stats.push_back(sim::scan_stats(seq.read_scan(frames[i])));
+    }
+    std::fputs(sim::format_stats(root + " sequence " + sequence, stats).c_str(), stdout);
+    return 0;
+  });
+}

@@ -1,0 +1,43 @@
+#pragma once
+// The spinning LiDAR: beam elevations, firing directions, and how a ray hit becomes a
+// return (range noise, dropouts, intensity from incidence angle and reflectivity).
+
+#include <cstdint>
+#include <vector>
+
+#include "segmap/sim/config.hpp"
+
+namespace segmap::sim {
+
+/// Elevation of each beam [deg], top beam first.
+std::vector<double> beam_elevations_deg(const SensorConfig& cfg);
+
+/// Firing directions in the sensor frame (x forward, y left, z up). Ray r = a * beams + b
+/// for azimuth step a (azimuth 2 pi a / steps, counter-clockwise from x) and beam b.
+struct ScanPattern {
+  explicit ScanPattern(const SensorConfig& cfg);
+  int beams = 0, steps = 0;
+  std::vector<float> x, y, z;
+  std::size_t size() const { return x.size(); }
+};
+
+/// A ray's hit as the ray caster reports it.
+struct RayHit {
+  /// Distance along the unit ray; negative for no hit.
+  float t = -1.f;
+  /// |cos| of the angle between the ray and the surface normal.
+  float cos_incidence = 0.f;
+  std::uint32_t layer = 0, primitive = 0;
+};
+
+/// The return of one ray, or nothing (miss, out of range, dropout).
+struct Return {
+  bool valid = false;
+  float range = 0.f, intensity = 0.f;
+};
+
+/// Deterministic in (seed, frame, ray): the same whatever thread computes it.
+Return make_return(const SensorConfig& cfg, std::uint64_t seed, std::uint64_t frame, std::uint32_t ray,
+                   const RayHit& hit, float reflectivity);
+
+}  // namespace segmap::sim

@@ -1,0 +1,67 @@
+#include "segmap/sim/sensor.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "segmap/sim/random.hpp"
+
+namespace segmap::sim {
+
+std::vector<double> beam_elevations_deg(const SensorConfig& cfg) {
+  std::vector<double> e(static_cast<std::size_t>(cfg.beams));
+  const double up = cfg.fov_up_deg, span = cfg.fov_down_deg - cfg.fov_up_deg;
+  const int n = cfg.beams;
+  if (n == 1) return {up};
+  if (cfg.layout == "uniform" || n < 4) {
+    for (int b = 0; b < n; ++b) e[static_cast<std::size_t>(b)] = up + span * b / (n - 1);
+    return e;
+  }
+  // HDL-64E: the upper block's 32 lasers cover the top 38.5 % of the field of view
+  // (about 1/3 deg apart), the lower block's 32 the rest (about 1/2 deg apart).
+  const int upper = n / 2, lower = n - upper;
+  for (int b = 0; b < upper; ++b) e[static_cast<std::size_t>(b)] = up + span * 0.385 * b / (upper - 1);
+  for (int b = 0; b < lower; ++b)
+    e[static_cast<std::size_t>(upper + b)] = up + span * (0.404 + 0.596 * b / (lower - 1));
+  return e;
+}
+
+ScanPattern::ScanPattern(const SensorConfig& cfg) : beams(cfg.beams), steps(cfg.azimuth_steps) {
+  const auto elev = beam_elevations_deg(cfg);
+  const std::size_t n = static_cast<std::size_t>(beams) * static_cast<std::size_t>(steps);
+  x.resize(n);
+  y.resize(n);
+  z.resize(n);
+  for (int a = 0; a < steps; ++a) {
+    const double az = 2 * M_PI * a / steps;
+    for (int b = 0; b < beams; ++b) {
+      const double el = elev[static_cast<std::size_t>(b)] * M_PI / 180;
+      const std::size_t r = static_cast<std::size_t>(a) * static_cast<std::size_t>(beams) + static_cast<std::size_t>(b);
+      x[r] = static_cast<float>(std::cos(el) * std::cos(az));
+      y[r] = static_cast<float>(std::cos(el) * std::sin(az));
+      z[r] = static_cast<float>(std::sin(el));
+    }
+  }
+}
+
+Return make_return(const SensorConfig& cfg, std::uint64_t seed, std::uint64_t frame, std::uint32_t ray,
+                   const RayHit& hit, float reflectivity) {
+  Return r;
+  if (hit.t < 0) return r;
+  const std::uint64_t h = hash_of(seed, frame, ray);
+  const double range = hit.t + cfg.range_noise_m * normal_from_hash(mix64(h + 1), mix64(h + 2));
+  if (range < cfg.min_range_m || range > cfg.max_range_m) return r;
+  // Dropouts: a base rate, more at grazing incidence, and dark surfaces far away.
+  const double c = hit.cos_incidence;
+  const double far = std::clamp((range - 0.5 * cfg.max_range_m) / (0.5 * cfg.max_range_m), 0.0, 1.0);
+  double p_drop = cfg.dropout_prob + 0.5 * std::max(0.0, 1.0 - c / 0.1) + far * far * (1.0 - reflectivity);
+  if (unit_from_hash(mix64(h + 3)) < p_drop) return r;
+  // Intensity: Lambertian-like in the incidence angle, falling slowly with range.
+  double in = reflectivity * (0.3 + 0.7 * c) * (1.0 - 0.35 * range / cfg.max_range_m);
+  in += cfg.intensity_noise * normal_from_hash(mix64(h + 4), mix64(h + 5));
+  r.valid = true;
+  r.range = static_cast<float>(range);
+  r.intensity = static_cast<float>(std::clamp(std::round(in * 100.0) / 100.0, 0.0, 0.99));
+  return r;
+}
+
+}  // namespace segmap::sim
