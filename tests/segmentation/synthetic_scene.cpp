@@ -150,4 +150,45 @@ Scene road_scene(double length, unsigned seed, double slope_x, double bump) {
   return s;
 }
 
+Scene street_scene(double length, unsigned seed) {
+  Scene s = road_scene(length, seed, 0.03, 0.2);
+  std::mt19937 rng(seed + 1000);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::uint16_t instance = 5000;
+  auto stand = [&](Box b) {
+    const double gz = s.ground_z(0.5 * (b.lo.x() + b.hi.x()), 0.5 * (b.lo.y() + b.hi.y()));
+    b.lo.z() += gz - 0.3;
+    b.hi.z() += gz;
+    b.instance = instance++;
+    s.boxes.push_back(b);
+  };
+  for (int side = -1; side <= 1; side += 2) {
+    for (double x = -60; x < length + 60;) {  // facades 10-30 m long, gaps 2-8 m
+      const double len = 10 + 20 * u(rng), depth = 15 + 4 * u(rng);
+      Box b;
+      b.lo = {x, side > 0 ? depth : -depth - 8, 0};
+      b.hi = {x + len, side > 0 ? depth + 8 : -depth, 8 + 10 * u(rng)};
+      b.semantic = 50;
+      stand(b);
+      x += len + 2 + 6 * u(rng);
+    }
+    for (double x = -50; x < length + 50; x += 6 + 10 * u(rng)) {  // poles and bushes on the sidewalk
+      Box b;
+      const double y = side * (8 + 4 * u(rng));
+      if (u(rng) < 0.5) {
+        b.lo = {x - 0.1, y - 0.1, 0};
+        b.hi = {x + 0.1, y + 0.1, 4 + 3 * u(rng)};
+        b.semantic = 80;
+      } else {
+        const double r = 0.5 + u(rng);
+        b.lo = {x - r, y - r, 0};
+        b.hi = {x + r, y + r, 0.5 + 1.5 * u(rng)};
+        b.semantic = 70;
+      }
+      stand(b);
+    }
+  }
+  return s;
+}
+
 }  // namespace segmap::test

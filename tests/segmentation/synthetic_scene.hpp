@@ -43,4 +43,8 @@ SimScan simulate(const Scene& scene, const Pose& T_w_sensor, const LidarModel& l
 /// A straight road along +x of `length` m with boxes (cars and wall pieces) on both sides.
 Scene road_scene(double length, unsigned seed, double slope_x = 0.05, double bump = 0.3);
 
+/// A denser street for timing: facades with gaps on both sides, parked cars, poles and
+/// bushes, on a gently sloped uneven road.
+Scene street_scene(double length, unsigned seed);
+
 }  // namespace segmap::test

@@ -8,9 +8,17 @@
 
 namespace segmap::mapping {
 
-LocalMap::LocalMap(const LocalMapConfig& config) : config_(config) {
-  config::validate(config_);
+namespace {
+// Start sizes that a KITTI local map (50 m, 0.1 m voxels: 100-300 k voxels) fills without
+// rehashing or reallocating on its first scans; larger maps grow by doubling.
+constexpr std::size_t kInitialSlots = 1u << 19;
+constexpr std::size_t kInitialVoxels = 1u << 17;
+}  // namespace
+
+LocalMap::LocalMap(const LocalMapConfig& config)
+    : config_((config::validate(config), config)), index_(kInitialSlots) {
   inv_voxel_ = static_cast<float>(1.0 / config_.voxel_size_m);
+  voxels_.reserve(kInitialVoxels);
 }
 
 VoxelKey LocalMap::key_of(const Eigen::Vector3f& p) const {

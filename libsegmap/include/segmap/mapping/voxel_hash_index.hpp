@@ -12,7 +12,8 @@ class VoxelHashIndex {
  public:
   static constexpr std::uint32_t kMissing = 0xFFFFFFFFu;
 
-  VoxelHashIndex() { reset(1u << 12); }
+  /// `initial_slots` (a power of two) avoids rehashing while the map fills up.
+  explicit VoxelHashIndex(std::size_t initial_slots = 1u << 12) : initial_(initial_slots) { reset(initial_); }
 
   std::uint32_t find(std::int32_t x, std::int32_t y, std::int32_t z) const {
     const std::uint64_t k = pack(x, y, z);
@@ -65,7 +66,7 @@ class VoxelHashIndex {
     --size_;
   }
 
-  void clear() { reset(1u << 12); }
+  void clear() { reset(initial_); }
   std::size_t size() const { return size_; }
   std::size_t capacity() const { return slots_.size(); }
 
@@ -119,6 +120,7 @@ class VoxelHashIndex {
     }
   }
 
+  std::size_t initial_;
   std::vector<Slot> slots_;
   std::size_t mask_ = 0;
   std::size_t size_ = 0;
