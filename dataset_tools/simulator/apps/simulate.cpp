@@ -50,8 +50,8 @@ int main(int argc, char** argv) {
 
     // Resume only a run of exactly this configuration: the stamp holds the effective config.
     const fs::path stamp = root / "sequences" / sequence / ".segmap-simulate.yaml";
-    const std::string stamp_text = "# segmap-simulate run stamp (format 1)\nsequence: " + app::quote_yaml(sequence) + "\n" +
-                                   app::to_yaml(cfg);
+    const std::string stamp_text = "# segmap-simulate run stamp\ngenerator: " + std::string(sim::kGeneratorVersion) +
+                                   "\nsequence: " + app::quote_yaml(sequence) + "\n" + app::to_yaml(cfg);
     bool resume = false;
     if (!force && fs::exists(stamp)) resume = io::read_file(stamp) == stamp_text;
     if (!resume) {

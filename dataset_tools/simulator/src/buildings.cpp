@@ -42,7 +42,7 @@ struct Builder {
   }
 
   void building(double a0, double width, double setback, double depth, double height) {
-    const std::uint32_t obj = w.new_object(semantic_id::kBuilding, static_cast<float>(rng.uniform(0.15, 0.45)));
+    const std::uint32_t obj = w.new_object(semantic_id::kBuilding, static_cast<float>(rng.uniform(0.3, 0.8)));
     double g = 1e9;
     for (double a : {a0, a0 + width})
       for (double b : {setback, setback + depth}) {
@@ -152,6 +152,24 @@ void add_buildings(World& w, Rng& rng) {
       frontage(w, rng, {{lo.x(), hi.y()}, {0, -1}, {1, 0}}, D + 1, size.y() - D - 1, D);
       frontage(w, rng, {{hi.x(), lo.y()}, {0, 1}, {-1, 0}}, D + 1, size.y() - D - 1, D);
     }
+  // One row of buildings facing the outermost streets from outside, within the margin.
+  const double e = w.config.road_width_m / 2 + w.config.sidewalk_width_m;
+  const double D = std::min(20.0, w.config.margin_m - 2.0);
+  if (D < 6.0) return;
+  const auto& xs = w.grid.xs;
+  const auto& ys = w.grid.ys;
+  for (std::size_t i = 0; i + 1 < xs.size(); ++i) {
+    const double x0 = xs[i] + e, x1 = xs[i + 1] - e;
+    if (!rng.chance(0.8)) continue;
+    frontage(w, rng, {{x1, ys.front() - e}, {-1, 0}, {0, -1}}, 0, x1 - x0, D);
+    frontage(w, rng, {{x0, ys.back() + e}, {1, 0}, {0, 1}}, 0, x1 - x0, D);
+  }
+  for (std::size_t j = 0; j + 1 < ys.size(); ++j) {
+    const double y0 = ys[j] + e, y1 = ys[j + 1] - e;
+    if (!rng.chance(0.8)) continue;
+    frontage(w, rng, {{xs.front() - e, y0}, {0, 1}, {-1, 0}}, 0, y1 - y0, D);
+    frontage(w, rng, {{xs.back() + e, y1}, {0, -1}, {1, 0}}, 0, y1 - y0, D);
+  }
 }
 
 }  // namespace segmap::sim

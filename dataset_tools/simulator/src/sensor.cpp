@@ -25,12 +25,45 @@ std::vector<double> beam_elevations_deg(const SensorConfig& cfg) {
   return e;
 }
 
+namespace {
+
+bool ray_hits_box(float dx, float dy, float dz, const float lo[3], const float hi[3]) {
+  const float d[3] = {dx, dy, dz};
+  float t0 = 0.f, t1 = 1e9f;
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(d[k]) < 1e-9f) {
+      if (lo[k] > 0.f || hi[k] < 0.f) return false;
+      continue;
+    }
+    float a = lo[k] / d[k], b = hi[k] / d[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b);
+  }
+  return t0 <= t1;
+}
+
+}  // namespace
+
+bool hits_ego_vehicle(const SensorConfig& cfg, float dx, float dy, float dz) {
+  if (!cfg.ego_mask) return false;
+  // A VW Passat estate like KITTI's, the sensor on a rack above the roof, a little ahead of
+  // the roof's centre. Boxes relative to the sensor [m].
+  const float ground = static_cast<float>(-cfg.height_m);
+  // Sized so that the share of each low beam it hides matches KITTI 00's scans (about 46 %
+  // of the lowest beam, 20 % at -18 deg, none above -10 deg).
+  const float roof_lo[3] = {-1.9f, -0.8f, ground}, roof_hi[3] = {0.45f, 0.8f, -0.45f};
+  const float body_lo[3] = {-3.0f, -0.92f, ground}, body_hi[3] = {2.2f, 0.92f, -0.80f};
+  return ray_hits_box(dx, dy, dz, roof_lo, roof_hi) || ray_hits_box(dx, dy, dz, body_lo, body_hi);
+}
+
 ScanPattern::ScanPattern(const SensorConfig& cfg) : beams(cfg.beams), steps(cfg.azimuth_steps) {
   const auto elev = beam_elevations_deg(cfg);
   const std::size_t n = static_cast<std::size_t>(beams) * static_cast<std::size_t>(steps);
   x.resize(n);
   y.resize(n);
   z.resize(n);
+  blocked.resize(n);
   for (int a = 0; a < steps; ++a) {
     const double az = 2 * M_PI * a / steps;
     for (int b = 0; b < beams; ++b) {
@@ -39,6 +72,7 @@ ScanPattern::ScanPattern(const SensorConfig& cfg) : beams(cfg.beams), steps(cfg.
       x[r] = static_cast<float>(std::cos(el) * std::cos(az));
       y[r] = static_cast<float>(std::cos(el) * std::sin(az));
       z[r] = static_cast<float>(std::sin(el));
+      blocked[r] = hits_ego_vehicle(cfg, x[r], y[r], z[r]) ? 1 : 0;
     }
   }
 }
@@ -48,19 +82,21 @@ Return make_return(const SensorConfig& cfg, std::uint64_t seed, std::uint64_t fr
   Return r;
   if (hit.t < 0) return r;
   const std::uint64_t h = hash_of(seed, frame, ray);
-  const double range = hit.t + cfg.range_noise_m * normal_from_hash(mix64(h + 1), mix64(h + 2));
+  const std::uint64_t g = mix64(h + 1);
+  const double range = hit.t + cfg.range_noise_m * fast_normal_from_hash(g);
   if (range < cfg.min_range_m || range > cfg.max_range_m) return r;
   // Dropouts: a base rate, more at grazing incidence, and dark surfaces far away.
   const double c = hit.cos_incidence;
   const double far = std::clamp((range - 0.5 * cfg.max_range_m) / (0.5 * cfg.max_range_m), 0.0, 1.0);
   double p_drop = cfg.dropout_prob + 0.5 * std::max(0.0, 1.0 - c / 0.1) + far * far * (1.0 - reflectivity);
-  if (unit_from_hash(mix64(h + 3)) < p_drop) return r;
+  if (unit_from_hash(h) < p_drop) return r;
   // Intensity: Lambertian-like in the incidence angle, falling slowly with range.
-  double in = reflectivity * (0.3 + 0.7 * c) * (1.0 - 0.35 * range / cfg.max_range_m);
-  in += cfg.intensity_noise * normal_from_hash(mix64(h + 4), mix64(h + 5));
+  double in = reflectivity * (0.55 + 0.45 * c) * (1.0 - 0.35 * range / cfg.max_range_m);
+  in += cfg.intensity_noise * fast_normal_from_hash(mix64(g));
   r.valid = true;
   r.range = static_cast<float>(range);
-  r.intensity = static_cast<float>(std::clamp(std::round(in * 100.0) / 100.0, 0.0, 0.99));
+  // KITTI's intensities come in steps of 0.01.
+  r.intensity = static_cast<float>(static_cast<int>(std::clamp(in, 0.0, 0.99) * 100.0 + 0.5)) * 0.01f;
   return r;
 }
 

@@ -141,7 +141,7 @@ void Simulator::make_scan(std::size_t k, ScanData& out) {
         const std::size_t r = r0 + i;
         const RayHit& h = hits[i];
         range_[r] = -1.f;
-        if (h.t < 0) continue;
+        if (h.t < 0 || p.blocked[r]) continue;
         const ObjectInfo& obj = object_of(h.layer, h.primitive);
         const Return ret = make_return(s, seed_, k, static_cast<std::uint32_t>(r), h, obj.reflectivity);
         if (!ret.valid) continue;

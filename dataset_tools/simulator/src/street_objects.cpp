@@ -23,7 +23,7 @@ Eigen::Isometry3d at_ground(const World& w, const Vector2d& xy, double lift, dou
 }
 
 void add_street_light(World& w, Rng& rng, const Vector2d& xy, const Vector2d& to_road, double lift) {
-  const std::uint32_t obj = w.new_object(semantic_id::kPole, static_cast<float>(rng.uniform(0.3, 0.5)));
+  const std::uint32_t obj = w.new_object(semantic_id::kPole, static_cast<float>(rng.uniform(0.5, 0.7)));
   const double h = rng.uniform(6.0, 8.5);
   w.mesh.add_prism(at_ground(w, xy, lift - 0.2), rng.uniform(0.08, 0.13), h + 0.2, 8, obj, w.objects);
   const double heading = std::atan2(to_road.y(), to_road.x());
@@ -34,7 +34,7 @@ void add_street_light(World& w, Rng& rng, const Vector2d& xy, const Vector2d& to
 }
 
 void add_sign(World& w, Rng& rng, const Vector2d& xy, const Vector2d& to_road, double lift) {
-  const std::uint32_t pole = w.new_object(semantic_id::kPole, 0.4f);
+  const std::uint32_t pole = w.new_object(semantic_id::kPole, 0.6f);
   const double h = rng.uniform(2.2, 2.9);
   w.mesh.add_prism(at_ground(w, xy, lift - 0.2), 0.04, h + 0.2, 6, pole, w.objects);
   const std::uint32_t plate = w.new_object(semantic_id::kTrafficSign, static_cast<float>(rng.uniform(0.8, 1.0)));
@@ -73,12 +73,12 @@ void sidewalk_side(World& w, Rng& rng, const Vector2d& a, const Vector2d& b, con
 
 void add_tree(World& w, Rng& rng, const Vector2d& xy, double scale) {
   const double lift = w.terrain.height(xy.x(), xy.y());
-  const std::uint32_t trunk = w.new_object(semantic_id::kTrunk, static_cast<float>(rng.uniform(0.25, 0.4)));
+  const std::uint32_t trunk = w.new_object(semantic_id::kTrunk, static_cast<float>(rng.uniform(0.4, 0.6)));
   const double th = scale * rng.uniform(2.0, 3.8), tr = scale * rng.uniform(0.12, 0.28);
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.translation() = Vector3d(xy.x(), xy.y(), lift - 0.2);
   w.mesh.add_prism(T, tr, th + 0.8, 7, trunk, w.objects);
-  const std::uint32_t canopy = w.new_object(semantic_id::kVegetation, static_cast<float>(rng.uniform(0.3, 0.5)));
+  const std::uint32_t canopy = w.new_object(semantic_id::kVegetation, static_cast<float>(rng.uniform(0.5, 0.8)));
   const Vector3d radii(scale * rng.uniform(1.6, 3.2), scale * rng.uniform(1.6, 3.2), scale * rng.uniform(1.3, 2.8));
   const Vector3d centre(xy.x() + rng.uniform(-0.3, 0.3), xy.y() + rng.uniform(-0.3, 0.3), lift + th + 0.7 * radii.z());
   w.mesh.add_blob(centre, radii, 0.3, 2, rng, canopy, w.objects);
@@ -90,7 +90,7 @@ void add_tree(World& w, Rng& rng, const Vector2d& xy, double scale) {
 }
 
 void add_bush(World& w, Rng& rng, const Vector2d& xy, double r) {
-  const std::uint32_t obj = w.new_object(semantic_id::kVegetation, static_cast<float>(rng.uniform(0.3, 0.5)));
+  const std::uint32_t obj = w.new_object(semantic_id::kVegetation, static_cast<float>(rng.uniform(0.5, 0.8)));
   const double g = w.terrain.height(xy.x(), xy.y());
   w.mesh.add_blob(Vector3d(xy.x(), xy.y(), g + 0.6 * r), Vector3d(r * rng.uniform(0.8, 1.5), r * rng.uniform(0.8, 1.5), r * 0.8),
                   0.35, 1, rng, obj, w.objects);
@@ -102,7 +102,7 @@ void add_fence(World& w, Rng& rng, const Vector2d& a, const Vector2d& b) {
   const Vector2d u = (b - a) / len;
   const double heading = std::atan2(u.y(), u.x());
   const bool wall = rng.chance(0.4);
-  const std::uint32_t obj = w.new_object(semantic_id::kFence, static_cast<float>(rng.uniform(0.2, 0.4)));
+  const std::uint32_t obj = w.new_object(semantic_id::kFence, static_cast<float>(rng.uniform(0.35, 0.6)));
   const double h = wall ? rng.uniform(0.8, 2.2) : rng.uniform(1.0, 1.8);
   const double thick = wall ? rng.uniform(0.2, 0.35) : 0.04;
   // Pieces of at most 5 m, so that the panels follow the slope.
@@ -130,6 +130,17 @@ void add_street_objects(World& w, Rng& rng) {
       sidewalk_side(w, rng, {x0, y1}, {x0, y0}, {1, 0});
       sidewalk_side(w, rng, {x1, y0}, {x1, y1}, {-1, 0});
     }
+  // The outer sidewalks, beyond the outermost streets.
+  const auto& xs = w.grid.xs;
+  const auto& ys = w.grid.ys;
+  for (std::size_t i = 0; i + 1 < xs.size(); ++i) {
+    sidewalk_side(w, rng, {xs[i + 1] - hw, ys.front() - hw}, {xs[i] + hw, ys.front() - hw}, {0, -1});
+    sidewalk_side(w, rng, {xs[i] + hw, ys.back() + hw}, {xs[i + 1] - hw, ys.back() + hw}, {0, 1});
+  }
+  for (std::size_t j = 0; j + 1 < ys.size(); ++j) {
+    sidewalk_side(w, rng, {xs.front() - hw, ys[j] + hw}, {xs.front() - hw, ys[j + 1] - hw}, {-1, 0});
+    sidewalk_side(w, rng, {xs.back() + hw, ys[j + 1] - hw}, {xs.back() + hw, ys[j] + hw}, {1, 0});
+  }
 }
 
 }  // namespace segmap::sim

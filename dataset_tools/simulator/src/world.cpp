@@ -52,8 +52,8 @@ void add_ground(World& w) {
     return u;
   };
   const auto gx = lines(x0, x1, w.grid.xs), gy = lines(y0, y1, w.grid.ys);
-  const std::uint32_t road = w.new_object(semantic_id::kRoad, 0.18f, false);
-  const std::uint32_t terrain = w.new_object(semantic_id::kTerrain, 0.32f, false);
+  const std::uint32_t road = w.new_object(semantic_id::kRoad, 0.42f, false);
+  const std::uint32_t terrain = w.new_object(semantic_id::kTerrain, 0.6f, false);
   const double tx0 = w.grid.xs.front() - hw, tx1 = w.grid.xs.back() + hw;
   const double ty0 = w.grid.ys.front() - hw, ty1 = w.grid.ys.back() + hw;
   auto on_street = [&](double x, double y) {
@@ -74,7 +74,7 @@ void add_ground(World& w) {
                       on_street(cx, cy) ? road : terrain, w.objects);
     }
   // Sidewalks: raised strips around every block; their sides are the curbs.
-  const std::uint32_t sidewalk = w.new_object(semantic_id::kSidewalk, 0.28f, false);
+  const std::uint32_t sidewalk = w.new_object(semantic_id::kSidewalk, 0.5f, false);
   const double sw = c.sidewalk_width_m, ch = c.curb_height_m;
   for (int i = 0; i + 1 < w.grid.nx(); ++i)
     for (int j = 0; j + 1 < w.grid.ny(); ++j) {
@@ -86,6 +86,16 @@ void add_ground(World& w) {
       w.mesh.add_draped_rect(bx0, bx0 + sw, by0 + sw, by1 - sw, ch, step, true, h, &w.terrain, sidewalk, w.objects);
       w.mesh.add_draped_rect(bx1 - sw, bx1, by0 + sw, by1 - sw, ch, step, true, h, &w.terrain, sidewalk, w.objects);
     }
+  // Outside the outermost streets the town goes on: sidewalks there too.
+  {
+    const HeightFn h = &Terrain::height_fn;
+    const double ax = w.grid.xs.front() - hw, bx = w.grid.xs.back() + hw;
+    const double ay = w.grid.ys.front() - hw, by = w.grid.ys.back() + hw;
+    w.mesh.add_draped_rect(ax - sw, bx + sw, ay - sw, ay, ch, step, true, h, &w.terrain, sidewalk, w.objects);
+    w.mesh.add_draped_rect(ax - sw, bx + sw, by, by + sw, ch, step, true, h, &w.terrain, sidewalk, w.objects);
+    w.mesh.add_draped_rect(ax - sw, ax, ay, by, ch, step, true, h, &w.terrain, sidewalk, w.objects);
+    w.mesh.add_draped_rect(bx, bx + sw, ay, by, ch, step, true, h, &w.terrain, sidewalk, w.objects);
+  }
 }
 
 World generate_world(const WorldConfig& config, std::uint64_t seed) {

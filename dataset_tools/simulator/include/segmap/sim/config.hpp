@@ -114,14 +114,15 @@ struct SensorConfig {
   std::string layout = "hdl64";
   double fov_up_deg = 2.0;
   double fov_down_deg = -24.8;
-  int azimuth_steps = 2000;
+  int azimuth_steps = 2083;
   double rate_hz = 10.0;
   double height_m = 1.73;
   double min_range_m = 2.5;
   double max_range_m = 120.0;
   double range_noise_m = 0.02;
-  double dropout_prob = 0.03;
+  double dropout_prob = 0.02;
   double intensity_noise = 0.03;
+  bool ego_mask = true;
 
   template <class V>
   void visit(V& v) {
@@ -130,7 +131,7 @@ struct SensorConfig {
              "Beam elevations: hdl64 = two blocks of 32 (dense upper block, as the HDL-64E); uniform = evenly spaced.");
     v.field("fov_up_deg", fov_up_deg, "Elevation of the top beam [deg].", {-90, 90});
     v.field("fov_down_deg", fov_down_deg, "Elevation of the bottom beam [deg].", {-90, 90});
-    v.field("azimuth_steps", azimuth_steps, "Firings per revolution.", {16, 20000});
+    v.field("azimuth_steps", azimuth_steps, "Firings per revolution (HDL-64E at 10 Hz: about 2083).", {16, 20000});
     v.field("rate_hz", rate_hz, "Revolutions per second (one scan each).", {1, 100});
     v.field("height_m", height_m, "Sensor height above the road [m].", {0.3, 10});
     v.field("min_range_m", min_range_m, "Returns closer than this are dropped (ego vehicle) [m].", {0, 50});
@@ -138,6 +139,7 @@ struct SensorConfig {
     v.field("range_noise_m", range_noise_m, "Gaussian range noise, standard deviation [m].", {0, 1});
     v.field("dropout_prob", dropout_prob, "Base chance that a return is lost (more at grazing angles and long range).", {0, 1});
     v.field("intensity_noise", intensity_noise, "Gaussian intensity noise, standard deviation.", {0, 1});
+    v.field("ego_mask", ego_mask, "Drop rays that hit the ego car's own roof and body (KITTI's lowest beams see little ahead and behind).");
   }
 };
 

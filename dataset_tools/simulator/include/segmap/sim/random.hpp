@@ -33,6 +33,13 @@ inline double normal_from_hash(std::uint64_t h1, std::uint64_t h2) {
   return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
 }
 
+/// Approximately standard normal from one hash: the sum of its four 16-bit parts
+/// (Irwin-Hall, bounded at +-3.46; no log or cos, for the per-ray noise).
+inline double fast_normal_from_hash(std::uint64_t h) {
+  const double s = static_cast<double>((h & 0xFFFFu) + ((h >> 16) & 0xFFFFu) + ((h >> 32) & 0xFFFFu) + (h >> 48));
+  return (s * (1.0 / 65536.0) - 2.0) * 1.7320508075688772;
+}
+
 /// Sequential generator (splitmix64) for world generation and drives.
 class Rng {
  public:

@@ -18,8 +18,13 @@ struct ScanPattern {
   explicit ScanPattern(const SensorConfig& cfg);
   int beams = 0, steps = 0;
   std::vector<float> x, y, z;
+  /// 1 where the ray hits the ego vehicle (sensor.ego_mask): never a return.
+  std::vector<std::uint8_t> blocked;
   std::size_t size() const { return x.size(); }
 };
+
+/// True when the unit ray d from the sensor hits the ego car (roof and body boxes in the sensor frame).
+bool hits_ego_vehicle(const SensorConfig& cfg, float dx, float dy, float dz);
 
 /// A ray's hit as the ray caster reports it.
 struct RayHit {
