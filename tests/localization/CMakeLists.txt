@@ -4,4 +4,6 @@ segmap_add_test(test_localization
   test_geometry.cpp
   test_segment_map.cpp
   test_pose_graph.cpp
-  test_scan_context.cpp)
+  test_scan_context.cpp
+  test_end_to_end.cpp
+  synthetic_drive.cpp)

@@ -16,13 +16,18 @@ TEST_CASE("segment map replaces duplicates by the newer segment", "[localization
     s.id = static_cast<std::uint64_t>(i);
     s.centroid = Eigen::Vector3d(10.0 * i, 0, 0);
     s.num_points = 100;
-    CHECK(map.insert(s, Eigen::VectorXf::Constant(8, float(i))) == 0);
+    CHECK(map.insert(s, Eigen::VectorXf::Constant(8, float(i))).replaced == 0);
   }
   MapSegment dup;
   dup.id = 100;
   dup.centroid = Eigen::Vector3d(30.5, 0.5, 0);
   dup.num_points = 200;
-  CHECK(map.insert(dup, Eigen::VectorXf::Constant(8, 3.1f)) == 1);
+  CHECK(map.insert(dup, Eigen::VectorXf::Constant(8, 3.1f)).replaced == 1);
+  // A smaller piece of the same object is dropped, not swapped in.
+  MapSegment piece = dup;
+  piece.id = 101;
+  piece.num_points = 150;
+  CHECK_FALSE(map.insert(piece, Eigen::VectorXf::Constant(8, 3.2f)).inserted);
   CHECK(map.size() == 10);
   // Retrieval never returns the replaced segment 3.
   const auto r = map.knn(DescriptorMatrix::Constant(8, 1, 3.f), 2);
@@ -67,6 +72,7 @@ TEST_CASE("segment map stays bounded under repeated replacement", "[localization
       MapSegment s;
       s.id = static_cast<std::uint64_t>(round * 1000 + i);
       s.centroid = Eigen::Vector3d(5.0 * i, 0, 0.01 * round);
+      s.num_points = static_cast<std::uint32_t>(100 + round);
       map.insert(s, Eigen::VectorXf::Constant(4, float(i)));
     }
   CHECK(map.size() == 100);

@@ -62,6 +62,7 @@ Verification verify_candidates(const Point3List& local_centroids, const Point3Li
   const auto t1 = std::chrono::steady_clock::now();
   const std::vector<std::uint32_t> clique = maximum_clique(graph);
   out.clique_ms = ms_since(t1);
+  out.clique_size = clique.size();
   if (clique.size() < static_cast<std::size_t>(config.min_consistent)) return out;
 
   Point3List src, dst;

@@ -1,5 +1,6 @@
 #include "segmap/recognition/segment_map.hpp"
 
+#include <cmath>
 #include <cstring>
 #include <string>
 
@@ -30,22 +31,31 @@ T get(const std::string& s, std::size_t& off) {
 SegmentMap::SegmentMap(int descriptor_dim, SegmentMapConfig config)
     : config_(config), index_(descriptor_dim) {}
 
-std::size_t SegmentMap::insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor) {
+SegmentMap::InsertResult SegmentMap::insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor) {
   if (index_.size() == 0 && index_.dim() == 0) index_ = DescriptorIndex(static_cast<int>(descriptor.size()));
   if (descriptor.size() != index_.dim())
     throw InputError("SegmentMap::insert: descriptor of " + std::to_string(descriptor.size()) +
                      " values into a map of dimension " + std::to_string(index_.dim()));
-  std::size_t replaced = 0;
+  InsertResult res;
+  std::vector<std::uint32_t> dups;
   if (config_.duplicate_distance_m > 0) {
     for (std::uint32_t kd : centroids_.radius(segment.centroid, config_.duplicate_distance_m)) {
       const std::uint32_t slot = slot_of_kd_[kd];
-      alive_[slot] = 0;
-      entries_[slot].points.clear();
-      entries_[slot].points.shrink_to_fit();
-      centroids_.remove(kd);
-      --live_;
-      ++replaced;
+      if (config_.duplicate_time_window_s > 0 &&
+          std::abs(entries_[slot].time - segment.time) > config_.duplicate_time_window_s)
+        continue;
+      if (entries_[slot].num_points > segment.num_points) return res;  // a more complete one is kept
+      dups.push_back(kd);
     }
+  }
+  for (std::uint32_t kd : dups) {
+    const std::uint32_t slot = slot_of_kd_[kd];
+    alive_[slot] = 0;
+    entries_[slot].points.clear();
+    entries_[slot].points.shrink_to_fit();
+    centroids_.remove(kd);
+    --live_;
+    ++res.replaced;
   }
   if (!config_.keep_points) segment.points.clear();
   const std::uint32_t slot = index_.add(descriptor);
@@ -56,8 +66,9 @@ std::size_t SegmentMap::insert(MapSegment segment, const Eigen::Ref<const Eigen:
   if (slot_of_kd_.size() <= kd) slot_of_kd_.resize(kd + 1);
   slot_of_kd_[kd] = slot;
   ++live_;
+  res.inserted = true;
   if (entries_.size() - live_ > std::max<std::size_t>(1024, live_)) compact();
-  return replaced;
+  return res;
 }
 
 std::vector<std::vector<Neighbor>> SegmentMap::knn(const DescriptorMatrix& queries, std::size_t k,

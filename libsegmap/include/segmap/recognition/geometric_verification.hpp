@@ -46,7 +46,8 @@ struct Candidate {
 struct Verification {
   bool accepted = false;
   Pose T_map_local = Pose::Identity();  ///< map centroid ~ T_map_local * local centroid
-  std::vector<Candidate> inliers;       ///< the maximum clique
+  std::vector<Candidate> inliers;       ///< the maximum clique (when accepted)
+  std::size_t clique_size = 0;          ///< also when rejected
   std::size_t candidates = 0;           ///< that entered the graph
   std::size_t edges = 0;
   double rms_m = 0.0;                   ///< centroid residual of the fit

@@ -3,8 +3,10 @@
 // centroid, descriptor and (optionally) semantic class.
 //
 // A new segment whose centroid lies within `duplicate_distance_m` of existing entries
-// replaces them: the newer observation is the more complete one (the original kept
-// 2.0-2.5 m). Replaced entries are masked at once and the storage is compacted when
+// replaces them when it is at least as large as each of them (the newer, more complete
+// observation; the original used 2.0-2.5 m); otherwise it is dropped. Segments are
+// re-created in pieces when an object straddles the local map's edge, and those pieces
+// must not evict the complete segment. Replaced entries are masked at once and the storage is compacted when
 // they outnumber the live ones, so memory stays bounded on long runs. Entries are named
 // by a stable `id`; their storage index changes on compaction.
 
@@ -21,6 +23,7 @@ namespace segmap::recognition {
 
 struct SegmentMapConfig {
   double duplicate_distance_m = 2.0;
+  double duplicate_time_window_s = 0.0;
   bool keep_points = false;
 
   template <class V>
@@ -29,6 +32,10 @@ struct SegmentMapConfig {
             "A new segment replaces map segments whose centroids lie within this distance [m] "
             "(0: keep every segment).",
             {0.0, 100.0});
+    v.field("duplicate_time_window_s", duplicate_time_window_s,
+            "Only segments observed within this time of the new one count as duplicates, so that a later "
+            "pass over a place keeps the earlier pass's segments (0: any time).",
+            {0.0, 1e12});
     v.field("keep_points", keep_points,
             "Keep the points of map segments in memory (needed for ICP refinement; not saved).");
   }
@@ -70,9 +77,13 @@ class SegmentMap {
   const std::vector<std::uint8_t>& alive_mask() const { return alive_; }
   const DescriptorIndex& descriptors() const { return index_; }
 
-  /// Inserts a segment, replacing duplicates; returns how many were replaced.
+  struct InsertResult {
+    bool inserted = false;
+    std::size_t replaced = 0;
+  };
+  /// Inserts a segment, replacing smaller duplicates (or is dropped for a larger one).
   /// The first insert into an empty map of dimension 0 fixes the dimension.
-  std::size_t insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor);
+  InsertResult insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor);
 
   /// k nearest live entries of each query column; `allowed` further restricts (one flag per slot).
   std::vector<std::vector<Neighbor>> knn(const DescriptorMatrix& queries, std::size_t k,

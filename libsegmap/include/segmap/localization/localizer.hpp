@@ -1,0 +1,128 @@
+#pragma once
+// Segment-based localization of a drive against a segment map.
+//
+//   scan -> SegmentationPipeline (local map, incremental segments, tracks)
+//        -> describe the segments that are new or grew by `describe_growth`
+//        -> k nearest map descriptors per local segment (one GEMM)
+//        -> consistency graph + maximum clique + Umeyama (+ optional ICP)
+//        -> T_map_local: maps the drive's odometry frame onto the map's frame.
+//
+// Completed tracks are described once more in their final state (the last observation can
+// be up to `observation_growth` smaller, which shifts a large segment's centroid by metres)
+// and handed out as map segments, so that the caller can build or extend a map with them.
+// Tracks that merged into another are not: the survivor holds their points.
+
+#include <cstdint>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+#include "segmap/localization/segment_describer.hpp"
+#include "segmap/recognition/geometric_verification.hpp"
+#include "segmap/recognition/icp.hpp"
+#include "segmap/recognition/segment_map.hpp"
+#include "segmap/segmentation/pipeline.hpp"
+
+namespace segmap::localization {
+
+struct LocalizerConfig {
+  int knn = 64;
+  double describe_growth = 0.1;
+  double time_filter_s = 60.0;
+  int localize_every_n_scans = 1;
+  int min_local_segments = 7;
+  recognition::GeometricVerificationConfig verification;
+  recognition::IcpConfig icp;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("knn", knn, "Map descriptors retrieved per local segment (paper: 64; original code: 25).", {1, 100000});
+    v.field("describe_growth", describe_growth,
+            "A local segment is described again when it has grown by this fraction since its last description.",
+            {0.0, 100.0});
+    v.field("time_filter_s", time_filter_s,
+            "Loop closure: map segments observed less than this long before the query are not candidates "
+            "(original: 60 s).",
+            {0.0, 1e9});
+    v.field("localize_every_n_scans", localize_every_n_scans, "Attempt a localization every n-th scan.", {1, 100000});
+    v.field("min_local_segments", min_local_segments, "Do not attempt a localization with fewer local segments.",
+            {1, 100000});
+    v.section("verification", verification, "Geometric verification.");
+    v.section("icp", icp, "Optional ICP refinement on segment points (needs map.keep_points).");
+  }
+};
+
+/// A complete segment ready for the map.
+struct DescribedSegment {
+  recognition::MapSegment segment;
+  Eigen::VectorXf descriptor;
+};
+
+struct ScanTimings {
+  double segmentation_ms = 0, description_ms = 0, retrieval_ms = 0, verification_ms = 0, icp_ms = 0;
+  double total_ms() const { return segmentation_ms + description_ms + retrieval_ms + verification_ms + icp_ms; }
+};
+
+struct LocalizationResult {
+  bool attempted = false;
+  bool accepted = false;
+  Pose T_map_local = Pose::Identity();  ///< map frame <- this drive's odometry frame
+  std::size_t local_segments = 0, candidates = 0, inliers = 0, edges = 0;
+  std::size_t clique_size = 0;  ///< largest consistent set, also when below the minimum
+  double rms_m = 0.0;
+  /// (local segment id, map segment id) of the inliers.
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> matches;
+  /// Median frame of the matched map segments' described observations.
+  std::uint64_t map_anchor_frame = 0;
+  bool icp_refined = false;
+};
+
+class Localizer {
+ public:
+  /// `describer` must outlive the localizer. `source` tags this drive's segments (ids become
+  /// source << 32 | track id). Throws ConfigError on an invalid config.
+  Localizer(const LocalizerConfig& config, const segmentation::SegmentationPipelineConfig& segmentation,
+            SegmentDescriber& describer, std::uint16_t source = 0, bool keep_points = false);
+
+  /// Segments and describes one scan (sensor-frame points, odometry pose).
+  const segmentation::ScanResult& process(const PointCloud& points, const std::vector<PointLabel>& labels,
+                                          const Pose& T_odom_sensor, double time, std::size_t frame);
+  /// Localizes the current local segments against `map`. With `time_filter`, map segments
+  /// observed after `query_time - time_filter_s` are excluded (loop closure on one's own map).
+  LocalizationResult localize(const recognition::SegmentMap& map, double query_time, bool time_filter);
+
+  /// Completed tracks since the last call, described (their last observation).
+  std::vector<DescribedSegment> take_completed();
+  /// Completes every track still in the local map (end of a drive).
+  void flush();
+
+  const ScanTimings& timings() const { return timings_; }
+  std::size_t num_local_segments() const { return local_.size(); }
+  const segmentation::SegmentationPipeline& segmentation() const { return pipeline_; }
+  const LocalizerConfig& config() const { return config_; }
+
+ private:
+  struct LocalSegment {
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    std::size_t described_size = 0;
+    Eigen::VectorXf descriptor;
+    std::vector<Eigen::Vector3f> points;  ///< latest state (the final one when its track completes)
+    std::vector<PointLabel> labels;
+    std::size_t frame = 0;
+    double time = 0.0;
+  };
+  void describe_tracks(const std::vector<segmentation::Track>& tracks);
+  std::uint64_t map_id(std::uint32_t track) const { return (std::uint64_t{source_} << 32) | track; }
+
+  LocalizerConfig config_;
+  segmentation::SegmentationPipeline pipeline_;
+  SegmentDescriber* describer_;
+  std::uint16_t source_;
+  bool keep_points_;
+  std::unordered_map<std::uint32_t, LocalSegment> local_;
+  std::vector<DescribedSegment> completed_;
+  ScanTimings timings_;
+  std::size_t scans_ = 0;
+};
+
+}  // namespace segmap::localization

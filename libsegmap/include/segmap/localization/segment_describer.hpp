@@ -1,0 +1,43 @@
+#pragma once
+// What the localization pipeline needs from a descriptor: segment points in, one
+// descriptor column per segment out. Implementations wrap the eigenvalue features (the
+// paper's baseline, no model needed) and the TorchScript CNN.
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "segmap/description/eigenvalue_features.hpp"
+#include "segmap/recognition/descriptor_index.hpp"
+
+namespace segmap::localization {
+
+class SegmentDescriber {
+ public:
+  virtual ~SegmentDescriber() = default;
+  virtual int dim() const = 0;
+  virtual std::string name() const = 0;
+  /// One column per segment (points in the world frame, z up).
+  virtual recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) = 0;
+};
+
+struct EigenDescriberConfig {
+  description::EigenvalueFeatureConfig features{true};
+  double vertical_extent_scale = 0.1;
+
+  template <class V>
+  void visit(V& v) {
+    v.section("features", features, "Eigenvalue features (Weinmann et al.).");
+    v.field("vertical_extent_scale", vertical_extent_scale,
+            "The vertical extent [m] is multiplied by this so that it weighs like the unitless features "
+            "in L2 retrieval.",
+            {0.0, 100.0});
+  }
+};
+
+/// The eigenvalue-feature baseline descriptor.
+std::unique_ptr<SegmentDescriber> make_eigen_describer(const EigenDescriberConfig& config = {});
+
+}  // namespace segmap::localization

@@ -1,0 +1,227 @@
+#include "segmap/localization/localizer.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <unordered_set>
+
+#include "segmap/config/fields.hpp"
+
+namespace segmap::localization {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+// Majority semantic label of a segment's voxels, or -1 without labels.
+std::int16_t majority_class(const std::vector<PointLabel>& labels) {
+  if (labels.empty()) return -1;
+  std::unordered_map<std::uint16_t, std::size_t> count;
+  for (const PointLabel& l : labels) ++count[l.semantic];
+  std::uint16_t best = 0;
+  std::size_t n = 0;
+  for (const auto& [k, c] : count)
+    if (c > n || (c == n && k < best)) {
+      best = k;
+      n = c;
+    }
+  return static_cast<std::int16_t>(best);
+}
+}  // namespace
+
+Localizer::Localizer(const LocalizerConfig& config, const segmentation::SegmentationPipelineConfig& segmentation,
+                     SegmentDescriber& describer, std::uint16_t source, bool keep_points)
+    : config_(config), pipeline_(segmentation), describer_(&describer), source_(source), keep_points_(keep_points) {
+  config::validate(config_);
+}
+
+void Localizer::describe_tracks(const std::vector<segmentation::Track>& tracks) {
+  std::vector<DescribedSegment> out;
+  std::vector<const std::vector<Eigen::Vector3f>*> pts;
+  std::vector<LocalSegment> finals;
+  finals.reserve(tracks.size());
+  for (const auto& t : tracks) {
+    if (t.end == segmentation::TrackEnd::kMerged || t.observations.empty()) {
+      local_.erase(t.id);
+      continue;
+    }
+    LocalSegment fin;
+    const auto it = local_.find(t.id);
+    if (it != local_.end() && !it->second.points.empty()) {
+      fin = std::move(it->second);
+    } else {  // never seen as a snapshot: fall back to the last observation
+      const segmentation::Observation& o = t.observations.back();
+      fin.centroid = o.centroid;
+      fin.points = o.points;
+      fin.labels = o.labels;
+      fin.frame = o.frame;
+      fin.time = o.time;
+    }
+    if (it != local_.end()) local_.erase(it);
+    DescribedSegment s;
+    s.segment.id = map_id(t.id);
+    s.segment.centroid = fin.centroid;
+    s.segment.frame = fin.frame;
+    s.segment.time = fin.time;
+    s.segment.source = source_;
+    s.segment.num_points = static_cast<std::uint32_t>(fin.points.size());
+    s.segment.semantic_class = majority_class(fin.labels);
+    out.push_back(std::move(s));
+    finals.push_back(std::move(fin));
+  }
+  if (out.empty()) return;
+  for (const auto& f : finals) pts.push_back(&f.points);
+  const recognition::DescriptorMatrix d = describer_->describe(pts);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    out[i].descriptor = d.col(static_cast<Eigen::Index>(i));
+    if (keep_points_) out[i].segment.points = std::move(finals[i].points);
+    completed_.push_back(std::move(out[i]));
+  }
+}
+
+const segmentation::ScanResult& Localizer::process(const PointCloud& points, const std::vector<PointLabel>& labels,
+                                                   const Pose& T_odom_sensor, double time, std::size_t frame) {
+  timings_ = {};
+  ++scans_;
+  auto t0 = Clock::now();
+  const segmentation::ScanResult& r = pipeline_.process(points, labels, T_odom_sensor, time, frame);
+  std::vector<segmentation::SegmentSnapshot> snaps = pipeline_.segments();
+  timings_.segmentation_ms = ms_since(t0);
+
+  t0 = Clock::now();
+  describe_tracks(r.completed);
+
+  std::unordered_set<std::uint32_t> present;
+  std::vector<std::size_t> todo;
+  for (std::size_t i = 0; i < snaps.size(); ++i) {
+    const auto& s = snaps[i];
+    present.insert(s.id);
+    LocalSegment& l = local_[s.id];
+    l.centroid = s.centroid;
+    l.frame = frame;
+    l.time = time;
+    const double grown = static_cast<double>(l.described_size) * (1.0 + config_.describe_growth);
+    if (l.described_size == 0 || static_cast<double>(s.points.size()) >= grown) todo.push_back(i);
+  }
+  for (auto it = local_.begin(); it != local_.end();)
+    it = present.count(it->first) ? std::next(it) : local_.erase(it);
+  if (!todo.empty()) {
+    std::vector<const std::vector<Eigen::Vector3f>*> pts;
+    for (std::size_t i : todo) pts.push_back(&snaps[i].points);
+    const recognition::DescriptorMatrix d = describer_->describe(pts);
+    for (std::size_t c = 0; c < todo.size(); ++c) {
+      auto& s = snaps[todo[c]];
+      LocalSegment& l = local_[s.id];
+      l.described_size = s.points.size();
+      l.descriptor = d.col(static_cast<Eigen::Index>(c));
+    }
+  }
+  for (auto& s : snaps) {
+    LocalSegment& l = local_[s.id];
+    l.points = std::move(s.points);
+    l.labels = std::move(s.labels);
+  }
+  timings_.description_ms = ms_since(t0);
+  return r;
+}
+
+LocalizationResult Localizer::localize(const recognition::SegmentMap& map, double query_time, bool time_filter) {
+  LocalizationResult out;
+  out.local_segments = local_.size();
+  if ((scans_ - 1) % static_cast<std::size_t>(config_.localize_every_n_scans) != 0) return out;
+  if (local_.size() < static_cast<std::size_t>(config_.min_local_segments) || map.size() == 0) return out;
+  if (map.descriptor_dim() != describer_->dim())
+    throw InputError("segment map descriptors have " + std::to_string(map.descriptor_dim()) +
+                     " values but the '" + describer_->name() + "' describer gives " +
+                     std::to_string(describer_->dim()) + ": build the map with the same descriptor");
+  out.attempted = true;
+
+  auto t0 = Clock::now();
+  std::vector<std::uint32_t> ids;
+  ids.reserve(local_.size());
+  for (const auto& kv : local_) ids.push_back(kv.first);
+  std::sort(ids.begin(), ids.end());
+  recognition::DescriptorMatrix q(describer_->dim(), static_cast<Eigen::Index>(ids.size()));
+  recognition::Point3List local_c;
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const LocalSegment& l = local_.at(ids[i]);
+    q.col(static_cast<Eigen::Index>(i)) = l.descriptor;
+    local_c.push_back(l.centroid);
+  }
+  std::vector<std::uint8_t> allowed;
+  if (time_filter) {
+    allowed.resize(map.slots());
+    const double latest = query_time - config_.time_filter_s;
+    for (std::uint32_t s = 0; s < map.slots(); ++s) allowed[s] = map.entry(s).time <= latest ? 1 : 0;
+  }
+  const auto nn = map.knn(q, static_cast<std::size_t>(config_.knn), allowed);
+  // Map slots -> compact indices for the verifier.
+  std::unordered_map<std::uint32_t, std::uint32_t> compact;
+  recognition::Point3List map_c;
+  std::vector<std::uint32_t> slot_of;
+  std::vector<recognition::Candidate> cands;
+  for (std::size_t l = 0; l < nn.size(); ++l)
+    for (const auto& n : nn[l]) {
+      auto [it, inserted] = compact.emplace(n.index, static_cast<std::uint32_t>(map_c.size()));
+      if (inserted) {
+        map_c.push_back(map.entry(n.index).centroid);
+        slot_of.push_back(n.index);
+      }
+      cands.push_back({static_cast<std::uint32_t>(l), it->second, n.distance});
+    }
+  timings_.retrieval_ms = ms_since(t0);
+
+  t0 = Clock::now();
+  const recognition::Verification v = recognition::verify_candidates(local_c, map_c, std::move(cands), config_.verification);
+  timings_.verification_ms = ms_since(t0);
+  out.candidates = v.candidates;
+  out.edges = v.edges;
+  out.inliers = v.inliers.size();
+  out.clique_size = v.clique_size;
+  out.rms_m = v.rms_m;
+  if (!v.accepted) return out;
+  out.accepted = true;
+  out.T_map_local = v.T_map_local;
+  std::vector<std::uint64_t> frames;
+  for (const auto& c : v.inliers) {
+    const recognition::MapSegment& m = map.entry(slot_of[c.map]);
+    out.matches.emplace_back(map_id(ids[c.local]), m.id);
+    frames.push_back(m.frame);
+  }
+  std::nth_element(frames.begin(), frames.begin() + static_cast<std::ptrdiff_t>(frames.size() / 2), frames.end());
+  out.map_anchor_frame = frames[frames.size() / 2];
+
+  if (config_.icp.enabled && keep_points_) {
+    t0 = Clock::now();
+    std::vector<Eigen::Vector3f> src, dst;
+    for (const auto& c : v.inliers) {
+      const auto& lp = local_.at(ids[c.local]).points;
+      src.insert(src.end(), lp.begin(), lp.end());
+      const auto& mp = map.entry(slot_of[c.map]).points;
+      dst.insert(dst.end(), mp.begin(), mp.end());
+    }
+    if (!src.empty() && !dst.empty()) {
+      const recognition::IcpResult r = recognition::icp_point_to_point(src, dst, out.T_map_local, config_.icp);
+      if (r.inliers >= src.size() / 2) {
+        out.T_map_local = r.T;
+        out.icp_refined = true;
+      }
+    }
+    timings_.icp_ms = ms_since(t0);
+  }
+  return out;
+}
+
+std::vector<DescribedSegment> Localizer::take_completed() {
+  std::vector<DescribedSegment> out;
+  out.swap(completed_);
+  return out;
+}
+
+void Localizer::flush() {
+  std::vector<segmentation::Track> rest = pipeline_.flush();
+  describe_tracks(rest);
+  local_.clear();
+}
+
+}  // namespace segmap::localization
