@@ -17,6 +17,8 @@ target_link_libraries(segmap
   PRIVATE segmap_warnings nanoflann::nanoflann Threads::Threads hdf5::hdf5_cpp hdf5::hdf5)
 # The pose graph (src/localization/pose_graph.cpp); Ceres stays out of the headers.
 target_link_libraries(segmap PRIVATE Ceres::ceres)
+# The TorchScript descriptor (src/description/cnn_descriptor.cpp); torch stays out of the headers.
+target_link_libraries(segmap PRIVATE ${TORCH_LIBRARIES})
 set_target_properties(segmap PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME segmap)

@@ -1,0 +1,67 @@
+#pragma once
+// The learned segment descriptor at deployment: loads a TorchScript model exported by
+// segmap-train and describes segments through the same preprocessing the trainer used
+// (preprocessing.hpp), with the grid parameters read from the model file itself.
+// LibTorch stays out of this header.
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "segmap/description/preprocessing.hpp"
+
+namespace segmap::description {
+
+/// One descriptor (or logit vector) per row.
+using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct CnnDescriberConfig {
+  int threads = 0;         ///< LibTorch intra-op threads; 0 leaves LibTorch's setting
+  bool optimize = true;    ///< freeze the module and run optimize_for_inference (oneDNN)
+  int batch_size = 256;    ///< segments per forward pass
+
+  template <class V>
+  void visit(V& v) {
+    v.field("threads", threads, "LibTorch threads for the CNN (0: LibTorch's default).", {0, 256});
+    v.field("optimize", optimize, "Freeze and optimise the TorchScript model for inference (faster; "
+                                  "results equal to float rounding).");
+    v.field("batch_size", batch_size, "Segments per forward pass.", {1, 65536});
+  }
+};
+
+class CnnDescriber {
+ public:
+  /// Throws InputError naming the file when it is missing, corrupt, not a segmap model, or
+  /// stores inconsistent preprocessing parameters.
+  explicit CnnDescriber(const std::filesystem::path& model, const CnnDescriberConfig& cfg = {});
+  ~CnnDescriber();
+  CnnDescriber(CnnDescriber&&) noexcept;
+  CnnDescriber& operator=(CnnDescriber&&) noexcept;
+
+  /// The preprocessing the model was trained with (read from the model file).
+  const PreprocessingConfig& preprocessing() const;
+  /// Throws ConfigError when `expected` differs from the model's preprocessing.
+  void check_preprocessing_matches(const PreprocessingConfig& expected) const;
+  int descriptor_size() const;
+  std::string architecture() const;
+  bool has_decoder() const;
+  bool has_semantic_head() const;
+
+  /// One row per segment (points in any frame whose z is up).
+  DescriptorMatrix describe(const std::vector<std::vector<Eigen::Vector3f>>& segments) const;
+  /// Already voxelized input: n * cells occupancies and n * 3 scales.
+  DescriptorMatrix describe_voxels(const float* voxels, const float* scales, std::size_t n) const;
+  /// Occupancy probabilities, n * cells floats in the layout of preprocessing.hpp.
+  std::vector<float> reconstruct(const DescriptorMatrix& descriptors) const;
+  /// Semantic logits, one row of 3 (other, vehicle, building) per descriptor.
+  DescriptorMatrix classify(const DescriptorMatrix& descriptors) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace segmap::description

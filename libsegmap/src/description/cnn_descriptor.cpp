@@ -1,0 +1,165 @@
+#include "segmap/description/cnn_descriptor.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <mutex>
+
+#include <ATen/Parallel.h>
+#include <torch/script.h>
+
+#include "segmap/common/error.hpp"
+
+namespace segmap::description {
+
+struct CnnDescriber::Impl {
+  torch::jit::Module module;
+  PreprocessingConfig pre;
+  CnnDescriberConfig cfg;
+  int descriptor_size = 0;
+  std::string architecture, source;
+  bool decoder = false, semantic = false;
+  mutable std::mutex mutex;  // torch::jit::Module methods are not re-entrant for one instance's state
+
+  torch::jit::IValue attr(const char* name) const {
+    if (!module.hasattr(name))
+      throw InputError(source + ": the model has no attribute '" + name +
+                       "' (exported by another version of segmap-train?)");
+    return module.attr(name);
+  }
+  at::Tensor run(const char* method, std::vector<torch::jit::IValue> args) const {
+    try {
+      return const_cast<torch::jit::Module&>(module).get_method(method)(std::move(args)).toTensor();
+    } catch (const c10::Error& e) {
+      throw InputError(source + ": running the model's " + method + " failed: " + e.what_without_backtrace());
+    }
+  }
+};
+
+namespace {
+DescriptorMatrix to_matrix(const at::Tensor& t) {
+  const at::Tensor c = t.contiguous().to(at::kFloat);
+  DescriptorMatrix m(c.size(0), c.size(1));
+  std::memcpy(m.data(), c.data_ptr<float>(), sizeof(float) * static_cast<std::size_t>(c.numel()));
+  return m;
+}
+}  // namespace
+
+CnnDescriber::CnnDescriber(const std::filesystem::path& model, const CnnDescriberConfig& cfg)
+    : impl_(std::make_unique<Impl>()) {
+  auto& im = *impl_;
+  im.cfg = cfg;
+  im.source = model.string();
+  if (!std::filesystem::exists(model)) throw InputError(im.source + ": model file not found");
+  try {
+    im.module = torch::jit::load(im.source);
+  } catch (const std::exception& e) {
+    std::string what = e.what();
+    if (const auto* ce = dynamic_cast<const c10::Error*>(&e)) what = ce->what_without_backtrace();
+    throw InputError(im.source + ": not a readable TorchScript model (corrupt or truncated file?): " + what);
+  }
+  if (!im.module.hasattr("format") || !im.module.attr("format").isString() ||
+      im.module.attr("format").toStringRef() != "segmap-cnn-1")
+    throw InputError(im.source + ": a TorchScript file, but not a segmap descriptor model "
+                     "(attribute format != 'segmap-cnn-1')");
+  im.pre.grid_x = static_cast<int>(im.attr("grid_x").toInt());
+  im.pre.grid_y = static_cast<int>(im.attr("grid_y").toInt());
+  im.pre.grid_z = static_cast<int>(im.attr("grid_z").toInt());
+  im.pre.min_voxel_m = im.attr("min_voxel_m").toDouble();
+  im.pre.align = im.attr("align").toBool();
+  try {
+    check_preprocessing(im.pre);
+  } catch (const ConfigError& e) {
+    throw InputError(im.source + ": the model stores an unusable grid: " + e.what());
+  }
+  im.descriptor_size = static_cast<int>(im.attr("descriptor_size").toInt());
+  im.architecture = im.attr("architecture").toStringRef();
+  im.decoder = im.attr("decoder_trained").toBool();
+  im.semantic = im.attr("semantic_trained").toBool();
+  for (const char* method : {"describe", "reconstruct", "classify"})
+    if (!im.module.find_method(method))
+      throw InputError(im.source + ": the model has no method '" + method + "'");
+  // The first-layer weights must fit the stored grid: catches a file whose attributes were edited.
+  const at::Tensor fc1 = im.module.attr("fc1_w").toTensor();
+  const auto& ref = im.module.attr("conv3_w").toTensor();
+  const int64_t expected_in = ref.size(0) * (im.pre.grid_x / 4) * (im.pre.grid_y / 4) * (im.pre.grid_z / 4) + 3;
+  if (fc1.size(1) != expected_in)
+    throw InputError(im.source + ": the network's weights do not fit its stored grid " +
+                     std::to_string(im.pre.grid_x) + "x" + std::to_string(im.pre.grid_y) + "x" +
+                     std::to_string(im.pre.grid_z));
+
+  if (cfg.threads > 0) at::set_num_threads(cfg.threads);
+  im.module.eval();
+  if (cfg.optimize) {
+    try {
+      im.module = torch::jit::freeze(im.module, std::vector<std::string>{"describe", "reconstruct", "classify"});
+      im.module = torch::jit::optimize_for_inference(im.module, {"describe", "reconstruct", "classify"});
+    } catch (const c10::Error& e) {
+      throw InputError(im.source + ": optimising the model for inference failed (set optimize: false): " +
+                       e.what_without_backtrace());
+    }
+  }
+}
+
+CnnDescriber::~CnnDescriber() = default;
+CnnDescriber::CnnDescriber(CnnDescriber&&) noexcept = default;
+CnnDescriber& CnnDescriber::operator=(CnnDescriber&&) noexcept = default;
+
+const PreprocessingConfig& CnnDescriber::preprocessing() const { return impl_->pre; }
+int CnnDescriber::descriptor_size() const { return impl_->descriptor_size; }
+std::string CnnDescriber::architecture() const { return impl_->architecture; }
+bool CnnDescriber::has_decoder() const { return impl_->decoder; }
+bool CnnDescriber::has_semantic_head() const { return impl_->semantic; }
+
+void CnnDescriber::check_preprocessing_matches(const PreprocessingConfig& e) const {
+  const auto& p = impl_->pre;
+  if (e.grid_x != p.grid_x || e.grid_y != p.grid_y || e.grid_z != p.grid_z ||
+      std::abs(e.min_voxel_m - p.min_voxel_m) > 1e-9 || e.align != p.align)
+    throw ConfigError(impl_->source + ": the model was trained on a " + std::to_string(p.grid_x) + "x" +
+                      std::to_string(p.grid_y) + "x" + std::to_string(p.grid_z) + " grid with min voxel " +
+                      std::to_string(p.min_voxel_m) + " m; the configuration asks for " +
+                      std::to_string(e.grid_x) + "x" + std::to_string(e.grid_y) + "x" + std::to_string(e.grid_z) +
+                      " with " + std::to_string(e.min_voxel_m) + " m");
+}
+
+DescriptorMatrix CnnDescriber::describe_voxels(const float* voxels, const float* scales, std::size_t n) const {
+  const auto& p = impl_->pre;
+  DescriptorMatrix out(static_cast<Eigen::Index>(n), impl_->descriptor_size);
+  const std::size_t bs = static_cast<std::size_t>(impl_->cfg.batch_size), cells = p.cells();
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  c10::InferenceMode guard;
+  for (std::size_t i = 0; i < n; i += bs) {
+    const int64_t m = static_cast<int64_t>(std::min(bs, n - i));
+    const at::Tensor x = at::from_blob(const_cast<float*>(voxels + i * cells), {m, 1, p.grid_x, p.grid_y, p.grid_z},
+                                       at::kFloat);
+    const at::Tensor s = at::from_blob(const_cast<float*>(scales + i * 3), {m, 3}, at::kFloat);
+    out.middleRows(static_cast<Eigen::Index>(i), m) = to_matrix(impl_->run("describe", {x, s}));
+  }
+  return out;
+}
+
+DescriptorMatrix CnnDescriber::describe(const std::vector<std::vector<Eigen::Vector3f>>& segments) const {
+  const auto& p = impl_->pre;
+  std::vector<float> vox(segments.size() * p.cells()), sc(segments.size() * 3);
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    const Eigen::Vector3f s = voxelize_segment(segments[i], p, &vox[i * p.cells()]);
+    for (int k = 0; k < 3; ++k) sc[i * 3 + k] = s[k];
+  }
+  return describe_voxels(vox.data(), sc.data(), segments.size());
+}
+
+std::vector<float> CnnDescriber::reconstruct(const DescriptorMatrix& d) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  c10::InferenceMode guard;
+  const at::Tensor in = at::from_blob(const_cast<float*>(d.data()), {d.rows(), d.cols()}, at::kFloat);
+  const at::Tensor r = impl_->run("reconstruct", {in}).contiguous();
+  return std::vector<float>(r.data_ptr<float>(), r.data_ptr<float>() + r.numel());
+}
+
+DescriptorMatrix CnnDescriber::classify(const DescriptorMatrix& d) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  c10::InferenceMode guard;
+  const at::Tensor in = at::from_blob(const_cast<float*>(d.data()), {d.rows(), d.cols()}, at::kFloat);
+  return to_matrix(impl_->run("classify", {in}));
+}
+
+}  // namespace segmap::description

@@ -1,0 +1,3 @@
+segmap_add_test(test_trainer test_losses.cpp test_training.cpp test_export.cpp test_app.cpp
+  LIBS segmap_trainer)
+add_dependencies(test_trainer segmap-train)

@@ -1,0 +1,71 @@
+// segmap-train end to end: HDF5 in, metrics, checkpoints, model out; resume; config files.
+
+#include <catch2/catch.hpp>
+
+#include "segmap/description/cnn_descriptor.hpp"
+#include "segmap/io/atomic_file.hpp"
+#include "synthetic.hpp"
+#include "test_support.hpp"
+
+using namespace segmap;
+
+namespace {
+const char* kTinyYaml = R"(preprocessing: {grid_x: 8, grid_y: 8, grid_z: 8}
+model: {architecture: custom, conv1_filters: 4, conv2_filters: 8, conv3_filters: 8, fc_size: 32,
+        descriptor_size: 16, decoder_channels: 4, semantic_hidden: 8}
+semantic: {epochs: 3}
+epochs: 2
+batch_size: 8
+learning_rate: 0.003
+threads: 1
+seed: 3
+)";
+}  // namespace
+
+TEST_CASE("segmap-train trains from HDF5, writes metrics and a model, and resumes", "[trainer][app]") {
+  test::TempDir dir("segmap-train-app");
+  dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(4, 5, 1));
+  test::write_text(dir / "tiny.yaml", kTinyYaml);
+  const std::string base = test::app_path("segmap-train") + " --config " + (dir / "tiny.yaml").string() +
+                           " --data " + (dir / "train.h5").string() + " --out " + (dir / "run").string() + " --no-plot";
+  const auto r1 = test::run_command(base + " --epochs 1");
+  INFO(r1.output);
+  REQUIRE(r1.exit_code == 0);
+  CHECK_THAT(r1.output, Catch::Contains("samples/s"));
+  CHECK_THAT(r1.output, Catch::Contains("waiting for data"));
+  CHECK_THAT(r1.output, Catch::Contains("semantic head: train acc"));
+  CHECK(std::filesystem::exists(dir / "run" / "checkpoints" / "epoch-0001" / "model.pt"));
+  CHECK(std::filesystem::exists(dir / "run" / "config.yaml"));
+
+  const auto r2 = test::run_command(base + " --resume");
+  INFO(r2.output);
+  REQUIRE(r2.exit_code == 0);
+  CHECK_THAT(r2.output, Catch::Contains("resumed after epoch 1"));
+  const std::string csv = io::read_file(dir / "run" / "metrics.csv");
+  CHECK(std::count(csv.begin(), csv.end(), '\n') == 3);  // header + 2 epochs
+
+  const description::CnnDescriber d(dir / "run" / "model.pt");
+  CHECK(d.has_semantic_head());
+  CHECK(d.describe({test::synthetic_dataset(1, 1, 0).observations[0].points}).cols() == 16);
+}
+
+TEST_CASE("segmap-train reports bad input in one line", "[trainer][app]") {
+  test::TempDir dir("segmap-train-bad");
+  test::write_text(dir / "bad.h5", "not hdf5");
+  auto r = test::run_command(test::app_path("segmap-train") + " --data " + (dir / "bad.h5").string() + " --out " +
+                             (dir / "run").string());
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Catch::Contains("bad.h5"));
+  r = test::run_command(test::app_path("segmap-train") + " --set model.fc_sise=3 --print-config");
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Catch::Contains("fc_size"));
+}
+
+TEST_CASE("every config in configs/train loads", "[trainer][app]") {
+  for (const char* name : {"segmap", "segmini", "classification", "autoencoder", "triplet", "semantics"}) {
+    const std::string path = std::string(SEGMAP_SOURCE_DIR) + "/configs/train/" + name + ".yaml";
+    const auto r = test::run_command(test::app_path("segmap-train") + " --config " + path + " --print-config");
+    INFO(name << ": " << r.output);
+    CHECK(r.exit_code == 0);
+  }
+}

@@ -1,0 +1,130 @@
+// Export and deployment: libsegmap's CnnDescriber loads what the trainer exports and gives the
+// trainer's eval-mode outputs, through the same preprocessing; bad files are clear errors.
+
+#include "torch_catch.hpp"  // first: see there
+
+#include <fstream>
+
+
+#include "segmap/common/error.hpp"
+#include "segmap/description/cnn_descriptor.hpp"
+#include "segmap/io/atomic_file.hpp"
+#include "segmap/trainer/batches.hpp"
+#include "segmap/trainer/model.hpp"
+#include "synthetic.hpp"
+#include "test_support.hpp"
+#include "tiny_config.hpp"
+
+using namespace segmap;
+using namespace segmap::trainer;
+
+namespace {
+
+// A model with non-trivial weights and batch-norm statistics: a few training-mode passes.
+torch::jit::Module trained_in_memory(const TrainConfig& cfg, const dataset::SegmentDataset& data) {
+  auto m = build_model(cfg, data.num_classes);
+  at::NoGradGuard ng;
+  for (auto p : m.parameters()) p.add_(at::randn_like(p) * 0.05);
+  m.train(true);
+  Batch b;
+  std::vector<std::uint32_t> all(data.observations.size());
+  for (std::uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  build_batch(data, all, cfg.preprocessing, &cfg.augmentation, 5, b);
+  for (int i = 0; i < 3; ++i) encode(m, voxels_tensor(b, cfg.preprocessing), scales_tensor(b));
+  m.train(false);
+  return m;
+}
+
+description::DescriptorMatrix to_matrix(const at::Tensor& t) {
+  const at::Tensor c = t.contiguous();
+  description::DescriptorMatrix m(c.size(0), c.size(1));
+  std::memcpy(m.data(), c.data_ptr<float>(), sizeof(float) * static_cast<std::size_t>(c.numel()));
+  return m;
+}
+
+}  // namespace
+
+TEST_CASE("exported model loaded by libsegmap gives the in-memory eval-mode outputs", "[trainer]") {
+  const auto data = test::synthetic_dataset(4, 3, 1);
+  const auto cfg = test::tiny_config();
+  auto m = trained_in_memory(cfg, data);
+  test::TempDir dir("segmap-export");
+  save_module(m, dir / "model.pt");
+
+  // The trainer's path: its batch builder (the one used for training batches) and the module.
+  std::vector<std::uint32_t> all(data.observations.size());
+  for (std::uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  Batch b;
+  build_batch(data, all, cfg.preprocessing, nullptr, 0, b);
+  at::Tensor d_ref, rec_ref, sem_ref;
+  {
+    at::NoGradGuard ng;
+    d_ref = encode(m, voxels_tensor(b, cfg.preprocessing), scales_tensor(b));
+    rec_ref = call(m, "reconstruct", d_ref).contiguous();
+    sem_ref = call(m, "classify", d_ref);
+  }
+  // The deployment path: raw points in, libsegmap's preprocessing inside.
+  std::vector<std::vector<Eigen::Vector3f>> segments;
+  for (const auto& o : data.observations) segments.push_back(o.points);
+
+  SECTION("unoptimised: bit-identical") {
+    description::CnnDescriberConfig dc;
+    dc.optimize = false;
+    dc.batch_size = 256;  // one pass, the same batch as the trainer's (GEMM blocking depends on the batch size)
+    const description::CnnDescriber desc(dir / "model.pt", dc);
+    CHECK(desc.descriptor_size() == cfg.model.descriptor_size);
+    CHECK(desc.preprocessing().grid_x == 8);
+    CHECK(desc.architecture() == "custom");
+    const auto d = desc.describe(segments);
+    CHECK(d == to_matrix(d_ref));
+    const auto rec = desc.reconstruct(d);
+    REQUIRE(rec.size() == static_cast<std::size_t>(rec_ref.numel()));
+    CHECK(std::equal(rec.begin(), rec.end(), rec_ref.data_ptr<float>()));
+    CHECK(desc.classify(d) == to_matrix(sem_ref));
+    // The same voxels as the trainer's batch, given directly.
+    CHECK(desc.describe_voxels(b.voxels.data(), b.scales.data(), b.size) == d);
+  }
+  SECTION("frozen and optimised for inference: equal to float rounding") {
+    const description::CnnDescriber desc(dir / "model.pt");
+    const auto d = desc.describe(segments);
+    const auto ref = to_matrix(d_ref);
+    CHECK((d - ref).cwiseAbs().maxCoeff() <= 1e-4f * (1.f + ref.cwiseAbs().maxCoeff()));
+    const auto s = desc.classify(ref);
+    const auto sref = to_matrix(sem_ref);
+    CHECK((s - sref).cwiseAbs().maxCoeff() <= 1e-4f * (1.f + sref.cwiseAbs().maxCoeff()));
+  }
+}
+
+TEST_CASE("corrupt, foreign and mismatched model files are clear errors", "[trainer]") {
+  const auto cfg = test::tiny_config();
+  test::TempDir dir("segmap-badmodel");
+  auto m = build_model(cfg, 3);
+  m.train(false);
+  save_module(m, dir / "good.pt");
+
+  CHECK_THROWS_WITH(description::CnnDescriber(dir / "missing.pt"), Catch::Contains("not found"));
+
+  test::write_text(dir / "garbage.pt", "this is not a model\n");
+  CHECK_THROWS_AS(description::CnnDescriber(dir / "garbage.pt"), InputError);
+  CHECK_THROWS_WITH(description::CnnDescriber(dir / "garbage.pt"), Catch::Contains("not a readable TorchScript"));
+
+  const std::string bytes = io::read_file(dir / "good.pt");
+  io::write_file_atomic(dir / "truncated.pt", bytes.substr(0, bytes.size() / 2));
+  CHECK_THROWS_WITH(description::CnnDescriber(dir / "truncated.pt"), Catch::Contains("truncated.pt"));
+
+  torch::jit::Module foreign("Foreign");
+  foreign.register_attribute("training", c10::BoolType::get(), false);
+  foreign.define("def forward(self, x: Tensor) -> Tensor:\n    return x\n");
+  foreign.save((dir / "foreign.pt").string());
+  CHECK_THROWS_WITH(description::CnnDescriber(dir / "foreign.pt"), Catch::Contains("not a segmap descriptor model"));
+
+  auto edited = build_model(cfg, 3);
+  edited.setattr("grid_x", int64_t{16});
+  edited.save((dir / "edited.pt").string());
+  CHECK_THROWS_WITH(description::CnnDescriber(dir / "edited.pt"), Catch::Contains("do not fit"));
+
+  const description::CnnDescriber good(dir / "good.pt");
+  description::PreprocessingConfig other;  // 32 x 32 x 16
+  CHECK_THROWS_AS(good.check_preprocessing_matches(other), ConfigError);
+  CHECK_NOTHROW(good.check_preprocessing_matches(cfg.preprocessing));
+}

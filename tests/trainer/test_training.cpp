@@ -1,0 +1,209 @@
+// The training loop on in-memory data: overfitting, exact resume, the semantic head, the samplers.
+
+#include "torch_catch.hpp"  // first: see there
+
+#include <chrono>
+
+
+#include "segmap/common/error.hpp"
+#include "segmap/io/atomic_file.hpp"
+#include "segmap/trainer/augmentation.hpp"
+#include "segmap/trainer/batches.hpp"
+#include "segmap/trainer/model.hpp"
+#include "segmap/trainer/training.hpp"
+#include "synthetic.hpp"
+#include "test_support.hpp"
+#include "tiny_config.hpp"
+
+using namespace segmap;
+using namespace segmap::trainer;
+
+TEST_CASE("a tiny model overfits a tiny dataset within seconds", "[trainer]") {
+  const auto data = test::synthetic_dataset(6, 8, 2);
+  auto cfg = test::tiny_config();
+  cfg.epochs = 25;
+  cfg.augmentation.enabled = false;
+  cfg.model.dropout = 0.0;
+  test::TempDir dir("segmap-overfit");
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto s = train(cfg, data, nullptr, dir.path(), false);
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  REQUIRE(s.epochs.size() == 25);
+  const auto& first = s.epochs.front();
+  const auto& last = s.epochs.back();
+  INFO("train accuracy " << last.train_accuracy << ", val accuracy " << last.val_accuracy << ", rec "
+                         << first.train_reconstruction << " -> " << last.train_reconstruction << ", " << secs << " s");
+  CHECK(last.train_accuracy > 0.9);
+  CHECK(last.train_reconstruction < 0.8 * first.train_reconstruction);
+  CHECK(last.val_accuracy > 1.0 / 6.0);
+  CHECK(secs < 30.0);
+  CHECK(std::filesystem::exists(dir / "model.pt"));
+  CHECK(std::filesystem::exists(dir / "metrics.csv"));
+  const auto rows = parse_metrics_csv(io::read_file(dir / "metrics.csv"));
+  REQUIRE(rows.size() == 25);
+  CHECK(rows.back().train_accuracy == Approx(last.train_accuracy));
+  CHECK(rows.back().data_wait_fraction >= 0.0);
+  CHECK(rows.back().data_wait_fraction <= 1.0);
+}
+
+TEST_CASE("resuming after epoch k gives the same weights as an uninterrupted run", "[trainer]") {
+  const auto data = test::synthetic_dataset(4, 6, 1);
+  auto cfg = test::tiny_config();
+  cfg.epochs = 4;
+  test::TempDir straight("segmap-straight"), resumed("segmap-resumed");
+  const auto a = train(cfg, data, nullptr, straight.path(), false);
+
+  auto first = cfg;
+  first.epochs = 2;
+  train(first, data, nullptr, resumed.path(), false);
+  // A kill leaves a temporary checkpoint folder behind at worst: it must not matter.
+  std::filesystem::create_directories(resumed / "checkpoints" / "epoch-0003.tmp-1");
+  const auto b = train(cfg, data, nullptr, resumed.path(), true);
+  CHECK(b.resumed_after_epoch == 2);
+  REQUIRE(b.epochs.size() == 4);
+  for (int e = 0; e < 4; ++e) {
+    CHECK(a.epochs[e].train_loss == b.epochs[e].train_loss);
+    CHECK(a.epochs[e].val_loss == b.epochs[e].val_loss);
+  }
+  // The exported weights and buffers are bit-identical.
+  const auto ma_model = load_module(straight / "model.pt"), mb_model = load_module(resumed / "model.pt");
+  std::map<std::string, at::Tensor> pa;
+  for (const auto& p : ma_model.named_parameters(false)) pa[p.name] = p.value;
+  for (const auto& p : ma_model.named_buffers(false)) pa[p.name] = p.value;
+  std::size_t compared = 0;
+  for (const auto& p : mb_model.named_parameters(false)) compared += at::equal(pa.at(p.name), p.value);
+  for (const auto& p : mb_model.named_buffers(false)) compared += at::equal(pa.at(p.name), p.value);
+  CHECK(compared == pa.size());
+  const std::string ma = io::read_file(straight / "checkpoints" / "epoch-0004" / "metrics.csv");
+  const std::string mb = io::read_file(resumed / "checkpoints" / "epoch-0004" / "metrics.csv");
+  // Only the timing columns may differ.
+  auto strip = [](const std::vector<EpochMetrics>& rows) {
+    std::vector<double> v;
+    for (const auto& r : rows)
+      for (double x : {r.train_loss, r.train_classification, r.train_reconstruction, r.train_accuracy, r.val_loss,
+                       r.val_accuracy})
+        v.push_back(x);
+    return v;
+  };
+  CHECK(strip(parse_metrics_csv(ma)) == strip(parse_metrics_csv(mb)));
+}
+
+TEST_CASE("resume without a checkpoint is a clear error", "[trainer]") {
+  const auto data = test::synthetic_dataset(2, 3, 0);
+  test::TempDir dir("segmap-noresume");
+  CHECK_THROWS_WITH(train(test::tiny_config(), data, nullptr, dir.path(), true),
+                    Catch::Contains("nothing to resume"));
+}
+
+TEST_CASE("batches are the same whatever the number of loader threads", "[trainer]") {
+  const auto data = test::synthetic_dataset(3, 5, 0);
+  auto cfg = test::tiny_config();
+  const auto obs = labelled_observations(data, dataset::Split::kTrain);
+  const auto plan = plan_epoch(data, obs, cfg, 1);
+  CHECK(plan == plan_epoch(data, obs, cfg, 1));
+  CHECK(plan != plan_epoch(data, obs, cfg, 2));
+  std::vector<std::vector<float>> one, three;
+  for (int threads : {1, 3}) {
+    BatchLoader l(data, plan, cfg.preprocessing, &cfg.augmentation, 42, threads, 2);
+    Batch b;
+    while (l.next(b)) (threads == 1 ? one : three).push_back(b.voxels);
+  }
+  CHECK(one == three);
+}
+
+TEST_CASE("the classes sampler builds P x K batches", "[trainer]") {
+  const auto data = test::synthetic_dataset(6, 5, 0);
+  auto cfg = test::tiny_config();
+  cfg.sampler = "classes";
+  cfg.samples_per_class = 4;
+  cfg.batch_size = 12;
+  const auto plan = plan_epoch(data, labelled_observations(data, dataset::Split::kTrain), cfg, 1);
+  REQUIRE(!plan.empty());
+  for (const auto& b : plan) {
+    CHECK(b.size() == 12);
+    std::map<int, int> per_class;
+    for (auto i : b) ++per_class[data.observations[i].class_id];
+    CHECK(per_class.size() == 3);
+    for (const auto& kv : per_class) CHECK(kv.second == 4);
+  }
+}
+
+TEST_CASE("augmentation is seeded and never removes more than half plus a tenth", "[trainer]") {
+  const auto data = test::synthetic_dataset(1, 1, 0, 3, 1000);
+  const auto& pts = data.observations[0].points;
+  AugmentationConfig cfg;
+  for (int s = 0; s < 20; ++s) {
+    std::mt19937_64 a(static_cast<std::uint64_t>(s)), b(static_cast<std::uint64_t>(s));
+    const auto pa = augment_points(pts, cfg, a), pb = augment_points(pts, cfg, b);
+    CHECK(pa == pb);
+    CHECK(pa.size() >= static_cast<std::size_t>(0.9 * 0.5 * 1000) - 1);
+    CHECK(pa.size() <= 1000u);
+  }
+}
+
+TEST_CASE("triplet, autoencoder and classification-only variants train", "[trainer]") {
+  const auto data = test::synthetic_dataset(6, 6, 1);
+  SECTION("triplet") {
+    auto cfg = test::tiny_config();
+    cfg.loss.classification_weight = 0;
+    cfg.loss.reconstruction_weight = 0;
+    cfg.loss.triplet_weight = 1;
+    cfg.sampler = "classes";
+    cfg.samples_per_class = 3;
+    cfg.batch_size = 12;
+    cfg.epochs = 6;
+    test::TempDir dir("segmap-triplet");
+    const auto s = train(cfg, data, nullptr, dir.path(), false);
+    CHECK(std::isnan(s.epochs.back().train_accuracy));
+    CHECK(s.epochs.back().train_triplet < s.epochs.front().train_triplet);
+  }
+  SECTION("autoencoder") {
+    auto cfg = test::tiny_config();
+    cfg.loss.classification_weight = 0;
+    cfg.epochs = 4;
+    test::TempDir dir("segmap-ae");
+    const auto s = train(cfg, data, nullptr, dir.path(), false);
+    CHECK(std::isnan(s.epochs.back().train_classification));
+    CHECK(s.epochs.back().train_reconstruction < s.epochs.front().train_reconstruction);
+  }
+  SECTION("classification only") {
+    auto cfg = test::tiny_config();
+    cfg.loss.reconstruction_weight = 0;
+    cfg.epochs = 4;
+    test::TempDir dir("segmap-cls");
+    const auto s = train(cfg, data, nullptr, dir.path(), false);
+    CHECK(std::isnan(s.epochs.back().train_reconstruction));
+    CHECK(s.epochs.back().train_classification < s.epochs.front().train_classification);
+  }
+  SECTION("no loss at all is a config error") {
+    auto cfg = test::tiny_config();
+    cfg.loss.classification_weight = 0;
+    cfg.loss.reconstruction_weight = 0;
+    CHECK_THROWS_AS(check_train_config(cfg), ConfigError);
+  }
+}
+
+TEST_CASE("the semantic head trains on the frozen descriptor with a split by segment", "[trainer]") {
+  // 9 classes = 3 shapes x 3 sizes; the semantic class is the shape.
+  const auto data = test::synthetic_dataset(9, 6, 0);
+  auto cfg = test::tiny_config();
+  cfg.epochs = 6;
+  cfg.semantic.epochs = 40;
+  cfg.semantic.learning_rate = 1e-2;
+  test::TempDir dir("segmap-semantic");
+  const auto s = train(cfg, data, nullptr, dir.path(), false);
+  REQUIRE(s.semantic.size() == 40);
+  INFO("semantic train " << s.semantic.back().train_accuracy << " val " << s.semantic.back().val_accuracy);
+  CHECK(s.semantic.back().train_accuracy > 0.6);
+  CHECK(std::filesystem::exists(dir / "semantic_metrics.csv"));
+
+  // Semantic head only, from the exported model: the descriptor weights do not change.
+  auto only = cfg;
+  only.epochs = 0;
+  only.init_model = (dir / "model.pt").string();
+  only.semantic.epochs = 2;
+  test::TempDir dir2("segmap-semantic2");
+  const auto s2 = train(only, data, nullptr, dir2.path(), false);
+  CHECK(s2.epochs.empty());
+  CHECK(s2.semantic.size() == 2);
+}

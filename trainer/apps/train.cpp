@@ -1,0 +1,140 @@
+// segmap-train: trains the SegMap descriptor (or a variant) on a segment dataset and exports
+// TorchScript that libsegmap's CnnDescriber loads.
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+
+#include "segmap/app/cli.hpp"
+#include "segmap/app/progress.hpp"
+#include "segmap/dataset/segment_dataset.hpp"
+#include "segmap/trainer/training.hpp"
+
+using namespace segmap;
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string pct(double x) {
+  if (std::isnan(x)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f%%", 100.0 * x);
+  return b;
+}
+std::string num(double x) {
+  if (std::isnan(x)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g", x);
+  return b;
+}
+
+fs::path find_plot_script(const char* argv0) {
+  std::vector<fs::path> candidates = {fs::path(SEGMAP_TRAINER_SCRIPTS) / "plot_losses.py"};
+  std::error_code ec;
+  const fs::path exe = fs::canonical(argv0, ec);
+  if (!ec) candidates.push_back(exe.parent_path().parent_path() / "share" / "segmap" / "plot_losses.py");
+  for (const auto& c : candidates)
+    if (fs::exists(c)) return c;
+  return {};
+}
+
+void plot(const fs::path& out, const char* argv0) {
+  const fs::path script = find_plot_script(argv0);
+  if (script.empty()) {
+    app::warn("plot_losses.py not found: no loss plot (metrics.csv is written)");
+    return;
+  }
+  const std::string cmd = "python3 '" + script.string() + "' '" + (out / "metrics.csv").string() + "' '" +
+                          (out / "loss.png").string() + "'";
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0)
+    app::warn("the loss plot failed (is python3-matplotlib installed? apt-get install python3-matplotlib); "
+              "metrics.csv is complete, re-run: " + cmd);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App cli{"Train the SegMap segment descriptor (or SegMini, classification-only, autoencoder, triplet, "
+               "semantic head) with LibTorch and export TorchScript.",
+               "segmap-train"};
+  app::CommonOptions common;
+  std::string data_path, val_path, out_dir;
+  bool resume = false, no_plot = false, quiet = false;
+  int epochs = -1, batch = -1, threads = -1;
+  long long seed = -1;
+  app::add_common_options(cli, common);
+  cli.add_option("--data", data_path, "Training dataset (HDF5 from segmap-dataset); required");
+  cli.add_option("--val", val_path,
+                 "Validation dataset; default: the observations of --data whose split is validation");
+  cli.add_option("--out", out_dir, "Run folder (metrics.csv, loss.png, checkpoints/, model.pt); required");
+  cli.add_flag("--resume", resume, "Continue the run in --out from its last checkpoint");
+  cli.add_option("--epochs", epochs, "Shorthand for --set epochs=N");
+  cli.add_option("--batch-size", batch, "Shorthand for --set batch_size=N");
+  cli.add_option("--threads", threads, "Shorthand for --set threads=N");
+  cli.add_option("--seed", seed, "Shorthand for --set seed=N");
+  cli.add_flag("--no-plot", no_plot, "Do not draw loss.png");
+  cli.add_flag("--quiet,-q", quiet, "No progress bars");
+
+  return app::run(cli, argc, argv, [&] {
+    app::set_verbose(common.verbose);
+    if (epochs >= 0) common.overrides.push_back("epochs=" + std::to_string(epochs));
+    if (batch >= 0) common.overrides.push_back("batch_size=" + std::to_string(batch));
+    if (threads >= 0) common.overrides.push_back("threads=" + std::to_string(threads));
+    if (seed >= 0) common.overrides.push_back("seed=" + std::to_string(seed));
+    trainer::TrainConfig cfg;
+    if (app::load_or_print(common, cfg)) return 0;
+    if (data_path.empty()) throw ConfigError("--data FILE.h5 is required");
+    if (out_dir.empty()) throw ConfigError("--out DIR is required");
+    trainer::check_train_config(cfg);
+
+    const auto data = dataset::read_hdf5(data_path);
+    std::unique_ptr<dataset::SegmentDataset> val;
+    if (!val_path.empty()) val = std::make_unique<dataset::SegmentDataset>(dataset::read_hdf5(val_path));
+
+    std::unique_ptr<app::Progress> bar;
+    trainer::TrainCallbacks cb;
+    cb.epoch_begin = [&](int e, std::size_t total) {
+      bar = std::make_unique<app::Progress>("epoch " + std::to_string(e) + "/" + std::to_string(cfg.epochs), total,
+                                            "samples", !quiet);
+    };
+    cb.step = [&](std::size_t done) { bar->set(done); };
+    cb.epoch_end = [&](const trainer::EpochMetrics& r) {
+      bar->finish();
+      bar.reset();
+      std::fprintf(stderr,
+                   "epoch %d: train loss %s (cls %s, rec*alpha %s, triplet %s) acc %s | val loss %s acc %s | "
+                   "%.0f samples/s, waiting for data %.1f%%\n",
+                   r.epoch, num(r.train_loss).c_str(), num(r.train_classification).c_str(),
+                   num(r.train_reconstruction).c_str(), num(r.train_triplet).c_str(), pct(r.train_accuracy).c_str(),
+                   num(r.val_loss).c_str(), pct(r.val_accuracy).c_str(), r.samples_per_second,
+                   100.0 * r.data_wait_fraction);
+    };
+    cb.semantic_epoch_end = [&](const trainer::SemanticMetrics& r) {
+      if (r.epoch == cfg.semantic.epochs || common.verbose)
+        std::fprintf(stderr, "semantic head epoch %d: train acc %s, val acc %s\n", r.epoch,
+                     pct(r.train_accuracy).c_str(), pct(r.val_accuracy).c_str());
+    };
+    cb.message = [](const std::string& m) { std::fprintf(stderr, "segmap-train: %s\n", m.c_str()); };
+
+    const auto summary = trainer::train(cfg, data, val.get(), out_dir, resume, cb, app::to_yaml(cfg));
+    if (summary.resumed_after_epoch > 0)
+      std::printf("resumed after epoch %d\n", summary.resumed_after_epoch);
+    std::printf("training samples: %zu, validation samples: %zu, classes: %d\n", summary.train_samples,
+                summary.val_samples, data.num_classes);
+    if (!summary.epochs.empty()) {
+      const auto& l = summary.epochs.back();
+      std::printf("final epoch %d: train acc %s, val acc %s, val loss %s\n", l.epoch, pct(l.train_accuracy).c_str(),
+                  pct(l.val_accuracy).c_str(), num(l.val_loss).c_str());
+    }
+    if (!summary.semantic.empty()) {
+      const auto& s = summary.semantic.back();
+      std::printf("semantic head: train acc %s, val acc %s\n", pct(s.train_accuracy).c_str(),
+                  pct(s.val_accuracy).c_str());
+    }
+    std::printf("model: %s\n", summary.model_path.c_str());
+    if (!no_plot && !summary.epochs.empty()) plot(out_dir, argv[0]);
+    return 0;
+  });
+}

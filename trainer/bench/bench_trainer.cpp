@@ -1,0 +1,96 @@
+// bench_trainer: seconds per training step at batch 64 and milliseconds per descriptor
+// (batch 1 and batched) for SegMap and SegMini on random occupancy grids.
+//
+//   build-*/bin/bench_trainer [--threads 2] [--steps 3] [--batch 64] [--describe-batch 256]
+//                             [--only segmap|segmini] [--skip-train]
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <random>
+#include <string>
+
+#include <unistd.h>
+
+#include "segmap/description/cnn_descriptor.hpp"
+#include "segmap/trainer/training.hpp"
+
+using namespace segmap;
+
+namespace {
+
+trainer::TrainConfig preset(const std::string& name, int threads) {
+  trainer::TrainConfig c;
+  c.threads = threads;
+  if (name == "segmini") {
+    c.model.architecture = "segmini";
+    c.model.conv1_filters = 16;
+    c.model.conv2_filters = 32;
+    c.model.conv3_filters = 32;
+    c.model.fc_size = 256;
+    c.model.decoder_channels = 16;
+  }
+  return c;
+}
+
+double ms_per_descriptor(const description::CnnDescriber& d, int batch, int repeats) {
+  const auto& p = d.preprocessing();
+  std::mt19937 rng(1);
+  std::vector<float> vox(static_cast<std::size_t>(batch) * p.cells()), sc(static_cast<std::size_t>(batch) * 3, 0.1f);
+  for (auto& v : vox) v = (rng() % 20 == 0) ? 1.f : 0.f;
+  for (int w = 0; w < 3; ++w) d.describe_voxels(vox.data(), sc.data(), static_cast<std::size_t>(batch));
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int r = 0; r < repeats; ++r) d.describe_voxels(vox.data(), sc.data(), static_cast<std::size_t>(batch));
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return 1000.0 * s / (static_cast<double>(repeats) * batch);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int threads = 2, steps = 3, batch = 64, describe_batch = 256;
+  bool skip_train = false;
+  std::string only;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
+    if (a == "--threads") threads = std::atoi(next().c_str());
+    else if (a == "--steps") steps = std::atoi(next().c_str());
+    else if (a == "--batch") batch = std::atoi(next().c_str());
+    else if (a == "--describe-batch") describe_batch = std::atoi(next().c_str());
+    else if (a == "--only") only = next();
+    else if (a == "--skip-train") skip_train = true;
+    else {
+      std::fprintf(stderr, "usage: %s [--threads N] [--steps N] [--batch N] [--describe-batch N] "
+                           "[--only segmap|segmini] [--skip-train]\n", argv[0]);
+      return 2;
+    }
+  }
+  const auto dir = std::filesystem::temp_directory_path() / ("bench_trainer-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  std::printf("threads %d, train batch %d, describe batch %d\n", threads, batch, describe_batch);
+  std::printf("%-8s %12s %14s %14s %14s %14s\n", "model", "s/step", "ms/desc b=1", "ms/desc b=N", "opt b=1",
+              "opt b=N");
+  for (const std::string name : {"segmap", "segmini"}) {
+    if (!only.empty() && only != name) continue;
+    const auto cfg = preset(name, threads);
+    const double step = skip_train ? 0.0 : trainer::time_train_steps(cfg, 100, batch, steps);
+    const auto path = dir / (name + ".pt");
+    trainer::export_initial_model(cfg, 100, path);
+    description::CnnDescriberConfig plain;
+    plain.threads = threads;
+    plain.optimize = false;
+    plain.batch_size = describe_batch;
+    description::CnnDescriberConfig opt = plain;
+    opt.optimize = true;
+    const description::CnnDescriber d_plain(path, plain), d_opt(path, opt);
+    const double p1 = ms_per_descriptor(d_plain, 1, 30), pn = ms_per_descriptor(d_plain, describe_batch, 2);
+    const double o1 = ms_per_descriptor(d_opt, 1, 30), on = ms_per_descriptor(d_opt, describe_batch, 2);
+    std::printf("%-8s %12.3f %14.2f %14.2f %14.2f %14.2f\n", name.c_str(), step, p1, pn, o1, on);
+    std::fflush(stdout);
+  }
+  std::filesystem::remove_all(dir);
+  return 0;
+}

@@ -1,0 +1,140 @@
+#pragma once
+// Configuration of segmap-train: one struct per concern, defaults as member initialisers
+// (the paper's values), every field listed once in `visit` (see segmap/config/fields.hpp).
+
+#include <cstdint>
+#include <string>
+
+#include "segmap/description/preprocessing.hpp"
+
+namespace segmap::trainer {
+
+/// Sizes of the descriptor CNN. The defaults are SegMap; SegMini halves filters and dense sizes.
+struct ModelConfig {
+  std::string architecture = "segmap";  ///< a name stored in the exported model
+  int conv1_filters = 32;
+  int conv2_filters = 64;
+  int conv3_filters = 64;
+  int fc_size = 512;
+  int descriptor_size = 64;
+  int decoder_channels = 32;  ///< channels of the decoder's 1/4-resolution volume
+  double dropout = 0.5;
+  double classifier_dropout = 0.35;
+  int semantic_hidden = 64;
+  double semantic_dropout = 0.5;
+
+  template <class V>
+  void visit(V& v) {
+    v.choice("architecture", architecture, {"segmap", "segmini", "custom"},
+             "Name of the architecture (sizes below), stored in the exported model.");
+    v.field("conv1_filters", conv1_filters, "Filters of the first 3x3x3 convolution.", {1, 1024});
+    v.field("conv2_filters", conv2_filters, "Filters of the second convolution.", {1, 1024});
+    v.field("conv3_filters", conv3_filters, "Filters of the third convolution.", {1, 1024});
+    v.field("fc_size", fc_size, "Width of the first fully connected layer.", {1, 65536});
+    v.field("descriptor_size", descriptor_size, "Descriptor dimension (paper: 64).", {2, 4096});
+    v.field("decoder_channels", decoder_channels,
+            "Channels of the decoder volume at 1/4 resolution (its FC has channels*cells/64 outputs).", {1, 1024});
+    v.field("dropout", dropout, "Dropout after the first FC layer.", {0.0, 0.95});
+    v.field("classifier_dropout", classifier_dropout, "Dropout before the classification layer.", {0.0, 0.95});
+    v.field("semantic_hidden", semantic_hidden, "Hidden width of the semantic head.", {1, 4096});
+    v.field("semantic_dropout", semantic_dropout, "Dropout of the semantic head.", {0.0, 0.95});
+  }
+};
+
+/// L = classification_weight * Lc + reconstruction_weight * Lr + triplet_weight * Lt.
+struct LossConfig {
+  double classification_weight = 1.0;
+  double reconstruction_weight = 200.0;  ///< the paper's alpha
+  double bce_gamma = 0.9;                ///< weight of occupied voxels in the weighted BCE
+  double triplet_weight = 0.0;
+  double triplet_margin = 0.5;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("classification_weight", classification_weight, "Weight of the softmax cross entropy.", {0.0, 1e6});
+    v.field("reconstruction_weight", reconstruction_weight,
+            "alpha: weight of the weighted binary cross entropy of the decoder (0 disables the decoder).", {0.0, 1e6});
+    v.field("bce_gamma", bce_gamma, "gamma: weight of occupied voxels in the reconstruction loss.", {0.0, 1.0});
+    v.field("triplet_weight", triplet_weight, "Weight of the batch-hard triplet loss (Hermans et al. 2017).", {0.0, 1e6});
+    v.field("triplet_margin", triplet_margin, "Margin of the triplet loss (descriptor units).", {0.0, 1e6});
+  }
+};
+
+/// Applied to every training sample at every epoch, before voxelization.
+struct AugmentationConfig {
+  bool enabled = true;
+  bool rotate = true;                   ///< random rotation about z
+  double max_removed_fraction = 0.1;    ///< random removal of U[0, this] of the points
+  double max_occluded_fraction = 0.5;   ///< points on one side of a random plane, U[0, this]
+
+  template <class V>
+  void visit(V& v) {
+    v.field("enabled", enabled, "Augment training samples (validation samples never are).");
+    v.field("rotate", rotate, "Random rotation about z.");
+    v.field("max_removed_fraction", max_removed_fraction, "Remove a random U[0, this] fraction of the points.", {0.0, 0.9});
+    v.field("max_occluded_fraction", max_occluded_fraction,
+            "Remove the points on one side of a random vertical plane, a U[0, this] fraction.", {0.0, 0.5});
+  }
+};
+
+/// The semantic head (vehicle / building / other) on the frozen descriptor.
+struct SemanticConfig {
+  int epochs = 0;  ///< 0: no semantic head
+  int batch_size = 64;
+  double learning_rate = 1e-3;
+  double train_fraction = 0.7;  ///< split by segment (track), not by observation
+
+  template <class V>
+  void visit(V& v) {
+    v.field("epochs", epochs, "Epochs of semantic-head training after the descriptor (0: none).", {0, 100000});
+    v.field("batch_size", batch_size, "Batch size of the semantic head.", {1, 65536});
+    v.field("learning_rate", learning_rate, "Adam learning rate of the semantic head.", {1e-8, 1.0});
+    v.field("train_fraction", train_fraction, "Fraction of segments used for training, the rest validates.", {0.05, 0.95});
+  }
+};
+
+struct TrainConfig {
+  description::PreprocessingConfig preprocessing;
+  ModelConfig model;
+  LossConfig loss;
+  AugmentationConfig augmentation;
+  SemanticConfig semantic;
+  int epochs = 30;
+  int batch_size = 64;
+  double learning_rate = 1e-4;
+  std::string sampler = "shuffle";
+  int samples_per_class = 4;  ///< K of the P x K batches of the "classes" sampler
+  int max_batches_per_epoch = 0;
+  int threads = 2;         ///< LibTorch intra-op threads
+  int loader_threads = 1;  ///< background threads for augmentation and voxelization
+  int prefetch_batches = 4;
+  std::uint64_t seed = 1;
+  std::string init_model;  ///< start from this exported model (e.g. to train only the semantic head)
+
+  template <class V>
+  void visit(V& v) {
+    v.section("preprocessing", preprocessing, "Alignment and voxelization (stored in the exported model).");
+    v.section("model", model, "Network sizes.");
+    v.section("loss", loss, "Loss weights.");
+    v.section("augmentation", augmentation, "Training-time augmentation.");
+    v.section("semantic", semantic, "Semantic head on the frozen descriptor.");
+    v.field("epochs", epochs, "Descriptor training epochs (0 with init_model: semantic head only).", {0, 100000});
+    v.field("batch_size", batch_size, "Samples per step.", {2, 65536});
+    v.field("learning_rate", learning_rate, "Adam learning rate.", {1e-8, 1.0});
+    v.choice("sampler", sampler, {"shuffle", "classes"},
+             "shuffle: every training observation once per epoch; classes: batches of "
+             "batch_size/samples_per_class classes with samples_per_class observations each (triplet loss).");
+    v.field("samples_per_class", samples_per_class, "K of the classes sampler.", {2, 1024});
+    v.field("max_batches_per_epoch", max_batches_per_epoch, "Cap on steps per epoch (0: no cap).", {0, 100000000});
+    v.field("threads", threads, "LibTorch threads.", {1, 256});
+    v.field("loader_threads", loader_threads, "Background threads preparing batches.", {1, 64});
+    v.field("prefetch_batches", prefetch_batches, "Batches prepared ahead of the network.", {1, 1024});
+    v.field("seed", seed, "Seed of initialisation, shuffling, augmentation and dropout.");
+    v.field("init_model", init_model, "Exported model (model.pt) to start from; empty: Xavier initialisation.");
+  }
+};
+
+/// Throws ConfigError on combinations that cannot train (grid not a multiple of 4, no loss, ...).
+void check_train_config(const TrainConfig& cfg);
+
+}  // namespace segmap::trainer

@@ -1,0 +1,428 @@
+#include "segmap/trainer/training.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <torch/csrc/jit/runtime/graph_executor.h>
+#include <torch/torch.h>
+
+#include "segmap/common/error.hpp"
+#include "segmap/io/atomic_file.hpp"
+#include "segmap/trainer/augmentation.hpp"
+#include "segmap/trainer/batches.hpp"
+#include "segmap/trainer/losses.hpp"
+#include "segmap/trainer/model.hpp"
+
+namespace fs = std::filesystem;
+
+namespace segmap::trainer {
+
+void check_train_config(const TrainConfig& cfg) {
+  description::check_preprocessing(cfg.preprocessing);
+  const auto& l = cfg.loss;
+  if (cfg.epochs > 0 && l.classification_weight <= 0 && l.reconstruction_weight <= 0 && l.triplet_weight <= 0)
+    throw ConfigError("every loss weight is 0 (loss.classification_weight, loss.reconstruction_weight, "
+                      "loss.triplet_weight): nothing to train");
+  if (cfg.epochs == 0 && cfg.init_model.empty())
+    throw ConfigError("epochs is 0 and init_model is empty: give the trained model whose descriptor the semantic "
+                      "head should use (--set init_model=RUN/model.pt) or train the descriptor (epochs > 0)");
+  if (l.triplet_weight > 0 && cfg.sampler != "classes")
+    throw ConfigError("loss.triplet_weight > 0 needs sampler: classes (batches with several observations per class)");
+}
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// The graph executor's optimisations are not needed to train (the work is in the ATen kernels);
+// the plain interpreter is simpler to reason about for exact reproducibility.
+
+struct Sums {
+  double loss = 0, cls = 0, rec = 0, tri = 0;
+  std::size_t samples = 0, correct = 0, labelled = 0;
+  bool has_cls = false, has_rec = false, has_tri = false;
+};
+
+// Forward pass and loss of one batch; accumulates metrics.
+at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, int num_classes, Sums& s) {
+  const auto& l = cfg.loss;
+  const at::Tensor x = voxels_tensor(b, cfg.preprocessing), sc = scales_tensor(b);
+  at::Tensor labels = at::from_blob(b.labels.data(), {static_cast<int64_t>(b.size)}, at::kLong);
+  labels = at::where(labels < num_classes, labels, at::full_like(labels, -1));
+  const at::Tensor d = encode(m, x, sc);
+  at::Tensor loss = at::zeros({}, at::kFloat);
+  const double n = static_cast<double>(b.size);
+  if (l.classification_weight > 0 && num_classes > 0) {
+    const at::Tensor logits = call(m, "class_logits", d);
+    const at::Tensor lc = classification_loss(logits, labels);
+    loss = loss + l.classification_weight * lc;
+    const at::Tensor valid = labels >= 0;
+    s.correct += static_cast<std::size_t>((logits.argmax(1) == labels).logical_and(valid).sum().item<int64_t>());
+    s.labelled += static_cast<std::size_t>(valid.sum().item<int64_t>());
+    s.cls += lc.item<double>() * n;
+    s.has_cls = true;
+  }
+  if (l.reconstruction_weight > 0) {
+    const at::Tensor lr = weighted_bce_with_logits(call(m, "decode_logits", d), x, l.bce_gamma);
+    loss = loss + l.reconstruction_weight * lr;
+    s.rec += l.reconstruction_weight * lr.item<double>() * n;
+    s.has_rec = true;
+  }
+  if (l.triplet_weight > 0) {
+    const at::Tensor lt = batch_hard_triplet_loss(d, labels, l.triplet_margin);
+    loss = loss + l.triplet_weight * lt;
+    s.tri += lt.item<double>() * n;
+    s.has_tri = true;
+  }
+  s.loss += loss.item<double>() * n;
+  s.samples += b.size;
+  return loss;
+}
+
+void finish(const Sums& s, double& loss, double& cls, double& rec, double& tri, double& acc) {
+  const double n = s.samples ? static_cast<double>(s.samples) : kNaN;
+  loss = s.samples ? s.loss / n : kNaN;
+  cls = s.has_cls ? s.cls / n : kNaN;
+  rec = s.has_rec ? s.rec / n : kNaN;
+  tri = s.has_tri ? s.tri / n : kNaN;
+  acc = s.has_cls && s.labelled ? static_cast<double>(s.correct) / static_cast<double>(s.labelled) : kNaN;
+}
+
+std::string fmt(double x) {
+  if (std::isnan(x)) return "nan";
+  std::ostringstream os;
+  os.precision(17);  // round-trips: resumed rows equal the original ones
+  os << x;
+  return os.str();
+}
+
+std::vector<std::uint32_t> all_labelled(const dataset::SegmentDataset& data) {
+  std::vector<std::uint32_t> out;
+  for (std::size_t i = 0; i < data.observations.size(); ++i)
+    if (data.observations[i].class_id >= 0 && !data.observations[i].points.empty())
+      out.push_back(static_cast<std::uint32_t>(i));
+  return out;
+}
+
+// --- checkpoints: checkpoints/epoch-NNNN/{model.pt,optimizer.pt,metrics.csv}, checkpoints/last ---
+
+std::string epoch_dir_name(int epoch) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "epoch-%04d", epoch);
+  return buf;
+}
+
+void write_checkpoint(const fs::path& out_dir, int epoch, torch::jit::Module& m, torch::optim::Adam& opt,
+                      const std::vector<EpochMetrics>& rows) {
+  const fs::path root = out_dir / "checkpoints";
+  const fs::path final_dir = root / epoch_dir_name(epoch);
+  const fs::path tmp = io::temporary_path_for(final_dir);
+  std::error_code ec;
+  fs::remove_all(tmp, ec);
+  fs::create_directories(tmp, ec);
+  if (ec) throw OutputError(tmp.string() + ": cannot create the checkpoint folder: " + ec.message());
+  try {
+    m.save((tmp / "model.pt").string());
+    torch::save(opt, (tmp / "optimizer.pt").string());
+  } catch (const c10::Error& e) {
+    throw OutputError(tmp.string() + ": cannot write the checkpoint: " + e.what_without_backtrace());
+  }
+  io::write_file_atomic(tmp / "metrics.csv", metrics_csv(rows));
+  fs::remove_all(final_dir, ec);
+  fs::rename(tmp, final_dir, ec);
+  if (ec) throw OutputError(final_dir.string() + ": cannot rename the checkpoint: " + ec.message());
+  io::write_file_atomic(root / "last", epoch_dir_name(epoch) + "\n");
+  // Keep only the newest checkpoint: older ones are complete but redundant.
+  for (const auto& e : fs::directory_iterator(root, ec))
+    if (e.is_directory() && e.path().filename().string().rfind("epoch-", 0) == 0 &&
+        e.path().filename() != final_dir.filename())
+      fs::remove_all(e.path(), ec);
+}
+
+// --- the semantic head on frozen descriptors ---
+
+std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const TrainConfig& cfg,
+                                                 const dataset::SegmentDataset& data, const fs::path& out_dir,
+                                                 const TrainCallbacks& cb) {
+  const auto& sc = cfg.semantic;
+  // Every observation with points; split 70/30 by segment (sequence, track).
+  std::vector<std::uint32_t> obs;
+  std::set<std::pair<std::uint32_t, std::uint32_t>> segments;
+  for (std::size_t i = 0; i < data.observations.size(); ++i) {
+    const auto& o = data.observations[i];
+    if (o.points.empty()) continue;
+    obs.push_back(static_cast<std::uint32_t>(i));
+    segments.insert({o.sequence, o.track});
+  }
+  if (segments.size() < 2) throw InputError("the semantic head needs at least 2 segments");
+  std::vector<std::pair<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>>> keyed;
+  for (const auto& s : segments) keyed.push_back({mix_seed(cfg.seed, 0x5e3a, s.first, s.second), s});
+  std::sort(keyed.begin(), keyed.end());
+  std::set<std::pair<std::uint32_t, std::uint32_t>> train_segments;
+  const std::size_t n_train = std::max<std::size_t>(
+      1, std::min(keyed.size() - 1, static_cast<std::size_t>(std::lround(sc.train_fraction * keyed.size()))));
+  for (std::size_t i = 0; i < n_train; ++i) train_segments.insert(keyed[i].second);
+
+  // Frozen descriptors of every observation (eval mode, no augmentation).
+  m.train(false);
+  at::Tensor desc, labels;
+  {
+    c10::InferenceMode guard;
+    std::vector<at::Tensor> parts;
+    std::vector<int64_t> sem;
+    for (const auto& c : chunk(obs, 256)) {
+      Batch b;
+      build_batch(data, c, cfg.preprocessing, nullptr, 0, b);
+      parts.push_back(encode(m, voxels_tensor(b, cfg.preprocessing), scales_tensor(b)));
+      sem.insert(sem.end(), b.semantic.begin(), b.semantic.end());
+    }
+    desc = at::cat(parts).clone();
+    labels = at::tensor(sem, at::kLong);
+  }
+  desc = desc.detach().clone();
+  labels = labels.clone();
+  std::vector<int64_t> tr, va;
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    const auto& o = data.observations[obs[i]];
+    (train_segments.count({o.sequence, o.track}) ? tr : va).push_back(static_cast<int64_t>(i));
+  }
+  const at::Tensor tr_idx = at::tensor(tr, at::kLong), va_idx = at::tensor(va, at::kLong);
+  if (cb.message)
+    cb.message("semantic head: " + std::to_string(train_segments.size()) + " training segments (" +
+               std::to_string(tr.size()) + " observations), " + std::to_string(segments.size() - train_segments.size()) +
+               " validation segments (" + std::to_string(va.size()) + " observations)");
+
+  auto params = semantic_parameters(m);
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(sc.learning_rate));
+  std::vector<SemanticMetrics> rows;
+  auto accuracy = [&](const at::Tensor& idx, double& loss) {
+    if (idx.numel() == 0) {
+      loss = kNaN;
+      return kNaN;
+    }
+    at::NoGradGuard ng;
+    const at::Tensor logits = call(m, "classify", desc.index_select(0, idx));
+    const at::Tensor y = labels.index_select(0, idx);
+    loss = at::cross_entropy_loss(logits, y).item<double>();
+    return (logits.argmax(1) == y).to(at::kDouble).mean().item<double>();
+  };
+  for (int e = 1; e <= sc.epochs; ++e) {
+    at::manual_seed(mix_seed(cfg.seed, 0x5e3b, static_cast<std::uint64_t>(e)));
+    std::mt19937_64 rng(mix_seed(cfg.seed, 0x5e3c, static_cast<std::uint64_t>(e)));
+    std::vector<int64_t> order = tr;
+    for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng() % i]);
+    m.train(true);
+    for (std::size_t i = 0; i < order.size(); i += static_cast<std::size_t>(sc.batch_size)) {
+      const std::vector<int64_t> part(order.begin() + static_cast<std::ptrdiff_t>(i),
+                                      order.begin() + static_cast<std::ptrdiff_t>(std::min(order.size(), i + sc.batch_size)));
+      const at::Tensor idx = at::tensor(part, at::kLong);
+      const at::Tensor loss =
+          at::cross_entropy_loss(call(m, "classify", desc.index_select(0, idx)), labels.index_select(0, idx));
+      opt.zero_grad();
+      loss.backward();
+      opt.step();
+    }
+    m.train(false);
+    SemanticMetrics r;
+    r.epoch = e;
+    r.train_accuracy = accuracy(tr_idx, r.train_loss);
+    r.val_accuracy = accuracy(va_idx, r.val_loss);
+    rows.push_back(r);
+    if (cb.semantic_epoch_end) cb.semantic_epoch_end(r);
+  }
+  m.setattr("semantic_trained", true);
+  io::write_file_atomic(out_dir / "semantic_metrics.csv", semantic_metrics_csv(rows));
+  return rows;
+}
+
+}  // namespace
+
+std::string metrics_csv(const std::vector<EpochMetrics>& rows) {
+  std::string s =
+      "epoch,train_loss,train_classification_loss,train_reconstruction_loss_scaled,train_triplet_loss,"
+      "train_accuracy,val_loss,val_classification_loss,val_reconstruction_loss_scaled,val_triplet_loss,"
+      "val_accuracy,seconds,samples_per_second,data_wait_fraction\n";
+  for (const auto& r : rows) {
+    s += std::to_string(r.epoch);
+    for (double x : {r.train_loss, r.train_classification, r.train_reconstruction, r.train_triplet, r.train_accuracy,
+                     r.val_loss, r.val_classification, r.val_reconstruction, r.val_triplet, r.val_accuracy,
+                     r.seconds, r.samples_per_second, r.data_wait_fraction})
+      s += "," + fmt(x);
+    s += "\n";
+  }
+  return s;
+}
+
+std::vector<EpochMetrics> parse_metrics_csv(const std::string& text) {
+  std::vector<EpochMetrics> rows;
+  std::istringstream is(text);
+  std::string line;
+  std::getline(is, line);  // header
+  while (std::getline(is, line)) {
+    if (line.empty()) continue;
+    std::vector<double> v;
+    std::istringstream ls(line);
+    std::string cell;
+    while (std::getline(ls, cell, ',')) v.push_back(cell == "nan" ? kNaN : std::stod(cell));
+    if (v.size() != 14) throw InputError("metrics.csv: a row has " + std::to_string(v.size()) + " columns, not 14");
+    EpochMetrics r;
+    r.epoch = static_cast<int>(v[0]);
+    double* f[] = {&r.train_loss, &r.train_classification, &r.train_reconstruction, &r.train_triplet,
+                   &r.train_accuracy, &r.val_loss, &r.val_classification, &r.val_reconstruction,
+                   &r.val_triplet, &r.val_accuracy, &r.seconds, &r.samples_per_second, &r.data_wait_fraction};
+    for (int k = 0; k < 13; ++k) *f[k] = v[static_cast<std::size_t>(k) + 1];
+    rows.push_back(r);
+  }
+  return rows;
+}
+
+std::string semantic_metrics_csv(const std::vector<SemanticMetrics>& rows) {
+  std::string s = "epoch,train_loss,train_accuracy,val_loss,val_accuracy\n";
+  for (const auto& r : rows)
+    s += std::to_string(r.epoch) + "," + fmt(r.train_loss) + "," + fmt(r.train_accuracy) + "," + fmt(r.val_loss) +
+         "," + fmt(r.val_accuracy) + "\n";
+  return s;
+}
+
+TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, const dataset::SegmentDataset* val,
+                   const fs::path& out_dir, bool resume, const TrainCallbacks& cb, const std::string& config_yaml) {
+  check_train_config(cfg);
+  torch::jit::GraphOptimizerEnabledGuard plain_interpreter(false);
+  at::set_num_threads(cfg.threads);
+  std::error_code ec;
+  fs::create_directories(out_dir, ec);
+  if (ec) throw OutputError(out_dir.string() + ": cannot create the output folder: " + ec.message());
+  if (!config_yaml.empty()) io::write_file_atomic(out_dir / "config.yaml", config_yaml);
+
+  TrainSummary summary;
+  const int num_classes = data.num_classes;
+  const auto train_obs = labelled_observations(data, dataset::Split::kTrain);
+  const dataset::SegmentDataset& val_data = val ? *val : data;
+  const auto val_obs = val ? all_labelled(*val) : labelled_observations(data, dataset::Split::kValidation);
+  summary.train_samples = train_obs.size();
+  summary.val_samples = val_obs.size();
+  if (cfg.epochs > 0 && train_obs.size() < 2)
+    throw InputError("the training set has " + std::to_string(train_obs.size()) +
+                     " labelled observations (class_id >= 0, split train); at least 2 are needed");
+
+  torch::jit::Module m = build_model(cfg, num_classes);
+  if (!cfg.init_model.empty()) copy_weights(load_module(cfg.init_model), m, cfg.init_model);
+  auto params = descriptor_parameters(m);
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(cfg.learning_rate));
+
+  int start_epoch = 1;
+  const fs::path last_file = out_dir / "checkpoints" / "last";
+  if (resume) {
+    if (!fs::exists(last_file))
+      throw InputError(last_file.string() + " not found: nothing to resume in " + out_dir.string());
+    std::string name = io::read_file(last_file);
+    while (!name.empty() && std::isspace(static_cast<unsigned char>(name.back()))) name.pop_back();
+    const fs::path dir = out_dir / "checkpoints" / name;
+    copy_weights(load_module(dir / "model.pt"), m, (dir / "model.pt").string());
+    try {
+      torch::load(opt, (dir / "optimizer.pt").string());
+    } catch (const c10::Error& e) {
+      throw InputError((dir / "optimizer.pt").string() + ": cannot read the optimizer state: " +
+                       e.what_without_backtrace());
+    }
+    summary.epochs = parse_metrics_csv(io::read_file(dir / "metrics.csv"));
+    start_epoch = summary.epochs.empty() ? 1 : summary.epochs.back().epoch + 1;
+    summary.resumed_after_epoch = start_epoch - 1;
+  }
+
+  const AugmentationConfig* aug = cfg.augmentation.enabled ? &cfg.augmentation : nullptr;
+  for (int epoch = start_epoch; epoch <= cfg.epochs; ++epoch) {
+    const auto e64 = static_cast<std::uint64_t>(epoch);
+    const auto t0 = std::chrono::steady_clock::now();
+    at::manual_seed(mix_seed(cfg.seed, e64, 0xd50));  // dropout
+    auto plan = plan_epoch(data, train_obs, cfg, e64);
+    std::size_t total = 0;
+    for (const auto& b : plan) total += b.size();
+    if (cb.epoch_begin) cb.epoch_begin(epoch, total);
+    BatchLoader loader(data, std::move(plan), cfg.preprocessing, aug, mix_seed(cfg.seed, e64, 0xa06),
+                       cfg.loader_threads, cfg.prefetch_batches);
+    m.train(true);
+    Sums tr;
+    Batch b;
+    while (loader.next(b)) {
+      const at::Tensor loss = batch_loss(m, b, cfg, num_classes, tr);
+      opt.zero_grad();
+      loss.backward();
+      opt.step();
+      if (cb.step) cb.step(tr.samples);
+    }
+    const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    EpochMetrics r;
+    r.epoch = epoch;
+    finish(tr, r.train_loss, r.train_classification, r.train_reconstruction, r.train_triplet, r.train_accuracy);
+    r.data_wait_fraction = train_s > 0 ? loader.wait_seconds() / train_s : 0.0;
+    r.samples_per_second = train_s > 0 ? static_cast<double>(tr.samples) / train_s : 0.0;
+
+    // Validation: no augmentation, eval mode.
+    m.train(false);
+    Sums va;
+    {
+      at::NoGradGuard no_grad;
+      BatchLoader vl(val_data, chunk(val_obs, static_cast<std::size_t>(cfg.batch_size)), cfg.preprocessing, nullptr, 0,
+                     cfg.loader_threads, cfg.prefetch_batches);
+      const int val_classes = val && val->num_classes != num_classes ? 0 : num_classes;
+      while (vl.next(b)) batch_loss(m, b, cfg, val_classes, va);
+    }
+    finish(va, r.val_loss, r.val_classification, r.val_reconstruction, r.val_triplet, r.val_accuracy);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    summary.epochs.push_back(r);
+    io::write_file_atomic(out_dir / "metrics.csv", metrics_csv(summary.epochs));
+    write_checkpoint(out_dir, epoch, m, opt, summary.epochs);
+    if (cb.epoch_end) cb.epoch_end(r);
+  }
+  io::write_file_atomic(out_dir / "metrics.csv", metrics_csv(summary.epochs));
+
+  if (cfg.semantic.epochs > 0) summary.semantic = train_semantic_head(m, cfg, data, out_dir, cb);
+
+  m.train(false);
+  summary.model_path = out_dir / "model.pt";
+  save_module(m, summary.model_path);
+  return summary;
+}
+
+double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int steps) {
+  torch::jit::GraphOptimizerEnabledGuard plain_interpreter(false);
+  at::set_num_threads(cfg.threads);
+  torch::jit::Module m = build_model(cfg, num_classes);
+  auto params = descriptor_parameters(m);
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(cfg.learning_rate));
+  Batch b;
+  b.size = static_cast<std::size_t>(batch);
+  at::manual_seed(cfg.seed);
+  const auto& p = cfg.preprocessing;
+  const at::Tensor occ = (at::rand({batch, 1, p.grid_x, p.grid_y, p.grid_z}) < 0.05).to(at::kFloat).contiguous();
+  b.voxels.assign(occ.data_ptr<float>(), occ.data_ptr<float>() + occ.numel());
+  b.scales.assign(static_cast<std::size_t>(batch) * 3, 0.1f);
+  b.labels.resize(b.size);
+  b.semantic.assign(b.size, 0);
+  for (std::size_t i = 0; i < b.size; ++i) b.labels[i] = static_cast<std::int64_t>(i % static_cast<std::size_t>(num_classes));
+  m.train(true);
+  double total = 0;
+  for (int s = 0; s <= steps; ++s) {
+    const auto t0 = std::chrono::steady_clock::now();
+    Sums sums;
+    const at::Tensor loss = batch_loss(m, b, cfg, num_classes, sums);
+    opt.zero_grad();
+    loss.backward();
+    opt.step();
+    if (s > 0) total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return total / std::max(1, steps);
+}
+
+void export_initial_model(const TrainConfig& cfg, int num_classes, const fs::path& path) {
+  torch::jit::Module m = build_model(cfg, num_classes);
+  m.train(false);
+  save_module(m, path);
+}
+
+}  // namespace segmap::trainer
