@@ -78,6 +78,8 @@ int main(int argc, char** argv) {
 
     std::vector<double> times, ground_ms, map_ms, seg_ms;
     std::size_t tracks = 0, observations = 0, merges = 0;
+    GroundScore ground_score;
+    std::size_t scored_scans = 0;
     std::vector<ExportSegment> exported;
     for (int run = 0; run < repeat; ++run) {
       SegmentationPipeline pipe(cfg);
@@ -96,6 +98,10 @@ int main(int argc, char** argv) {
         seg_ms.push_back(r.segmentation_ms + r.tracks_ms);
         merges += r.merges.size();
         take(r.completed);
+        if (run == 0 && !scan.labels.empty() && cfg.ground_removal.enabled) {
+          ground_score += score_ground(r.ground_mask, scan.labels);
+          ++scored_scans;
+        }
         if (!quiet && run == 0)
           std::printf(
               "scan %06zu: %zu points, %zu ground, %zu new voxels, %zu voxels, %zu segments (%zu in all), "
@@ -124,6 +130,9 @@ int main(int argc, char** argv) {
                 percentile(times, 0.5), percentile(times, 0.1), percentile(times, 0.9),
                 *std::max_element(times.begin(), times.end()),
                 std::accumulate(times.begin(), times.end(), 0.0) / static_cast<double>(times.size()));
+    if (scored_scans)
+      std::printf("ground vs SemanticKITTI ground classes (%zu labelled scans): precision %.4f, recall %.4f\n",
+                  scored_scans, ground_score.precision(), ground_score.recall());
     std::printf("median [ms]: ground %.1f, map %.1f, segmentation + tracks %.1f\n", percentile(ground_ms, 0.5),
                 percentile(map_ms, 0.5), percentile(seg_ms, 0.5));
     return 0;

@@ -1,7 +1,7 @@
 // Benchmark: time per scan of SegmentationPipeline::process (ground removal + local map
 // update + incremental segmentation + track bookkeeping) on full-resolution scans.
 //
-//   bench_segmentation [--kitti DIR] [--repeat N] [--sim-scans N]
+//   bench_segmentation [--kitti DIR] [--sequence ID] [--count N] [--repeat N] [--sim-scans N]
 //
 // Real scans: sequence 00 of DIR (default $SEGMAP_KITTI_FIXTURES), every scan present, the
 // sequence run N times with a fresh pipeline. Simulated: a synthetic street with facades,
@@ -79,23 +79,29 @@ void run(const char* name, const std::vector<Input>& scans, int repeat) {
 int main(int argc, char** argv) {
   std::string kitti = std::getenv("SEGMAP_KITTI_FIXTURES") ? std::getenv("SEGMAP_KITTI_FIXTURES") : "";
   int repeat = 5, sim_scans = 40;
+  std::string sequence = "00";
+  std::size_t count = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--kitti") && i + 1 < argc) kitti = argv[++i];
     else if (!std::strcmp(argv[i], "--repeat") && i + 1 < argc) repeat = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--sequence") && i + 1 < argc) sequence = argv[++i];
+    else if (!std::strcmp(argv[i], "--count") && i + 1 < argc) count = std::strtoul(argv[++i], nullptr, 10);
     else if (!std::strcmp(argv[i], "--sim-scans") && i + 1 < argc) sim_scans = std::atoi(argv[++i]);
     else {
-      std::fprintf(stderr, "usage: %s [--kitti DIR] [--repeat N] [--sim-scans N]\n", argv[0]);
+      std::fprintf(stderr, "usage: %s [--kitti DIR] [--sequence ID] [--count N] [--repeat N] [--sim-scans N]\n",
+                   argv[0]);
       return 2;
     }
   }
   if (!kitti.empty()) {
-    const auto seq = io::KittiSequence::open(kitti, "00");
+    const auto seq = io::KittiSequence::open(kitti, sequence);
     std::vector<Input> scans;
     for (std::size_t f : seq.frames()) {
+      if (count && scans.size() == count) break;
       auto s = seq.read_scan(f);
       scans.push_back({std::move(s.points), std::move(s.labels), seq.pose_velo(f), seq.time(f), f});
     }
-    run("KITTI 00 (real scans)", scans, repeat);
+    run((kitti + " sequence " + sequence).c_str(), scans, repeat);
   } else {
     std::printf("KITTI: skipped (no --kitti DIR and SEGMAP_KITTI_FIXTURES unset)\n");
   }
