@@ -1,3 +1,16 @@
 if(TARGET segmap_dataset_tools)
   segmap_add_test(test_dataset_tools test_convex_polytope.cpp test_ground_truth.cpp LIBS segmap_dataset_tools)
+  if(TARGET segmap-simulate)
+    # The tiny simulated drive, written once per test run (a CTest fixture) and shared by the
+    # tests that need it: at half the azimuth resolution, segments are voxelized at 0.1 m anyway.
+    set(SEGMAP_SIM_TINY ${CMAKE_BINARY_DIR}/test-data/sim-tiny)
+    add_test(NAME simulate_tiny_fixture
+      COMMAND ${CMAKE_COMMAND} -E env $<TARGET_FILE:segmap-simulate>
+        --config ${PROJECT_SOURCE_DIR}/configs/sim/tiny.yaml --set sensor.azimuth_steps=1000
+        --out ${SEGMAP_SIM_TINY})
+    set_tests_properties(simulate_tiny_fixture PROPERTIES FIXTURES_SETUP sim_tiny TIMEOUT 600)
+    segmap_add_test(test_extraction test_extraction.cpp LIBS segmap_dataset_tools
+      TEST_PROPERTIES FIXTURES_REQUIRED sim_tiny)
+    target_compile_definitions(test_extraction PRIVATE SEGMAP_SIM_TINY="${SEGMAP_SIM_TINY}")
+  endif()
 endif()
