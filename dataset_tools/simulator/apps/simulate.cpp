@@ -48,10 +48,13 @@ int main(int argc, char** argv) {
                  std::to_string(w.mesh.num_triangles()) + " triangles, " + std::to_string(w.next_instance - 1) +
                  " instance ids; built in " + app::format_duration(setup_s));
 
-    // Resume only a run of exactly this configuration: the stamp holds the effective config.
+    // Resume only a run of exactly this configuration: the stamp holds the effective config
+    // (less the thread count, which does not change the output).
+    sim::SimConfig stamped = cfg;
+    stamped.output.threads = 1;
     const fs::path stamp = root / "sequences" / sequence / ".segmap-simulate.yaml";
     const std::string stamp_text = "# segmap-simulate run stamp\ngenerator: " + std::string(sim::kGeneratorVersion) +
-                                   "\nsequence: " + app::quote_yaml(sequence) + "\n" + app::to_yaml(cfg);
+                                   "\nsequence: " + app::quote_yaml(sequence) + "\n" + app::to_yaml(stamped);
     bool resume = false;
     if (!force && fs::exists(stamp)) resume = io::read_file(stamp) == stamp_text;
     if (!resume) {

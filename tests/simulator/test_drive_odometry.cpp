@@ -1,0 +1,117 @@
+// Routes, paths and drives through the street grid; the drifting odometry's statistics.
+
+#include <cmath>
+
+#include <catch2/catch.hpp>
+
+#include "segmap/common/error.hpp"
+#include "segmap/sim/drive.hpp"
+#include "segmap/sim/odometry.hpp"
+#include "segmap/sim/random.hpp"
+
+using namespace segmap;
+using namespace segmap::sim;
+
+namespace {
+
+StreetGrid grid(int nx, int ny, double spacing) {
+  StreetGrid g;
+  for (int i = 0; i <= nx; ++i) g.xs.push_back(i * spacing);
+  for (int j = 0; j <= ny; ++j) g.ys.push_back(j * spacing * 1.1);
+  return g;
+}
+
+// A long smooth drive: 1 m steps, heading a random walk, gentle hills.
+PoseList long_drive(std::size_t n) {
+  PoseList p;
+  Rng rng(5);
+  double heading = 0, x = 0, y = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    heading += rng.normal(0, 0.02);
+    x += std::cos(heading);
+    y += std::sin(heading);
+    Pose T = Pose::Identity();
+    T.rotate(Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitZ()));
+    T.translation() = Eigen::Vector3d(x, y, 2 * std::sin(k * 1e-3) + 1.73);
+    p.push_back(T);
+  }
+  return p;
+}
+
+}  // namespace
+
+TEST_CASE("legs never U-turn and reach their goal", "[simulator][drive]") {
+  const auto g = grid(4, 3, 80);
+  // Arriving at (2,1) heading +x, going to (1,1) behind us: must go around a block.
+  const auto leg = plan_leg(g, Node(2, 1), 0, Node(1, 1), -1);
+  REQUIRE(!leg.empty());
+  CHECK(leg.back() == Node(1, 1));
+  CHECK(leg.size() >= 3u);
+  Node prev(2, 1);
+  int dir = 0;
+  for (const Node& n : leg) {
+    CHECK((n - prev).cwiseAbs().sum() == 1);
+    const int d = direction(prev, n);
+    CHECK(d != (dir + 2) % 4);
+    dir = d;
+    prev = n;
+  }
+}
+
+TEST_CASE("waypoints parse and reject bad input", "[simulator][drive]") {
+  const auto g = grid(2, 2, 80);
+  CHECK(parse_waypoints("0,0 1,0  2,2", g).size() == 3u);
+  CHECK_THROWS_AS(parse_waypoints("0,0 3,0", g), ConfigError);
+  CHECK_THROWS_AS(parse_waypoints("0,0 1;0", g), ConfigError);
+  CHECK_THROWS_AS(parse_waypoints("0,0", g), ConfigError);
+}
+
+TEST_CASE("a path through a route is continuous with smooth heading", "[simulator][drive]") {
+  const auto g = grid(3, 3, 80);
+  DriveConfig cfg;
+  cfg.length_m = 2500;
+  const auto route = plan_route(g, cfg, 9);
+  const Path p = Path::through(g, route, 1.75, 9.0);
+  REQUIRE(p.length() > 2500);
+  Eigen::Vector2d prev = p.position(0);
+  double prev_h = p.heading(0);
+  for (double s = 0.25; s < p.length(); s += 0.25) {
+    const Eigen::Vector2d q = p.position(s);
+    CHECK((q - prev).norm() == Approx(0.25).margin(1e-4));
+    double dh = std::remainder(p.heading(s) - prev_h, 2 * M_PI);
+    CHECK(std::abs(dh) <= 0.25 / 9.0 + 1e-9);  // curvature at most 1 / radius
+    // Tangent agrees with the direction of motion.
+    const Eigen::Vector2d t(std::cos(p.heading(s)), std::sin(p.heading(s)));
+    CHECK((q - prev).normalized().dot(t) > 0.999);
+    prev = q;
+    prev_h = p.heading(s);
+  }
+}
+
+TEST_CASE("the drift model's relative errors match the configured rates", "[simulator][odometry]") {
+  const PoseList truth = long_drive(100000);  // 100 km
+  for (auto [t, r] : {std::pair{1.0, 0.005}, std::pair{2.0, 0.02}}) {
+    OdometryConfig cfg;
+    cfg.translation_pct = t;
+    cfg.rotation_deg_per_m = r;
+    const PoseList odo = drift_odometry(truth, cfg, 17);
+    REQUIRE(odo.size() == truth.size());
+    CHECK((odo.front().matrix() - truth.front().matrix()).norm() < 1e-12);
+    const DriftStats s = relative_drift(truth, odo, cfg.segment_m);
+    INFO("configured " << t << " % and " << r << " deg/m, measured " << s.translation_pct << " % and "
+                       << s.rotation_deg_per_m << " deg/m over " << s.segments << " segments");
+    CHECK(s.segments > 5000u);
+    CHECK(s.translation_pct == Approx(t).epsilon(0.2));
+    CHECK(s.rotation_deg_per_m == Approx(r).epsilon(0.2));
+    // It drifts: the end is far off the truth, as a real odometry's would be.
+    CHECK((odo.back().translation() - truth.back().translation()).norm() > 50.0);
+  }
+  // Zero rates: the odometry is the truth.
+  OdometryConfig zero;
+  zero.translation_pct = 0;
+  zero.rotation_deg_per_m = 0;
+  const PoseList same = drift_odometry(truth, zero, 17);
+  CHECK((same.back().translation() - truth.back().translation()).norm() < 1e-6);
+  const DriftStats s0 = relative_drift(truth, same, 100);
+  CHECK(s0.translation_pct < 1e-6);
+}
