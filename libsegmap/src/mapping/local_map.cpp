@@ -9,16 +9,18 @@
 namespace segmap::mapping {
 
 namespace {
-// Start sizes that a KITTI local map (50 m, 0.1 m voxels: 100-300 k voxels) fills without
-// rehashing or reallocating on its first scans; larger maps grow by doubling.
-constexpr std::size_t kInitialSlots = 1u << 19;
-constexpr std::size_t kInitialVoxels = 1u << 17;
+// Start sizes that a KITTI local map (50 m, 0.1 m voxels: 100-300 k voxels in 30-60 k
+// blocks) fills without rehashing or reallocating on its first scans; larger maps grow.
+constexpr std::size_t kInitialBlockSlots = 1u << 17;
+constexpr std::size_t kInitialVoxels = 1u << 18;
+constexpr std::size_t kInitialBlocks = 1u << 15;
 }  // namespace
 
 LocalMap::LocalMap(const LocalMapConfig& config)
-    : config_((config::validate(config), config)), index_(kInitialSlots) {
+    : config_((config::validate(config), config)), block_index_(kInitialBlockSlots) {
   inv_voxel_ = static_cast<float>(1.0 / config_.voxel_size_m);
   voxels_.reserve(kInitialVoxels);
+  blocks_.reserve(kInitialBlocks);
 }
 
 VoxelKey LocalMap::key_of(const Eigen::Vector3f& p) const {
@@ -45,28 +47,44 @@ void LocalMap::insert(const std::vector<Eigen::Vector3f>& points, const std::vec
     throw InputError("local map: " + std::to_string(labels->size()) + " labels for " +
                      std::to_string(points.size()) + " points");
   const std::uint32_t min_pts = static_cast<std::uint32_t>(config_.min_points_per_voxel);
-  VoxelId last = kNoVoxel;
-  VoxelKey last_key;
+  std::uint32_t block = VoxelHashIndex::kMissing;
+  VoxelKey block_key;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const VoxelKey k = key_of(points[i]);
-    // Consecutive returns of a scan often fall into the same voxel.
-    if (!(last != kNoVoxel && k == last_key)) {
-      const VoxelId next = free_.empty() ? static_cast<VoxelId>(voxels_.size()) : free_.back();
+    // Consecutive returns of a scan mostly fall into the same block.
+    const VoxelKey bk{k.x >> kBlockBits, k.y >> kBlockBits, k.z >> kBlockBits};
+    if (block == VoxelHashIndex::kMissing || !(bk == block_key)) {
+      const std::uint32_t next =
+          free_blocks_.empty() ? static_cast<std::uint32_t>(blocks_.size()) : free_blocks_.back();
       bool inserted = false;
-      last = index_.find_or_insert(k.x, k.y, k.z, next, inserted);
-      last_key = k;
+      block = block_index_.find_or_insert(bk.x, bk.y, bk.z, next, inserted);
+      block_key = bk;
       if (inserted) {
-        if (!free_.empty()) {
-          free_.pop_back();
-          voxels_[last] = Voxel{};
-        } else {
-          voxels_.emplace_back();
-        }
-        voxels_[last].key = k;
-        voxels_[last].alive = true;
+        if (!free_blocks_.empty())
+          free_blocks_.pop_back();
+        else
+          blocks_.emplace_back();
+        blocks_[block].ids.fill(kNoVoxel);
+        blocks_[block].count = 0;
       }
     }
-    const VoxelId vid = last;
+    VoxelId& slot = blocks_[block].ids[local_index(k)];
+    if (slot == kNoVoxel) {
+      VoxelId id;
+      if (!free_.empty()) {
+        id = free_.back();
+        free_.pop_back();
+        voxels_[id] = Voxel{};
+      } else {
+        id = static_cast<VoxelId>(voxels_.size());
+        voxels_.emplace_back();
+      }
+      voxels_[id].key = k;
+      voxels_[id].alive = true;
+      slot = id;
+      ++blocks_[block].count;
+    }
+    const VoxelId vid = slot;
     Voxel& v = voxels_[vid];
     ++v.num_points;
     v.mean += (points[i] - v.mean) / static_cast<float>(v.num_points);
@@ -93,7 +111,13 @@ void LocalMap::insert(const std::vector<Eigen::Vector3f>& points, const std::vec
 void LocalMap::remove(VoxelId id) {
   Voxel& v = voxels_[id];
   if (!v.alive) return;
-  index_.erase(v.key.x, v.key.y, v.key.z);
+  const VoxelKey bk{v.key.x >> kBlockBits, v.key.y >> kBlockBits, v.key.z >> kBlockBits};
+  const std::uint32_t b = block_index_.find(bk.x, bk.y, bk.z);
+  blocks_[b].ids[local_index(v.key)] = kNoVoxel;
+  if (--blocks_[b].count == 0) {
+    block_index_.erase(bk.x, bk.y, bk.z);
+    free_blocks_.push_back(b);
+  }
   if (v.active) --num_active_;
   v.alive = false;
   v.active = false;
@@ -103,7 +127,9 @@ void LocalMap::remove(VoxelId id) {
 void LocalMap::clear() {
   voxels_.clear();
   free_.clear();
-  index_.clear();
+  blocks_.clear();
+  free_blocks_.clear();
+  block_index_.clear();
   num_active_ = 0;
 }
 

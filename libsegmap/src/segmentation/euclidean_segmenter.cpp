@@ -5,6 +5,6 @@
 namespace segmap::segmentation {
 
 EuclideanSegmenter::EuclideanSegmenter(const EuclideanSegmenterConfig& config, double voxel_size_m)
-    : IncrementalSegmenter((config::validate(config), config.growing_radius_m), voxel_size_m) {}
+    : IncrementalSegmenter((config::validate(config), config.growing_radius_m), voxel_size_m, true) {}
 
 }  // namespace segmap::segmentation

@@ -13,23 +13,33 @@
 
 namespace segmap::segmentation {
 
-namespace {
+using CellGround = GroundDetector::CellGround;
 
-// Ground of a cell: z = h + gx * (x - cx) + gy * (y - cy) around the cell centre (cx, cy).
-struct CellGround {
-  double h = 0, gx = 0, gy = 0;
-  bool known = false;
-};
+GroundDetector::GroundDetector(const GroundRemovalConfig& config) : cfg_((config::validate(config), config)) {
+  const double c = cfg_.cell_size_m;
+  half_ = static_cast<int>(std::ceil(cfg_.max_range_m / c));
+  const int side = 2 * half_;
+  const std::size_t ncells = static_cast<std::size_t>(side) * static_cast<std::size_t>(side);
+  // Cells in the order they are visited: outwards from the sensor.
+  visit_.resize(ncells);
+  std::iota(visit_.begin(), visit_.end(), 0u);
+  std::vector<double> dist(ncells);
+  for (std::size_t id = 0; id < ncells; ++id) {
+    const double x = (static_cast<double>(id / static_cast<std::size_t>(side)) - half_ + 0.5) * c;
+    const double y = (static_cast<double>(id % static_cast<std::size_t>(side)) - half_ + 0.5) * c;
+    dist[id] = x * x + y * y;
+  }
+  std::stable_sort(visit_.begin(), visit_.end(), [&](std::uint32_t a, std::uint32_t b) { return dist[a] < dist[b]; });
+}
 
-}  // namespace
-
-std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemovalConfig& cfg) {
-  config::validate(cfg);
-  std::vector<std::uint8_t> mask(scan.size(), 0);
+const std::vector<std::uint8_t>& GroundDetector::detect(const PointCloud& scan) {
+  const GroundRemovalConfig& cfg = cfg_;
+  std::vector<std::uint8_t>& mask = mask_;
+  mask.assign(scan.size(), 0);
   if (!cfg.enabled || scan.empty()) return mask;
 
   const double c = cfg.cell_size_m;
-  const int half = static_cast<int>(std::ceil(cfg.max_range_m / c));
+  const int half = half_;
   const int side = 2 * half;
   const std::size_t ncells = static_cast<std::size_t>(side) * static_cast<std::size_t>(side);
   auto cell_of = [&](float x, float y) -> long {
@@ -40,9 +50,12 @@ std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemo
   };
 
   // Bucket the points by cell (counting sort), with each cell's lowest z.
-  std::vector<long> cell(scan.size());
-  std::vector<std::uint32_t> start(ncells + 1, 0);
-  std::vector<float> zmin(ncells, std::numeric_limits<float>::infinity());
+  std::vector<long>& cell = cell_;
+  cell.resize(scan.size());
+  std::vector<std::uint32_t>& start = start_;
+  start.assign(ncells + 1, 0);
+  std::vector<float>& zmin = zmin_;
+  zmin.assign(ncells, std::numeric_limits<float>::infinity());
   const float r2 = static_cast<float>(cfg.max_range_m * cfg.max_range_m);
   for (std::size_t k = 0; k < scan.size(); ++k) {
     const auto& p = scan[k];
@@ -52,9 +65,11 @@ std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemo
     zmin[static_cast<std::size_t>(cell[k])] = std::min(zmin[static_cast<std::size_t>(cell[k])], p.z);
   }
   std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<std::uint32_t> order(start.back());
+  std::vector<std::uint32_t>& order = order_;
+  order.resize(start.back());
   {
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    std::vector<std::uint32_t>& fill = fill_;
+    fill.assign(start.begin(), start.end() - 1);
     for (std::size_t k = 0; k < scan.size(); ++k)
       if (cell[k] >= 0) order[fill[static_cast<std::size_t>(cell[k])]++] = static_cast<std::uint32_t>(k);
   }
@@ -64,7 +79,8 @@ std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemo
   auto centre = [&](int i, int j) { return Eigen::Vector2d((i - half + 0.5) * c, (j - half + 0.5) * c); };
 
   // Candidate plane of every occupied cell.
-  std::vector<CellGround> cand(ncells);
+  std::vector<CellGround>& cand = cand_;
+  cand.assign(ncells, CellGround{});
   for (std::size_t id = 0; id < ncells; ++id) {
     const std::uint32_t b = start[id], e = start[id + 1];
     if (e == b) continue;
@@ -105,16 +121,10 @@ std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemo
   }
 
   // Visit cells outwards from the sensor; each takes its neighbours' prediction.
-  std::vector<std::uint32_t> visit(ncells);
-  std::iota(visit.begin(), visit.end(), 0u);
-  std::vector<double> dist(ncells);
-  for (std::size_t id = 0; id < ncells; ++id)
-    dist[id] = centre(static_cast<int>(id / static_cast<std::size_t>(side)), static_cast<int>(id % static_cast<std::size_t>(side))).squaredNorm();
-  std::stable_sort(visit.begin(), visit.end(), [&](std::uint32_t a, std::uint32_t b) { return dist[a] < dist[b]; });
-
-  std::vector<CellGround> ground(ncells);
+  std::vector<CellGround>& ground = ground_;
+  ground.assign(ncells, CellGround{});
   const double tol = cfg.max_step_m + max_grad * c;
-  for (std::uint32_t id : visit) {
+  for (std::uint32_t id : visit_) {
     const int i = static_cast<int>(id / static_cast<std::uint32_t>(side)), j = static_cast<int>(id % static_cast<std::uint32_t>(side));
     const Eigen::Vector2d cc = centre(i, j);
     double pred = 0, wsum = 0, pgx = 0, pgy = 0;
@@ -158,6 +168,11 @@ std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemo
     }
   }
   return mask;
+}
+
+std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemovalConfig& config) {
+  GroundDetector d(config);
+  return d.detect(scan);
 }
 
 GroundScore& GroundScore::operator+=(const GroundScore& o) {

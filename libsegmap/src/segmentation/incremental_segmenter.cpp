@@ -35,8 +35,10 @@ std::vector<VoxelKey> offsets_within(double radius_m, double voxel_size_m) {
   return out;
 }
 
-IncrementalSegmenter::IncrementalSegmenter(double growing_radius_m, double voxel_size_m)
-    : radius_(growing_radius_m), offsets_(offsets_within(growing_radius_m, voxel_size_m)) {}
+IncrementalSegmenter::IncrementalSegmenter(double growing_radius_m, double voxel_size_m, bool trivial_predicates)
+    : radius_(growing_radius_m),
+      trivial_(trivial_predicates),
+      offsets_(offsets_within(growing_radius_m, voxel_size_m)) {}
 
 void IncrementalSegmenter::update(mapping::LocalMap& map, const std::vector<VoxelId>& newly_active,
                                   SegmentSet& segments, std::size_t frame, std::vector<MergeEvent>& merges) {
@@ -44,7 +46,7 @@ void IncrementalSegmenter::update(mapping::LocalMap& map, const std::vector<Voxe
   for (VoxelId seed : newly_active) {
     {
       const mapping::Voxel& s = map.voxel(seed);
-      if (!s.alive || !s.active || s.segment != kNoSegment || !segmentable(s)) continue;
+      if (!s.alive || !s.active || s.segment != kNoSegment || (!trivial_ && !segmentable(s))) continue;
     }
     // Grow over the new, unassigned voxels reachable from the seed, collecting the
     // existing segments they touch.
@@ -57,20 +59,18 @@ void IncrementalSegmenter::update(mapping::LocalMap& map, const std::vector<Voxe
       const VoxelId u = queue_.back();
       queue_.pop_back();
       component_.push_back(u);
-      const mapping::Voxel& vu = map.voxel(u);
-      const VoxelKey ku = vu.key;
-      for (const VoxelKey& off : offsets_) {
-        const VoxelId w = map.find(ku + off);
-        if (w == kNoVoxel) continue;
+      const VoxelKey ku = map.voxel(u).key;
+      map.for_each_at_offsets(ku, offsets_, [&](VoxelId w) {
         mapping::Voxel& vw = map.voxel(w);
-        if (!vw.active || vw.segment == kQueued || !segmentable(vw) || !connected(map.voxel(u), vw)) continue;
+        if (!vw.active || vw.segment == kQueued) return;
+        if (!trivial_ && (!segmentable(vw) || !connected(map.voxel(u), vw))) return;
         if (vw.segment == kNoSegment) {
           vw.segment = kQueued;
           queue_.push_back(w);
         } else if (std::find(touched_.begin(), touched_.end(), vw.segment) == touched_.end()) {
           touched_.push_back(vw.segment);
         }
-      }
+      });
     }
     SegmentId target;
     if (touched_.empty())

@@ -35,7 +35,10 @@ std::unique_ptr<IncrementalSegmenter> make_segmenter(const SegmentationPipelineC
 }
 
 SegmentationPipeline::SegmentationPipeline(const SegmentationPipelineConfig& config)
-    : config_(config), map_((config::validate(config), config.local_map)), segmenter_(make_segmenter(config)) {
+    : config_(config),
+      map_((config::validate(config), config.local_map)),
+      segmenter_(make_segmenter(config)),
+      ground_(config.ground_removal) {
   if (config_.tracks.min_segment_points > config_.tracks.max_segment_points)
     throw ConfigError("tracks.min_segment_points (" + std::to_string(config_.tracks.min_segment_points) +
                       ") is larger than tracks.max_segment_points (" +
@@ -99,7 +102,7 @@ const ScanResult& SegmentationPipeline::process(const PointCloud& points, const 
 
   // 1. ground
   auto t0 = Clock::now();
-  r.ground_mask = detect_ground(points, config_.ground_removal);
+  r.ground_mask = ground_.detect(points);
   r.ground_points = static_cast<std::size_t>(std::count(r.ground_mask.begin(), r.ground_mask.end(), 1));
   r.ground_ms = ms_since(t0);
 

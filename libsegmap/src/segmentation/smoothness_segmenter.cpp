@@ -9,7 +9,7 @@
 namespace segmap::segmentation {
 
 SmoothnessSegmenter::SmoothnessSegmenter(const SmoothnessSegmenterConfig& config, double voxel_size_m)
-    : IncrementalSegmenter((config::validate(config), config.growing_radius_m), voxel_size_m),
+    : IncrementalSegmenter((config::validate(config), config.growing_radius_m), voxel_size_m, false),
       config_(config),
       normal_offsets_(offsets_within(config.normal_radius_m, voxel_size_m)),
       max_curvature_(static_cast<float>(config.max_curvature)),
@@ -23,14 +23,13 @@ void SmoothnessSegmenter::prepare(mapping::LocalMap& map, const std::vector<mapp
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     Eigen::Matrix3d sum2 = Eigen::Matrix3d::Zero();
     int n = 1;  // the voxel itself, at the origin
-    for (const mapping::VoxelKey& off : normal_offsets_) {
-      const mapping::VoxelId w = map.find(v.key + off);
-      if (w == mapping::kNoVoxel || !map.voxel(w).active) continue;
+    map.for_each_at_offsets(v.key, normal_offsets_, [&](mapping::VoxelId w) {
+      if (!map.voxel(w).active) return;
       const Eigen::Vector3d p = map.voxel(w).mean.cast<double>() - origin;
       sum += p;
       sum2 += p * p.transpose();
       ++n;
-    }
+    });
     if (n < config_.min_normal_neighbours) {
       v.curvature = 1.f;
       v.normal.setZero();

@@ -1,8 +1,8 @@
 #pragma once
 // The local map: a dynamic voxel grid in the world frame around the robot.
 //
-// Points are accumulated into voxels of side `voxel_size_m`, looked up by a hash of
-// their integer grid key. A voxel becomes *active* once it holds `min_points_per_voxel`
+// Points are accumulated into voxels of side `voxel_size_m`, looked up in constant time
+// through a hash of the 4x4x4 block that holds their integer grid key. A voxel becomes *active* once it holds `min_points_per_voxel`
 // points; only active voxels are segmented. Each voxel keeps the running mean of its
 // points (its representative point) and the streaming majority of the per-point labels
 // fed with them, so that attributes such as SemanticKITTI labels travel with the
@@ -10,6 +10,7 @@
 // number of voxels alive at once, which the owner keeps bounded by removing what
 // leaves the radius (see SegmentationPipeline).
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <vector>
@@ -83,7 +84,37 @@ class LocalMap {
               std::uint32_t frame, std::vector<VoxelId>& newly_active);
 
   /// The voxel at `k`, or kNoVoxel.
-  VoxelId find(const VoxelKey& k) const { return index_.find(k.x, k.y, k.z); }
+  VoxelId find(const VoxelKey& k) const {
+    const std::uint32_t b = block_index_.find(k.x >> kBlockBits, k.y >> kBlockBits, k.z >> kBlockBits);
+    return b == VoxelHashIndex::kMissing ? kNoVoxel : blocks_[b].ids[local_index(k)];
+  }
+
+  /// Calls f(id) for the voxel at every k + offset that exists. Looks each 4x4x4 block up
+  /// once (offsets within +-4 voxels), which is what makes region growing fast.
+  template <class F>
+  void for_each_at_offsets(const VoxelKey& k, const std::vector<VoxelKey>& offsets, F&& f) const {
+    constexpr std::uint32_t kUnfetched = 0xFFFFFFFEu;
+    std::uint32_t cache[27];
+    for (auto& c : cache) c = kUnfetched;
+    const int bx0 = (k.x - 4) >> kBlockBits, by0 = (k.y - 4) >> kBlockBits, bz0 = (k.z - 4) >> kBlockBits;
+    for (const VoxelKey& off : offsets) {
+      const VoxelKey t = k + off;
+      const int bx = t.x >> kBlockBits, by = t.y >> kBlockBits, bz = t.z >> kBlockBits;
+      const unsigned cx = static_cast<unsigned>(bx - bx0), cy = static_cast<unsigned>(by - by0),
+                     cz = static_cast<unsigned>(bz - bz0);
+      std::uint32_t b;
+      if (cx < 3 && cy < 3 && cz < 3) {
+        std::uint32_t& c = cache[cx + 3 * cy + 9 * cz];
+        if (c == kUnfetched) c = block_index_.find(bx, by, bz);
+        b = c;
+      } else {
+        b = block_index_.find(bx, by, bz);
+      }
+      if (b == VoxelHashIndex::kMissing) continue;
+      const VoxelId id = blocks_[b].ids[local_index(t)];
+      if (id != kNoVoxel) f(id);
+    }
+  }
   const Voxel& voxel(VoxelId id) const { return voxels_[id]; }
   Voxel& voxel(VoxelId id) { return voxels_[id]; }
 
@@ -103,11 +134,21 @@ class LocalMap {
   std::size_t capacity() const { return voxels_.size(); }
 
  private:
+  // Voxel ids are stored in blocks of 4x4x4, found through a hash of the block key.
+  static constexpr int kBlockBits = 2;
+  struct Block {
+    std::array<VoxelId, 64> ids;
+    std::uint32_t count = 0;
+  };
+  static int local_index(const VoxelKey& k) { return (k.x & 3) | ((k.y & 3) << 2) | ((k.z & 3) << 4); }
+
   LocalMapConfig config_;
   float inv_voxel_;
   std::vector<Voxel> voxels_;
   std::vector<VoxelId> free_;
-  VoxelHashIndex index_;
+  std::vector<Block> blocks_;
+  std::vector<std::uint32_t> free_blocks_;
+  VoxelHashIndex block_index_;
   std::size_t num_active_ = 0;
 };
 

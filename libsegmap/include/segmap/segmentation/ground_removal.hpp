@@ -51,7 +51,33 @@ struct GroundRemovalConfig {
   }
 };
 
-/// 1 for ground points, 0 otherwise, one per point of `scan` (sensor frame).
+/// Ground detection with its buffers kept between scans (no allocation per scan).
+class GroundDetector {
+ public:
+  /// Throws ConfigError on an invalid config.
+  explicit GroundDetector(const GroundRemovalConfig& config);
+  /// 1 for ground points, 0 otherwise, one per point of `scan` (sensor frame). Valid until
+  /// the next call.
+  const std::vector<std::uint8_t>& detect(const PointCloud& scan);
+
+  /// Ground of a cell: z = h + gx * (x - cx) + gy * (y - cy) around the cell centre.
+  struct CellGround {
+    double h = 0, gx = 0, gy = 0;
+    bool known = false;
+  };
+
+ private:
+  GroundRemovalConfig cfg_;
+  int half_ = 0;
+  std::vector<std::uint32_t> visit_;  // cells, nearest the sensor first
+  std::vector<std::uint8_t> mask_;
+  std::vector<long> cell_;
+  std::vector<std::uint32_t> start_, order_, fill_;
+  std::vector<float> zmin_;
+  std::vector<CellGround> cand_, ground_;
+};
+
+/// One-off convenience: GroundDetector(config).detect(scan).
 std::vector<std::uint8_t> detect_ground(const PointCloud& scan, const GroundRemovalConfig& config);
 
 /// Confusion counts of a ground mask against SemanticKITTI labels (segmap::is_ground).

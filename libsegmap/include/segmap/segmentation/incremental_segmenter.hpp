@@ -38,12 +38,14 @@ class IncrementalSegmenter {
   virtual bool connected(const mapping::Voxel& a, const mapping::Voxel& b) const = 0;
 
  protected:
-  IncrementalSegmenter(double growing_radius_m, double voxel_size_m);
+  /// `trivial_predicates`: segmentable() and connected() always hold (skips the calls).
+  IncrementalSegmenter(double growing_radius_m, double voxel_size_m, bool trivial_predicates);
   /// Called before growing, once all voxels of the scan are in the map (e.g. normals).
   virtual void prepare(mapping::LocalMap& /*map*/, const std::vector<mapping::VoxelId>& /*newly_active*/) {}
 
  private:
   double radius_;
+  bool trivial_;
   std::vector<mapping::VoxelKey> offsets_;
   // scratch buffers, kept to avoid reallocating every scan
   std::vector<mapping::VoxelId> queue_, component_;

@@ -139,6 +139,7 @@ class SegmentationPipeline {
   mapping::LocalMap map_;
   SegmentSet segments_;
   std::unique_ptr<IncrementalSegmenter> segmenter_;
+  GroundDetector ground_;
   std::unordered_map<SegmentId, OpenTrack> open_;
   ScanResult result_;
   std::size_t scan_index_ = 0;
