@@ -40,6 +40,9 @@ endfunction()
 
 segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
 segmap_add_app(segmap-segment apps/segment.cpp)
+segmap_add_app(segmap-localize apps/localize.cpp)
+# Where the plotting script lives (experiments/localize_plots.py); --plot-script overrides it.
+target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # --- install as a CMake package: find_package(segmap) gives segmap::segmap ---
 include(CMakePackageConfigHelpers)

@@ -13,20 +13,6 @@ using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
-// Majority semantic label of a segment's voxels, or -1 without labels.
-std::int16_t majority_class(const std::vector<PointLabel>& labels) {
-  if (labels.empty()) return -1;
-  std::unordered_map<std::uint16_t, std::size_t> count;
-  for (const PointLabel& l : labels) ++count[l.semantic];
-  std::uint16_t best = 0;
-  std::size_t n = 0;
-  for (const auto& [k, c] : count)
-    if (c > n || (c == n && k < best)) {
-      best = k;
-      n = c;
-    }
-  return static_cast<std::int16_t>(best);
-}
 }  // namespace
 
 Localizer::Localizer(const LocalizerConfig& config, const segmentation::SegmentationPipelineConfig& segmentation,
@@ -65,14 +51,19 @@ void Localizer::describe_tracks(const std::vector<segmentation::Track>& tracks) 
     s.segment.time = fin.time;
     s.segment.source = source_;
     s.segment.num_points = static_cast<std::uint32_t>(fin.points.size());
-    s.segment.semantic_class = majority_class(fin.labels);
     out.push_back(std::move(s));
     finals.push_back(std::move(fin));
   }
   if (out.empty()) return;
   for (const auto& f : finals) pts.push_back(&f.points);
   const recognition::DescriptorMatrix d = describer_->describe(pts);
+  const std::vector<int> cls = describer_->classify(d);
   for (std::size_t i = 0; i < out.size(); ++i) {
+    out[i].segment.semantic_class = static_cast<std::int16_t>(cls[i]);
+    if (config_.reject_vehicles && cls[i] == kVehicle) {
+      ++rejected_vehicles_;
+      continue;
+    }
     out[i].descriptor = d.col(static_cast<Eigen::Index>(i));
     if (keep_points_) out[i].segment.points = std::move(finals[i].points);
     completed_.push_back(std::move(out[i]));
@@ -109,11 +100,13 @@ const segmentation::ScanResult& Localizer::process(const PointCloud& points, con
     std::vector<const std::vector<Eigen::Vector3f>*> pts;
     for (std::size_t i : todo) pts.push_back(&snaps[i].points);
     const recognition::DescriptorMatrix d = describer_->describe(pts);
+    const std::vector<int> cls = describer_->classify(d);
     for (std::size_t c = 0; c < todo.size(); ++c) {
       auto& s = snaps[todo[c]];
       LocalSegment& l = local_[s.id];
       l.described_size = s.points.size();
       l.descriptor = d.col(static_cast<Eigen::Index>(c));
+      l.semantic_class = cls[c];
     }
   }
   for (auto& s : snaps) {
@@ -139,7 +132,12 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
   auto t0 = Clock::now();
   std::vector<std::uint32_t> ids;
   ids.reserve(local_.size());
-  for (const auto& kv : local_) ids.push_back(kv.first);
+  for (const auto& kv : local_)
+    if (!(config_.reject_vehicles && kv.second.semantic_class == kVehicle)) ids.push_back(kv.first);
+  if (ids.size() < static_cast<std::size_t>(config_.min_local_segments)) {
+    out.attempted = false;
+    return out;
+  }
   std::sort(ids.begin(), ids.end());
   recognition::DescriptorMatrix q(describer_->dim(), static_cast<Eigen::Index>(ids.size()));
   recognition::Point3List local_c;

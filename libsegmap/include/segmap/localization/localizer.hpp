@@ -31,6 +31,7 @@ struct LocalizerConfig {
   double time_filter_s = 60.0;
   int localize_every_n_scans = 1;
   int min_local_segments = 7;
+  bool reject_vehicles = true;
   recognition::GeometricVerificationConfig verification;
   recognition::IcpConfig icp;
 
@@ -47,6 +48,9 @@ struct LocalizerConfig {
     v.field("localize_every_n_scans", localize_every_n_scans, "Attempt a localization every n-th scan.", {1, 100000});
     v.field("min_local_segments", min_local_segments, "Do not attempt a localization with fewer local segments.",
             {1, 100000});
+    v.field("reject_vehicles", reject_vehicles,
+            "With a describer that classifies (CNN with a semantic head): segments classified as vehicles are "
+            "neither queried nor added to the map (paper: 284 of 1341 KITTI 00 segments).");
     v.section("verification", verification, "Geometric verification.");
     v.section("icp", icp, "Optional ICP refinement on segment points (needs map.keep_points).");
   }
@@ -98,6 +102,8 @@ class Localizer {
 
   const ScanTimings& timings() const { return timings_; }
   std::size_t num_local_segments() const { return local_.size(); }
+  /// Completed segments dropped as vehicles so far.
+  std::size_t rejected_vehicles() const { return rejected_vehicles_; }
   const segmentation::SegmentationPipeline& segmentation() const { return pipeline_; }
   const LocalizerConfig& config() const { return config_; }
 
@@ -110,6 +116,7 @@ class Localizer {
     std::vector<PointLabel> labels;
     std::size_t frame = 0;
     double time = 0.0;
+    int semantic_class = -1;  ///< of the latest description
   };
   void describe_tracks(const std::vector<segmentation::Track>& tracks);
   std::uint64_t map_id(std::uint32_t track) const { return (std::uint64_t{source_} << 32) | track; }
@@ -123,6 +130,7 @@ class Localizer {
   std::vector<DescribedSegment> completed_;
   ScanTimings timings_;
   std::size_t scans_ = 0;
+  std::size_t rejected_vehicles_ = 0;
 };
 
 }  // namespace segmap::localization

@@ -9,6 +9,7 @@
 
 #include <Eigen/Core>
 
+#include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/description/eigenvalue_features.hpp"
 #include "segmap/recognition/descriptor_index.hpp"
 
@@ -21,7 +22,16 @@ class SegmentDescriber {
   virtual std::string name() const = 0;
   /// One column per segment (points in the world frame, z up).
   virtual recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) = 0;
+  /// True when classify() works (a CNN with a semantic head).
+  virtual bool can_classify() const { return false; }
+  /// Semantic class of each descriptor column: 0 other, 1 vehicle, 2 building.
+  virtual std::vector<int> classify(const recognition::DescriptorMatrix& descriptors) {
+    return std::vector<int>(static_cast<std::size_t>(descriptors.cols()), -1);
+  }
 };
+
+/// Semantic classes of the CNN's semantic head.
+enum SemanticHeadClass : int { kOther = 0, kVehicle = 1, kBuilding = 2 };
 
 struct EigenDescriberConfig {
   description::EigenvalueFeatureConfig features{true};
@@ -39,5 +49,10 @@ struct EigenDescriberConfig {
 
 /// The eigenvalue-feature baseline descriptor.
 std::unique_ptr<SegmentDescriber> make_eigen_describer(const EigenDescriberConfig& config = {});
+
+/// The TorchScript CNN exported by segmap-train (description/cnn_descriptor.hpp).
+/// Throws InputError naming the file when the model cannot be used.
+std::unique_ptr<SegmentDescriber> make_cnn_describer(const std::string& model_path,
+                                                     const description::CnnDescriberConfig& config = {});
 
 }  // namespace segmap::localization

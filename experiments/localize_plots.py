@@ -1,0 +1,92 @@
+#!/usr/bin/env python3
+"""Plots of a segmap-localize output folder (run with Debian's /usr/bin/python3, which has matplotlib).
+
+  position_error_cdf.png  map-query: fraction of all queries localized within a position error,
+                          one curve per method (SegMap, Scan Context), as in the paper's Fig. 10
+  trajectory.png          online: ground truth, odometry and the loop-closed trajectory (top view);
+                          map-query: ground truth with the localized positions
+Usage: localize_plots.py OUT_DIR
+"""
+import csv
+import os
+import sys
+
+try:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+except ImportError:
+    sys.stderr.write("localize_plots.py: matplotlib is missing (apt-get install python3-matplotlib; "
+                     "call /usr/bin/python3); the CSV files are kept\n")
+    sys.exit(1)
+
+
+def read_poses(path):
+    out = []
+    with open(path) as f:
+        for line in f:
+            v = [float(x) for x in line.split()]
+            if len(v) == 12:
+                out.append((v[3], v[7], v[11]))  # cam0: x right, y down, z forward
+    return out
+
+
+def main(out):
+    rows = list(csv.DictReader(open(os.path.join(out, "localizations.csv"))))
+    if rows and "method" in rows[0]:
+        methods = sorted({r["method"] for r in rows})
+        plt.figure(figsize=(6, 4))
+        for m in methods:
+            mr = [r for r in rows if r["method"] == m]
+            errs = sorted(float(r["error_m"]) for r in mr if r["localized"] == "1" and r["error_m"])
+            n = max(1, len(mr))
+            xs = [0.0] + errs
+            ys = [0.0] + [(i + 1) / n for i in range(len(errs))]
+            label = {"segmap": "SegMap (segments)", "scancontext": "Scan Context (nearest map scan)"}.get(m, m)
+            plt.step(xs, ys, where="post", label=f"{label}: {len(errs)}/{n}")
+        plt.xscale("symlog", linthresh=0.1)
+        plt.xlim(0, 50)
+        plt.ylim(0, 1)
+        plt.xlabel("position error [m]")
+        plt.ylabel("fraction of queries localized")
+        plt.grid(True, which="both", alpha=0.3)
+        plt.legend(loc="lower right")
+        plt.tight_layout()
+        plt.savefig(os.path.join(out, "position_error_cdf.png"), dpi=120)
+        plt.close()
+        # Localized positions: the CSV holds velodyne-frame world positions (x, y).
+        plt.figure(figsize=(6, 6))
+        for m, c in (("segmap", "tab:blue"), ("scancontext", "tab:orange")):
+            pts = [(float(r["x"]), float(r["y"])) for r in rows if r["method"] == m and r["localized"] == "1"]
+            if pts:
+                plt.scatter([p[0] for p in pts], [p[1] for p in pts], s=6, c=c, label=m)
+        plt.axis("equal")
+        plt.legend()
+        plt.title("localized query positions (world x-y)")
+        plt.tight_layout()
+        plt.savefig(os.path.join(out, "trajectory.png"), dpi=120)
+        plt.close()
+    else:
+        plt.figure(figsize=(6, 6))
+        for name, style in (("poses_ground_truth.txt", "k-"), ("poses_odometry.txt", "r--"),
+                            ("poses_optimized.txt", "b-")):
+            p = os.path.join(out, name)
+            if os.path.exists(p):
+                t = read_poses(p)
+                plt.plot([q[0] for q in t], [q[2] for q in t], style, lw=1,
+                         label=name.replace("poses_", "").replace(".txt", "").replace("_", " "))
+        plt.axis("equal")
+        plt.xlabel("x [m]")
+        plt.ylabel("z [m]")
+        plt.legend()
+        plt.title("trajectory: odometry vs loop-closed")
+        plt.tight_layout()
+        plt.savefig(os.path.join(out, "trajectory.png"), dpi=120)
+        plt.close()
+    print(f"localize_plots.py: plots written to {out}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) != 2:
+        sys.exit(__doc__)
+    main(sys.argv[1])

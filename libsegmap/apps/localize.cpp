@@ -1,0 +1,416 @@
+// segmap-localize: segment-based global localization (map-then-query) and online loop
+// closure with pose-graph correction on a KITTI-format sequence, with an optional Scan
+// Context baseline on the same queries.
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <numeric>
+#include <sstream>
+
+#include "segmap/app/cli.hpp"
+#include "segmap/app/progress.hpp"
+#include "segmap/io/atomic_file.hpp"
+#include "segmap/io/kitti.hpp"
+#include "segmap/localization/localizer.hpp"
+#include "segmap/localization/loop_closer.hpp"
+#include "segmap/localization/scan_context.hpp"
+#include "segmap/localization/trajectory_errors.hpp"
+
+using namespace segmap;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct LocalizeRunConfig {
+  std::string mode = "map-query";
+  int map_scans = 3000;
+  int scan_stride = 1;
+  int max_scans = 0;
+  std::string descriptor = "eigen";
+  localization::EigenDescriberConfig eigen;
+  description::CnnDescriberConfig cnn;
+  segmentation::SegmentationPipelineConfig segmentation;
+  localization::LocalizerConfig localizer;
+  recognition::SegmentMapConfig map;
+  localization::LoopCloserConfig loop_closure;
+  localization::PoseGraphConfig pose_graph;
+  localization::ScanContextConfig scan_context;
+
+  template <class V>
+  void visit(V& v) {
+    v.choice("mode", mode, {"map-query", "online"},
+             "map-query: map from the first map_scans scans (ground-truth poses), queries from the rest; "
+             "online: loop closure with pose-graph correction over the whole drive.");
+    v.field("map_scans", map_scans, "map-query: scans (after the stride) that build the map (paper: 3000).",
+            {1, 100000000});
+    v.field("scan_stride", scan_stride, "Use every n-th scan of the sequence.", {1, 1000});
+    v.field("max_scans", max_scans, "Stop after this many scans in total (0: all).", {0, 100000000});
+    v.choice("descriptor", descriptor, {"eigen", "cnn"},
+             "Segment descriptor: eigenvalue features (no model) or the TorchScript CNN (--model).");
+    v.section("eigen", eigen, "Eigenvalue descriptor.");
+    v.section("cnn", cnn, "CNN descriptor (LibTorch).");
+    v.section("segmentation", segmentation, "Segmentation pipeline.");
+    v.section("localizer", localizer, "Retrieval and verification.");
+    v.section("map", map, "Segment map.");
+    v.section("loop_closure", loop_closure, "Online mode: loop closures.");
+    v.section("pose_graph", pose_graph, "Online mode: pose graph.");
+    v.section("scan_context", scan_context, "Scan Context baseline (--baseline scancontext).");
+  }
+};
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+double median(std::vector<double> v) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+double percentile(std::vector<double> v, double p) {
+  if (v.empty()) return NAN;
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
+}
+double yaw_deg(const Pose& a, const Pose& b) {
+  const Eigen::AngleAxisd aa((a.inverse() * b).rotation());
+  return aa.angle() * 180.0 / M_PI;
+}
+
+void pose_cols(std::ostringstream& os, const Pose& p) {
+  const Eigen::Quaterniond q(p.rotation());
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "%.4f,%.4f,%.4f,%.6f,%.6f,%.6f,%.6f", p.translation().x(), p.translation().y(),
+                p.translation().z(), q.x(), q.y(), q.z(), q.w());
+  os << buf;
+}
+
+struct Timing {
+  std::size_t frame = 0;
+  localization::ScanTimings t;
+  double map_update_ms = 0, pose_graph_ms = 0, baseline_ms = 0, io_ms = 0;
+};
+
+std::string timings_csv(const std::vector<Timing>& rows) {
+  std::ostringstream os;
+  os << "frame,segmentation_ms,description_ms,retrieval_ms,verification_ms,icp_ms,map_update_ms,pose_graph_ms,"
+        "total_ms,baseline_ms,read_ms\n";
+  char buf[512];
+  for (const Timing& r : rows) {
+    const double total = r.t.total_ms() + r.map_update_ms + r.pose_graph_ms;
+    std::snprintf(buf, sizeof(buf), "%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", r.frame,
+                  r.t.segmentation_ms, r.t.description_ms, r.t.retrieval_ms, r.t.verification_ms, r.t.icp_ms,
+                  r.map_update_ms, r.pose_graph_ms, total, r.baseline_ms, r.io_ms);
+    os << buf;
+  }
+  return os.str();
+}
+
+// Mean per stage and the rate of the pipeline (without reading scans from disk).
+std::string timing_summary(const std::vector<Timing>& rows) {
+  if (rows.empty()) return "";
+  double seg = 0, desc = 0, ret = 0, ver = 0, icp = 0, mu = 0, pg = 0;
+  std::vector<double> totals;
+  for (const Timing& r : rows) {
+    seg += r.t.segmentation_ms, desc += r.t.description_ms, ret += r.t.retrieval_ms, ver += r.t.verification_ms;
+    icp += r.t.icp_ms, mu += r.map_update_ms, pg += r.pose_graph_ms;
+    totals.push_back(r.t.total_ms() + r.map_update_ms + r.pose_graph_ms);
+  }
+  const double n = double(rows.size());
+  double sum = 0;
+  for (double t : totals) sum += t;
+  std::ostringstream os;
+  char buf[1024];
+  std::snprintf(buf, sizeof(buf),
+                "timing_scans: %zu\nmean_ms: {segmentation: %.2f, description: %.2f, retrieval: %.2f, "
+                "verification: %.2f, icp: %.2f, map_update: %.2f, pose_graph: %.2f, total: %.2f}\n"
+                "median_total_ms: %.2f\np95_total_ms: %.2f\nrate_hz: %.2f\n",
+                rows.size(), seg / n, desc / n, ret / n, ver / n, icp / n, mu / n, pg / n, sum / n, median(totals),
+                percentile(totals, 0.95), sum > 0 ? 1000.0 * n / sum : 0.0);
+  os << buf;
+  return os.str();
+}
+
+std::string errors_yaml(const char* name, const localization::KittiErrors& e) {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "%s: {translation_percent: %.3f, rotation_deg_per_m: %.5f, segments: %zu}\n", name,
+                e.translation_percent, e.rotation_deg_per_m, e.segments);
+  return buf;
+}
+
+void run_plots(const std::string& script, const fs::path& out) {
+  if (script.empty()) return;
+  if (!fs::exists(script)) {
+    app::warn("plot script " + script + " not found; the CSV files are written, plots skipped");
+    return;
+  }
+  // Debian's python3 has matplotlib; the one first on PATH may not.
+  const std::string py = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  const std::string cmd = py + " '" + script + "' '" + out.string() + "'";
+  if (std::system(cmd.c_str()) != 0)
+    app::warn("plotting failed (" + cmd + "); is python3-matplotlib installed? The CSV files are kept.");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App cli{"Localize a KITTI-format drive against a segment map (map-then-query) or close loops online "
+               "with a pose graph; optionally against the Scan Context baseline on the same queries.",
+               "segmap-localize"};
+  app::CommonOptions common;
+  std::string root, sequence = "00", model, descriptor, mode, out, baseline, odometry, map_out;
+  std::string plot_script =
+#ifdef SEGMAP_SOURCE_DIR
+      std::string(SEGMAP_SOURCE_DIR) + "/experiments/localize_plots.py";
+#else
+      "";
+#endif
+  bool no_plots = false;
+  app::add_common_options(cli, common);
+  cli.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
+  cli.add_option("--sequence", sequence, "Sequence id")->capture_default_str();
+  cli.add_option("--model", model, "TorchScript model from segmap-train (implies --descriptor cnn)");
+  cli.add_option("--descriptor", descriptor, "eigen or cnn (overrides the config's 'descriptor')");
+  cli.add_option("--mode", mode, "map-query or online (overrides the config's 'mode')");
+  cli.add_option("--out", out, "Output folder; required");
+  cli.add_option("--baseline", baseline, "Also run a scan-descriptor baseline on the same queries: scancontext");
+  cli.add_option("--odometry", odometry,
+                 "KITTI poses file of the drive's odometry (online default: <kitti>/odometry/<seq>.txt if present; "
+                 "map-query default: ground truth for the queries too)");
+  cli.add_option("--save-map", map_out, "Write the final segment map to this file");
+  cli.add_option("--plot-script", plot_script, "Plotting script run with Debian's /usr/bin/python3")->capture_default_str();
+  cli.add_flag("--no-plots", no_plots, "Write only the CSV and text outputs");
+
+  return app::run(cli, argc, argv, [&] {
+    app::set_verbose(common.verbose);
+    LocalizeRunConfig cfg;
+    if (!model.empty()) common.overrides.insert(common.overrides.begin(), "descriptor=cnn");
+    if (!descriptor.empty()) common.overrides.push_back("descriptor=" + descriptor);
+    if (!mode.empty()) common.overrides.push_back("mode=" + mode);
+    if (app::load_or_print(common, cfg)) return 0;
+    if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
+    if (out.empty()) throw ConfigError("--out DIR is required");
+    if (!baseline.empty() && baseline != "scancontext")
+      throw ConfigError("--baseline '" + baseline + "' is unknown; the one available is: scancontext");
+    if (cfg.descriptor == "cnn" && model.empty()) throw ConfigError("descriptor cnn needs --model model.pt");
+    const fs::path outdir(out);
+    fs::create_directories(outdir);
+
+    std::unique_ptr<localization::SegmentDescriber> describer =
+        cfg.descriptor == "cnn" ? localization::make_cnn_describer(model, cfg.cnn)
+                                : localization::make_eigen_describer(cfg.eigen);
+
+    const auto gt_seq = io::KittiSequence::open(root, sequence);
+    std::vector<std::size_t> frames;
+    for (std::size_t i = 0; i < gt_seq.frames().size(); i += static_cast<std::size_t>(cfg.scan_stride))
+      frames.push_back(gt_seq.frames()[i]);
+    if (cfg.max_scans > 0 && frames.size() > static_cast<std::size_t>(cfg.max_scans))
+      frames.resize(static_cast<std::size_t>(cfg.max_scans));
+    if (frames.empty()) throw InputError(gt_seq.sequence_dir().string() + ": no scans");
+    const bool have_gt = gt_seq.has_poses();
+
+    std::string odom_file = odometry;
+    if (odom_file.empty() && cfg.mode == "online") {
+      const fs::path def = fs::path(root) / "odometry" / (sequence + ".txt");
+      if (fs::exists(def)) odom_file = def.string();
+      else app::warn("no odometry file (" + def.string() + "); the online run uses the ground-truth poses as odometry");
+    }
+    std::unique_ptr<io::KittiSequence> odom_seq;
+    if (!odom_file.empty()) {
+      io::KittiReaderConfig rc;
+      rc.poses_file = odom_file;
+      odom_seq = std::make_unique<io::KittiSequence>(io::KittiSequence::open(root, sequence, rc));
+    }
+    const io::KittiSequence& drive = odom_seq ? *odom_seq : gt_seq;
+    if (!drive.has_poses())
+      throw InputError(gt_seq.sequence_dir().string() + ": no poses (poses/" + sequence +
+                       ".txt) and no --odometry: segmap-localize needs a pose per scan");
+    const Pose Tr = gt_seq.calibration().Tr;
+
+    std::vector<Timing> timings;
+    std::ostringstream summary;
+    summary << "sequence: " << sequence << "\nmode: " << cfg.mode << "\ndescriptor: " << describer->name() << "\n";
+    std::ostringstream csv;
+    const auto wall0 = Clock::now();
+
+    if (cfg.mode == "map-query") {
+      if (!have_gt) throw InputError("map-query needs ground-truth poses (poses/" + sequence + ".txt) for the map");
+      const std::size_t n_map = std::min(frames.size(), static_cast<std::size_t>(cfg.map_scans));
+      if (n_map == frames.size())
+        throw ConfigError("map_scans = " + std::to_string(cfg.map_scans) + " leaves no queries among " +
+                          std::to_string(frames.size()) + " scans; lower it (--set map_scans=N)");
+      recognition::SegmentMap map(describer->dim(), cfg.map);
+      localization::ScanContextDatabase sc(cfg.scan_context);
+      const bool with_sc = baseline == "scancontext";
+      {
+        localization::Localizer mapper(cfg.localizer, cfg.segmentation, *describer, 0, cfg.map.keep_points);
+        app::Progress prog("map", n_map, "scans");
+        for (std::size_t i = 0; i < n_map; ++i) {
+          const std::size_t f = frames[i];
+          const io::Scan scan = gt_seq.read_scan(f);
+          const Pose T = gt_seq.pose_velo(f);
+          mapper.process(scan.points, scan.labels, T, gt_seq.time(f), f);
+          for (auto& d : mapper.take_completed()) map.insert(std::move(d.segment), d.descriptor);
+          if (with_sc) sc.add(scan.points, T);
+          prog.add();
+        }
+        mapper.flush();
+        for (auto& d : mapper.take_completed()) map.insert(std::move(d.segment), d.descriptor);
+        prog.finish();
+        summary << "rejected_vehicles: " << mapper.rejected_vehicles() << "\n";
+      }
+      const auto rep = map.size_report();
+      summary << "map_scans: " << n_map << "\nmap_segments: " << map.size() << "\nmap_raw_points_kB: "
+              << rep.raw_point_bytes / 1000.0 << "\nmap_descriptors_kB: " << rep.descriptor_bytes / 1000.0
+              << "\nmap_compression: " << rep.compression() << "\n";
+      if (!map_out.empty()) map.save(map_out);
+
+      localization::Localizer query(cfg.localizer, cfg.segmentation, *describer, 1, cfg.map.keep_points);
+      csv << "query_frame,method,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg\n";
+      std::vector<double> seg_err, sc_err;
+      std::size_t attempts = 0, n_queries = 0;
+      app::Progress prog("queries", frames.size() - n_map, "scans");
+      for (std::size_t i = n_map; i < frames.size(); ++i, ++n_queries) {
+        const std::size_t f = frames[i];
+        Timing tm;
+        tm.frame = f;
+        auto t0 = Clock::now();
+        const io::Scan scan = gt_seq.read_scan(f);
+        tm.io_ms = ms_since(t0);
+        const Pose od = drive.pose_velo(f);
+        const Pose gt = gt_seq.pose_velo(f);
+        query.process(scan.points, scan.labels, od, gt_seq.time(f), f);
+        const localization::LocalizationResult r = query.localize(map, gt_seq.time(f), false);
+        tm.t = query.timings();
+        attempts += r.attempted ? 1 : 0;
+        csv << f << ",segmap," << (r.accepted ? 1 : 0) << ",";
+        if (r.accepted) {
+          const Pose est = r.T_map_local * od;
+          const double e = (est.translation() - gt.translation()).norm();
+          seg_err.push_back(e);
+          pose_cols(csv, est);
+          csv << "," << r.inliers << "," << e << "," << yaw_deg(est, gt) << "\n";
+        } else {
+          csv << ",,,,,,," << r.clique_size << ",,\n";
+        }
+        if (with_sc) {
+          t0 = Clock::now();
+          const auto m = sc.query(localization::make_scan_context(scan.points, cfg.scan_context));
+          tm.baseline_ms = ms_since(t0);
+          csv << f << ",scancontext," << (m.found ? 1 : 0) << ",";
+          if (m.found) {
+            const Pose est = sc.estimated_pose(m);
+            const double e = (est.translation() - gt.translation()).norm();
+            sc_err.push_back(e);
+            pose_cols(csv, est);
+            csv << ",0," << e << "," << yaw_deg(est, gt) << "\n";
+          } else {
+            csv << ",,,,,,,,,\n";
+          }
+        }
+        timings.push_back(tm);
+        prog.add();
+      }
+      prog.finish();
+      auto stats = [&](const char* name, const std::vector<double>& e) {
+        std::size_t within1 = 0, within3 = 0;
+        for (double x : e) within1 += x < 1.0, within3 += x < 3.0;
+        char buf[512];
+        const double nq = double(std::max<std::size_t>(1, n_queries));
+        std::snprintf(buf, sizeof(buf),
+                      "%s: {localized: %zu, queries: %zu, recall: %.4f, recall_within_1m: %.4f, recall_within_3m: "
+                      "%.4f, median_error_m: %.3f, p90_error_m: %.3f}\n",
+                      name, e.size(), n_queries, double(e.size()) / nq, double(within1) / nq, double(within3) / nq,
+                      median(e), percentile(e, 0.9));
+        summary << buf;
+      };
+      summary << "queries: " << n_queries << "\nattempted: " << attempts << "\n";
+      stats("segmap", seg_err);
+      if (with_sc) stats("scancontext", sc_err);
+    } else {  // online loop closure
+      localization::LoopCloser closer(cfg.loop_closure, cfg.localizer, cfg.segmentation, cfg.map, cfg.pose_graph,
+                                      *describer);
+      csv << "query_frame,anchor_frame,inliers,x,y,z,qx,qy,qz,qw,error_m,rotation_error_deg\n";
+      std::vector<double> closure_err;
+      std::vector<std::size_t> used;
+      app::Progress prog("drive", frames.size(), "scans");
+      for (std::size_t f : frames) {
+        Timing tm;
+        tm.frame = f;
+        const auto t0 = Clock::now();
+        const io::Scan scan = gt_seq.read_scan(f);
+        tm.io_ms = ms_since(t0);
+        const localization::LoopCloserReport rep =
+            closer.process(scan.points, scan.labels, drive.pose_velo(f), gt_seq.time(f), f);
+        used.push_back(f);
+        tm.t = rep.timings;
+        tm.map_update_ms = rep.map_update_ms;
+        tm.pose_graph_ms = rep.pose_graph_ms;
+        if (rep.closure_added) {
+          const std::size_t fa = used[rep.anchor_node];
+          csv << f << "," << fa << "," << rep.localization.inliers << ",";
+          pose_cols(csv, rep.T_anchor_node);
+          if (have_gt) {
+            const Pose truth = gt_seq.pose_velo(fa).inverse() * gt_seq.pose_velo(f);
+            const double e = (truth.inverse() * rep.T_anchor_node).translation().norm();
+            closure_err.push_back(e);
+            csv << "," << e << "," << yaw_deg(truth, rep.T_anchor_node) << "\n";
+          } else {
+            csv << ",,\n";
+          }
+        }
+        timings.push_back(tm);
+        prog.add();
+      }
+      prog.finish();
+      closer.finish();
+      const PoseList est = closer.poses();
+      PoseList est_cam, od_cam, gt_list;
+      for (std::size_t i = 0; i < used.size(); ++i) {
+        est_cam.push_back(io::cam0_pose_from_velo(est[i], Tr));
+        od_cam.push_back(io::cam0_pose_from_velo(closer.odometry()[i], Tr));
+      }
+      io::write_poses_file(outdir / "poses_optimized.txt", est_cam);
+      io::write_poses_file(outdir / "poses_odometry.txt", od_cam);
+      summary << "scans: " << used.size() << "\nloop_closures: " << closer.graph().num_loop_closures()
+              << "\nclosure_median_error_m: " << median(closure_err) << "\nmap_segments: " << closer.map().size()
+              << "\n";
+      if (have_gt) {
+        PoseList gt_cam;
+        for (std::size_t f : used) {
+          gt_list.push_back(gt_seq.pose_velo(f));
+          gt_cam.push_back(gt_seq.pose_cam0(f));
+        }
+        io::write_poses_file(outdir / "poses_ground_truth.txt", gt_cam);
+        const double d_od = (closer.odometry().back().translation() - gt_list.back().translation()).norm();
+        const double d_pg = (est.back().translation() - gt_list.back().translation()).norm();
+        const auto pe_od = localization::position_errors(gt_list, closer.odometry());
+        const auto pe_pg = localization::position_errors(gt_list, est);
+        char buf[512];
+        std::snprintf(buf, sizeof(buf),
+                      "end_point_drift_m: {odometry: %.3f, with_loop_closures: %.3f}\n"
+                      "mean_position_error_m: {odometry: %.3f, with_loop_closures: %.3f}\n",
+                      d_od, d_pg, std::accumulate(pe_od.begin(), pe_od.end(), 0.0) / double(pe_od.size()),
+                      std::accumulate(pe_pg.begin(), pe_pg.end(), 0.0) / double(pe_pg.size()));
+        summary << buf;
+        summary << errors_yaml("kitti_errors_odometry", localization::kitti_errors(gt_list, closer.odometry()));
+        summary << errors_yaml("kitti_errors_with_loop_closures", localization::kitti_errors(gt_list, est));
+      }
+      if (!map_out.empty()) closer.map().save(map_out);
+    }
+
+    summary << timing_summary(timings);
+    summary << "wall_s: " << std::chrono::duration<double>(Clock::now() - wall0).count() << "\n";
+    io::write_file_atomic(outdir / "localizations.csv", csv.str());
+    io::write_file_atomic(outdir / "timings.csv", timings_csv(timings));
+    io::write_file_atomic(outdir / "summary.yaml", summary.str());
+    std::fputs(summary.str().c_str(), stdout);
+    if (!no_plots) run_plots(plot_script, outdir);
+    return 0;
+  });
+}
