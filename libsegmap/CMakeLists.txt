@@ -43,6 +43,10 @@ segmap_add_app(segmap-segment apps/segment.cpp)
 segmap_add_app(segmap-localize apps/localize.cpp)
 # Where the plotting script lives (experiments/localize_plots.py); --plot-script overrides it.
 target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+segmap_add_app(segmap-eval apps/eval.cpp)
+target_compile_definitions(segmap-eval PRIVATE
+  SEGMAP_PLOT_EVAL_SCRIPT="${PROJECT_SOURCE_DIR}/experiments/plot_eval.py")
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/experiments/plot_eval.py DESTINATION ${CMAKE_INSTALL_DATADIR}/segmap)
 
 # --- install as a CMake package: find_package(segmap) gives segmap::segmap ---
 include(CMakePackageConfigHelpers)

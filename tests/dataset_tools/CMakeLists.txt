@@ -14,3 +14,13 @@ if(TARGET segmap_dataset_tools)
     target_compile_definitions(test_extraction PRIVATE SEGMAP_SIM_TINY="${SEGMAP_SIM_TINY}")
   endif()
 endif()
+
+# The tiny drive's dataset, extracted once per test run (needs the sim_tiny fixture).
+if(TARGET segmap-dataset AND TARGET segmap-simulate)
+  set(SEGMAP_DATASET_TINY ${CMAKE_BINARY_DIR}/test-data/tiny.h5 CACHE INTERNAL "")
+  add_test(NAME dataset_tiny_fixture
+    COMMAND $<TARGET_FILE:segmap-dataset> extract --kitti ${CMAKE_BINARY_DIR}/test-data/sim-tiny
+      --sequences 00 --config ${PROJECT_SOURCE_DIR}/configs/dataset/sim.yaml --out ${SEGMAP_DATASET_TINY})
+  set_tests_properties(dataset_tiny_fixture PROPERTIES FIXTURES_SETUP dataset_tiny FIXTURES_REQUIRED sim_tiny
+                                                       TIMEOUT 600)
+endif()

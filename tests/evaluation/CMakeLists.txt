@@ -1,1 +1,6 @@
 segmap_add_test(test_evaluation test_roc.cpp test_retrieval.cpp)
+if(TARGET segmap-dataset AND TARGET segmap-simulate)
+  segmap_add_test(test_eval_app test_eval_app.cpp TEST_PROPERTIES FIXTURES_REQUIRED dataset_tiny)
+  target_compile_definitions(test_eval_app PRIVATE SEGMAP_DATASET_TINY="${SEGMAP_DATASET_TINY}")
+  add_dependencies(test_eval_app segmap-eval)
+endif()

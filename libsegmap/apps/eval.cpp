@@ -1,0 +1,263 @@
+// segmap-eval: the paper's descriptor evaluation (ROC, retrieval versus completeness,
+// reconstruction, semantics) for any set of exported models and the eigenvalue baseline,
+// through libsegmap's deployment code path, as CSV, PNG and a summary table.
+
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <sstream>
+
+#include "segmap/app/cli.hpp"
+#include "segmap/app/progress.hpp"
+#include "segmap/common/error.hpp"
+#include "segmap/dataset/segment_dataset.hpp"
+#include "segmap/description/cnn_descriptor.hpp"
+#include "segmap/description/eigenvalue_features.hpp"
+#include "segmap/evaluation/reconstruction_quality.hpp"
+#include "segmap/evaluation/retrieval.hpp"
+#include "segmap/evaluation/roc.hpp"
+#include "segmap/io/atomic_file.hpp"
+
+using namespace segmap;
+namespace fs = std::filesystem;
+using evaluation::DescriptorMatrix;
+
+namespace {
+
+struct EvalConfig {
+  evaluation::RocPairConfig roc;
+  double min_time_gap_s = 30.0;
+  std::int32_t completeness_bins = 10;
+  std::string box_plot;  // descriptor names for kneighbours_box.png (default: the first two)
+  double occupancy_threshold = 0.5;
+  std::int32_t max_reconstructions = 2000;
+  description::CnnDescriberConfig cnn;
+  description::EigenvalueFeatureConfig eigen;
+
+  template <class V>
+  void visit(V& v) {
+    v.section("roc", roc, "Pairs of the ROC.");
+    v.field("min_time_gap_s", min_time_gap_s,
+            "Retrieval: database segments closer in time than this to the query's are its own visit [s].",
+            {0.0, 1e6});
+    v.field("completeness_bins", completeness_bins, "Bins of segment completeness for the k-neighbours curves.",
+            {1, 100});
+    v.field("box_plot", box_plot, "Comma-separated descriptor names for the box plot (empty: the first two).");
+    v.field("occupancy_threshold", occupancy_threshold, "Decoder output above this is an occupied voxel.",
+            {0.0, 1.0});
+    v.field("max_reconstructions", max_reconstructions, "Observations used for the reconstruction ratio.",
+            {1, 100000000});
+    v.section("cnn", cnn, "The TorchScript describer.");
+    v.section("eigen", eigen, "The eigenvalue baseline.");
+  }
+};
+
+struct DescriptorRun {
+  std::string name;
+  DescriptorMatrix desc;
+  std::unique_ptr<description::CnnDescriber> model;  // null for the baseline
+};
+
+std::string fmt(const char* f, double x) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, x);
+  return b;
+}
+
+DescriptorMatrix describe_eigen(const dataset::SegmentDataset& d, const description::EigenvalueFeatureConfig& cfg) {
+  DescriptorMatrix m;
+  for (std::size_t i = 0; i < d.observations.size(); ++i) {
+    std::vector<float> v(cfg.vertical_extent ? 8 : 7, 0.0f);
+    if (d.observations[i].points.size() >= 3) v = description::eigenvalue_descriptor(d.observations[i].points, cfg);
+    if (m.rows() == 0) m.resize(Eigen::Index(d.observations.size()), Eigen::Index(v.size()));
+    for (std::size_t j = 0; j < v.size(); ++j) m(Eigen::Index(i), Eigen::Index(j)) = v[j];
+  }
+  return m;
+}
+
+DescriptorMatrix describe_cnn(const dataset::SegmentDataset& d, const description::CnnDescriber& model,
+                              const std::string& name) {
+  DescriptorMatrix out(Eigen::Index(d.observations.size()), model.descriptor_size());
+  app::Progress bar("describe " + name, d.observations.size(), "segments");
+  constexpr std::size_t kChunk = 512;
+  for (std::size_t b = 0; b < d.observations.size(); b += kChunk) {
+    std::vector<std::vector<Eigen::Vector3f>> batch;
+    for (std::size_t i = b; i < std::min(d.observations.size(), b + kChunk); ++i)
+      batch.push_back(d.observations[i].points);
+    const auto m = model.describe(batch);
+    out.middleRows(Eigen::Index(b), m.rows()) = m;
+    bar.set(b + batch.size());
+  }
+  bar.finish();
+  return out;
+}
+
+// Occupied cells of a grid as points in the aligned metric frame (cell centres).
+std::vector<Eigen::Vector3f> occupied_points(const float* occ, const Eigen::Vector3f& scales,
+                                             const description::PreprocessingConfig& p, double threshold) {
+  std::vector<Eigen::Vector3f> pts;
+  for (int x = 0; x < p.grid_x; ++x)
+    for (int y = 0; y < p.grid_y; ++y)
+      for (int z = 0; z < p.grid_z; ++z)
+        if (occ[description::cell_index(p, x, y, z)] > threshold)
+          pts.emplace_back((float(x) + 0.5f - float(p.grid_x) / 2) * scales.x(),
+                           (float(y) + 0.5f - float(p.grid_y) / 2) * scales.y(),
+                           (float(z) + 0.5f - float(p.grid_z) / 2) * scales.z());
+  return pts;
+}
+
+// Mean ratio of points with a counterpart within one voxel, original against its decoding.
+double reconstruction_ratio(const dataset::SegmentDataset& d, const description::CnnDescriber& model,
+                            const DescriptorMatrix& desc, const EvalConfig& cfg) {
+  const auto& p = model.preprocessing();
+  const std::size_t n = std::min<std::size_t>(d.observations.size(), std::size_t(cfg.max_reconstructions));
+  const std::size_t stride = std::max<std::size_t>(1, d.observations.size() / n);
+  double sum = 0;
+  std::size_t used = 0;
+  for (std::size_t i = 0; i < d.observations.size() && used < n; i += stride) {
+    const auto& pts = d.observations[i].points;
+    const auto aligned = description::apply_alignment(pts, description::compute_alignment(pts, p.align));
+    const Eigen::Vector3f scales = description::voxel_scales(aligned, p);
+    const auto rec = model.reconstruct(desc.middleRows(Eigen::Index(i), 1));
+    const auto rec_pts = occupied_points(rec.data(), scales, p, cfg.occupancy_threshold);
+    sum += evaluation::reconstruction_ratio(aligned, rec_pts, double(scales.maxCoeff()));
+    ++used;
+  }
+  return used ? sum / double(used) : 0.0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Evaluate segment descriptors on a dataset file: ROC, k-neighbours versus completeness, "
+               "reconstruction and semantics, as CSV, PNG and summary.md.",
+               "segmap-eval"};
+  app::CommonOptions common;
+  app::add_common_options(app, common);
+  std::string data_file, out_dir = "eval";
+  std::vector<std::string> models, baselines;
+  app.add_option("--data", data_file, "Dataset file (segmap-dataset extract), e.g. the test drive");
+  app.add_option("--model", models, "NAME=model.pt, a TorchScript model exported by segmap-train (repeatable)");
+  app.add_option("--baseline", baselines, "Handcrafted baseline to include: eigen (repeatable)");
+  app.add_option("--out", out_dir, "Output folder")->capture_default_str();
+
+  return app::run(app, argc, argv, [&] {
+    app::set_verbose(common.verbose);
+    EvalConfig cfg;
+    if (app::load_or_print(common, cfg)) return 0;
+    if (data_file.empty()) throw ConfigError("--data FILE.h5 is required");
+    if (models.empty() && baselines.empty()) throw ConfigError("nothing to evaluate: give --model NAME=FILE and/or --baseline eigen");
+    const auto data = dataset::read_hdf5(data_file);
+    if (data.correspondences.empty())
+      throw InputError(data_file + ": has no correspondences between visits: nothing to evaluate (a drive with revisits is needed)");
+
+    std::vector<DescriptorRun> runs;
+    for (const auto& b : baselines) {
+      if (b != "eigen") throw ConfigError("--baseline " + b + ": unknown (available: eigen)");
+      runs.push_back({"eigen", describe_eigen(data, cfg.eigen), nullptr});
+    }
+    for (const auto& m : models) {
+      const auto eq = m.find('=');
+      if (eq == std::string::npos || eq == 0) throw ConfigError("--model " + m + ": expected NAME=FILE");
+      DescriptorRun r;
+      r.name = m.substr(0, eq);
+      r.model = std::make_unique<description::CnnDescriber>(m.substr(eq + 1), cfg.cnn);
+      r.desc = describe_cnn(data, *r.model, r.name);
+      runs.push_back(std::move(r));
+    }
+
+    const auto pairs = evaluation::roc_pairs(data, cfg.roc);
+    const auto setup = evaluation::retrieval_setup(data);
+    fs::create_directories(out_dir);
+    std::string roc_csv = "descriptor,threshold,true_positive_rate,false_positive_rate\n";
+    std::string auc_csv = "descriptor,auc,positives,negatives\n";
+    std::string kn_csv = "descriptor,completeness_lo,completeness_hi,count,median,q1,q3,p5,p95,mean\n";
+    std::string rec_csv = "descriptor,descriptor_size,reconstruction_ratio,observations\n";
+    std::string sem_csv = "descriptor,observations,accuracy,true_class,predicted_class,count\n";
+    std::ostringstream summary;
+    summary << "| descriptor | size | ROC AUC | median k, completeness 90-100 % | median k, 40-50 % | reconstruction | semantic accuracy |\n"
+            << "| --- | --- | --- | --- | --- | --- | --- |\n";
+    for (const auto& r : runs) {
+      const auto curve = evaluation::roc_from_distances(evaluation::pair_distances(r.desc, pairs.positives),
+                                                        evaluation::pair_distances(r.desc, pairs.negatives));
+      for (const auto& p : curve.points)
+        roc_csv += r.name + "," + fmt("%.6g", p.threshold) + "," + fmt("%.6f", p.true_positive_rate) + "," +
+                   fmt("%.6f", p.false_positive_rate) + "\n";
+      auc_csv += r.name + "," + fmt("%.6f", curve.auc) + "," + std::to_string(pairs.positives.size()) + "," +
+                 std::to_string(pairs.negatives.size()) + "\n";
+      const auto ranks = evaluation::retrieval_ranks(data, r.desc, setup, cfg.min_time_gap_s);
+      const auto bins = evaluation::ranks_by_completeness(setup, ranks, std::size_t(cfg.completeness_bins));
+      for (std::size_t b = 0; b < bins.size(); ++b) {
+        const auto& s = bins[b];
+        kn_csv += r.name + "," + fmt("%.3f", double(b) / double(bins.size())) + "," +
+                  fmt("%.3f", double(b + 1) / double(bins.size())) + "," + std::to_string(s.count) + "," +
+                  fmt("%.3f", s.median) + "," + fmt("%.3f", s.q1) + "," + fmt("%.3f", s.q3) + "," +
+                  fmt("%.3f", s.p5) + "," + fmt("%.3f", s.p95) + "," + fmt("%.3f", s.mean) + "\n";
+      }
+      auto bin_median = [&](double c) {
+        const auto& s = bins[std::min(bins.size() - 1, std::size_t(c * double(bins.size())))];
+        return s.count ? fmt("%.1f", s.median) : std::string("-");
+      };
+      std::string rec = "-", sem = "-";
+      if (r.model && r.model->has_decoder()) {
+        const double ratio = reconstruction_ratio(data, *r.model, r.desc, cfg);
+        rec = fmt("%.3f", ratio);
+        rec_csv += r.name + "," + std::to_string(r.desc.cols()) + "," + fmt("%.6f", ratio) + "," +
+                   std::to_string(std::min<std::size_t>(data.observations.size(), std::size_t(cfg.max_reconstructions))) + "\n";
+      }
+      if (r.model && r.model->has_semantic_head()) {
+        const auto logits = r.model->classify(r.desc);
+        std::map<std::pair<int, int>, std::size_t> confusion;
+        std::size_t n = 0, correct = 0;
+        for (Eigen::Index i = 0; i < logits.rows(); ++i) {
+          const auto& o = data.observations[std::size_t(i)];
+          if (o.semantic == 0 || o.split != dataset::Split::kValidation) continue;
+          Eigen::Index pred;
+          logits.row(i).maxCoeff(&pred);
+          ++confusion[{int(o.segment_class), int(pred)}];
+          ++n;
+          correct += int(pred) == int(o.segment_class);
+        }
+        const double acc = n ? double(correct) / double(n) : 0.0;
+        sem = n ? fmt("%.3f", acc) : "no labels";
+        for (const auto& kv : confusion)
+          sem_csv += r.name + "," + std::to_string(n) + "," + fmt("%.6f", acc) + "," +
+                     segment_class_name(SegmentClass(kv.first.first)) + "," +
+                     segment_class_name(SegmentClass(kv.first.second)) + "," + std::to_string(kv.second) + "\n";
+      }
+      summary << "| " << r.name << " | " << r.desc.cols() << " | " << fmt("%.3f", curve.auc) << " | " << bin_median(0.95)
+              << " | " << bin_median(0.45) << " | " << rec << " | " << sem << " |\n";
+    }
+    const fs::path out(out_dir);
+    io::write_file_atomic(out / "roc.csv", roc_csv);
+    io::write_file_atomic(out / "auc.csv", auc_csv);
+    io::write_file_atomic(out / "kneighbours.csv", kn_csv);
+    io::write_file_atomic(out / "reconstruction.csv", rec_csv);
+    io::write_file_atomic(out / "semantics.csv", sem_csv);
+    std::ostringstream md;
+    md << "# Descriptor evaluation\n\nData: `" << data_file << "`: " << data.observations.size() << " observations, "
+       << data.correspondences.size() << " correspondences, " << pairs.positives.size() << " positive and "
+       << pairs.negatives.size() << " negative pairs, " << setup.queries.size() << " retrieval queries against "
+       << setup.database.size() << " complete segments.\n\n"
+       << summary.str()
+       << "\nmedian k: neighbours needed to retrieve the correct segment among the complete segments of the other "
+          "visits (1 is best), for observations of that completeness.\n";
+    io::write_file_atomic(out / "summary.md", md.str());
+    std::printf("%s", md.str().c_str());
+
+    // Plots from the CSVs with Debian's matplotlib; the CSVs stand on their own without it.
+    std::string script = SEGMAP_PLOT_EVAL_SCRIPT;
+    if (!fs::exists(script)) script = (fs::path(argv[0]).parent_path() / "../share/segmap/plot_eval.py").string();
+    // Debian's interpreter, where python3-matplotlib lives (a python3 earlier on PATH may lack it).
+    const char* py = std::getenv("SEGMAP_PYTHON");
+    const std::string cmd = std::string(py && *py ? py : "/usr/bin/python3") + " " + script + " " + out.string() +
+                            (cfg.box_plot.empty() ? "" : " --box " + cfg.box_plot);
+    const int rc = std::system(cmd.c_str());
+    if (rc != 0)
+      app::warn("plots not made (" + cmd + " exited with " + std::to_string(rc) +
+                "); install python3-matplotlib (apt-get install python3-matplotlib); the CSVs are complete");
+    else
+      std::printf("\nwrote %s/{roc,kneighbours,kneighbours_box}.png and the CSVs\n", out.c_str());
+    return 0;
+  });
+}

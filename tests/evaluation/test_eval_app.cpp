@@ -1,0 +1,77 @@
+// segmap-eval end to end on the tiny simulated dataset (the dataset_tiny CTest fixture).
+
+#include <fstream>
+
+#include <catch2/catch.hpp>
+
+#include "test_support.hpp"
+
+using namespace segmap;
+using Catch::Matchers::Contains;
+namespace fs = std::filesystem;
+
+namespace {
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+}  // namespace
+
+TEST_CASE("segmap-eval writes the CSVs, the summary and non-empty PNGs for the eigenvalue baseline", "[evaluation][app]") {
+  test::TempDir out;
+  const std::string cmd = test::app_path("segmap-eval") + " --data " SEGMAP_DATASET_TINY
+                          " --baseline eigen --set roc.negatives_per_positive=50 --out " + out.path().string();
+  const auto r = test::run_command(cmd);
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  for (const char* f : {"roc.csv", "auc.csv", "kneighbours.csv", "reconstruction.csv", "semantics.csv", "summary.md"})
+    CHECK(fs::file_size(out / f) > 0);
+  const std::string auc = slurp(out / "auc.csv");
+  CHECK_THAT(auc, Contains("descriptor,auc,positives,negatives\neigen,"));
+  const double value = std::stod(auc.substr(auc.find("eigen,") + 6));
+  WARN("eigenvalue baseline on the tiny drive: ROC AUC " << value);
+  CHECK(value > 0.55);  // better than chance
+  CHECK(value <= 1.0);
+  CHECK_THAT(slurp(out / "summary.md"), Contains("| eigen | 7 |"));
+  const auto kn = slurp(out / "kneighbours.csv");
+  CHECK(std::count(kn.begin(), kn.end(), '\n') == 11);  // header + 10 bins
+  if (fs::exists("/usr/bin/python3") && test::run_command("/usr/bin/python3 -c 'import matplotlib'").exit_code == 0) {
+    for (const char* f : {"roc.png", "kneighbours.png", "kneighbours_box.png"}) {
+      REQUIRE(fs::exists(out / f));
+      CHECK(fs::file_size(out / f) > 10000);
+    }
+  } else {
+    WARN("python3-matplotlib not installed: PNGs not checked");
+  }
+}
+
+TEST_CASE("segmap-eval without a plotting library keeps the CSVs and says why", "[evaluation][app]") {
+  test::TempDir out;
+  const auto r = test::run_command("SEGMAP_PYTHON=/nonexistent/python3 " + test::app_path("segmap-eval") +
+                                   " --data " SEGMAP_DATASET_TINY " --baseline eigen --set roc.negatives_per_positive=5 --out " +
+                                   out.path().string());
+  INFO(r.output);
+  CHECK(r.exit_code == 0);
+  CHECK_THAT(r.output, Contains("warning: plots not made") && Contains("python3-matplotlib"));
+  CHECK(fs::file_size(out / "roc.csv") > 0);
+  CHECK_FALSE(fs::exists(out / "roc.png"));
+}
+
+TEST_CASE("segmap-eval rejects bad arguments with one clear line", "[evaluation][app]") {
+  const std::string app = test::app_path("segmap-eval");
+  auto r = test::run_command(app + " --data " SEGMAP_DATASET_TINY " --out /tmp/x");
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Contains("nothing to evaluate"));
+  r = test::run_command(app + " --data /nonexistent.h5 --baseline eigen");
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Contains("/nonexistent.h5: dataset file not found"));
+  r = test::run_command(app + " --data " SEGMAP_DATASET_TINY " --model broken --out /tmp/x");
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Contains("expected NAME=FILE"));
+  test::TempDir t;
+  test::write_text(t / "bad.pt", "not a model");
+  r = test::run_command(app + " --data " SEGMAP_DATASET_TINY " --model m=" + (t / "bad.pt").string() + " --out " +
+                        (t / "o").string());
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Contains("bad.pt"));
+}
