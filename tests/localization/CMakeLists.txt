@@ -6,4 +6,5 @@ segmap_add_test(test_localization
   test_pose_graph.cpp
   test_scan_context.cpp
   test_end_to_end.cpp
+  test_kitti_fixtures.cpp
   synthetic_drive.cpp)
