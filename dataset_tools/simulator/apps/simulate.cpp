@@ -7,6 +7,7 @@
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/sim/odometry.hpp"
 #include "segmap/sim/sequence_writer.hpp"
 #include "segmap/sim/traffic.hpp"
 
@@ -78,6 +79,14 @@ int main(int argc, char** argv) {
     std::printf("town: %zu triangles, %u instance ids, %zu parked-car changes; written to %s in %s (%.1f scans/s)\n",
                 w.mesh.num_triangles(), w.next_instance - 1, simulator.traffic().num_changes(), root.c_str(),
                 app::format_duration(st.total_s + setup_s).c_str(), st.total_s > 0 ? static_cast<double>(st.scans) / st.total_s : 0.0);
+    const auto rv = sim::count_revisits(d, n);
+    std::printf("revisits: %zu scans within 5 m of a place passed more than 30 s earlier (%zu same direction, %zu opposite)\n",
+                rv.scans, rv.same_direction, rv.opposite);
+    const PoseList truth(d.poses.begin(), d.poses.begin() + static_cast<std::ptrdiff_t>(n));
+    const auto drift = sim::relative_drift(truth, simulator.odometry(), cfg.odometry.segment_m);
+    if (drift.segments)
+      std::printf("odometry: %.2f %% translation and %.4f deg/m rotation drift (RMS over %zu segments of %.0f m)\n",
+                  drift.translation_pct, drift.rotation_deg_per_m, drift.segments, cfg.odometry.segment_m);
     return 0;
   });
 }

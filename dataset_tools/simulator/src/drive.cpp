@@ -56,4 +56,22 @@ Drive plan_drive(const World& world, const DriveConfig& cfg, const SensorConfig&
   return d;
 }
 
+RevisitStats count_revisits(const Drive& d, std::size_t n, double radius, double min_dt) {
+  RevisitStats r;
+  n = std::min(n, d.poses.size());
+  for (std::size_t k = 0; k < n; ++k) {
+    bool same = false, opposite = false;
+    for (std::size_t j = 0; j < k && d.times[k] - d.times[j] > min_dt; ++j) {
+      if ((d.poses[k].translation() - d.poses[j].translation()).head<2>().norm() > radius) continue;
+      const double c = d.poses[k].linear().col(0).head<2>().normalized().dot(d.poses[j].linear().col(0).head<2>().normalized());
+      same |= c > std::cos(M_PI / 4);
+      opposite |= c < -std::cos(M_PI / 4);
+    }
+    r.scans += same || opposite;
+    r.same_direction += same;
+    r.opposite += opposite;
+  }
+  return r;
+}
+
 }  // namespace segmap::sim

@@ -58,8 +58,8 @@ struct WorldConfig {
 /// What changes between visits.
 struct TrafficConfig {
   double change_period_s = 30.0;
-  double parked_vanish_prob = 0.12;
-  double parked_move_prob = 0.12;
+  double parked_vanish_prob = 0.03;
+  double parked_move_prob = 0.03;
   int moving_cars = 8;
   double moving_speed_mps = 9.0;
 

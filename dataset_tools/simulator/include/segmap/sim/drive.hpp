@@ -70,4 +70,11 @@ struct Drive {
 /// The ego drive: route -> path -> speed profile -> one pose per scan at sensor.rate_hz.
 Drive plan_drive(const World& world, const DriveConfig& cfg, const SensorConfig& sensor, std::uint64_t seed);
 
+/// Scans that come back within `radius` of a place passed more than `min_dt` earlier,
+/// by heading difference: same direction (< 45 deg) or opposite (> 135 deg).
+struct RevisitStats {
+  std::size_t scans = 0, same_direction = 0, opposite = 0;
+};
+RevisitStats count_revisits(const Drive& drive, std::size_t num_scans, double radius = 5.0, double min_dt = 30.0);
+
 }  // namespace segmap::sim
