@@ -7,4 +7,6 @@ segmap_add_test(test_localization
   test_scan_context.cpp
   test_end_to_end.cpp
   test_kitti_fixtures.cpp
+  test_localize_app.cpp
   synthetic_drive.cpp)
+add_dependencies(test_localization segmap-localize)

@@ -1,0 +1,79 @@
+// segmap-localize end to end on a synthetic KITTI folder: both modes, the Scan Context
+// baseline, and the outputs the issue lists.
+#include <fstream>
+
+#include <catch2/catch.hpp>
+
+#include "segmap/io/kitti.hpp"
+#include "synthetic_drive.hpp"
+#include "test_support.hpp"
+
+using namespace segmap;
+namespace fs = std::filesystem;
+
+namespace {
+std::string read(const fs::path& p) {
+  std::ifstream f(p);
+  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+}  // namespace
+
+TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", "[localization][app]") {
+  // Written once for all sections (Catch runs the test case once per section).
+  static test::TempDir tmp("segmap-localize-app");
+  static PoseList gt;
+  if (gt.empty()) {
+    const test::SyntheticTown town(8, 0.2);
+    for (double s = 0; s < 1.3 * town.perimeter(); s += 4.5) gt.push_back(town.road_pose(s));
+    io::KittiWriter w(tmp.path(), "00");
+    w.write_calibration({});
+    std::vector<double> times;
+    for (std::size_t i = 0; i < gt.size(); ++i) {
+      w.write_scan(i, town.scan(gt[i]));
+      times.push_back(0.4 * double(i));
+    }
+    w.write_times(times);
+    w.write_poses(gt);  // Tr = identity: cam0 = velodyne
+    io::write_poses_file(tmp / "odometry/00.txt", test::drifting_odometry(gt, 0.01, 0.002, 3));
+  }
+  const std::string common = test::app_path("segmap-localize") + " --kitti " + tmp.path().string() +
+                             " --sequence 00 --no-plots --set segmentation.ground_removal.enabled=false"
+                             " --set segmentation.local_map.radius_m=40 --set segmentation.local_map.voxel_size_m=0.2"
+                             " --set segmentation.euclidean.growing_radius_m=0.35"
+                             " --set segmentation.tracks.min_segment_points=40";
+
+  SECTION("map-query with the Scan Context baseline") {
+    const auto r = test::run_command(common + " --mode map-query --set map_scans=116 --baseline scancontext --out " +
+                                     (tmp / "mq").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    const std::string csv = read(tmp / "mq/localizations.csv");
+    CHECK(csv.find(",segmap,1,") != std::string::npos);
+    CHECK(csv.find(",scancontext,") != std::string::npos);
+    CHECK(fs::exists(tmp / "mq/timings.csv"));
+    const std::string sum = read(tmp / "mq/summary.yaml");
+    CHECK(sum.find("rate_hz:") != std::string::npos);
+    CHECK(sum.find("map_compression:") != std::string::npos);
+  }
+  SECTION("online loop closure") {
+    const auto r = test::run_command(common + " --mode online --set localizer.time_filter_s=20"
+                                              " --set map.duplicate_time_window_s=20 --save-map " +
+                                     (tmp / "map.bin").string() + " --out " + (tmp / "on").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    CHECK(fs::exists(tmp / "on/poses_optimized.txt"));
+    CHECK(io::read_poses(tmp / "on/poses_optimized.txt").size() == gt.size());
+    CHECK(fs::exists(tmp / "map.bin"));
+    const std::string sum = read(tmp / "on/summary.yaml");
+    CHECK(sum.find("kitti_errors_with_loop_closures:") != std::string::npos);
+    CHECK(sum.find("loop_closures: 0\n") == std::string::npos);
+  }
+  SECTION("usage errors are one clear line") {
+    const auto r = test::run_command(common + " --out " + (tmp / "x").string() + " --baseline locnet");
+    CHECK(r.exit_code == 1);
+    CHECK(r.output.find("scancontext") != std::string::npos);
+    const auto r2 = test::run_command(common + " --out " + (tmp / "x").string() + " --descriptor cnn");
+    CHECK(r2.exit_code == 1);
+    CHECK(r2.output.find("--model") != std::string::npos);
+  }
+}
