@@ -1,5 +1,7 @@
 // segmap-train end to end: HDF5 in, metrics, checkpoints, model out; resume; config files.
 
+#include <sstream>
+
 #include <catch2/catch.hpp>
 
 #include "segmap/description/cnn_descriptor.hpp"
@@ -67,5 +69,52 @@ TEST_CASE("every config in configs/train loads", "[trainer][app]") {
     const auto r = test::run_command(test::app_path("segmap-train") + " --config " + path + " --print-config");
     INFO(name << ": " << r.output);
     CHECK(r.exit_code == 0);
+  }
+}
+
+TEST_CASE("Python's torch.jit.load reads the exported model (when python3-torch is installed)", "[trainer][app]") {
+  if (test::run_command("python3 -c 'import torch' 2>/dev/null").exit_code != 0) {
+    WARN("python3-torch is not installed: skipping the Python interop test (apt-get install python3-torch)");
+    return;
+  }
+  test::TempDir dir("segmap-python");
+  dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(3, 4, 0));
+  test::write_text(dir / "tiny.yaml", kTinyYaml);
+  const auto r = test::run_command(test::app_path("segmap-train") + " --config " + (dir / "tiny.yaml").string() +
+                                   " --data " + (dir / "train.h5").string() + " --out " + (dir / "run").string() +
+                                   " --no-plot --quiet --epochs 1");
+  REQUIRE(r.exit_code == 0);
+  description::CnnDescriberConfig dc;
+  dc.optimize = false;
+  const description::CnnDescriber cnn(dir / "run" / "model.pt", dc);
+  const auto data = test::synthetic_dataset(2, 1, 0);
+  const auto& pre = cnn.preprocessing();
+  std::vector<float> vox(2 * pre.cells()), sc(6);
+  for (int i = 0; i < 2; ++i) {
+    const auto s = description::voxelize_segment(data.observations[i].points, pre, &vox[i * pre.cells()]);
+    for (int k = 0; k < 3; ++k) sc[i * 3 + k] = s[k];
+  }
+  io::write_file_atomic(dir / "vox.bin", vox.data(), vox.size() * sizeof(float));
+  io::write_file_atomic(dir / "sc.bin", sc.data(), sc.size() * sizeof(float));
+  const auto d = cnn.describe_voxels(vox.data(), sc.data(), 2);
+  test::write_text(dir / "load.py",
+                   "import sys, torch\n"
+                   "m = torch.jit.load(sys.argv[1])\n"
+                   "n = 2 * m.grid_x * m.grid_y * m.grid_z\n"
+                   "x = torch.from_file(sys.argv[2], size=n, dtype=torch.float32)"
+                   ".reshape(2, 1, m.grid_x, m.grid_y, m.grid_z)\n"
+                   "s = torch.from_file(sys.argv[3], size=6, dtype=torch.float32).reshape(2, 3)\n"
+                   "m.eval()\n"
+                   "with torch.no_grad():\n"
+                   "    print(' '.join(repr(v) for v in m.describe(x, s).flatten().tolist()))\n");
+  const auto py = test::run_command("python3 " + (dir / "load.py").string() + " " + (dir / "run" / "model.pt").string() +
+                                    " " + (dir / "vox.bin").string() + " " + (dir / "sc.bin").string());
+  INFO(py.output);
+  REQUIRE(py.exit_code == 0);
+  std::istringstream is(py.output);
+  for (Eigen::Index i = 0; i < d.size(); ++i) {
+    double v = 0;
+    is >> v;
+    CHECK(v == Approx(d.data()[i]).margin(1e-5));
   }
 }

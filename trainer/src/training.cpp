@@ -30,6 +30,8 @@ void check_train_config(const TrainConfig& cfg) {
   if (cfg.epochs == 0 && cfg.init_model.empty())
     throw ConfigError("epochs is 0 and init_model is empty: give the trained model whose descriptor the semantic "
                       "head should use (--set init_model=RUN/model.pt) or train the descriptor (epochs > 0)");
+  if (cfg.sampler == "classes" && cfg.batch_size < 2 * cfg.samples_per_class)
+    throw ConfigError("sampler: classes needs batch_size >= 2 * samples_per_class (at least two classes per batch)");
   if (l.triplet_weight > 0 && cfg.sampler != "classes")
     throw ConfigError("loss.triplet_weight > 0 needs sampler: classes (batches with several observations per class)");
 }
