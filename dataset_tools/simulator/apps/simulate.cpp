@@ -73,9 +73,10 @@ int main(int argc, char** argv) {
 
     const auto& d = simulator.drive();
     const double length = n ? d.distance[n - 1] : 0.0;
-    std::printf("sequence %s: %zu scans (%zu written, %zu kept from an earlier run), %.0f m in %.0f s, %.0f points per scan\n",
-                sequence.c_str(), n, st.scans, st.skipped, length, n ? d.times[n - 1] : 0.0,
-                st.scans ? static_cast<double>(st.points) / static_cast<double>(st.scans) : 0.0);
+    std::printf("sequence %s: %zu scans (%zu written, %zu kept from an earlier run), %.0f m in %.0f s", sequence.c_str(), n,
+                st.scans, st.skipped, length, n ? d.times[n - 1] : 0.0);
+    if (st.scans) std::printf(", %.0f points per written scan", static_cast<double>(st.points) / static_cast<double>(st.scans));
+    std::printf("\n");
     std::printf("town: %zu triangles, %u instance ids, %zu parked-car changes; written to %s in %s (%.1f scans/s)\n",
                 w.mesh.num_triangles(), w.next_instance - 1, simulator.traffic().num_changes(), root.c_str(),
                 app::format_duration(st.total_s + setup_s).c_str(), st.total_s > 0 ? static_cast<double>(st.scans) / st.total_s : 0.0);
