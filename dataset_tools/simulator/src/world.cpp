@@ -52,8 +52,13 @@ void add_ground(World& w) {
     return u;
   };
   const auto gx = lines(x0, x1, w.grid.xs), gy = lines(y0, y1, w.grid.ys);
-  const std::uint32_t road = w.new_object(semantic_id::kRoad, 0.42f, false);
-  const std::uint32_t terrain = w.new_object(semantic_id::kTerrain, 0.6f, false);
+  // Asphalt and grass vary from patch to patch (repairs, wear, wet and dry ground): a few
+  // materials of each, picked per ground cell.
+  const float road_refl[5] = {0.12f, 0.25f, 0.38f, 0.45f, 0.52f};
+  const float terrain_refl[3] = {0.35f, 0.55f, 0.7f};
+  std::uint32_t road[5], terrain[3];
+  for (int k = 0; k < 5; ++k) road[k] = w.new_object(semantic_id::kRoad, road_refl[k], false);
+  for (int k = 0; k < 3; ++k) terrain[k] = w.new_object(semantic_id::kTerrain, terrain_refl[k], false);
   const double tx0 = w.grid.xs.front() - hw, tx1 = w.grid.xs.back() + hw;
   const double ty0 = w.grid.ys.front() - hw, ty1 = w.grid.ys.back() + hw;
   auto on_street = [&](double x, double y) {
@@ -70,8 +75,9 @@ void add_ground(World& w) {
   for (std::size_t i = 0; i + 1 < gx.size(); ++i)
     for (std::size_t j = 0; j + 1 < gy.size(); ++j) {
       const double cx = (gx[i] + gx[i + 1]) / 2, cy = (gy[j] + gy[j + 1]) / 2;
-      w.mesh.add_quad(P(gx[i], gy[j]), P(gx[i + 1], gy[j]), P(gx[i + 1], gy[j + 1]), P(gx[i], gy[j + 1]),
-                      on_street(cx, cy) ? road : terrain, w.objects);
+      const std::uint64_t h = hash_of(w.seed, 0x9a7d, i, j);
+      const std::uint32_t obj = on_street(cx, cy) ? road[h % 5] : terrain[h % 3];
+      w.mesh.add_quad(P(gx[i], gy[j]), P(gx[i + 1], gy[j]), P(gx[i + 1], gy[j + 1]), P(gx[i], gy[j + 1]), obj, w.objects);
     }
   // Sidewalks: raised strips around every block; their sides are the curbs.
   const std::uint32_t sidewalk = w.new_object(semantic_id::kSidewalk, 0.5f, false);
