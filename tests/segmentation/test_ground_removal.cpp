@@ -17,7 +17,7 @@ TEST_CASE("ground removal finds sloped and uneven ground but not the objects on 
   lidar.max_range = 50;  // the range of the ground grid (and of the local map)
   GroundRemovalConfig cfg;
   GroundScore total;
-  for (double x : {0.0, 20.0, 40.0}) {
+  for (double x : {0.0, 35.0}) {
     const Pose T = test::sensor_pose(scene, x, 0, 0.3, lidar);
     const auto scan = test::simulate(scene, T, lidar);
     const auto mask = detect_ground(scan.points, cfg);

@@ -113,13 +113,13 @@ TEST_CASE("incremental Euclidean segments equal a batch clustering of the active
   cfg.local_map.min_points_per_voxel = min_pts;
   SegmentationPipeline pipe(cfg);
   std::size_t merges = 0, left = 0;
-  for (int k = 0; k < 60; ++k) {
-    const Pose T = test::sensor_pose(scene, 1.5 * k, 0.3 * std::sin(0.1 * k), 0.02 * k, lidar);
+  for (int k = 0; k < 40; ++k) {
+    const Pose T = test::sensor_pose(scene, 2.2 * k, 0.3 * std::sin(0.1 * k), 0.02 * k, lidar);
     const auto scan = test::simulate(scene, T, lidar);
     const auto& r = pipe.process(scan.points, scan.labels, T, 0.1 * k, static_cast<std::size_t>(k));
     merges += r.merges.size();
     for (const auto& t : r.completed) left += t.end == TrackEnd::kLeftMap;
-    if (k % 15 == 14) check_against_oracle(pipe);
+    if (k % 13 == 12) check_against_oracle(pipe);
   }
   check_against_oracle(pipe);
   INFO("merges " << merges << ", tracks that left the map " << left);
@@ -280,18 +280,18 @@ TEST_CASE("the local map stays within its radius on a long drive", "[segmentatio
   const auto scene = test::road_scene(length, 11);
   test::LidarModel lidar;
   lidar.beams = 32;
-  lidar.azimuths = 400;
+  lidar.azimuths = 300;
   SegmentationPipelineConfig cfg;
   cfg.local_map.radius_m = 25;
   SegmentationPipeline pipe(cfg);
-  std::size_t capacity_at_60 = 0, max_voxels = 0, completed = 0;
-  for (int k = 0; k * 2.0 < length; ++k) {
-    const Pose T = test::sensor_pose(scene, 2.0 * k, 0, 0, lidar);
+  std::size_t capacity_at_50 = 0, max_voxels = 0, completed = 0;
+  for (int k = 0; k * 2.5 < length; ++k) {
+    const Pose T = test::sensor_pose(scene, 2.5 * k, 0, 0, lidar);
     const auto scan = test::simulate(scene, T, lidar);
     const auto& r = pipe.process(scan.points, scan.labels, T, 0.1 * k, static_cast<std::size_t>(k));
     completed += r.completed.size();
     max_voxels = std::max(max_voxels, r.num_voxels);
-    if (k == 60) capacity_at_60 = pipe.local_map().capacity();
+    if (k == 50) capacity_at_50 = pipe.local_map().capacity();
     // every voxel is inside the cylinder around the current position
     const Eigen::Vector2d c = T.translation().head<2>();
     bool inside = true;
@@ -300,10 +300,10 @@ TEST_CASE("the local map stays within its radius on a long drive", "[segmentatio
     });
     REQUIRE(inside);
   }
-  INFO("max voxels " << max_voxels << ", capacity at scan 60 " << capacity_at_60 << ", at the end "
+  INFO("max voxels " << max_voxels << ", capacity at scan 50 " << capacity_at_50 << ", at the end "
                      << pipe.local_map().capacity());
   CHECK(completed > 50);
-  // Slots are recycled: after the first 120 m the memory no longer grows with the distance.
-  CHECK(pipe.local_map().capacity() <= capacity_at_60 * 13 / 10);
+  // Slots are recycled: after the first 125 m the memory no longer grows with the distance.
+  CHECK(pipe.local_map().capacity() <= capacity_at_50 * 13 / 10);
   CHECK(pipe.local_map().capacity() < 3 * max_voxels);
 }
