@@ -307,3 +307,57 @@ TEST_CASE("the local map stays within its radius on a long drive", "[segmentatio
   CHECK(pipe.local_map().capacity() <= capacity_at_50 * 13 / 10);
   CHECK(pipe.local_map().capacity() < 3 * max_voxels);
 }
+
+TEST_CASE("smoothness segmentation separates the floor and the walls of a room", "[segmentation]") {
+  // A 12 x 9 m room with 3 m walls: floor (instance 0, road label) and four walls.
+  test::Scene room;
+  auto wall = [&](Eigen::Vector3d lo, Eigen::Vector3d hi, std::uint16_t inst) {
+    test::Box b;
+    b.lo = lo;
+    b.hi = hi;
+    b.semantic = 50;
+    b.instance = inst;
+    room.boxes.push_back(b);
+  };
+  wall({-6.2, -4.5, -0.5}, {-6.0, 4.5, 3.0}, 1);
+  wall({6.0, -4.5, -0.5}, {6.2, 4.5, 3.0}, 2);
+  wall({-6.2, -4.7, -0.5}, {6.2, -4.5, 3.0}, 3);
+  wall({-6.2, 4.5, -0.5}, {6.2, 4.7, 3.0}, 4);
+  test::LidarModel lidar;
+  lidar.beams = 32;
+  lidar.azimuths = 1000;
+  lidar.sensor_height = 1.0;
+  SegmentationPipelineConfig cfg;
+  cfg.segmenter = "smoothness";
+  cfg.ground_removal.enabled = false;
+  cfg.min_range_m = 0.3;
+  cfg.tracks.max_segment_points = 100000;
+  SegmentationPipeline pipe(cfg);
+  for (int k = 0; k < 5; ++k) {
+    const Pose T = test::sensor_pose(room, -2.0 + 1.0 * k, 0.5, 0, lidar);
+    const auto scan = test::simulate(room, T, lidar);
+    pipe.process(scan.points, scan.labels, T, 0.1 * k, static_cast<std::size_t>(k));
+  }
+  // instance -> (segment -> voxels), and segment -> voxels
+  std::map<int, std::map<SegmentId, std::size_t>> by_instance;
+  std::map<int, std::size_t> instance_total;
+  std::map<SegmentId, std::size_t> seg_total;
+  for (const auto& s : pipe.segments())
+    for (const auto& l : s.labels) {
+      ++by_instance[l.instance][s.id];
+      ++seg_total[s.id];
+    }
+  pipe.local_map().for_each([&](mapping::VoxelId, const mapping::Voxel& v) {
+    if (v.active) ++instance_total[PointLabel::decode(v.label).instance];
+  });
+  REQUIRE(instance_total.size() == 5);
+  for (const auto& [inst, total] : instance_total) {
+    SegmentId best = 0;
+    std::size_t n = 0;
+    for (const auto& [sid, k] : by_instance[inst])
+      if (k > n) n = k, best = sid;
+    INFO("instance " << inst << ": " << n << " of " << total << " voxels in segment " << best);
+    CHECK(n >= total * 7 / 10);               // one segment holds most of the surface...
+    CHECK(n >= seg_total[best] * 95 / 100);  // ...and hardly anything else
+  }
+}
