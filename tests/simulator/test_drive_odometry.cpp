@@ -115,3 +115,71 @@ TEST_CASE("the drift model's relative errors match the configured rates", "[simu
   const DriftStats s0 = relative_drift(truth, same, 100);
   CHECK(s0.translation_pct < 1e-6);
 }
+
+#include <map>
+
+#include "segmap/sim/traffic.hpp"
+
+TEST_CASE("parked cars change between visits, never in sight", "[simulator][traffic]") {
+  WorldConfig wc;
+  wc.blocks_x = 3;
+  wc.blocks_y = 3;
+  World w = generate_world(wc, 3);
+  DriveConfig dc;
+  dc.length_m = 2500;
+  SensorConfig sc;
+  const Drive d = plan_drive(w, dc, sc, 4);
+  TrafficConfig tc;
+  tc.moving_cars = 4;
+  const Traffic t(w, tc, d, sc.max_range_m, 4);
+  REQUIRE(t.num_epochs() > 5u);
+  CHECK(t.num_changes() > 0u);
+  auto cars = [&](std::size_t e) {
+    Mesh m;
+    std::vector<ObjectInfo> objs;
+    t.parked_cars(e, m, objs);
+    std::map<std::uint16_t, Eigen::Vector3f> c;
+    for (const auto& o : objs) c[o.instance] = o.bounds.center();
+    return c;
+  };
+  std::size_t changed = 0;
+  auto prev = cars(0);
+  CHECK(prev.size() == w.parking.size());
+  for (std::size_t e = 1; e < t.num_epochs(); ++e) {
+    const auto cur = cars(e);
+    // The ego's position when epoch e starts.
+    const double te = e * tc.change_period_s;
+    std::size_t f = 0;
+    while (f + 1 < d.times.size() && d.times[f] < te) ++f;
+    const Eigen::Vector2f ego = d.poses[f].translation().head<2>().cast<float>();
+    // Cars that left (in prev only) or arrived (in cur only) were out of range.
+    const auto out_of_sight = [&](const std::map<std::uint16_t, Eigen::Vector3f>& a,
+                                  const std::map<std::uint16_t, Eigen::Vector3f>& b) {
+      for (const auto& [id, c] : a) {
+        if (b.count(id)) continue;
+        ++changed;
+        const Eigen::Vector2f xy = c.head(2);
+        CHECK((xy - ego).norm() > sc.max_range_m);
+      }
+    };
+    out_of_sight(prev, cur);
+    out_of_sight(cur, prev);
+    prev = cur;
+  }
+  CHECK(changed > 0u);
+  // Moving cars drive: the same car is somewhere else a second later.
+  Mesh m0, m1;
+  std::vector<ObjectInfo> o0, o1;
+  const Eigen::Vector3d far(-1e4, -1e4, 0);
+  t.moving_cars(10.0, far, 1e6, m0, o0);
+  t.moving_cars(11.0, far, 1e6, m1, o1);
+  REQUIRE(o0.size() == 4u);
+  REQUIRE(o1.size() == 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    CHECK(o0[i].instance == o1[i].instance);
+    CHECK(o0[i].semantic == 252);
+    const double moved = (o0[i].bounds.center() - o1[i].bounds.center()).norm();
+    CHECK(moved > 5.0);
+    CHECK(moved < 13.0);
+  }
+}

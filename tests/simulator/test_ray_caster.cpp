@@ -175,7 +175,7 @@ TEST_CASE("returns carry the configured range noise and dropouts", "[simulator][
   int valid = 0;
   const int n = 200000;
   for (int r = 0; r < n; ++r) {
-    const Return ret = make_return(cfg, 11, 5, static_cast<std::uint32_t>(r), h, 0.5f);
+    const Return ret = make_return(cfg, frame_key(11, 5), static_cast<std::uint32_t>(r), h, 0.5f);
     if (!ret.valid) continue;
     ++valid;
     sum += ret.range - 20.0;
@@ -188,12 +188,12 @@ TEST_CASE("returns carry the configured range noise and dropouts", "[simulator][
   CHECK(sd == Approx(cfg.range_noise_m).epsilon(0.03));
   CHECK(1.0 - static_cast<double>(valid) / n == Approx(cfg.dropout_prob).margin(0.003));
   // Same inputs, same return: nothing depends on call order.
-  const Return a = make_return(cfg, 11, 5, 77, h, 0.5f), b = make_return(cfg, 11, 5, 77, h, 0.5f);
+  const Return a = make_return(cfg, frame_key(11, 5), 77, h, 0.5f), b = make_return(cfg, frame_key(11, 5), 77, h, 0.5f);
   CHECK(a.range == b.range);
   CHECK(a.intensity == b.intensity);
   // Grazing incidence drops most returns.
   h.cos_incidence = 0.02f;
   int grazing = 0;
-  for (int r = 0; r < 10000; ++r) grazing += make_return(cfg, 11, 5, static_cast<std::uint32_t>(r), h, 0.5f).valid;
+  for (int r = 0; r < 10000; ++r) grazing += make_return(cfg, frame_key(11, 5), static_cast<std::uint32_t>(r), h, 0.5f).valid;
   CHECK(grazing < 7000);
 }

@@ -77,11 +77,13 @@ ScanPattern::ScanPattern(const SensorConfig& cfg) : beams(cfg.beams), steps(cfg.
   }
 }
 
-Return make_return(const SensorConfig& cfg, std::uint64_t seed, std::uint64_t frame, std::uint32_t ray,
-                   const RayHit& hit, float reflectivity) {
+std::uint64_t frame_key(std::uint64_t seed, std::uint64_t frame) { return hash_of(seed, 0xf7a3e, frame); }
+
+Return make_return(const SensorConfig& cfg, std::uint64_t key, std::uint32_t ray, const RayHit& hit,
+                   float reflectivity) {
   Return r;
   if (hit.t < 0) return r;
-  const std::uint64_t h = hash_of(seed, frame, ray);
+  const std::uint64_t h = mix64(key + 0x9E3779B97F4A7C15ull * ray);
   const std::uint64_t g = mix64(h + 1);
   const double range = hit.t + cfg.range_noise_m * fast_normal_from_hash(g);
   if (range < cfg.min_range_m || range > cfg.max_range_m) return r;

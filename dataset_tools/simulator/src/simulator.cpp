@@ -123,6 +123,7 @@ void Simulator::make_scan(std::size_t k, ScanData& out) {
   const float tnear = static_cast<float>(std::max(0.0, s.min_range_m - 4 * s.range_noise_m - 0.1));
   const std::size_t beams = static_cast<std::size_t>(p.beams);
 
+  const std::uint64_t key = frame_key(seed_, k);
   // Each thread takes whole azimuth steps; every value depends only on (seed, frame, ray).
   auto work = [&](std::size_t a0, std::size_t a1) {
     enable_ftz_daz();
@@ -143,7 +144,7 @@ void Simulator::make_scan(std::size_t k, ScanData& out) {
         range_[r] = -1.f;
         if (h.t < 0 || p.blocked[r]) continue;
         const ObjectInfo& obj = object_of(h.layer, h.primitive);
-        const Return ret = make_return(s, seed_, k, static_cast<std::uint32_t>(r), h, obj.reflectivity);
+        const Return ret = make_return(s, key, static_cast<std::uint32_t>(r), h, obj.reflectivity);
         if (!ret.valid) continue;
         range_[r] = ret.range;
         intensity_[r] = ret.intensity;

@@ -41,8 +41,11 @@ struct Return {
   float range = 0.f, intensity = 0.f;
 };
 
-/// Deterministic in (seed, frame, ray): the same whatever thread computes it.
-Return make_return(const SensorConfig& cfg, std::uint64_t seed, std::uint64_t frame, std::uint32_t ray,
-                   const RayHit& hit, float reflectivity);
+/// Key of one scan's random values: a hash of (seed, frame).
+std::uint64_t frame_key(std::uint64_t seed, std::uint64_t frame);
+
+/// Deterministic in (frame key, ray): the same whatever thread computes it.
+Return make_return(const SensorConfig& cfg, std::uint64_t frame_key, std::uint32_t ray, const RayHit& hit,
+                   float reflectivity);
 
 }  // namespace segmap::sim
