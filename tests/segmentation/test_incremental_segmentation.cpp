@@ -1,6 +1,7 @@
 // Incremental segmentation against a batch clustering oracle, merge events, tracks.
 
 #include <algorithm>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -273,6 +274,9 @@ TEST_CASE("labels travel with the voxels into observations as the majority label
     CHECK(l.instance == 7);
   }
   CHECK_THROWS_AS(pipe.process(pts, std::vector<PointLabel>(3), Pose::Identity(), 0, 1), segmap::InputError);
+  PointCloud bad = pts;
+  bad[3].y = std::numeric_limits<float>::quiet_NaN();
+  CHECK_THROWS_AS(pipe.process(bad, {}, Pose::Identity(), 0, 2), segmap::InputError);
 }
 
 TEST_CASE("the local map stays within its radius on a long drive", "[segmentation]") {

@@ -93,6 +93,12 @@ const ScanResult& SegmentationPipeline::process(const PointCloud& points, const 
   if (!labels.empty() && labels.size() != points.size())
     throw InputError("segmentation: scan " + std::to_string(frame) + " has " + std::to_string(labels.size()) +
                      " labels for " + std::to_string(points.size()) + " points");
+  if (!T_w_sensor.matrix().allFinite())
+    throw InputError("segmentation: scan " + std::to_string(frame) + " has a non-finite pose");
+  for (std::size_t k = 0; k < points.size(); ++k)
+    if (!points[k].xyz().allFinite())
+      throw InputError("segmentation: scan " + std::to_string(frame) + " has a non-finite point (index " +
+                       std::to_string(k) + "); drop such returns before (the KITTI reader does)");
   if (!labels.empty()) have_labels_ = true;
   ScanResult& r = result_;
   r = ScanResult{};
