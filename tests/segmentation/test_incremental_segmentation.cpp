@@ -241,6 +241,10 @@ TEST_CASE("a track gets a new observation when its segment grew by the configure
   }
   // observations at 10 (first), 15 (>= 10*1.5), 25 (>= 15*1.5); 30 < 37.5; 35 too large
   CHECK(obs == std::vector<std::size_t>{0, 1, 1, 0, 1, 0, 0});
+  REQUIRE(pipe.open_track(1));
+  CHECK(pipe.open_track(1)->observations.size() == 3);
+  CHECK(pipe.num_open_tracks() == 1);
+  CHECK_FALSE(pipe.open_track(2));
   auto tracks = pipe.flush();
   REQUIRE(tracks.size() == 1);
   const Track& t = tracks[0];

@@ -118,6 +118,13 @@ class SegmentationPipeline {
 
   /// Reportable segments now (size within the track limits), ascending id.
   std::vector<SegmentSnapshot> segments() const;
+  /// The track of a segment still in the map (observations so far), or null when the segment
+  /// has no observation yet or does not exist.
+  const Track* open_track(SegmentId id) const {
+    const auto it = open_.find(id);
+    return it == open_.end() ? nullptr : &it->second.track;
+  }
+  std::size_t num_open_tracks() const { return open_.size(); }
   /// Every segment of the map, whatever its size.
   const SegmentSet& segment_set() const { return segments_; }
   const mapping::LocalMap& local_map() const { return map_; }
