@@ -34,6 +34,11 @@ target_compile_options(segmap_warnings INTERFACE
 include(GNUInstallDirs)
 include(cmake/SegmapDependencies.cmake)
 
+if(SEGMAP_BUILD_BENCH)
+  # Components attach their benchmark executables with add_dependencies(bench ...).
+  add_custom_target(bench)
+endif()
+
 add_subdirectory(libsegmap)
 if(SEGMAP_BUILD_DATASET_TOOLS)
   add_subdirectory(dataset_tools)
@@ -47,7 +52,3 @@ if(SEGMAP_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
-if(SEGMAP_BUILD_BENCH)
-  add_custom_target(bench)
-  # Components attach their benchmark executables with add_dependencies(bench ...).
-endif()
