@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <random>
 #include <string>
+#include <ctime>
 
 #include <unistd.h>
 
@@ -35,6 +36,15 @@ trainer::TrainConfig preset(const std::string& name, int threads) {
   return c;
 }
 
+// Process CPU seconds (all threads): on a loaded machine wall time says little, CPU time still does.
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+double g_last_cpu_ms = 0;  // CPU ms per descriptor of the last ms_per_descriptor call
+
 double ms_per_descriptor(const description::CnnDescriber& d, int batch, int repeats) {
   const auto& p = d.preprocessing();
   std::mt19937 rng(1);
@@ -42,8 +52,10 @@ double ms_per_descriptor(const description::CnnDescriber& d, int batch, int repe
   for (auto& v : vox) v = (rng() % 20 == 0) ? 1.f : 0.f;
   for (int w = 0; w < 3; ++w) d.describe_voxels(vox.data(), sc.data(), static_cast<std::size_t>(batch));
   const auto t0 = std::chrono::steady_clock::now();
+  const double c0 = cpu_seconds();
   for (int r = 0; r < repeats; ++r) d.describe_voxels(vox.data(), sc.data(), static_cast<std::size_t>(batch));
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  g_last_cpu_ms = 1000.0 * (cpu_seconds() - c0) / (static_cast<double>(repeats) * batch);
   return 1000.0 * s / (static_cast<double>(repeats) * batch);
 }
 
@@ -71,12 +83,14 @@ int main(int argc, char** argv) {
   const auto dir = std::filesystem::temp_directory_path() / ("bench_trainer-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
   std::printf("threads %d, train batch %d, describe batch %d\n", threads, batch, describe_batch);
-  std::printf("%-8s %12s %14s %14s %14s %14s\n", "model", "s/step", "ms/desc b=1", "ms/desc b=N", "opt b=1",
-              "opt b=N");
+  std::printf("wall ms per descriptor, [CPU ms of all threads in brackets]\n");
+  std::printf("%-8s %14s %18s %18s %18s %18s\n", "model", "s/step", "plain b=1", "plain b=N", "optimised b=1",
+              "optimised b=N");
   for (const std::string name : {"segmap", "segmini"}) {
     if (!only.empty() && only != name) continue;
     const auto cfg = preset(name, threads);
-    const double step = skip_train ? 0.0 : trainer::time_train_steps(cfg, 100, batch, steps);
+    double step_cpu = 0;
+    const double step = skip_train ? 0.0 : trainer::time_train_steps(cfg, 100, batch, steps, &step_cpu);
     const auto path = dir / (name + ".pt");
     trainer::export_initial_model(cfg, 100, path);
     description::CnnDescriberConfig plain;
@@ -86,9 +100,14 @@ int main(int argc, char** argv) {
     description::CnnDescriberConfig opt = plain;
     opt.optimize = true;
     const description::CnnDescriber d_plain(path, plain), d_opt(path, opt);
-    const double p1 = ms_per_descriptor(d_plain, 1, 30), pn = ms_per_descriptor(d_plain, describe_batch, 2);
-    const double o1 = ms_per_descriptor(d_opt, 1, 30), on = ms_per_descriptor(d_opt, describe_batch, 2);
-    std::printf("%-8s %12.3f %14.2f %14.2f %14.2f %14.2f\n", name.c_str(), step, p1, pn, o1, on);
+    double wall[4], cpu[4];
+    wall[0] = ms_per_descriptor(d_plain, 1, 30), cpu[0] = g_last_cpu_ms;
+    wall[1] = ms_per_descriptor(d_plain, describe_batch, 2), cpu[1] = g_last_cpu_ms;
+    wall[2] = ms_per_descriptor(d_opt, 1, 30), cpu[2] = g_last_cpu_ms;
+    wall[3] = ms_per_descriptor(d_opt, describe_batch, 2), cpu[3] = g_last_cpu_ms;
+    std::printf("%-8s %6.2f [%5.2f]", name.c_str(), step, step_cpu);
+    for (int k = 0; k < 4; ++k) std::printf(" %8.2f [%6.2f]", wall[k], cpu[k]);
+    std::printf("\n");
     std::fflush(stdout);
   }
   std::filesystem::remove_all(dir);

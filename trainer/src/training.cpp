@@ -1,6 +1,7 @@
 #include "segmap/trainer/training.hpp"
 
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -391,7 +392,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
   return summary;
 }
 
-double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int steps) {
+double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int steps, double* cpu_seconds_per_step) {
   torch::jit::GraphOptimizerEnabledGuard plain_interpreter(false);
   at::set_num_threads(cfg.threads);
   torch::jit::Module m = build_model(cfg, num_classes);
@@ -408,16 +409,21 @@ double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int 
   b.semantic.assign(b.size, 0);
   for (std::size_t i = 0; i < b.size; ++i) b.labels[i] = static_cast<std::int64_t>(i % static_cast<std::size_t>(num_classes));
   m.train(true);
-  double total = 0;
+  double total = 0, cpu = 0;
   for (int s = 0; s <= steps; ++s) {
     const auto t0 = std::chrono::steady_clock::now();
+    const std::clock_t c0 = std::clock();
     Sums sums;
     const at::Tensor loss = batch_loss(m, b, cfg, num_classes, sums);
     opt.zero_grad();
     loss.backward();
     opt.step();
-    if (s > 0) total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (s > 0) {
+      total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      cpu += static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+    }
   }
+  if (cpu_seconds_per_step) *cpu_seconds_per_step = cpu / std::max(1, steps);
   return total / std::max(1, steps);
 }
 

@@ -54,8 +54,9 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
                    const std::string& config_yaml = {});
 
 /// Mean seconds of one training step (forward, loss of cfg.loss, backward, Adam) on random input of
-/// `batch` samples, after one warm-up step. For benchmarks.
-double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int steps);
+/// `batch` samples, after one warm-up step; optionally also the process CPU seconds per step. For benchmarks.
+double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int steps,
+                        double* cpu_seconds_per_step = nullptr);
 
 /// Exports a freshly initialised (untrained) model: for benchmarks and tests of the deployment path.
 void export_initial_model(const TrainConfig& cfg, int num_classes, const std::filesystem::path& path);
