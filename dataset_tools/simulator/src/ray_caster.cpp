@@ -45,7 +45,9 @@ RayCaster::RayCaster() : impl_(std::make_unique<Impl>()) {
   for (unsigned l = 0; l < kLayers; ++l) {
     impl_->layer[l] = rtcNewScene(impl_->device);
     rtcSetSceneFlags(impl_->layer[l], RTC_SCENE_FLAG_ROBUST);
-    rtcSetSceneBuildQuality(impl_->layer[l], l == 0 ? RTC_BUILD_QUALITY_HIGH : RTC_BUILD_QUALITY_LOW);
+    // Static town: best BVH (built once). Parked cars: rebuilt every epoch, traversed by every
+    // ray, so a medium build pays off. Moving cars: rebuilt every scan, a handful of triangles.
+    rtcSetSceneBuildQuality(impl_->layer[l], l == 0 ? RTC_BUILD_QUALITY_HIGH : l == 1 ? RTC_BUILD_QUALITY_MEDIUM : RTC_BUILD_QUALITY_LOW);
     rtcCommitScene(impl_->layer[l]);
     RTCGeometry inst = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_INSTANCE);
     rtcSetGeometryInstancedScene(inst, impl_->layer[l]);
