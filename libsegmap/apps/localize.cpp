@@ -11,6 +11,7 @@
 #include <memory>
 #include <numeric>
 #include <sstream>
+#include <thread>
 
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
@@ -171,6 +172,7 @@ int main(int argc, char** argv) {
       "";
 #endif
   bool no_plots = false;
+  int robots = 1;
   app::add_common_options(cli, common);
   cli.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
   cli.add_option("--sequence", sequence, "Sequence id")->capture_default_str();
@@ -185,6 +187,10 @@ int main(int argc, char** argv) {
   cli.add_option("--save-map", map_out, "Write the final segment map to this file");
   cli.add_option("--plot-script", plot_script, "Plotting script run with Debian's /usr/bin/python3")->capture_default_str();
   cli.add_flag("--no-plots", no_plots, "Write only the CSV and text outputs");
+  cli.add_option("--robots", robots,
+                 "Split the sequence into N simultaneous drives, one thread each, localized against one central "
+                 "map (ground-truth poses; reports associations and the bandwidth table)")
+      ->check(CLI::Range(1, 64));
 
   return app::run(cli, argc, argv, [&] {
     app::set_verbose(common.verbose);
@@ -238,7 +244,84 @@ int main(int argc, char** argv) {
     std::ostringstream csv;
     const auto wall0 = Clock::now();
 
-    if (cfg.mode == "map-query") {
+    if (robots > 1) {
+      if (!have_gt) throw InputError("--robots needs ground-truth poses (poses/" + sequence + ".txt)");
+      const std::size_t n_r = static_cast<std::size_t>(robots);
+      const std::size_t per = frames.size() / n_r;
+      if (per < 10) throw ConfigError("--robots " + std::to_string(robots) + " leaves fewer than 10 scans per robot");
+      std::vector<std::unique_ptr<localization::Localizer>> locs;
+      for (std::size_t r = 0; r < n_r; ++r)
+        locs.push_back(std::make_unique<localization::Localizer>(cfg.localizer, cfg.segmentation, *describer,
+                                                                 static_cast<std::uint16_t>(r), false));
+      recognition::SegmentMap map(describer->dim(), cfg.map);
+      csv << "query_frame,robot,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg\n";
+      std::vector<double> errs;
+      std::size_t associations = 0, cloud_bytes = 0, segment_bytes = 0, descriptor_bytes = 0;
+      std::vector<std::size_t> robot_assoc(n_r, 0);
+      app::Progress prog("robots", per, "steps");
+      const double t_begin = gt_seq.time(frames[0]);
+      double t_span = 0;
+      for (std::size_t step = 0; step < per; ++step) {
+        // The robots segment and describe their scans in parallel (one thread each) ...
+        std::vector<io::Scan> scans(n_r);
+        std::vector<Timing> tms(n_r);
+        std::vector<std::thread> threads;
+        for (std::size_t r = 0; r < n_r; ++r)
+          threads.emplace_back([&, r] {
+            const std::size_t f = frames[r * per + step];
+            scans[r] = gt_seq.read_scan(f);
+            locs[r]->process(scans[r].points, scans[r].labels, gt_seq.pose_velo(f), gt_seq.time(f), f);
+            tms[r].t = locs[r]->timings();
+          });
+        for (auto& t : threads) t.join();
+        // ... then the central thread updates the map and localizes each robot against it.
+        for (std::size_t r = 0; r < n_r; ++r) {
+          const std::size_t f = frames[r * per + step];
+          auto t0 = Clock::now();
+          for (auto& d : locs[r]->take_completed()) map.insert(std::move(d.segment), d.descriptor);
+          tms[r].map_update_ms = ms_since(t0);
+          const auto res = locs[r]->localize(map, gt_seq.time(f), true, /*own_source_only=*/true);
+          const auto& lt = locs[r]->timings();
+          tms[r].t.retrieval_ms = lt.retrieval_ms;
+          tms[r].t.verification_ms = lt.verification_ms;
+          tms[r].frame = f;
+          cloud_bytes += 12 * scans[r].points.size();
+          segment_bytes += 12 * tms[r].t.described_points;
+          descriptor_bytes += tms[r].t.described_segments * (static_cast<std::size_t>(describer->dim()) * 4 + 36);
+          csv << f << "," << r << "," << (res.accepted ? 1 : 0) << ",";
+          if (res.accepted) {
+            const Pose gt = gt_seq.pose_velo(f);
+            const Pose est = res.T_map_local * gt;
+            const double e = (est.translation() - gt.translation()).norm();
+            errs.push_back(e);
+            ++associations;
+            ++robot_assoc[r];
+            pose_cols(csv, est);
+            csv << "," << res.inliers << "," << e << "," << yaw_deg(est, gt) << "\n";
+          } else {
+            csv << ",,,,,,," << res.clique_size << ",,\n";
+          }
+          timings.push_back(tms[r]);
+        }
+        t_span = gt_seq.time(frames[step]) - t_begin;
+        prog.add();
+      }
+      prog.finish();
+      const double secs = std::max(1e-9, t_span);
+      std::size_t within3 = 0;
+      for (double e : errs) within3 += e < 3.0 ? 1 : 0;
+      summary << "associations_within_3m: " << within3 << "\n";
+      char buf[1024];
+      std::snprintf(buf, sizeof(buf),
+                    "robots: %d\nsteps: %zu\nplayback_s: %.1f\nglobal_associations: %zu\nmedian_association_error_m: %.3f\n"
+                    "map_segments: %zu\nbandwidth_kB_per_s: {local_clouds: %.1f, segments: %.1f, descriptors: %.1f}\n",
+                    robots, per, secs, associations, median(errs), map.size(), cloud_bytes / 1000.0 / secs,
+                    segment_bytes / 1000.0 / secs, descriptor_bytes / 1000.0 / secs);
+      summary << buf << "associations_per_robot: [";
+      for (std::size_t r = 0; r < n_r; ++r) summary << (r ? ", " : "") << robot_assoc[r];
+      summary << "]\n";
+      if (!map_out.empty()) map.save(map_out);
+    } else if (cfg.mode == "map-query") {
       if (!have_gt) throw InputError("map-query needs ground-truth poses (poses/" + sequence + ".txt) for the map");
       const std::size_t n_map = std::min(frames.size(), static_cast<std::size_t>(cfg.map_scans));
       if (n_map == frames.size())

@@ -68,6 +68,15 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     CHECK(sum.find("kitti_errors_with_loop_closures:") != std::string::npos);
     CHECK(sum.find("loop_closures: 0\n") == std::string::npos);
   }
+  SECTION("two robots against one central map") {
+    const auto r = test::run_command(common + " --robots 2 --set localizer.time_filter_s=20 --out " +
+                                     (tmp / "robots").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    const std::string sum = read(tmp / "robots/summary.yaml");
+    CHECK(sum.find("bandwidth_kB_per_s:") != std::string::npos);
+    CHECK(sum.find("global_associations:") != std::string::npos);
+  }
   SECTION("usage errors are one clear line") {
     const auto r = test::run_command(common + " --out " + (tmp / "x").string() + " --baseline locnet");
     CHECK(r.exit_code == 1);

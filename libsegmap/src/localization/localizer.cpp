@@ -57,6 +57,8 @@ void Localizer::describe_tracks(const std::vector<segmentation::Track>& tracks) 
   if (out.empty()) return;
   for (const auto& f : finals) pts.push_back(&f.points);
   const recognition::DescriptorMatrix d = describer_->describe(pts);
+  timings_.described_segments += pts.size();
+  for (const auto* p : pts) timings_.described_points += p->size();
   const std::vector<int> cls = describer_->classify(d);
   for (std::size_t i = 0; i < out.size(); ++i) {
     out[i].segment.semantic_class = static_cast<std::int16_t>(cls[i]);
@@ -100,6 +102,8 @@ const segmentation::ScanResult& Localizer::process(const PointCloud& points, con
     std::vector<const std::vector<Eigen::Vector3f>*> pts;
     for (std::size_t i : todo) pts.push_back(&snaps[i].points);
     const recognition::DescriptorMatrix d = describer_->describe(pts);
+    timings_.described_segments += pts.size();
+    for (const auto* p : pts) timings_.described_points += p->size();
     const std::vector<int> cls = describer_->classify(d);
     for (std::size_t c = 0; c < todo.size(); ++c) {
       auto& s = snaps[todo[c]];
@@ -118,7 +122,8 @@ const segmentation::ScanResult& Localizer::process(const PointCloud& points, con
   return r;
 }
 
-LocalizationResult Localizer::localize(const recognition::SegmentMap& map, double query_time, bool time_filter) {
+LocalizationResult Localizer::localize(const recognition::SegmentMap& map, double query_time, bool time_filter,
+                                       bool own_source_only) {
   LocalizationResult out;
   out.local_segments = local_.size();
   if ((scans_ - 1) % static_cast<std::size_t>(config_.localize_every_n_scans) != 0) return out;
@@ -150,7 +155,10 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
   if (time_filter) {
     allowed.resize(map.slots());
     const double latest = query_time - config_.time_filter_s;
-    for (std::uint32_t s = 0; s < map.slots(); ++s) allowed[s] = map.entry(s).time <= latest ? 1 : 0;
+    for (std::uint32_t s = 0; s < map.slots(); ++s) {
+      const recognition::MapSegment& e = map.entry(s);
+      allowed[s] = (e.time <= latest || (own_source_only && e.source != source_)) ? 1 : 0;
+    }
   }
   const auto nn = map.knn(q, static_cast<std::size_t>(config_.knn), allowed);
   // Map slots -> compact indices for the verifier.

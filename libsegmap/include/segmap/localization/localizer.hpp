@@ -65,6 +65,8 @@ struct DescribedSegment {
 struct ScanTimings {
   double segmentation_ms = 0, description_ms = 0, retrieval_ms = 0, verification_ms = 0, icp_ms = 0;
   double total_ms() const { return segmentation_ms + description_ms + retrieval_ms + verification_ms + icp_ms; }
+  /// Segments described during the scan (new, grown or completed) and their points.
+  std::size_t described_segments = 0, described_points = 0;
 };
 
 struct LocalizationResult {
@@ -92,8 +94,11 @@ class Localizer {
   const segmentation::ScanResult& process(const PointCloud& points, const std::vector<PointLabel>& labels,
                                           const Pose& T_odom_sensor, double time, std::size_t frame);
   /// Localizes the current local segments against `map`. With `time_filter`, map segments
-  /// observed after `query_time - time_filter_s` are excluded (loop closure on one's own map).
-  LocalizationResult localize(const recognition::SegmentMap& map, double query_time, bool time_filter);
+  /// observed after `query_time - time_filter_s` are excluded (loop closure on one's own map);
+  /// with `own_source_only` the filter applies only to this drive's segments (a map shared by
+  /// several robots: the others' segments are always candidates).
+  LocalizationResult localize(const recognition::SegmentMap& map, double query_time, bool time_filter,
+                              bool own_source_only = false);
 
   /// Completed tracks since the last call, described (their last observation).
   std::vector<DescribedSegment> take_completed();
