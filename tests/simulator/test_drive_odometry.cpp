@@ -40,7 +40,7 @@ PoseList long_drive(std::size_t n) {
 
 }  // namespace
 
-TEST_CASE("legs never U-turn and reach their goal", "[simulator][drive]") {
+TEST_CASE("simulator: legs never U-turn and reach their goal", "[simulator][drive]") {
   const auto g = grid(4, 3, 80);
   // Arriving at (2,1) heading +x, going to (1,1) behind us: must go around a block.
   const auto leg = plan_leg(g, Node(2, 1), 0, Node(1, 1), -1);
@@ -58,7 +58,7 @@ TEST_CASE("legs never U-turn and reach their goal", "[simulator][drive]") {
   }
 }
 
-TEST_CASE("waypoints parse and reject bad input", "[simulator][drive]") {
+TEST_CASE("simulator: waypoints parse and reject bad input", "[simulator][drive]") {
   const auto g = grid(2, 2, 80);
   CHECK(parse_waypoints("0,0 1,0  2,2", g).size() == 3u);
   CHECK_THROWS_AS(parse_waypoints("0,0 3,0", g), ConfigError);
@@ -66,7 +66,7 @@ TEST_CASE("waypoints parse and reject bad input", "[simulator][drive]") {
   CHECK_THROWS_AS(parse_waypoints("0,0", g), ConfigError);
 }
 
-TEST_CASE("a path through a route is continuous with smooth heading", "[simulator][drive]") {
+TEST_CASE("simulator: a path through a route is continuous with smooth heading", "[simulator][drive]") {
   const auto g = grid(3, 3, 80);
   DriveConfig cfg;
   cfg.length_m = 2500;
@@ -88,7 +88,7 @@ TEST_CASE("a path through a route is continuous with smooth heading", "[simulato
   }
 }
 
-TEST_CASE("the drift model's relative errors match the configured rates", "[simulator][odometry]") {
+TEST_CASE("simulator: the drift model's relative errors match the configured rates", "[simulator][odometry]") {
   const PoseList truth = long_drive(100000);  // 100 km
   for (auto [t, r] : {std::pair{1.0, 0.005}, std::pair{2.0, 0.02}}) {
     OdometryConfig cfg;
@@ -120,7 +120,7 @@ TEST_CASE("the drift model's relative errors match the configured rates", "[simu
 
 #include "segmap/sim/traffic.hpp"
 
-TEST_CASE("parked cars change between visits, never in sight", "[simulator][traffic]") {
+TEST_CASE("simulator: parked cars change between visits, never in sight", "[simulator][traffic]") {
   WorldConfig wc;
   wc.blocks_x = 3;
   wc.blocks_y = 3;

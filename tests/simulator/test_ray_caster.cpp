@@ -36,7 +36,7 @@ bool ray_box(const Eigen::Isometry3d& T, const Eigen::Vector3d& half, const Eige
 
 }  // namespace
 
-TEST_CASE("a ray against a known box returns the analytic range", "[simulator][raycast]") {
+TEST_CASE("simulator: a ray against a known box returns the analytic range", "[simulator][raycast]") {
   std::vector<ObjectInfo> objects;
   const auto obj = add_object(objects, 50, 1, 0.5f);
   Mesh mesh;
@@ -88,7 +88,7 @@ TEST_CASE("a ray against a known box returns the analytic range", "[simulator][r
   CHECK(max_err < 1e-3);
 }
 
-TEST_CASE("the nearer layer wins and is reported", "[simulator][raycast]") {
+TEST_CASE("simulator: the nearer layer wins and is reported", "[simulator][raycast]") {
   std::vector<ObjectInfo> objects;
   const auto a = add_object(objects, 50, 1, 0.5f), b = add_object(objects, 10, 2, 0.5f);
   Mesh far, near;
@@ -116,7 +116,7 @@ TEST_CASE("the nearer layer wins and is reported", "[simulator][raycast]") {
   CHECK(h[0].t == Approx(19.0).margin(1e-4));
 }
 
-TEST_CASE("beam elevations follow the HDL-64E model", "[simulator][sensor]") {
+TEST_CASE("simulator: beam elevations follow the HDL-64E model", "[simulator][sensor]") {
   SensorConfig cfg;
   const auto e = beam_elevations_deg(cfg);
   REQUIRE(e.size() == 64);
@@ -131,7 +131,7 @@ TEST_CASE("beam elevations follow the HDL-64E model", "[simulator][sensor]") {
   CHECK(u[1] - u[2] == Approx(26.8 / 63).margin(1e-9));
 }
 
-TEST_CASE("rays of the scan pattern hit a flat ground at the model's elevations", "[simulator][sensor]") {
+TEST_CASE("simulator: rays of the scan pattern hit a flat ground at the model's elevations", "[simulator][sensor]") {
   SensorConfig cfg;
   cfg.azimuth_steps = 180;
   const ScanPattern p(cfg);
@@ -166,7 +166,7 @@ TEST_CASE("rays of the scan pattern hit a flat ground at the model's elevations"
   CHECK(checked > 50u * 180u);
 }
 
-TEST_CASE("returns carry the configured range noise and dropouts", "[simulator][sensor]") {
+TEST_CASE("simulator: returns carry the configured range noise and dropouts", "[simulator][sensor]") {
   SensorConfig cfg;
   RayHit h;
   h.t = 20.f;

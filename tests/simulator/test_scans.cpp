@@ -86,7 +86,7 @@ double median_plane_distance(const ScanData& a, const Pose& Ta, const ScanData& 
 
 }  // namespace
 
-TEST_CASE("consecutive scans overlap under their poses", "[simulator][scans]") {
+TEST_CASE("simulator: consecutive scans overlap under their poses", "[simulator][scans]") {
   Simulator sim(tiny(2083), "00");
   ScanData a, b;
   for (std::size_t k : {40u, 120u, 300u}) {
@@ -109,7 +109,7 @@ TEST_CASE("consecutive scans overlap under their poses", "[simulator][scans]") {
   }
 }
 
-TEST_CASE("labels name the object that was hit and instance ids are stable", "[simulator][scans]") {
+TEST_CASE("simulator: labels name the object that was hit and instance ids are stable", "[simulator][scans]") {
   Simulator sim(tiny(600), "00");
   const auto& objects = sim.world().objects;
   std::map<std::uint16_t, const ObjectInfo*> statics;
@@ -167,7 +167,7 @@ TEST_CASE("labels name the object that was hit and instance ids are stable", "[s
   CHECK(long_lived > 50u);
 }
 
-TEST_CASE("the tiny preset revisits places more than 30 s apart", "[simulator][scans]") {
+TEST_CASE("simulator: the tiny preset revisits places more than 30 s apart", "[simulator][scans]") {
   Simulator sim(tiny(400), "00");
   std::map<std::uint16_t, std::vector<double>> seen;
   std::size_t moving = 0;
@@ -194,7 +194,7 @@ TEST_CASE("the tiny preset revisits places more than 30 s apart", "[simulator][s
   CHECK(sim.drive().times.back() < 90.0);
 }
 
-TEST_CASE("each sequence is another drive through the same town", "[simulator][scans]") {
+TEST_CASE("simulator: each sequence is another drive through the same town", "[simulator][scans]") {
   auto cfg = tiny(100);
   cfg.drive.pattern = "loops";
   cfg.drive.length_m = 600;

@@ -42,7 +42,7 @@ std::size_t lines(const std::string& s) { return static_cast<std::size_t>(std::c
 
 }  // namespace
 
-TEST_CASE("segmap-simulate writes a KITTI sequence the reader accepts", "[simulator][app]") {
+TEST_CASE("simulator: segmap-simulate writes a KITTI sequence the reader accepts", "[simulator][app]") {
   test::TempDir dir("sim-app");
   const auto r = simulate(dir.path());
   INFO(r.output);
@@ -76,7 +76,7 @@ TEST_CASE("segmap-simulate writes a KITTI sequence the reader accepts", "[simula
   CHECK(info.output.find("labels:         yes (40 of 40 scans)") != std::string::npos);
 }
 
-TEST_CASE("same seed gives byte-identical output whatever the thread count", "[simulator][app]") {
+TEST_CASE("simulator: same seed gives byte-identical output whatever the thread count", "[simulator][app]") {
   test::TempDir a("sim-a"), b("sim-b"), c("sim-c");
   REQUIRE(simulate(a.path(), "--set output.threads=2").exit_code == 0);
   REQUIRE(simulate(b.path(), "--set output.threads=1").exit_code == 0);
@@ -93,7 +93,7 @@ TEST_CASE("same seed gives byte-identical output whatever the thread count", "[s
   CHECK(tree(c.path()).at("sequences/00/velodyne/000005.bin") != ta.at("sequences/00/velodyne/000005.bin"));
 }
 
-TEST_CASE("an interrupted run resumes, another config starts over", "[simulator][app]") {
+TEST_CASE("simulator: an interrupted run resumes, another config starts over", "[simulator][app]") {
   test::TempDir dir("sim-resume");
   REQUIRE(simulate(dir.path()).exit_code == 0);
   const fs::path bin = dir / "sequences/00/velodyne/000007.bin";
@@ -109,7 +109,7 @@ TEST_CASE("an interrupted run resumes, another config starts over", "[simulator]
   CHECK(slurp(bin) != before);
 }
 
-TEST_CASE("bad input gives one error line and a non-zero exit", "[simulator][app]") {
+TEST_CASE("simulator: bad input gives one error line and a non-zero exit", "[simulator][app]") {
   test::TempDir dir("sim-bad");
   const auto check_error = [](const test::CommandResult& r, const std::string& needle) {
     INFO(r.output);
