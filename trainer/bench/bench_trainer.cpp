@@ -2,7 +2,7 @@
 // (batch 1 and batched) for SegMap and SegMini on random occupancy grids.
 //
 //   build-*/bin/bench_trainer [--threads 2] [--steps 3] [--batch 64] [--describe-batch 256]
-//                             [--only segmap|segmini] [--skip-train]
+//                             [--only segmap|segmini] [--skip-train] [--model runs/NAME/model.pt]
 
 #include <chrono>
 #include <cstdio>
@@ -64,7 +64,7 @@ double ms_per_descriptor(const description::CnnDescriber& d, int batch, int repe
 int main(int argc, char** argv) {
   int threads = 2, steps = 3, batch = 64, describe_batch = 256;
   bool skip_train = false;
-  std::string only;
+  std::string only, model;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&] { return i + 1 < argc ? std::string(argv[++i]) : std::string(); };
@@ -74,11 +74,24 @@ int main(int argc, char** argv) {
     else if (a == "--describe-batch") describe_batch = std::atoi(next().c_str());
     else if (a == "--only") only = next();
     else if (a == "--skip-train") skip_train = true;
+    else if (a == "--model") model = next();
     else {
       std::fprintf(stderr, "usage: %s [--threads N] [--steps N] [--batch N] [--describe-batch N] "
-                           "[--only segmap|segmini] [--skip-train]\n", argv[0]);
+                           "[--only segmap|segmini] [--skip-train] [--model FILE.pt]\n", argv[0]);
       return 2;
     }
+  }
+  if (!model.empty()) {  // time a trained model (e.g. runs/NAME/model.pt) as deployed
+    description::CnnDescriberConfig c;
+    c.threads = threads;
+    c.batch_size = describe_batch;
+    const description::CnnDescriber d(model, c);
+    const double one = ms_per_descriptor(d, 1, 30), c1 = g_last_cpu_ms;
+    const double many = ms_per_descriptor(d, describe_batch, 2), cn = g_last_cpu_ms;
+    std::printf("%s (%s, %dx%dx%d, %d-d): %.2f ms [CPU %.2f] per descriptor at batch 1, %.2f [%.2f] at batch %d\n",
+                model.c_str(), d.architecture().c_str(), d.preprocessing().grid_x, d.preprocessing().grid_y,
+                d.preprocessing().grid_z, d.descriptor_size(), one, c1, many, cn, describe_batch);
+    return 0;
   }
   const auto dir = std::filesystem::temp_directory_path() / ("bench_trainer-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);

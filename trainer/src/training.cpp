@@ -199,6 +199,12 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
                std::to_string(tr.size()) + " observations), " + std::to_string(segments.size() - train_segments.size()) +
                " validation segments (" + std::to_string(va.size()) + " observations)");
 
+  if (cb.message && !va.empty()) {
+    // The accuracy of always answering the most frequent class: what the head must beat.
+    const at::Tensor counts = at::bincount(labels.index_select(0, at::tensor(va, at::kLong)), {}, 3);
+    cb.message("semantic head: always answering the most frequent validation class would score " +
+               std::to_string(100.0 * counts.max().item<double>() / static_cast<double>(va.size())).substr(0, 4) + "%");
+  }
   auto params = semantic_parameters(m);
   torch::optim::Adam opt(params, torch::optim::AdamOptions(sc.learning_rate));
   std::vector<SemanticMetrics> rows;
