@@ -8,7 +8,9 @@
 
 #include <catch2/catch.hpp>
 
+#include "segmap/app/yaml_config.hpp"
 #include "segmap/io/kitti.hpp"
+#include "segmap/sim/simulator.hpp"
 #include "test_support.hpp"
 
 using namespace segmap;
@@ -63,6 +65,16 @@ TEST_CASE("simulator: segmap-simulate writes a KITTI sequence the reader accepts
   // The velodyne pose the reader reconstructs sits 1.73 m above the road, upright.
   const Pose T = seq.pose_velo(10);
   CHECK(T.linear()(2, 2) > 0.99);
+  // The file's velodyne poses are the simulator's, relative to the first scan.
+  {
+    auto cfg = app::load_config<sim::SimConfig>(kTiny, {"sensor.azimuth_steps=400", "output.max_scans=40"});
+    sim::Simulator simulator(cfg, "00");
+    const Pose origin = simulator.drive().poses[0].inverse();
+    for (std::size_t f : {0u, 17u, 39u})
+      CHECK((seq.pose_velo(f).matrix() - (origin * simulator.drive().poses[f]).matrix()).norm() < 1e-6);
+  }
+  // As in KITTI, the first cam0 pose is the identity.
+  CHECK((seq.pose_cam0(0).matrix() - Eigen::Matrix4d::Identity()).norm() < 1e-9);
   const auto odo = io::read_poses(dir / "odometry/00.txt");
   CHECK(odo.size() == 40u);
   CHECK((odo[0].matrix() - seq.pose_cam0(0).matrix()).norm() < 1e-9);

@@ -1,7 +1,9 @@
 #pragma once
 // Writes a simulated sequence in the KITTI odometry layout (through io::KittiWriter, so
 // every file is atomic): calib.txt, times.txt, poses/XX.txt, odometry/XX.txt, then the
-// scans and labels, written by a second thread while the next scan is traced.
+// scans and labels, written by a second thread while the next scan is traced. As in KITTI,
+// the poses are relative to the first scan (its cam0 pose is the identity); the town's own
+// coordinates are those of Simulator::drive().
 
 #include <filesystem>
 #include <functional>
