@@ -115,6 +115,7 @@ WriteStats write_sequence(Simulator& sim, const fs::path& root, const std::strin
     cam0.push_back(io::cam0_pose_from_velo(origin * sim.drive().poses[k], calib.Tr));
     odo_cam0.push_back(io::cam0_pose_from_velo(origin * odo[k], calib.Tr));
   }
+  if (n) cam0[0] = odo_cam0[0] = Pose::Identity();  // exactly, not Tr Tr^-1 in floating point
   writer.write_poses(cam0);
   io::write_poses_file(odometry_path(root, sequence), odo_cam0);
 
