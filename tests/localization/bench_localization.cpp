@@ -61,7 +61,7 @@ void kernels() {
   recognition::Point3List map_c, local_c;
   for (int i = 0; i < 3000; ++i) map_c.emplace_back(u(rng) * 10, u(rng) * 10, u(rng) / 20);
   for (int i = 0; i < local; ++i) local_c.push_back(map_c[static_cast<std::size_t>(i)]);
-  std::printf("\n| candidates | edges | clique | graph ms CPU | clique ms CPU |\n| --- | --- | --- | --- | --- |\n");
+  std::printf("\n| candidates | edges | clique | graph ms (wall) | clique ms (wall) |\n| --- | --- | --- | --- | --- |\n");
   for (int kk : {25, 64, 128}) {
     std::vector<recognition::Candidate> c;
     for (int l = 0; l < local; ++l) {
