@@ -45,15 +45,22 @@ LoopCloserReport LoopCloser::process(const PointCloud& points, const std::vector
       rep.closure_added = true;
       any_closure_ = true;
       last_closure_node_ = rep.node;
-      t0 = Clock::now();
-      graph_.optimize();
-      rep.pose_graph_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      if (++pending_closures_ >= static_cast<std::size_t>(config_.optimize_every_n_closures)) {
+        t0 = Clock::now();
+        graph_.optimize();
+        pending_closures_ = 0;
+        rep.pose_graph_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+      }
     }
   }
   return rep;
 }
 
 void LoopCloser::finish() {
+  if (pending_closures_ > 0) {
+    graph_.optimize();
+    pending_closures_ = 0;
+  }
   localizer_.flush();
   for (auto& s : localizer_.take_completed()) map_.insert(std::move(s.segment), s.descriptor);
 }

@@ -20,11 +20,16 @@ namespace segmap::localization {
 
 struct LoopCloserConfig {
   int min_scans_between_closures = 5;
+  int optimize_every_n_closures = 1;
 
   template <class V>
   void visit(V& v) {
     v.field("min_scans_between_closures", min_scans_between_closures,
             "After a loop closure, the next is added no earlier than this many scans later.", {0, 1000000});
+    v.field("optimize_every_n_closures", optimize_every_n_closures,
+            "Re-optimise the pose graph after every n-th loop closure (and at the end of the drive); the "
+            "whole graph is solved each time, about 1 s at 4000 poses.",
+            {1, 1000000});
   }
 };
 
@@ -49,7 +54,7 @@ class LoopCloser {
   LoopCloserReport process(const PointCloud& points, const std::vector<PointLabel>& labels,
                            const Pose& T_odom_sensor, double time, std::size_t frame);
 
-  /// Completes the remaining tracks into the map (end of the drive).
+  /// Completes the remaining tracks into the map and optimises pending closures (end of the drive).
   void finish();
   /// Optimised pose of every processed scan, in order.
   PoseList poses() const { return graph_.poses(); }
@@ -67,6 +72,7 @@ class LoopCloser {
   std::unordered_map<std::size_t, std::size_t> node_of_frame_;
   std::size_t last_closure_node_ = 0;
   bool any_closure_ = false;
+  std::size_t pending_closures_ = 0;
 };
 
 }  // namespace segmap::localization
