@@ -131,8 +131,8 @@ TEST_CASE("simulator: bad input gives one error line and a non-zero exit", "[sim
   };
   check_error(simulate(dir.path(), "--set world.bogus_key=1"), "bogus_key");
   check_error(simulate(dir.path(), "--set sensor.beams=0"), "out of range");
-  check_error(simulate(dir.path(), "--set drive.pattern=zigzag"), "zigzag");
-  check_error(simulate(dir.path(), "--set drive.waypoints='0,0 9,9'"), "off the grid");
+  // (Bad choices and waypoints off the grid are checked without starting the app:
+  // tests/config and "waypoints parse and reject bad input".)
   test::write_text(dir / "bad.yaml", "sensor:\n  beamz: 64\n");
   check_error(test::run_command(test::app_path("segmap-simulate") + " --config " + (dir / "bad.yaml").string() + " --out " +
                                 (dir / "o").string()),
