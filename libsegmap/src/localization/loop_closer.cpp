@@ -41,6 +41,17 @@ LoopCloserReport LoopCloser::process(const PointCloud& points, const std::vector
     if (it != node_of_frame_.end()) {
       rep.anchor_node = it->second;
       rep.T_anchor_node = odometry_[rep.anchor_node].inverse() * rep.localization.T_map_local * T_odom_sensor;
+      if (config_.max_correction_fraction > 0) {
+        double path = 0;
+        for (std::size_t k = rep.anchor_node + 1; k <= rep.node; ++k)
+          path += (odometry_[k].translation() - odometry_[k - 1].translation()).norm();
+        const Pose current = graph_.pose(rep.anchor_node).inverse() * graph_.pose(rep.node);
+        const double correction = (current.translation() - rep.T_anchor_node.translation()).norm();
+        if (correction > config_.max_correction_floor_m + config_.max_correction_fraction * path) {
+          rep.closure_gated = true;
+          return rep;
+        }
+      }
       graph_.add_loop_closure(rep.anchor_node, rep.node, rep.T_anchor_node);
       rep.closure_added = true;
       any_closure_ = true;

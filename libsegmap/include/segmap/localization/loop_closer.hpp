@@ -21,6 +21,8 @@ namespace segmap::localization {
 struct LoopCloserConfig {
   int min_scans_between_closures = 5;
   int optimize_every_n_closures = 1;
+  double max_correction_fraction = 0.0;
+  double max_correction_floor_m = 10.0;
 
   template <class V>
   void visit(V& v) {
@@ -30,6 +32,12 @@ struct LoopCloserConfig {
             "Re-optimise the pose graph after every n-th loop closure (and at the end of the drive); the "
             "whole graph is solved each time, about 1 s at 4000 poses.",
             {1, 1000000});
+    v.field("max_correction_fraction", max_correction_fraction,
+            "Reject a closure whose relative pose differs from the current estimate by more than this fraction "
+            "of the odometry path between its two poses (plus max_correction_floor_m); 0: no gate.",
+            {0.0, 100.0});
+    v.field("max_correction_floor_m", max_correction_floor_m,
+            "Allowed correction of the gate at zero path length [m].", {0.0, 1e6});
   }
 };
 
@@ -37,6 +45,7 @@ struct LoopCloserReport {
   std::size_t node = 0;
   LocalizationResult localization;
   bool closure_added = false;
+  bool closure_gated = false;  ///< accepted localization rejected by the odometry-consistency gate
   std::size_t anchor_node = 0;
   Pose T_anchor_node = Pose::Identity();  ///< the measurement added (when closure_added)
   ScanTimings timings;
