@@ -3,9 +3,10 @@
 # (CLI11, YAML <-> config structs, progress), and libsegmap's own executables.
 
 # Sources by concern: every .cpp under src/<concern>/ (except src/app, which is
-# segmap_app below). A new file needs no edit here; re-run cmake (CONFIGURE_DEPENDS).
+# segmap_app, and src/cnn, which is segmap_cnn, below). A new file needs no edit here;
+# re-run cmake (CONFIGURE_DEPENDS).
 file(GLOB_RECURSE SEGMAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/app/")
+list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn)/")
 
 add_library(segmap SHARED ${SEGMAP_SOURCES})
 add_library(segmap::segmap ALIAS segmap)
@@ -17,11 +18,20 @@ target_link_libraries(segmap
   PRIVATE segmap_warnings nanoflann::nanoflann Threads::Threads hdf5::hdf5_cpp hdf5::hdf5)
 # The pose graph (src/localization/pose_graph.cpp); Ceres stays out of the headers.
 target_link_libraries(segmap PRIVATE Ceres::ceres)
-# The TorchScript descriptor (src/description/cnn_descriptor.cpp); torch stays out of the headers.
-target_link_libraries(segmap PRIVATE ${TORCH_LIBRARIES})
 set_target_properties(segmap PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME segmap)
+
+# segmap_cnn: the TorchScript descriptor (description/cnn_descriptor.hpp, make_cnn_describer).
+# A library of its own because loading LibTorch costs every program 1-4 s at start-up: only
+# the programs that run the CNN pay it. Torch stays out of the headers.
+file(GLOB SEGMAP_CNN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cnn/*.cpp)
+add_library(segmap_cnn SHARED ${SEGMAP_CNN_SOURCES})
+add_library(segmap::cnn ALIAS segmap_cnn)
+target_link_libraries(segmap_cnn PUBLIC segmap PRIVATE ${TORCH_LIBRARIES} segmap_warnings)
+set_target_properties(segmap_cnn PROPERTIES
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  EXPORT_NAME cnn)
 
 add_library(segmap_app STATIC
   src/app/cli.cpp
@@ -41,16 +51,18 @@ endfunction()
 segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
 segmap_add_app(segmap-segment apps/segment.cpp)
 segmap_add_app(segmap-localize apps/localize.cpp)
+target_link_libraries(segmap-localize PRIVATE segmap_cnn)
 # Where the plotting script lives (experiments/localize_plots.py); --plot-script overrides it.
 target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 segmap_add_app(segmap-eval apps/eval.cpp)
+target_link_libraries(segmap-eval PRIVATE segmap_cnn)
 target_compile_definitions(segmap-eval PRIVATE
   SEGMAP_PLOT_EVAL_SCRIPT="${PROJECT_SOURCE_DIR}/experiments/plot_eval.py")
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/experiments/plot_eval.py DESTINATION ${CMAKE_INSTALL_DATADIR}/segmap)
 
 # --- install as a CMake package: find_package(segmap) gives segmap::segmap ---
 include(CMakePackageConfigHelpers)
-install(TARGETS segmap EXPORT segmapTargets
+install(TARGETS segmap segmap_cnn EXPORT segmapTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}

@@ -1,51 +1,149 @@
 #!/usr/bin/env bash
-# The README's first command: installs dependencies, builds, and runs the SegMap
-# pipeline on simulated data, stage by stage, into demo-out/ (or --out DIR).
-# Stages that finished before are reused unless --force.
+# The README's first command: installs dependencies, builds, and runs the whole SegMap
+# pipeline on simulated towns: simulate a train and a test drive, extract segment datasets,
+# train SegMap (and its semantic head), evaluate it against the eigenvalue baseline,
+# localize online with loop closures on the test drive, and write demo-out/report.md.
+#
+#   scripts/demo.sh [--out DIR] [--quick] [--force] [--kitti DIR] [--no-build]
+#
+# Stages are restartable: a rerun reuses every stage whose outputs are complete (each tool
+# writes its files atomically; a stage is marked done only after its tool succeeded), unless
+# --force. --quick runs a tiny version (a couple of minutes), used by the test suite.
+# --kitti DIR runs the same on real KITTI (the folder of the official odometry download,
+# holding sequences/ and poses/): train on 05,06, test on 00, as in the paper.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
 OUT=demo-out
 FORCE=0
 QUICK=0
+BUILD=1
+KITTI=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) OUT=$2; shift 2 ;;
     --force) FORCE=1; shift ;;
     --quick) QUICK=1; shift ;;
-    -h|--help) sed -n '2,4p' "$0" | sed 's/^# \{0,1\}//'
-      echo "usage: scripts/demo.sh [--out DIR] [--force] [--quick]"; exit 0 ;;
+    --kitti) KITTI=$2; shift 2 ;;
+    --no-build) BUILD=0; shift ;;
+    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "demo: unknown option '$1' (try --help)" >&2; exit 2 ;;
   esac
 done
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
-BIN="$ROOT/${SEGMAP_BUILD_DIR:-build}/bin"
+BUILD_DIR=${SEGMAP_BUILD_DIR:-build}
+case "$BUILD_DIR" in /*) BIN="$BUILD_DIR/bin" ;; *) BIN="$ROOT/$BUILD_DIR/bin" ;; esac
+TIMES="$OUT/stage_times.csv"
+[ "$FORCE" = 1 ] && rm -f "$OUT"/.done-* "$TIMES"
+[ -f "$TIMES" ] || echo "stage,seconds" > "$TIMES"
 
-stage() { echo; echo "=== [demo] $*"; }
-done_marker() { [ "$FORCE" = 0 ] && [ -f "$OUT/.done-$1" ]; }
-mark_done() { touch "$OUT/.done-$1"; }
-
-stage "1/2 dependencies and build"
-scripts/install-deps.sh
-scripts/build.sh
-
-stage "2/2 pipeline"
-if [ -x "$BIN/segmap-simulate" ]; then
-  PRESET=configs/sim/town-loops.yaml
-  [ "$QUICK" = 1 ] && PRESET=configs/sim/tiny.yaml
-  if done_marker simulate; then
-    echo "simulate: reusing $OUT/sim (use --force to redo)"
-  else
-    rm -rf "$OUT/sim"
-    "$BIN/segmap-simulate" --config "$PRESET" --out "$OUT/sim" --sequence 00
-    mark_done simulate
+N_STAGES=8
+STAGE_NO=0
+# run_stage NAME DESCRIPTION COMMAND...: runs unless already done; records its wall time.
+run_stage() {
+  local name=$1 what=$2; shift 2
+  STAGE_NO=$((STAGE_NO + 1))
+  echo
+  echo "=== [demo ${STAGE_NO}/${N_STAGES}] ${what}"
+  if [ "$FORCE" = 0 ] && [ -f "$OUT/.done-$name" ]; then
+    echo "    done before: reusing its outputs (--force to redo)"
+    return 0
   fi
-  "$BIN/segmap-kitti-info" --kitti "$OUT/sim" --sequence 00 | tee "$OUT/sim-info.txt"
+  local t0=$SECONDS
+  "$@"
+  local dt=$((SECONDS - t0))
+  grep -v "^$name," "$TIMES" > "$TIMES.tmp" || true
+  echo "$name,$dt" >> "$TIMES.tmp" && mv "$TIMES.tmp" "$TIMES"
+  touch "$OUT/.done-$name"
+  echo "    ${name}: ${dt} s"
+}
+
+if [ "$QUICK" = 1 ]; then
+  # Two different tiny towns (seeds 7 and 8); a short SegMap schedule; the online run on the test town.
+  SIM_TRAIN=(--config configs/sim/tiny.yaml --seed 7 --set sensor.azimuth_steps=1000)
+  SIM_TEST=(--config configs/sim/tiny.yaml --seed 8 --set sensor.azimuth_steps=1000)
+  TRAIN_SET=(--set epochs=2 --set max_batches_per_epoch=12 --set batch_size=32 --set semantic.epochs=20)
+  LOC_CONFIG=configs/localize/sim.yaml
 else
-  echo "The simulator is not built yet: the pipeline stops after the build."
-  echo "What exists now: segmap-kitti-info (reads and checks KITTI-format folders), e.g."
-  echo "  $BIN/segmap-kitti-info --kitti /path/to/kitti/dataset --sequence 00"
+  SIM_TRAIN=(--config configs/sim/town-loops.yaml --set output.max_scans=2600)
+  SIM_TEST=(--config configs/sim/town-reverse.yaml --set output.max_scans=2200)
+  TRAIN_SET=(--set epochs=3 --set max_batches_per_epoch=40 --set semantic.epochs=60)
+  LOC_CONFIG=configs/localize/sim.yaml
 fi
+
+stage_build() {
+  scripts/install-deps.sh
+  scripts/build.sh
+}
+
+simulate() {  # simulate DIR args...
+  local dir=$1; shift
+  rm -rf "$dir.tmp"
+  "$BIN/segmap-simulate" "$@" --out "$dir.tmp" --sequence 00
+  rm -rf "$dir" && mv "$dir.tmp" "$dir"
+}
+stage_simulate() {
+  simulate "$OUT/sim/train" "${SIM_TRAIN[@]}"
+  simulate "$OUT/sim/test" "${SIM_TEST[@]}"
+}
+
+stage_extract() {
+  mkdir -p "$OUT/data"
+  if [ -n "$KITTI" ]; then
+    "$BIN/segmap-dataset" extract --kitti "$KITTI" --sequences 05,06 --config configs/dataset/kitti.yaml --out "$OUT/data/train.h5"
+    "$BIN/segmap-dataset" extract --kitti "$KITTI" --sequences 00 --config configs/dataset/kitti.yaml --out "$OUT/data/test.h5"
+  else
+    "$BIN/segmap-dataset" extract --kitti "$OUT/sim/train" --sequences 00 --config configs/dataset/sim.yaml --out "$OUT/data/train.h5"
+    "$BIN/segmap-dataset" extract --kitti "$OUT/sim/test" --sequences 00 --config configs/dataset/sim.yaml --out "$OUT/data/test.h5"
+    # The train drive's scans (2.3 MB each) are no longer needed: its segments are in train.h5.
+    rm -rf "$OUT/sim/train/sequences/00/velodyne" "$OUT/sim/train/sequences/00/labels"
+    rm -f "$OUT/.done-simulate"
+  fi
+}
+
+stage_train() {
+  local resume=()
+  [ -f "$OUT/runs/segmap/checkpoints/last" ] && resume=(--resume)
+  "$BIN/segmap-train" --config configs/train/segmap.yaml --data "$OUT/data/train.h5" --out "$OUT/runs/segmap" \
+    "${TRAIN_SET[@]}" "${resume[@]}"
+}
+
+stage_eval() {
+  "$BIN/segmap-eval" --data "$OUT/data/test.h5" --model "segmap=$OUT/runs/segmap/model.pt" --baseline eigen \
+    --set box_plot=segmap,eigen --out "$OUT/eval"
+}
+
+stage_localize() {
+  local kitti_dir="$OUT/sim/test" seq=00
+  [ -n "$KITTI" ] && kitti_dir=$KITTI
+  "$BIN/segmap-localize" --kitti "$kitti_dir" --sequence "$seq" --model "$OUT/runs/segmap/model.pt" \
+    --config "$LOC_CONFIG" --mode online --out "$OUT/loc"
+}
+
+stage_report() {
+  /usr/bin/python3 experiments/demo_report.py "$OUT"
+}
+
+if [ "$BUILD" = 1 ]; then
+  STAGE_NO=$((STAGE_NO + 1)); echo "=== [demo 1/${N_STAGES}] dependencies and build"; stage_build
+else
+  STAGE_NO=$((STAGE_NO + 1))
+fi
+for tool in segmap-simulate segmap-dataset segmap-train segmap-eval segmap-localize; do
+  [ -x "$BIN/$tool" ] || { echo "demo: $BIN/$tool is missing: the build did not produce it" >&2; exit 1; }
+done
+if [ -z "$KITTI" ]; then
+  [ -f "$OUT/.done-extract" ] && [ "$FORCE" = 0 ] && touch "$OUT/.done-simulate"  # train scans were cleaned up
+run_stage simulate "simulate a train town drive and a test town drive with revisits" stage_simulate
+else
+  STAGE_NO=$((STAGE_NO + 1)); echo "=== [demo 2/${N_STAGES}] real KITTI at $KITTI: nothing to simulate"
+fi
+run_stage extract "extract segments and ground-truth correspondences (HDF5)" stage_extract
+run_stage train "train SegMap (short schedule) and its semantic head" stage_train
+run_stage eval "evaluate SegMap against the eigenvalue baseline (ROC, k-neighbours)" stage_eval
+run_stage localize "online loop closure with pose-graph correction on the test drive" stage_localize
+run_stage report "write the report" stage_report
+STAGE_NO=$((STAGE_NO + 1))
 echo
-echo "[demo] done; outputs in $OUT"
+echo "[demo] done: open $OUT/report.md"

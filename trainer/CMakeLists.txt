@@ -9,7 +9,7 @@ add_library(segmap_trainer STATIC
   src/model.cpp
   src/training.cpp)
 target_include_directories(segmap_trainer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(segmap_trainer PUBLIC segmap ${TORCH_LIBRARIES} Threads::Threads PRIVATE segmap_warnings)
+target_link_libraries(segmap_trainer PUBLIC segmap segmap_cnn ${TORCH_LIBRARIES} Threads::Threads PRIVATE segmap_warnings)
 
 segmap_add_app(segmap-train apps/train.cpp)
 target_link_libraries(segmap-train PRIVATE segmap_trainer)

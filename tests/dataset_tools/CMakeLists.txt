@@ -24,3 +24,8 @@ if(TARGET segmap-dataset AND TARGET segmap-simulate)
   set_tests_properties(dataset_tiny_fixture PROPERTIES FIXTURES_SETUP dataset_tiny FIXTURES_REQUIRED sim_tiny
                                                        TIMEOUT 600)
 endif()
+if(TARGET segmap-dataset AND TARGET segmap-simulate)
+  add_test(NAME dataset_readable_with_h5py
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/read_with_h5py.py ${SEGMAP_DATASET_TINY})
+  set_tests_properties(dataset_readable_with_h5py PROPERTIES FIXTURES_REQUIRED dataset_tiny)
+endif()

@@ -13,7 +13,7 @@ add_dependencies(test_localization segmap-localize)
 
 # Benchmark (not a test): per-scan latency of the localization pipeline; part of 'bench'.
 add_executable(bench_localization bench_localization.cpp)
-target_link_libraries(bench_localization PRIVATE segmap CLI11::CLI11 segmap_warnings)
+target_link_libraries(bench_localization PRIVATE segmap segmap_cnn CLI11::CLI11 segmap_warnings)
 set_target_properties(bench_localization PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 function(_segmap_attach_localization_bench)
   if(TARGET bench)

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Loss plot of a segmap-train run: classification and scaled reconstruction loss per epoch
 (the paper's training figure), training solid and validation dashed, plus accuracy.
 

@@ -1,0 +1,145 @@
+#!/usr/bin/python3
+"""Writes DEMO_OUT/report.md from the outputs of scripts/demo.sh (CSV, YAML, PNG).
+
+usage: /usr/bin/python3 experiments/demo_report.py DEMO_OUT
+
+Only the standard library: every number comes from a file the tools wrote, and the
+report says which. Also writes DEMO_OUT/key_numbers.csv (name,value) for scripts.
+"""
+import csv
+import os
+import re
+import sys
+
+
+def read_csv(path):
+    if not os.path.exists(path):
+        return []
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def read_summary_yaml(path):
+    """The flat 'key: value' / 'key: {a: 1, b: 2}' YAML that segmap-localize writes."""
+    out = {}
+    if not os.path.exists(path):
+        return out
+    for line in open(path):
+        m = re.match(r"^([A-Za-z0-9_]+):\s*(.*)$", line.rstrip())
+        if not m:
+            continue
+        key, value = m.group(1), m.group(2)
+        if value.startswith("{"):
+            for part in value.strip("{}").split(","):
+                if ":" in part:
+                    k, v = part.split(":", 1)
+                    out[key + "." + k.strip()] = v.strip()
+        else:
+            out[key] = value
+    return out
+
+
+def num(x, fmt="%.3f"):
+    try:
+        return fmt % float(x)
+    except (TypeError, ValueError):
+        return "-"
+
+
+def main():
+    if len(sys.argv) != 2:
+        sys.stderr.write(__doc__)
+        sys.exit(2)
+    d = sys.argv[1]
+    auc = {r["descriptor"]: r for r in read_csv(os.path.join(d, "eval", "auc.csv"))}
+    kn = read_csv(os.path.join(d, "eval", "kneighbours.csv"))
+    metrics = read_csv(os.path.join(d, "runs", "segmap", "metrics.csv"))
+    sem = read_csv(os.path.join(d, "runs", "segmap", "semantic_metrics.csv"))
+    loc = read_summary_yaml(os.path.join(d, "loc", "summary.yaml"))
+    times = read_csv(os.path.join(d, "stage_times.csv"))
+
+    def median_k(name, lo):
+        for r in kn:
+            if r["descriptor"] == name and abs(float(r["completeness_lo"]) - lo) < 1e-6 and int(r["count"]) > 0:
+                return r["median"]
+        return None
+
+    last = metrics[-1] if metrics else {}
+    acc_key = next((k for k in last if "val" in k and "acc" in k), None)
+    sem_last = sem[-1] if sem else {}
+    sem_val = next((sem_last[k] for k in sem_last if "val" in k and "acc" in k), None)
+    sem_train = next((sem_last[k] for k in sem_last if "train" in k and "acc" in k), None)
+
+    def drift(s, which):
+        return s.get("end_point_drift_m." + which)
+
+    def ratio(a, b):
+        try:
+            return "%.2fx" % (float(a) / float(b))
+        except (TypeError, ValueError, ZeroDivisionError):
+            return "-"
+
+    rows = [
+        ("ROC AUC, SegMap", num(auc.get("segmap", {}).get("auc")), "eval/auc.csv", "figure only (SegMap clearly above the eigenvalue baseline)"),
+        ("ROC AUC, eigenvalue baseline", num(auc.get("eigen", {}).get("auc")), "eval/auc.csv", ""),
+        ("median k at completeness 90-100 %, SegMap", num(median_k("segmap", 0.9), "%.1f"), "eval/kneighbours.csv", "about 1 order of magnitude below the baseline"),
+        ("median k at completeness 90-100 %, eigen", num(median_k("eigen", 0.9), "%.1f"), "eval/kneighbours.csv", ""),
+        ("classification accuracy (validation)", num(last.get(acc_key)) if acc_key else "-", "runs/segmap/metrics.csv", ""),
+        ("semantic head accuracy train / validation", "%s / %s" % (num(sem_train), num(sem_val)), "runs/segmap/semantic_metrics.csv", "0.89 / 0.85"),
+        ("loop closures (online, SegMap descriptor)", loc.get("loop_closures", "-"), "loc/summary.yaml", ""),
+        ("median loop-closure error [m]", num(loc.get("closure_median_error_m")), "loc/summary.yaml", ""),
+        ("end-point drift, odometry -> with loop closures [m]", "%s -> %s" % (num(drift(loc, "odometry"), "%.2f"), num(drift(loc, "with_loop_closures"), "%.2f")), "loc/summary.yaml", ""),
+        ("drift reduction (end point)", ratio(drift(loc, "odometry"), drift(loc, "with_loop_closures")), "loc/summary.yaml", "up to 2x"),
+        ("KITTI translation error, odometry -> with closures [%]", "%s -> %s" % (num(loc.get("kitti_errors_odometry.translation_percent")), num(loc.get("kitti_errors_with_loop_closures.translation_percent"))), "loc/summary.yaml", ""),
+        ("segment map size [segments]", loc.get("map_segments", "-"), "loc/summary.yaml", "1341 (KITTI 00)"),
+        ("pipeline rate, one robot, CPU [Hz]", num(loc.get("rate_hz"), "%.1f"), "loc/summary.yaml", "10.5 (five robots, GPU)"),
+    ]
+    for k in ("map_compression", "compression", "map_bytes_per_segment"):
+        if k in loc:
+            rows.append(("segment map compression", loc[k], "loc/summary.yaml", "43.5x (55.2x without vehicles)"))
+
+    lines = ["# SegMap demo report", "",
+             "Everything below was produced by `scripts/demo.sh` on simulated towns (`segmap-simulate`), "
+             "on this machine's CPU. Each number names the file it comes from.", "",
+             "## Key numbers", "", "| quantity | this run | source | paper (KITTI) |", "| --- | --- | --- | --- |"]
+    for name, value, src, paper in rows:
+        lines.append("| %s | %s | `%s` | %s |" % (name, value, src, paper))
+    lines += ["", "## Stage wall times", "", "| stage | seconds |", "| --- | --- |"]
+    for r in times:
+        lines.append("| %s | %s |" % (r["stage"], r["seconds"]))
+    figures = [
+        ("eval/roc.png", "ROC of descriptor distances (test drive): SegMap against the eigenvalue baseline"),
+        ("eval/kneighbours.png", "Neighbours needed to retrieve the correct segment versus segment completeness (median, log scale)"),
+        ("eval/kneighbours_box.png", "The same as box plots"),
+        ("runs/segmap/loss.png", "Training: classification and scaled reconstruction loss"),
+        ("loc/trajectory.png", "Test drive: ground truth, drifting odometry, and with SegMap loop closures"),
+        ("loc/position_error_cdf.png", "Position error CDF"),
+    ]
+    lines += ["", "## Figures", ""]
+    for path, caption in figures:
+        if os.path.exists(os.path.join(d, path)):
+            lines += ["### " + caption, "", "![%s](%s)" % (caption, path), ""]
+    summary = os.path.join(d, "eval", "summary.md")
+    if os.path.exists(summary):
+        lines += ["## Descriptor evaluation (eval/summary.md)", ""]
+        lines += [l.rstrip("\n") for l in open(summary) if not l.startswith("# ")]
+    plys = []
+    for root, _, files in os.walk(d):
+        plys += [os.path.relpath(os.path.join(root, f), d) for f in files if f.endswith(".ply")]
+    if plys:
+        lines += ["", "## Point clouds", ""] + ["- `%s`" % p for p in sorted(plys)]
+    tmp = os.path.join(d, "report.md.tmp")
+    with open(tmp, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    os.replace(tmp, os.path.join(d, "report.md"))
+    with open(os.path.join(d, "key_numbers.csv.tmp"), "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["quantity", "value", "source"])
+        for name, value, src, _ in rows:
+            w.writerow([name, value, src])
+    os.replace(os.path.join(d, "key_numbers.csv.tmp"), os.path.join(d, "key_numbers.csv"))
+    print("wrote %s" % os.path.join(d, "report.md"))
+
+
+if __name__ == "__main__":
+    main()

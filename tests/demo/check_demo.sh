@@ -1,0 +1,39 @@
+#!/usr/bin/env bash
+# check_demo.sh SOURCE_DIR OUT: runs scripts/demo.sh --quick into OUT (fresh) and checks it.
+set -uo pipefail
+src=$1 out=$2
+rm -rf "$out"
+if ! "$src/scripts/demo.sh" --quick --no-build --out "$out"; then
+  echo "FAIL: scripts/demo.sh --quick exited non-zero"; exit 1
+fi
+fail=0
+check() { if [ -s "$out/$1" ]; then echo "ok: $1"; else echo "FAIL: $1 is missing or empty"; fail=1; fi; }
+for f in data/train.h5 data/test.h5 runs/segmap/model.pt runs/segmap/metrics.csv runs/segmap/loss.png \
+         eval/roc.csv eval/auc.csv eval/kneighbours.csv eval/summary.md eval/roc.png eval/kneighbours.png \
+         eval/kneighbours_box.png loc/summary.yaml loc/localizations.csv loc/trajectory.png \
+         report.md key_numbers.csv stage_times.csv; do
+  check "$f"
+done
+# The report's numbers parse, and SegMap beats chance.
+/usr/bin/python3 - "$out" <<'PY' || fail=1
+import csv, sys
+d = sys.argv[1]
+rows = {r["quantity"]: r["value"] for r in csv.DictReader(open(d + "/key_numbers.csv"))}
+auc = float(rows["ROC AUC, SegMap"])
+eigen = float(rows["ROC AUC, eigenvalue baseline"])
+rate = float(rows["pipeline rate, one robot, CPU [Hz]"])
+print("demo --quick: SegMap AUC %.3f, eigenvalue AUC %.3f, online rate %.1f Hz" % (auc, eigen, rate))
+assert 0.5 < auc <= 1.0, "SegMap does not beat chance on ROC AUC"
+assert rate > 0
+report = open(d + "/report.md").read()
+for fig in ("eval/roc.png", "eval/kneighbours.png", "runs/segmap/loss.png", "loc/trajectory.png"):
+    assert fig in report, fig + " is not in report.md"
+PY
+# A second run reuses every stage.
+if ! "$src/scripts/demo.sh" --quick --no-build --out "$out" > "$out/rerun.log" 2>&1; then
+  echo "FAIL: rerun failed"; fail=1
+fi
+reused=$(grep -c "done before: reusing" "$out/rerun.log")
+[ "$reused" -ge 5 ] && echo "ok: rerun reused $reused stages" || { echo "FAIL: rerun reused only $reused stages"; fail=1; }
+[ $fail = 0 ] && echo "demo --quick: all checks passed"
+exit $fail
