@@ -21,4 +21,5 @@ tracks:
   min_segment_points: 100
   max_segment_points: 15000
   observation_growth: 0.1
+  complete_after_scans: 50
 min_range_m: 2

@@ -262,6 +262,61 @@ TEST_CASE("a track gets a new observation when its segment grew by the configure
   CHECK(pipe.local_map().num_voxels() == 0);
 }
 
+TEST_CASE("a track completes once when its segment stops growing, and stays complete", "[segmentation]") {
+  auto cfg = bare_config();
+  cfg.tracks.complete_after_scans = 3;
+  SegmentationPipeline pipe(cfg);
+  const Pose I = Pose::Identity();
+  auto far_line = [](double x0, double x1) {  // a second segment, 5 m away in y
+    PointCloud pc = line(x0, x1);
+    for (auto& p : pc) p.y += 5.f;
+    return pc;
+  };
+  std::vector<Track> done;
+  std::vector<std::size_t> done_at;
+  // Segment 1 grows in scans 0-1 only; segment 2 grows every scan; segment 1 grows again at scan 8.
+  for (int k = 0; k < 10; ++k) {
+    PointCloud pc = far_line(0.3 * k, 0.3 * (k + 1));
+    if (k < 2) pc = pc + line(0.5 * k, 0.5 * (k + 1));
+    if (k == 8) pc = pc + line(1.0, 2.0);
+    const auto& r = pipe.process(pc, {}, I, k, static_cast<std::size_t>(k));
+    for (const auto& t : r.completed) {
+      done.push_back(t);
+      done_at.push_back(static_cast<std::size_t>(k));
+    }
+  }
+  // last growth at scan 1, quiet in scans 2, 3, 4: complete after scan 4
+  REQUIRE(done.size() == 1);
+  CHECK(done[0].end == TrackEnd::kStoppedGrowing);
+  CHECK(std::string(track_end_name(done[0].end)) == "stopped-growing");
+  CHECK(done_at[0] == 4);
+  CHECK(done[0].completed_frame == 4);
+  const SegmentId first = done[0].id;
+  CHECK(done[0].observations.size() == 2);
+  CHECK(done[0].final_size == 10);
+  // The segment is still in the map, grew at scan 8, but has no open track and no new observation.
+  CHECK_FALSE(pipe.open_track(first));
+  REQUIRE(pipe.segment_set().find(first));
+  CHECK(pipe.segment_set().find(first)->voxels.size() == 20);
+  // The end of the sequence reports only the other, still growing segment.
+  auto rest = pipe.flush();
+  REQUIRE(rest.size() == 1);
+  CHECK(rest[0].id != first);
+  CHECK(rest[0].end == TrackEnd::kFlushed);
+
+  // 0 turns it off: the same drive completes nothing before the flush.
+  cfg.tracks.complete_after_scans = 0;
+  SegmentationPipeline off(cfg);
+  std::size_t completed = 0;
+  for (int k = 0; k < 10; ++k) {
+    PointCloud pc = far_line(0.3 * k, 0.3 * (k + 1));
+    if (k < 2) pc = pc + line(0.5 * k, 0.5 * (k + 1));
+    completed += off.process(pc, {}, I, k, static_cast<std::size_t>(k)).completed.size();
+  }
+  CHECK(completed == 0);
+  CHECK(off.flush().size() == 2);
+}
+
 TEST_CASE("labels travel with the voxels into observations as the majority label", "[segmentation]") {
   auto cfg = bare_config();
   SegmentationPipeline pipe(cfg);

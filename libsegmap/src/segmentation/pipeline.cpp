@@ -22,6 +22,7 @@ const char* track_end_name(TrackEnd e) {
     case TrackEnd::kLeftMap: return "left-map";
     case TrackEnd::kMerged: return "merged";
     case TrackEnd::kFlushed: return "flushed";
+    case TrackEnd::kStoppedGrowing: return "stopped-growing";
   }
   return "unknown";
 }
@@ -134,6 +135,7 @@ const ScanResult& SegmentationPipeline::process(const PointCloud& points, const 
     std::sort(leaving.begin(), leaving.end());
     for (SegmentId id : leaving) {
       complete(id, TrackEnd::kLeftMap, 0, frame, r.completed);
+      finished_.erase(id);
       segments_.remove_with_voxels(id, map_);
     }
   }
@@ -168,22 +170,32 @@ const ScanResult& SegmentationPipeline::process(const PointCloud& points, const 
 
   // 4. tracks: merged-away tracks end; grown segments are observed
   t0 = Clock::now();
-  for (const MergeEvent& e : r.merges) complete(e.from, TrackEnd::kMerged, e.into, frame, r.completed);
+  for (const MergeEvent& e : r.merges) {
+    complete(e.from, TrackEnd::kMerged, e.into, frame, r.completed);
+    // A finished segment that absorbs another stays finished; the absorbed id is gone.
+    finished_.erase(e.from);
+  }
   const auto lo = static_cast<std::size_t>(config_.tracks.min_segment_points);
   const auto hi = static_cast<std::size_t>(config_.tracks.max_segment_points);
   for (const auto& [id, s] : segments_.all()) {
     const std::size_t n = s.voxels.size();
     if (n >= lo && n <= hi) ++r.num_reportable_segments;
     if (s.last_grown_frame != frame || n < lo) continue;
+    if (finished_.count(id)) continue;
     if (n > hi) {
       auto it = open_.find(id);
-      if (it != open_.end()) it->second.track.exceeded_max_size = true;
+      if (it != open_.end()) {
+        it->second.track.exceeded_max_size = true;
+        it->second.last_growth_scan = scan_index_;
+      }
       continue;
     }
     auto it = open_.find(id);
+    if (it != open_.end()) it->second.last_growth_scan = scan_index_;
     if (it == open_.end()) {
       OpenTrack& ot = open_[id];
       ot.track.id = id;
+      ot.last_growth_scan = scan_index_;
       ot.track.observations.push_back(observe(s, T_w_sensor, time, frame));
       ot.last_size = n;
       ++r.new_observations;
@@ -193,6 +205,17 @@ const ScanResult& SegmentationPipeline::process(const PointCloud& points, const 
       it->second.track.observations.push_back(observe(s, T_w_sensor, time, frame));
       it->second.last_size = n;
       ++r.new_observations;
+    }
+  }
+  if (config_.tracks.complete_after_scans > 0) {
+    const auto quiet = static_cast<std::size_t>(config_.tracks.complete_after_scans);
+    std::vector<SegmentId> stopped;
+    for (const auto& [id, ot] : open_)
+      if (scan_index_ - ot.last_growth_scan >= quiet) stopped.push_back(id);
+    std::sort(stopped.begin(), stopped.end());
+    for (SegmentId id : stopped) {
+      complete(id, TrackEnd::kStoppedGrowing, 0, frame, r.completed);
+      finished_.insert(id);
     }
   }
   r.tracks_ms = ms_since(t0);
@@ -212,6 +235,7 @@ std::vector<Track> SegmentationPipeline::flush() {
   segments_.clear();
   map_.clear();
   open_.clear();
+  finished_.clear();
   return out;
 }
 

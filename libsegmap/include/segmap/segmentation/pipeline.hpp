@@ -5,7 +5,7 @@
 //   for (each scan) {
 //     const ScanResult& r = pipe.process(scan.points, scan.labels, T_w_velo, time, frame);
 //     r.merges;     // merge events of this scan (from -> into, into < from)
-//     r.completed;  // tracks that ended with this scan (left the map or merged away)
+//     r.completed;  // tracks that ended with this scan (stopped growing, left the map or merged away)
 //     pipe.segments();  // the reportable segments of the local map now
 //   }
 //   std::vector<Track> rest = pipe.flush();  // completes every remaining track
@@ -20,6 +20,7 @@
 
 #include <memory>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 #include "segmap/common/types.hpp"
@@ -35,6 +36,7 @@ struct TrackConfig {
   int min_segment_points = 100;
   int max_segment_points = 15000;
   double observation_growth = 0.1;
+  int complete_after_scans = 50;
 
   template <class V>
   void visit(V& v) {
@@ -45,6 +47,11 @@ struct TrackConfig {
     v.field("observation_growth", observation_growth,
             "A new observation is stored when a segment has grown by this fraction since its last one.",
             {0.0, 100.0});
+    v.field("complete_after_scans", complete_after_scans,
+            "A track completes (end 'stopped-growing') when its segment has not grown for this many scans; "
+            "the segment stays in the map for segmentation but gets no further observation. 0 = only "
+            "leaving the map, merging or the end of the sequence complete a track.",
+            {0, 100000000});
   }
 };
 
@@ -136,6 +143,7 @@ class SegmentationPipeline {
   struct OpenTrack {
     Track track;
     std::size_t last_size = 0;
+    std::size_t last_growth_scan = 0;  ///< scan_index_ of the last scan in which the segment grew
   };
   Observation observe(const Segment& s, const Pose& pose, double time, std::size_t frame) const;
   void complete(SegmentId id, TrackEnd end, SegmentId into, std::size_t frame, std::vector<Track>& out);
@@ -148,6 +156,8 @@ class SegmentationPipeline {
   std::unique_ptr<IncrementalSegmenter> segmenter_;
   GroundDetector ground_;
   std::unordered_map<SegmentId, OpenTrack> open_;
+  /// Segments whose track completed while they stay in the map (stopped growing): never observed again.
+  std::unordered_set<SegmentId> finished_;
   ScanResult result_;
   std::size_t scan_index_ = 0;
   bool have_labels_ = false;

@@ -28,6 +28,7 @@ enum class TrackEnd : std::uint8_t {
   kLeftMap = 0,  ///< part of the segment left the local map's radius (it was then removed)
   kMerged = 1,   ///< merged into another track (see merged_into and the merge event)
   kFlushed = 2,  ///< still in the map when the sequence ended (SegmentationPipeline::flush)
+  kStoppedGrowing = 3,  ///< did not grow for tracks.complete_after_scans scans (it stays in the map)
 };
 const char* track_end_name(TrackEnd e);
 
