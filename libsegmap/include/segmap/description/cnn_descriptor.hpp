@@ -21,14 +21,15 @@ using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Ei
 struct CnnDescriberConfig {
   int threads = 0;         ///< LibTorch intra-op threads; 0 leaves LibTorch's setting
   bool optimize = true;    ///< freeze the module and run optimize_for_inference (oneDNN)
-  int batch_size = 256;    ///< segments per forward pass
+  int batch_size = 8;      ///< segments per forward pass (8 is fastest here: docs/benchmarks.md)
 
   template <class V>
   void visit(V& v) {
     v.field("threads", threads, "LibTorch threads for the CNN (0: LibTorch's default).", {0, 256});
     v.field("optimize", optimize, "Freeze and optimise the TorchScript model for inference (faster; "
                                   "results equal to float rounding).");
-    v.field("batch_size", batch_size, "Segments per forward pass.", {1, 65536});
+    v.field("batch_size", batch_size, "Segments per forward pass: small passes stay in cache; 8 is the fastest on a "
+                                          "2-core CPU (bench_trainer --sweep).", {1, 65536});
   }
 };
 
