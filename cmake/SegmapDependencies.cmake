@@ -8,6 +8,12 @@ find_package(HDF5 REQUIRED COMPONENTS C CXX)
 find_package(Threads REQUIRED)
 find_package(Qhull REQUIRED)        # Qhull::qhullcpp Qhull::qhull_r
 find_package(Ceres REQUIRED)        # Ceres::ceres
+# Debian's Ceres links ATLAS's libf77blas.so.3. In a program that loads libsegmap and LibTorch,
+# LibTorch's sgemm_ would then bind to ATLAS, ahead of the OpenBLAS that LibTorch was built for
+# (2x slower training, 3x slower fully connected layers). libsegmap therefore lists the system BLAS
+# (libblas.so.3: the alternative that libopenblas0-openmp provides) before Ceres, so it comes
+# first in the dynamic linker's search order. Checked by the test "sgemm_ binds to OpenBLAS".
+find_library(SEGMAP_BLAS_LIBRARY NAMES libblas.so.3 blas REQUIRED)
 if(SEGMAP_BUILD_DATASET_TOOLS)
   find_package(embree 3 REQUIRED)   # target: embree
 endif()

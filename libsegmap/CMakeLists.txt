@@ -15,6 +15,8 @@ target_include_directories(segmap PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(segmap
   PUBLIC Eigen3::Eigen
+  # First, and kept even though libsegmap calls no BLAS itself: see SEGMAP_BLAS_LIBRARY.
+  PRIVATE -Wl,--push-state,--no-as-needed ${SEGMAP_BLAS_LIBRARY} -Wl,--pop-state
   PRIVATE segmap_warnings nanoflann::nanoflann Threads::Threads hdf5::hdf5_cpp hdf5::hdf5)
 # The pose graph (src/localization/pose_graph.cpp); Ceres stays out of the headers.
 target_link_libraries(segmap PRIVATE Ceres::ceres)

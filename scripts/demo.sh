@@ -63,12 +63,15 @@ if [ "$QUICK" = 1 ]; then
   # Two different tiny towns (seeds 7 and 8); a short SegMap schedule; the online run on the test town.
   SIM_TRAIN=(--config configs/sim/tiny.yaml --seed 7 --set sensor.azimuth_steps=1000)
   SIM_TEST=(--config configs/sim/tiny.yaml --seed 8 --set sensor.azimuth_steps=1000)
-  TRAIN_SET=(--set epochs=2 --set max_batches_per_epoch=12 --set batch_size=32 --set semantic.epochs=20)
+  TRAIN_SET=(--set epochs=1 --set max_batches_per_epoch=24 --set batch_size=16 --set max_val_samples=256
+             --set semantic.epochs=20)
+  EVAL_SET=(--set roc.negatives_per_positive=100 --set max_reconstructions=500)
   LOC_CONFIG=configs/localize/sim.yaml
 else
   SIM_TRAIN=(--config configs/sim/town-loops.yaml --set output.max_scans=2600)
   SIM_TEST=(--config configs/sim/town-reverse.yaml --set output.max_scans=2200)
   TRAIN_SET=(--set epochs=3 --set max_batches_per_epoch=40 --set semantic.epochs=60)
+  EVAL_SET=()
   LOC_CONFIG=configs/localize/sim.yaml
 fi
 
@@ -111,7 +114,7 @@ stage_train() {
 
 stage_eval() {
   "$BIN/segmap-eval" --data "$OUT/data/test.h5" --model "segmap=$OUT/runs/segmap/model.pt" --baseline eigen \
-    --set box_plot=segmap,eigen --out "$OUT/eval"
+    --set box_plot=segmap,eigen "${EVAL_SET[@]}" --out "$OUT/eval"
 }
 
 stage_localize() {

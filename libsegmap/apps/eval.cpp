@@ -92,20 +92,6 @@ DescriptorMatrix describe_cnn(const dataset::SegmentDataset& d, const descriptio
   return out;
 }
 
-// Occupied cells of a grid as points in the aligned metric frame (cell centres).
-std::vector<Eigen::Vector3f> occupied_points(const float* occ, const Eigen::Vector3f& scales,
-                                             const description::PreprocessingConfig& p, double threshold) {
-  std::vector<Eigen::Vector3f> pts;
-  for (int x = 0; x < p.grid_x; ++x)
-    for (int y = 0; y < p.grid_y; ++y)
-      for (int z = 0; z < p.grid_z; ++z)
-        if (occ[description::cell_index(p, x, y, z)] > threshold)
-          pts.emplace_back((float(x) + 0.5f - float(p.grid_x) / 2) * scales.x(),
-                           (float(y) + 0.5f - float(p.grid_y) / 2) * scales.y(),
-                           (float(z) + 0.5f - float(p.grid_z) / 2) * scales.z());
-  return pts;
-}
-
 // Mean ratio of points with a counterpart within one voxel, original against its decoding.
 double reconstruction_ratio(const dataset::SegmentDataset& d, const description::CnnDescriber& model,
                             const DescriptorMatrix& desc, const EvalConfig& cfg) {
@@ -119,7 +105,8 @@ double reconstruction_ratio(const dataset::SegmentDataset& d, const description:
     const auto aligned = description::apply_alignment(pts, description::compute_alignment(pts, p.align));
     const Eigen::Vector3f scales = description::voxel_scales(aligned, p);
     const auto rec = model.reconstruct(desc.middleRows(Eigen::Index(i), 1));
-    const auto rec_pts = occupied_points(rec.data(), scales, p, cfg.occupancy_threshold);
+    const auto rec_pts =
+        description::occupied_cell_centres(rec.data(), scales, p, static_cast<float>(cfg.occupancy_threshold));
     sum += evaluation::reconstruction_ratio(aligned, rec_pts, double(scales.maxCoeff()));
     ++used;
   }

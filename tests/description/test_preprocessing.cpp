@@ -1,5 +1,6 @@
 // Preprocessing of the CNN input: alignment invariance, the flip rule, the scale rule, voxelization.
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -151,4 +152,46 @@ TEST_CASE("grids that the CNN cannot pool are rejected, empty segments are harml
   const auto g = voxelize_segment({}, cfg);
   CHECK(occupied(g.occupancy) == 0);
   CHECK(g.scales.x() == Approx(0.1));
+}
+
+TEST_CASE("occupied cell centres and undo_alignment invert the voxelization", "[description]") {
+  std::mt19937 rng(5);
+  const auto pts = l_shape(rng, Eigen::Vector3f(30.f, -12.f, 1.f));
+  const PreprocessingConfig cfg;
+  const Alignment a = compute_alignment(pts, true);
+  const auto aligned = apply_alignment(pts, a);
+  // undo_alignment is the exact inverse of apply_alignment.
+  const auto back = undo_alignment(aligned, a);
+  REQUIRE(back.size() == pts.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) worst = std::max(worst, double((back[i] - pts[i]).norm()));
+  CHECK(worst < 1e-4);
+
+  const VoxelGrid g = voxelize_segment(pts, cfg);
+  const auto centres = occupied_cell_centres(g.occupancy.data(), g.scales, cfg);
+  CHECK(centres.size() == occupied(g.occupancy));
+  // Oracle: every point lies within half a voxel side (per axis) of some occupied cell centre, and
+  // every centre has a point within half a side: the cell-centre convention matches voxelize_aligned.
+  auto near = [&](const Eigen::Vector3f& p, const Eigen::Vector3f& c) {
+    return ((p - c).cwiseAbs().array() <= 0.5f * g.scales.array() + 1e-4f).all();
+  };
+  // Points outside the grid (the centroid is off the box middle) are dropped by the voxelization.
+  const Eigen::Vector3f half(0.5f * cfg.grid_x, 0.5f * cfg.grid_y, 0.5f * cfg.grid_z);
+  auto inside = [&](const Eigen::Vector3f& p) {
+    return ((p.array() / g.scales.array()).abs() < half.array() - 1e-3f).all();
+  };
+  std::size_t points_inside = 0, points_covered = 0, centres_covered = 0;
+  for (const auto& p : aligned) {
+    if (!inside(p)) continue;
+    ++points_inside;
+    points_covered += std::any_of(centres.begin(), centres.end(), [&](const auto& c) { return near(p, c); });
+  }
+  for (const auto& c : centres)
+    centres_covered += std::any_of(aligned.begin(), aligned.end(), [&](const auto& p) { return near(p, c); });
+  CHECK(points_inside > aligned.size() / 2);
+  CHECK(points_covered == points_inside);
+  CHECK(centres_covered == centres.size());
+  // Threshold: nothing above 1, everything above -1.
+  CHECK(occupied_cell_centres(g.occupancy.data(), g.scales, cfg, 1.0f).empty());
+  CHECK(occupied_cell_centres(g.occupancy.data(), g.scales, cfg, -1.0f).size() == cfg.cells());
 }

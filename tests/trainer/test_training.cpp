@@ -88,6 +88,30 @@ TEST_CASE("resuming after epoch k gives the same weights as an uninterrupted run
   CHECK(strip(parse_metrics_csv(ma)) == strip(parse_metrics_csv(mb)));
 }
 
+TEST_CASE("validation does not depend on the forward-pass size; max_val_samples is a fixed subset", "[trainer]") {
+  const auto data = test::synthetic_dataset(4, 6, 2);
+  auto cfg = test::tiny_config();
+  cfg.epochs = 1;
+  test::TempDir d1("segmap-evalbs1"), d2("segmap-evalbs64"), d3("segmap-valcap"), d4("segmap-valcap2");
+  cfg.eval_batch_size = 1;
+  const auto a = train(cfg, data, nullptr, d1.path(), false);
+  cfg.eval_batch_size = 64;
+  const auto b = train(cfg, data, nullptr, d2.path(), false);
+  REQUIRE(a.val_samples > 3);
+  CHECK(a.val_samples == b.val_samples);
+  // Same weights after the same training steps; eval-mode BN is per sample, so only rounding differs.
+  CHECK(a.epochs[0].train_loss == b.epochs[0].train_loss);
+  CHECK(a.epochs[0].val_loss == Approx(b.epochs[0].val_loss).epsilon(1e-5));
+  CHECK(a.epochs[0].val_accuracy == b.epochs[0].val_accuracy);
+
+  cfg.max_val_samples = 3;
+  const auto c = train(cfg, data, nullptr, d3.path(), false);
+  const auto c2 = train(cfg, data, nullptr, d4.path(), false);
+  CHECK(c.val_samples == 3);
+  CHECK(c.epochs[0].val_loss == c2.epochs[0].val_loss);  // the same subset from the same seed
+  CHECK(c.epochs[0].val_loss != Approx(a.epochs[0].val_loss).epsilon(1e-6));
+}
+
 TEST_CASE("resume without a checkpoint is a clear error", "[trainer]") {
   const auto data = test::synthetic_dataset(2, 3, 0);
   test::TempDir dir("segmap-noresume");

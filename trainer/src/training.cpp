@@ -1,16 +1,19 @@
 #include "segmap/trainer/training.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <cmath>
 #include <limits>
 #include <map>
+#include <random>
 #include <set>
 #include <sstream>
 
 #include <torch/csrc/jit/runtime/graph_executor.h>
 #include <torch/torch.h>
 
+#include "segmap/common/allocator.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/trainer/augmentation.hpp"
@@ -171,13 +174,14 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
   for (std::size_t i = 0; i < n_train; ++i) train_segments.insert(keyed[i].second);
 
   // Frozen descriptors of every observation (eval mode, no augmentation).
+  const auto t_desc = std::chrono::steady_clock::now();
   m.train(false);
   at::Tensor desc, labels;
   {
     c10::InferenceMode guard;
     std::vector<at::Tensor> parts;
     std::vector<int64_t> sem;
-    for (const auto& c : chunk(obs, 256)) {
+    for (const auto& c : chunk(obs, static_cast<std::size_t>(cfg.eval_batch_size))) {
       Batch b;
       build_batch(data, c, cfg.preprocessing, nullptr, 0, b);
       parts.push_back(encode(m, voxels_tensor(b, cfg.preprocessing), scales_tensor(b)));
@@ -188,6 +192,13 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
   }
   desc = desc.detach().clone();
   labels = labels.clone();
+  if (cb.message) {
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_desc).count();
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "semantic head: descriptors of %zu observations in %.1f s", obs.size(), secs);
+    cb.message(buf);
+  }
+  const auto t_head = std::chrono::steady_clock::now();
   std::vector<int64_t> tr, va;
   for (std::size_t i = 0; i < obs.size(); ++i) {
     const auto& o = data.observations[obs[i]];
@@ -242,6 +253,12 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
     r.val_accuracy = accuracy(va_idx, r.val_loss);
     rows.push_back(r);
     if (cb.semantic_epoch_end) cb.semantic_epoch_end(r);
+  }
+  if (cb.message) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "semantic head: %d epochs in %.1f s", sc.epochs,
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t_head).count());
+    cb.message(buf);
   }
   m.setattr("semantic_trained", true);
   io::write_file_atomic(out_dir / "semantic_metrics.csv", semantic_metrics_csv(rows));
@@ -300,6 +317,7 @@ std::string semantic_metrics_csv(const std::vector<SemanticMetrics>& rows) {
 TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, const dataset::SegmentDataset* val,
                    const fs::path& out_dir, bool resume, const TrainCallbacks& cb, const std::string& config_yaml) {
   check_train_config(cfg);
+  tune_allocator_for_tensors();
   torch::jit::GraphOptimizerEnabledGuard plain_interpreter(false);
   at::set_num_threads(cfg.threads);
   std::error_code ec;
@@ -311,7 +329,14 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
   const int num_classes = data.num_classes;
   const auto train_obs = labelled_observations(data, dataset::Split::kTrain);
   const dataset::SegmentDataset& val_data = val ? *val : data;
-  const auto val_obs = val ? all_labelled(*val) : labelled_observations(data, dataset::Split::kValidation);
+  auto val_obs = val ? all_labelled(*val) : labelled_observations(data, dataset::Split::kValidation);
+  if (cfg.max_val_samples > 0 && val_obs.size() > static_cast<std::size_t>(cfg.max_val_samples)) {
+    // A fixed subset for every epoch: shuffled once from the seed, kept in dataset order.
+    std::mt19937_64 rng(mix_seed(cfg.seed, 0x7a1, 0));
+    for (std::size_t i = val_obs.size(); i > 1; --i) std::swap(val_obs[i - 1], val_obs[rng() % i]);
+    val_obs.resize(static_cast<std::size_t>(cfg.max_val_samples));
+    std::sort(val_obs.begin(), val_obs.end());
+  }
   summary.train_samples = train_obs.size();
   summary.val_samples = val_obs.size();
   if (cfg.epochs > 0 && train_obs.size() < 2)
@@ -376,7 +401,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
     Sums va;
     {
       at::NoGradGuard no_grad;
-      BatchLoader vl(val_data, chunk(val_obs, static_cast<std::size_t>(cfg.batch_size)), cfg.preprocessing, nullptr, 0,
+      BatchLoader vl(val_data, chunk(val_obs, static_cast<std::size_t>(cfg.eval_batch_size)), cfg.preprocessing, nullptr, 0,
                      cfg.loader_threads, cfg.prefetch_batches);
       const int val_classes = val && val->num_classes != num_classes ? 0 : num_classes;
       while (vl.next(b)) batch_loss(m, b, cfg, val_classes, va);
@@ -399,6 +424,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
 }
 
 double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int steps, double* cpu_seconds_per_step) {
+  tune_allocator_for_tensors();
   torch::jit::GraphOptimizerEnabledGuard plain_interpreter(false);
   at::set_num_threads(cfg.threads);
   torch::jit::Module m = build_model(cfg, num_classes);

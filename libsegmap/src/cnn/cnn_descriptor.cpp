@@ -7,6 +7,7 @@
 #include <ATen/Parallel.h>
 #include <torch/script.h>
 
+#include "segmap/common/allocator.hpp"
 #include "segmap/common/error.hpp"
 
 namespace segmap::description {
@@ -88,6 +89,7 @@ CnnDescriber::CnnDescriber(const std::filesystem::path& model, const CnnDescribe
                      std::to_string(im.pre.grid_z));
 
   if (cfg.threads > 0) at::set_num_threads(cfg.threads);
+  if (cfg.tune_allocator) tune_allocator_for_tensors();
   im.module.eval();
   if (cfg.optimize) {
     try {

@@ -84,6 +84,18 @@ std::vector<Eigen::Vector3f> apply_alignment(const std::vector<Eigen::Vector3f>&
   return out;
 }
 
+std::vector<Eigen::Vector3f> undo_alignment(const std::vector<Eigen::Vector3f>& aligned, const Alignment& a) {
+  const double c = std::cos(a.yaw), s = std::sin(a.yaw);
+  std::vector<Eigen::Vector3f> out;
+  out.reserve(aligned.size());
+  for (const auto& p : aligned) {  // Rz(-yaw) * p + centroid
+    const double x = p.x(), y = p.y();
+    out.emplace_back(static_cast<float>(c * x + s * y + a.centroid.x()), static_cast<float>(-s * x + c * y + a.centroid.y()),
+                     static_cast<float>(p.z() + a.centroid.z()));
+  }
+  return out;
+}
+
 Eigen::Vector3f voxel_scales(const std::vector<Eigen::Vector3f>& aligned, const PreprocessingConfig& cfg) {
   const float min_side = static_cast<float>(cfg.min_voxel_m);
   if (aligned.empty()) return Eigen::Vector3f::Constant(min_side);
@@ -114,6 +126,21 @@ Eigen::Vector3f voxelize_aligned(const std::vector<Eigen::Vector3f>& aligned, co
     if (inside) occupancy[cell_index(cfg, idx[0], idx[1], idx[2])] = 1.f;
   }
   return scales;
+}
+
+std::vector<Eigen::Vector3f> occupied_cell_centres(const float* occupancy, const Eigen::Vector3f& scales,
+                                                   const PreprocessingConfig& cfg, float threshold) {
+  std::vector<Eigen::Vector3f> pts;
+  const Eigen::Vector3f half(0.5f * static_cast<float>(cfg.grid_x), 0.5f * static_cast<float>(cfg.grid_y),
+                             0.5f * static_cast<float>(cfg.grid_z));
+  for (int x = 0; x < cfg.grid_x; ++x)
+    for (int y = 0; y < cfg.grid_y; ++y)
+      for (int z = 0; z < cfg.grid_z; ++z)
+        if (occupancy[cell_index(cfg, x, y, z)] > threshold)
+          pts.emplace_back((static_cast<float>(x) + 0.5f - half.x()) * scales.x(),
+                           (static_cast<float>(y) + 0.5f - half.y()) * scales.y(),
+                           (static_cast<float>(z) + 0.5f - half.z()) * scales.z());
+  return pts;
 }
 
 Eigen::Vector3f voxelize_segment(const std::vector<Eigen::Vector3f>& points, const PreprocessingConfig& cfg,

@@ -22,6 +22,7 @@ struct CnnDescriberConfig {
   int threads = 0;         ///< LibTorch intra-op threads; 0 leaves LibTorch's setting
   bool optimize = true;    ///< freeze the module and run optimize_for_inference (oneDNN)
   int batch_size = 8;      ///< segments per forward pass (8 is fastest here: docs/benchmarks.md)
+  bool tune_allocator = true;  ///< keep large tensors off mmap (segmap/common/allocator.hpp)
 
   template <class V>
   void visit(V& v) {
@@ -30,6 +31,9 @@ struct CnnDescriberConfig {
                                   "results equal to float rounding).");
     v.field("batch_size", batch_size, "Segments per forward pass: small passes stay in cache; 8 is the fastest on a "
                                           "2-core CPU (bench_trainer --sweep).", {1, 65536});
+    v.field("tune_allocator", tune_allocator,
+            "Tune glibc's malloc for large tensors (no mmap per activation: 2x faster here); process-wide, "
+            "see segmap/common/allocator.hpp.");
   }
 };
 

@@ -51,6 +51,8 @@ Alignment compute_alignment(const std::vector<Eigen::Vector3f>& points, bool ali
 /// Points relative to the centroid, rotated by the alignment.
 std::vector<Eigen::Vector3f> apply_alignment(const std::vector<Eigen::Vector3f>& points,
                                              const Alignment& a);
+/// The inverse of apply_alignment: aligned points back to where the segment was.
+std::vector<Eigen::Vector3f> undo_alignment(const std::vector<Eigen::Vector3f>& aligned, const Alignment& a);
 
 /// Voxel side per axis for aligned points: max((max - min) / cells, min_voxel_m).
 Eigen::Vector3f voxel_scales(const std::vector<Eigen::Vector3f>& aligned, const PreprocessingConfig& cfg);
@@ -66,6 +68,12 @@ inline std::size_t cell_index(const PreprocessingConfig& cfg, int ix, int iy, in
 /// Points falling outside the grid (possible when the centroid is off the box middle) are dropped.
 Eigen::Vector3f voxelize_aligned(const std::vector<Eigen::Vector3f>& aligned, const PreprocessingConfig& cfg,
                                  float* occupancy);
+
+/// The inverse of voxelize_aligned for a (decoded) occupancy grid: the centre of every cell whose
+/// value exceeds `threshold`, in the aligned frame, for the voxel sides `scales`. A point
+/// voxelized into cell i lies within half a voxel side of that cell's centre on every axis.
+std::vector<Eigen::Vector3f> occupied_cell_centres(const float* occupancy, const Eigen::Vector3f& scales,
+                                                   const PreprocessingConfig& cfg, float threshold = 0.5f);
 
 /// The whole preprocessing of one segment: alignment, scales, occupancy. `occupancy` must hold
 /// cfg.cells() floats. Returns the voxel sides, the network's extra input.

@@ -105,6 +105,8 @@ struct TrainConfig {
   std::string sampler = "shuffle";
   int samples_per_class = 4;  ///< K of the P x K batches of the "classes" sampler
   int max_batches_per_epoch = 0;
+  int max_val_samples = 0;  ///< validate on a fixed seeded subset of this size (0: all)
+  int eval_batch_size = 8;  ///< segments per forward pass without gradients (validation, semantic descriptors)
   int threads = 2;         ///< LibTorch intra-op threads
   int loader_threads = 1;  ///< background threads for augmentation and voxelization
   int prefetch_batches = 4;
@@ -126,6 +128,12 @@ struct TrainConfig {
              "batch_size/samples_per_class classes with samples_per_class observations each (triplet loss).");
     v.field("samples_per_class", samples_per_class, "K of the classes sampler.", {2, 1024});
     v.field("max_batches_per_epoch", max_batches_per_epoch, "Cap on steps per epoch (0: no cap).", {0, 100000000});
+    v.field("max_val_samples", max_val_samples,
+            "Validate on a fixed subset of this many observations, drawn once from the seed (0: all).",
+            {0, 100000000});
+    v.field("eval_batch_size", eval_batch_size,
+            "Segments per forward pass when no gradient is needed (validation, the semantic head's descriptors): "
+            "small passes stay in cache and are faster per segment (docs/benchmarks.md).", {1, 65536});
     v.field("threads", threads, "LibTorch threads.", {1, 256});
     v.field("loader_threads", loader_threads, "Background threads preparing batches.", {1, 64});
     v.field("prefetch_batches", prefetch_batches, "Batches prepared ahead of the network.", {1, 1024});
