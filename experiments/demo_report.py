@@ -96,7 +96,10 @@ def main():
     ]
     for k in ("map_compression", "compression", "map_bytes_per_segment"):
         if k in loc:
-            rows.append(("segment map compression", loc[k], "loc/summary.yaml", "43.5x (55.2x without vehicles)"))
+            rows.append(("segment map compression (raw points / descriptors)", num(loc[k], "%.1fx"), "loc/summary.yaml", "43.5x (55.2x without vehicles)"))
+            break
+    if "map_export.points" in loc:
+        rows.append(("map points: segments -> decoded", "%s -> %s" % (loc["map_export.points"], loc.get("map_export.reconstruction_points", "-")), "loc/map.ply, loc/map_reconstruction.ply", ""))
 
     lines = ["# SegMap demo report", "",
              "Everything below was produced by `scripts/demo.sh` on simulated towns (`segmap-simulate`), "
@@ -114,6 +117,7 @@ def main():
         ("runs/segmap/loss.png", "Training: classification and scaled reconstruction loss"),
         ("loc/trajectory.png", "Test drive: ground truth, drifting odometry, and with SegMap loop closures"),
         ("loc/position_error_cdf.png", "Position error CDF"),
+        ("loc/map.png", "The segment map after loop closure (loc/map.ply) and the map decoded from its descriptors (loc/map_reconstruction.ply)"),
     ]
     lines += ["", "## Figures", ""]
     for path, caption in figures:

@@ -5,6 +5,8 @@
                           one curve per method (SegMap, Scan Context), as in the paper's Fig. 10
   trajectory.png          online: ground truth, odometry and the loop-closed trajectory (top view);
                           map-query: ground truth with the localized positions
+  map.png                 online: top view of map.ply (the corrected segment map, coloured by segment)
+                          next to map_reconstruction.ply (the map decoded from the descriptors)
 Usage: localize_plots.py OUT_DIR
 """
 import csv
@@ -29,6 +31,47 @@ def read_poses(path):
             if len(v) == 12:
                 out.append((v[3], v[7], v[11]))  # cam0: x right, y down, z forward
     return out
+
+
+def read_ply_xy_rgb(path):
+    """x, y and colour of the binary PLY files segmap writes (x y z float, rgb uchar, segment uint)."""
+    import struct
+    with open(path, "rb") as f:
+        n = 0
+        while True:
+            raw = f.readline()
+            line = raw.decode("ascii", "replace").strip()
+            if line.startswith("element vertex"):
+                n = int(line.split()[2])
+            if line == "end_header" or not raw:
+                break
+        data = f.read(n * 19)
+    xs, ys, cs = [], [], []
+    for i in range(0, len(data) - 18, 19):
+        x, y, _z, r, g, b, _seg = struct.unpack_from("<fffBBBI", data, i)
+        xs.append(x)
+        ys.append(y)
+        cs.append((r / 255.0, g / 255.0, b / 255.0))
+    return xs, ys, cs
+
+
+def plot_map(out):
+    panels = [(name, title) for name, title in (("map.ply", "segment map (pose-graph corrected)"),
+                                                 ("map_reconstruction.ply", "decoded from the descriptors"))
+              if os.path.exists(os.path.join(out, name))]
+    if not panels:
+        return
+    fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 6), squeeze=False)
+    for ax, (name, title) in zip(axes[0], panels):
+        xs, ys, cs = read_ply_xy_rgb(os.path.join(out, name))
+        ax.scatter(xs, ys, s=0.2, c=cs, linewidths=0)
+        ax.set_aspect("equal")
+        ax.set_title("%s: %s (%d points)" % (name, title, len(xs)), fontsize=9)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "map.png"), dpi=130)
+    plt.close(fig)
 
 
 def main(out):
@@ -83,6 +126,7 @@ def main(out):
         plt.tight_layout()
         plt.savefig(os.path.join(out, "trajectory.png"), dpi=120)
         plt.close()
+        plot_map(out)
     print(f"localize_plots.py: plots written to {out}")
 
 

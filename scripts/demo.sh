@@ -63,14 +63,14 @@ if [ "$QUICK" = 1 ]; then
   # Two different tiny towns (seeds 7 and 8); a short SegMap schedule; the online run on the test town.
   SIM_TRAIN=(--config configs/sim/tiny.yaml --seed 7 --set sensor.azimuth_steps=1000)
   SIM_TEST=(--config configs/sim/tiny.yaml --seed 8 --set sensor.azimuth_steps=1000)
-  TRAIN_SET=(--set epochs=1 --set max_batches_per_epoch=24 --set batch_size=16 --set max_val_samples=256
+  TRAIN_SET=(--set epochs=2 --set max_batches_per_epoch=30 --set batch_size=16 --set max_val_samples=256
              --set semantic.epochs=20)
   EVAL_SET=(--set roc.negatives_per_positive=100 --set max_reconstructions=500)
   LOC_CONFIG=configs/localize/sim.yaml
 else
   SIM_TRAIN=(--config configs/sim/town-loops.yaml --set output.max_scans=2600)
   SIM_TEST=(--config configs/sim/town-reverse.yaml --set output.max_scans=2200)
-  TRAIN_SET=(--set epochs=3 --set max_batches_per_epoch=40 --set semantic.epochs=60)
+  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=60 --set max_val_samples=1000 --set semantic.epochs=60)
   EVAL_SET=()
   LOC_CONFIG=configs/localize/sim.yaml
 fi

@@ -12,6 +12,7 @@
 #include <numeric>
 #include <sstream>
 #include <thread>
+#include <unordered_map>
 
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
@@ -21,6 +22,7 @@
 #include "segmap/localization/loop_closer.hpp"
 #include "segmap/localization/scan_context.hpp"
 #include "segmap/localization/trajectory_errors.hpp"
+#include "segmap/segmentation/segment_export.hpp"
 
 using namespace segmap;
 namespace fs = std::filesystem;
@@ -32,6 +34,8 @@ struct LocalizeRunConfig {
   int map_scans = 3000;
   int scan_stride = 1;
   int max_scans = 0;
+  bool export_map = true;
+  double reconstruction_threshold = 0.3;
   std::string descriptor = "eigen";
   localization::EigenDescriberConfig eigen;
   description::CnnDescriberConfig cnn;
@@ -51,6 +55,15 @@ struct LocalizeRunConfig {
             {1, 100000000});
     v.field("scan_stride", scan_stride, "Use every n-th scan of the sequence.", {1, 1000});
     v.field("max_scans", max_scans, "Stop after this many scans in total (0: all).", {0, 100000000});
+    v.field("export_map", export_map,
+            "online mode: write map.ply (the segment map's points, moved by the pose-graph correction) and, with a "
+            "CNN that has a decoder, map_reconstruction.ply (the map decoded from its descriptors). Keeps the "
+            "map segments' points in memory.");
+    v.field("reconstruction_threshold", reconstruction_threshold,
+            "map_reconstruction.ply: a decoded cell is occupied above this probability. Below 0.5 because a "
+            "briefly trained decoder is not yet confident (demo model: reconstruction ratio 0.61 at 0.3, 0 at 0.5; "
+            "segmap-eval --set occupancy_threshold=T measures it).",
+            {0.0, 1.0});
     v.choice("descriptor", descriptor, {"eigen", "cnn"},
              "Segment descriptor: eigenvalue features (no model) or the TorchScript CNN (--model).");
     v.section("eigen", eigen, "Eigenvalue descriptor.");
@@ -63,6 +76,66 @@ struct LocalizeRunConfig {
     v.section("scan_context", scan_context, "Scan Context baseline (--baseline scancontext).");
   }
 };
+
+// map.ply: every map segment's points, moved with the pose-graph correction of the scan it was
+// described in (segments are mapped in the drifting odometry frame); map_reconstruction.ply: the
+// same segments decoded from their descriptors. Returns the summary lines.
+std::string export_corrected_map(const localization::LoopCloser& closer, const std::vector<std::size_t>& used,
+                                 const PoseList& optimized, localization::SegmentDescriber& describer,
+                                 double threshold, const fs::path& outdir) {
+  std::unordered_map<std::size_t, std::size_t> node_of_frame;
+  for (std::size_t i = 0; i < used.size(); ++i) node_of_frame[used[i]] = i;
+  const recognition::SegmentMap& map = closer.map();
+  std::vector<std::uint32_t> slots;
+  std::vector<Pose, Eigen::aligned_allocator<Pose>> correction;
+  for (std::uint32_t s = 0; s < map.slots(); ++s) {
+    if (!map.alive(s) || map.entry(s).points.empty()) continue;
+    const auto it = node_of_frame.find(static_cast<std::size_t>(map.entry(s).frame));
+    if (it == node_of_frame.end()) continue;
+    slots.push_back(s);
+    correction.push_back(optimized[it->second] * closer.odometry()[it->second].inverse());
+  }
+  auto moved = [](const std::vector<Eigen::Vector3f>& pts, const Pose& C) {
+    const Eigen::Matrix3f R = C.linear().cast<float>();
+    const Eigen::Vector3f t = C.translation().cast<float>();
+    std::vector<Eigen::Vector3f> out;
+    out.reserve(pts.size());
+    for (const auto& p : pts) out.push_back(R * p + t);
+    return out;
+  };
+  std::vector<segmentation::ExportSegment> segs;
+  std::size_t points = 0;
+  for (std::size_t i = 0; i < slots.size(); ++i) {
+    const auto& e = map.entry(slots[i]);
+    segs.push_back({static_cast<std::uint32_t>(e.id), moved(e.points, correction[i])});
+    points += e.points.size();
+  }
+  segmentation::write_segments(outdir / "map.ply", segs);
+  std::ostringstream y;
+  y << "map_export: {file: map.ply, segments: " << segs.size() << ", points: " << points;
+  if (describer.can_reconstruct() && !slots.empty()) {
+    std::vector<const std::vector<Eigen::Vector3f>*> pts;
+    recognition::DescriptorMatrix d(describer.dim(), static_cast<Eigen::Index>(slots.size()));
+    for (std::size_t i = 0; i < slots.size(); ++i) {
+      pts.push_back(&map.entry(slots[i]).points);
+      d.col(static_cast<Eigen::Index>(i)) = map.descriptor(slots[i]);
+    }
+    const auto rec = describer.reconstruct(pts, d, static_cast<float>(threshold));
+    std::vector<segmentation::ExportSegment> rsegs;
+    std::size_t rec_points = 0;
+    for (std::size_t i = 0; i < rec.size(); ++i) {
+      const auto& e = map.entry(slots[i]);
+      rsegs.push_back({static_cast<std::uint32_t>(e.id), moved(rec[i], correction[i])});
+      rec_points += rec[i].size();
+    }
+    segmentation::write_segments(outdir / "map_reconstruction.ply", rsegs);
+    y << ", reconstruction_file: map_reconstruction.ply, reconstruction_points: " << rec_points;
+  }
+  const auto rep = map.size_report();
+  y << "}\nmap_raw_points_kB: " << rep.raw_point_bytes / 1000.0 << "\nmap_descriptors_kB: "
+    << rep.descriptor_bytes / 1000.0 << "\nmap_compression: " << rep.compression() << "\n";
+  return y.str();
+}
 
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
@@ -416,6 +489,7 @@ int main(int argc, char** argv) {
       stats("segmap", seg_err);
       if (with_sc) stats("scancontext", sc_err);
     } else {  // online loop closure
+      if (cfg.export_map) cfg.map.keep_points = true;
       localization::LoopCloser closer(cfg.loop_closure, cfg.localizer, cfg.segmentation, cfg.map, cfg.pose_graph,
                                       *describer);
       csv << "query_frame,anchor_frame,inliers,x,y,z,qx,qy,qz,qw,error_m,rotation_error_deg\n";
@@ -485,6 +559,7 @@ int main(int argc, char** argv) {
         summary << errors_yaml("kitti_errors_with_loop_closures", localization::kitti_errors(gt_list, est));
       }
       if (!map_out.empty()) closer.map().save(map_out);
+      if (cfg.export_map) summary << export_corrected_map(closer, used, est, *describer, cfg.reconstruction_threshold, outdir);
     }
 
     summary << timing_summary(timings);

@@ -11,6 +11,7 @@ check() { if [ -s "$out/$1" ]; then echo "ok: $1"; else echo "FAIL: $1 is missin
 for f in data/train.h5 data/test.h5 runs/segmap/model.pt runs/segmap/metrics.csv runs/segmap/loss.png \
          eval/roc.csv eval/auc.csv eval/kneighbours.csv eval/summary.md eval/roc.png eval/kneighbours.png \
          eval/kneighbours_box.png loc/summary.yaml loc/localizations.csv loc/trajectory.png \
+         loc/map.ply loc/map_reconstruction.ply loc/map.png \
          report.md key_numbers.csv stage_times.csv; do
   check "$f"
 done
@@ -26,7 +27,7 @@ print("demo --quick: SegMap AUC %.3f, eigenvalue AUC %.3f, online rate %.1f Hz" 
 assert 0.5 < auc <= 1.0, "SegMap does not beat chance on ROC AUC"
 assert rate > 0
 report = open(d + "/report.md").read()
-for fig in ("eval/roc.png", "eval/kneighbours.png", "runs/segmap/loss.png", "loc/trajectory.png"):
+for fig in ("eval/roc.png", "eval/kneighbours.png", "runs/segmap/loss.png", "loc/trajectory.png", "loc/map.png"):
     assert fig in report, fig + " is not in report.md"
 PY
 # A second run reuses every stage.

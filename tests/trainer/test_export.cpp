@@ -128,3 +128,46 @@ TEST_CASE("corrupt, foreign and mismatched model files are clear errors", "[trai
   CHECK_THROWS_AS(good.check_preprocessing_matches(other), ConfigError);
   CHECK_NOTHROW(good.check_preprocessing_matches(cfg.preprocessing));
 }
+
+TEST_CASE("reconstruct_points puts the decoded grid back where the segment was", "[trainer]") {
+  const auto data = test::synthetic_dataset(2, 2, 0);
+  const auto cfg = test::tiny_config();
+  auto m = trained_in_memory(cfg, data);
+  test::TempDir dir("segmap-reconstruct");
+  save_module(m, dir / "model.pt");
+  const description::CnnDescriber d(dir / "model.pt");
+  const auto& p = d.preprocessing();
+  // A segment far from the origin, rotated: the reconstruction must come back to it.
+  std::vector<Eigen::Vector3f> seg;
+  for (const auto& q : data.observations[0].points)
+    seg.emplace_back(0.8f * q.x() - 0.6f * q.y() + 40.f, 0.6f * q.x() + 0.8f * q.y() - 25.f, q.z() + 2.f);
+  const auto desc = d.describe({seg});
+  const std::vector<const std::vector<Eigen::Vector3f>*> segs{&seg};
+
+  // Every cell (threshold below 0): the grid's cell centres, symmetric about the segment's centroid.
+  const auto all = d.reconstruct_points(segs, desc, -1.f);
+  REQUIRE(all.size() == 1);
+  REQUIRE(all[0].size() == p.cells());
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero(), centroid = Eigen::Vector3d::Zero();
+  for (const auto& q : all[0]) mean += q.cast<double>();
+  for (const auto& q : seg) centroid += q.cast<double>();
+  mean /= double(all[0].size());
+  centroid /= double(seg.size());
+  CHECK((mean - centroid).norm() < 1e-3);
+  // In the segment's aligned frame the cells tile the grid box of its voxel sides.
+  const auto a = description::compute_alignment(seg, p.align);
+  const auto aligned_seg = description::apply_alignment(seg, a);
+  const Eigen::Vector3f s = description::voxel_scales(aligned_seg, p);
+  const auto aligned = description::apply_alignment(all[0], a);
+  Eigen::Vector3f lo = aligned[0], hi = aligned[0];
+  for (const auto& q : aligned) lo = lo.cwiseMin(q), hi = hi.cwiseMax(q);
+  const Eigen::Vector3f n(float(p.grid_x), float(p.grid_y), float(p.grid_z));
+  CHECK(((hi - lo) - (n - Eigen::Vector3f::Ones()).cwiseProduct(s)).cwiseAbs().maxCoeff() < 1e-3f);
+  // The decoded probability decides: nothing is above 1.
+  CHECK(d.reconstruct_points(segs, desc, 1.f)[0].empty());
+  // The default threshold keeps exactly the cells the decoder puts above 0.5.
+  const auto occ = d.reconstruct(desc);
+  std::size_t above = 0;
+  for (float v : occ) above += v > 0.5f;
+  CHECK(d.reconstruct_points(segs, desc)[0].size() == above);
+}

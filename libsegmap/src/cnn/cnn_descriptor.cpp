@@ -1,5 +1,6 @@
 #include "segmap/description/cnn_descriptor.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <mutex>
@@ -155,6 +156,29 @@ std::vector<float> CnnDescriber::reconstruct(const DescriptorMatrix& d) const {
   const at::Tensor in = at::from_blob(const_cast<float*>(d.data()), {d.rows(), d.cols()}, at::kFloat);
   const at::Tensor r = impl_->run("reconstruct", {in}).contiguous();
   return std::vector<float>(r.data_ptr<float>(), r.data_ptr<float>() + r.numel());
+}
+
+std::vector<std::vector<Eigen::Vector3f>> CnnDescriber::reconstruct_points(
+    const std::vector<const std::vector<Eigen::Vector3f>*>& segments, const DescriptorMatrix& d, float threshold) const {
+  if (!has_decoder()) throw InputError(impl_->source + ": the model has no decoder: nothing to reconstruct");
+  if (static_cast<std::size_t>(d.rows()) != segments.size())
+    throw InputError("reconstruct_points: " + std::to_string(d.rows()) + " descriptors for " +
+                     std::to_string(segments.size()) + " segments");
+  const auto& p = impl_->pre;
+  const std::size_t cells = p.cells(), bs = static_cast<std::size_t>(impl_->cfg.batch_size);
+  std::vector<std::vector<Eigen::Vector3f>> out(segments.size());
+  for (std::size_t i = 0; i < segments.size(); i += bs) {
+    const auto m = static_cast<Eigen::Index>(std::min(bs, segments.size() - i));
+    const std::vector<float> occ = reconstruct(d.middleRows(static_cast<Eigen::Index>(i), m));
+    for (Eigen::Index k = 0; k < m; ++k) {
+      const auto& pts = *segments[i + static_cast<std::size_t>(k)];
+      const Alignment a = compute_alignment(pts, p.align);
+      const Eigen::Vector3f scales = voxel_scales(apply_alignment(pts, a), p);
+      out[i + static_cast<std::size_t>(k)] =
+          undo_alignment(occupied_cell_centres(occ.data() + static_cast<std::size_t>(k) * cells, scales, p, threshold), a);
+    }
+  }
+  return out;
 }
 
 DescriptorMatrix CnnDescriber::classify(const DescriptorMatrix& d) const {

@@ -18,6 +18,13 @@ class CnnSegmentDescriber final : public SegmentDescriber {
     // Row per segment from the CNN; the index wants a column per segment.
     return cnn_.describe(copies).transpose();
   }
+  bool can_reconstruct() const override { return cnn_.has_decoder(); }
+  std::vector<std::vector<Eigen::Vector3f>> reconstruct(const std::vector<const std::vector<Eigen::Vector3f>*>& segments,
+                                                        const recognition::DescriptorMatrix& d,
+                                                        float threshold) override {
+    if (!can_reconstruct()) return {};
+    return cnn_.reconstruct_points(segments, d.transpose(), threshold);
+  }
   bool can_classify() const override { return cnn_.has_semantic_head(); }
   std::vector<int> classify(const recognition::DescriptorMatrix& d) override {
     std::vector<int> out(static_cast<std::size_t>(d.cols()), -1);

@@ -61,6 +61,14 @@ class CnnDescriber {
   DescriptorMatrix describe_voxels(const float* voxels, const float* scales, std::size_t n) const;
   /// Occupancy probabilities, n * cells floats in the layout of preprocessing.hpp.
   std::vector<float> reconstruct(const DescriptorMatrix& descriptors) const;
+  /// The map reconstruction of the paper (Section 5.4): the points decoded from descriptor row i,
+  /// where segment i was. The decoder's occupancy above `threshold` at cell centres is scaled by
+  /// the segment's voxel sides and moved back by its alignment (preprocessing.hpp); `segments[i]`
+  /// are the points row i was computed from (only their alignment and extent are used, which a
+  /// deployed map would store next to the descriptor). Throws InputError without a decoder.
+  std::vector<std::vector<Eigen::Vector3f>> reconstruct_points(
+      const std::vector<const std::vector<Eigen::Vector3f>*>& segments, const DescriptorMatrix& descriptors,
+      float threshold = 0.5f) const;
   /// Semantic logits, one row of 3 (other, vehicle, building) per descriptor.
   DescriptorMatrix classify(const DescriptorMatrix& descriptors) const;
 

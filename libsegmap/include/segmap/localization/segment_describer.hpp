@@ -24,6 +24,15 @@ class SegmentDescriber {
   virtual recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) = 0;
   /// True when classify() works (a CNN with a semantic head).
   virtual bool can_classify() const { return false; }
+  /// True when reconstruct() works (a CNN with a decoder).
+  virtual bool can_reconstruct() const { return false; }
+  /// Points decoded from descriptor column i where segment i was (CnnDescriber::reconstruct_points);
+  /// empty when the describer cannot reconstruct.
+  virtual std::vector<std::vector<Eigen::Vector3f>> reconstruct(
+      const std::vector<const std::vector<Eigen::Vector3f>*>& /*segments*/,
+      const recognition::DescriptorMatrix& /*descriptors*/, float /*threshold*/ = 0.5f) {
+    return {};
+  }
   /// Semantic class of each descriptor column: 0 other, 1 vehicle, 2 building.
   virtual std::vector<int> classify(const recognition::DescriptorMatrix& descriptors) {
     return std::vector<int>(static_cast<std::size_t>(descriptors.cols()), -1);
