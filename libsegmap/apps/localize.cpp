@@ -35,7 +35,7 @@ struct LocalizeRunConfig {
   int scan_stride = 1;
   int max_scans = 0;
   bool export_map = true;
-  double reconstruction_threshold = 0.3;
+  double reconstruction_threshold = 0.0;
   std::string descriptor = "eigen";
   localization::EigenDescriberConfig eigen;
   description::CnnDescriberConfig cnn;
@@ -60,9 +60,9 @@ struct LocalizeRunConfig {
             "CNN that has a decoder, map_reconstruction.ply (the map decoded from its descriptors). Keeps the "
             "map segments' points in memory.");
     v.field("reconstruction_threshold", reconstruction_threshold,
-            "map_reconstruction.ply: a decoded cell is occupied above this probability. Below 0.5 because a "
-            "briefly trained decoder is not yet confident (demo model: reconstruction ratio 0.61 at 0.3, 0 at 0.5; "
-            "segmap-eval --set occupancy_threshold=T measures it).",
+            "map_reconstruction.ply: a decoded cell is occupied above this probability; 0 keeps, per segment, as "
+            "many of the most probable cells as the segment occupies (robust while the decoder's probabilities are "
+            "not calibrated: the demo's briefly trained model puts no cell above 0.5).",
             {0.0, 1.0});
     v.choice("descriptor", descriptor, {"eigen", "cnn"},
              "Segment descriptor: eigenvalue features (no model) or the TorchScript CNN (--model).");

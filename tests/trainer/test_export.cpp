@@ -170,4 +170,13 @@ TEST_CASE("reconstruct_points puts the decoded grid back where the segment was",
   std::size_t above = 0;
   for (float v : occ) above += v > 0.5f;
   CHECK(d.reconstruct_points(segs, desc)[0].size() == above);
+  // Threshold 0: as many cells as the segment occupies, the most probable ones.
+  const auto own = description::voxelize_segment(seg, p);
+  std::size_t n_own = 0;
+  for (float v : own.occupancy) n_own += v > 0.5f;
+  const auto top = d.reconstruct_points(segs, desc, 0.f)[0];
+  CHECK(top.size() == n_own);
+  std::vector<float> sorted(occ.begin(), occ.end());
+  std::sort(sorted.begin(), sorted.end(), std::greater<float>());
+  CHECK(d.reconstruct_points(segs, desc, sorted[n_own - 1] - 1e-7f)[0].size() >= n_own);
 }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <cstring>
 #include <mutex>
 
@@ -173,9 +174,24 @@ std::vector<std::vector<Eigen::Vector3f>> CnnDescriber::reconstruct_points(
     for (Eigen::Index k = 0; k < m; ++k) {
       const auto& pts = *segments[i + static_cast<std::size_t>(k)];
       const Alignment a = compute_alignment(pts, p.align);
-      const Eigen::Vector3f scales = voxel_scales(apply_alignment(pts, a), p);
-      out[i + static_cast<std::size_t>(k)] =
-          undo_alignment(occupied_cell_centres(occ.data() + static_cast<std::size_t>(k) * cells, scales, p, threshold), a);
+      const auto aligned = apply_alignment(pts, a);
+      const float* prob = occ.data() + static_cast<std::size_t>(k) * cells;
+      float t = threshold;
+      Eigen::Vector3f scales;
+      if (t == 0.f) {  // as many cells as the segment occupies: the most probable ones
+        std::vector<float> own(cells);
+        scales = voxelize_aligned(aligned, p, own.data());
+        const auto n_occ = static_cast<std::size_t>(std::count(own.begin(), own.end(), 1.f));
+        if (n_occ == 0) continue;
+        std::vector<float> sorted(prob, prob + cells);
+        std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(n_occ - 1), sorted.end(),
+                         std::greater<float>());
+        // Cells strictly above the k-th largest probability, plus enough of those equal to it.
+        t = std::nextafter(sorted[n_occ - 1], -1.f);
+      } else {
+        scales = voxel_scales(aligned, p);
+      }
+      out[i + static_cast<std::size_t>(k)] = undo_alignment(occupied_cell_centres(prob, scales, p, t), a);
     }
   }
   return out;

@@ -65,7 +65,9 @@ class CnnDescriber {
   /// where segment i was. The decoder's occupancy above `threshold` at cell centres is scaled by
   /// the segment's voxel sides and moved back by its alignment (preprocessing.hpp); `segments[i]`
   /// are the points row i was computed from (only their alignment and extent are used, which a
-  /// deployed map would store next to the descriptor). Throws InputError without a decoder.
+  /// deployed map would store next to the descriptor). `threshold` 0 keeps, per segment, as
+  /// many of the most probable cells as the segment itself occupies (ties at the cut are all kept):
+  /// robust to a decoder whose probabilities are not calibrated yet. Throws InputError without a decoder.
   std::vector<std::vector<Eigen::Vector3f>> reconstruct_points(
       const std::vector<const std::vector<Eigen::Vector3f>*>& segments, const DescriptorMatrix& descriptors,
       float threshold = 0.5f) const;
