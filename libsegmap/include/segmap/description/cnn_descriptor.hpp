@@ -21,7 +21,7 @@ using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Ei
 struct CnnDescriberConfig {
   int threads = 0;         ///< LibTorch intra-op threads; 0 leaves LibTorch's setting
   bool optimize = true;    ///< freeze the module and run optimize_for_inference (oneDNN)
-  int batch_size = 8;      ///< segments per forward pass (8 is fastest here: docs/benchmarks.md)
+  int batch_size = 64;     ///< segments per forward pass (docs/benchmarks.md, "Trainer")
   bool tune_allocator = true;  ///< keep large tensors off mmap (segmap/common/allocator.hpp)
 
   template <class V>
@@ -29,8 +29,8 @@ struct CnnDescriberConfig {
     v.field("threads", threads, "LibTorch threads for the CNN (0: LibTorch's default).", {0, 256});
     v.field("optimize", optimize, "Freeze and optimise the TorchScript model for inference (faster; "
                                   "results equal to float rounding).");
-    v.field("batch_size", batch_size, "Segments per forward pass: small passes stay in cache; 8 is the fastest on a "
-                                          "2-core CPU (bench_trainer --sweep).", {1, 65536});
+    v.field("batch_size", batch_size, "Segments per forward pass (bench_trainer --sweep: 64 is within 3 % of the "
+                                          "fastest here and keeps latency low).", {1, 65536});
     v.field("tune_allocator", tune_allocator,
             "Tune glibc's malloc for large tensors (no mmap per activation: 2x faster here); process-wide, "
             "see segmap/common/allocator.hpp.");

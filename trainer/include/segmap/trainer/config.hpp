@@ -106,7 +106,7 @@ struct TrainConfig {
   int samples_per_class = 4;  ///< K of the P x K batches of the "classes" sampler
   int max_batches_per_epoch = 0;
   int max_val_samples = 0;  ///< validate on a fixed seeded subset of this size (0: all)
-  int eval_batch_size = 8;  ///< segments per forward pass without gradients (validation, semantic descriptors)
+  int eval_batch_size = 64;  ///< segments per forward pass without gradients (validation, semantic descriptors)
   int threads = 2;         ///< LibTorch intra-op threads
   int loader_threads = 1;  ///< background threads for augmentation and voxelization
   int prefetch_batches = 4;
@@ -132,8 +132,8 @@ struct TrainConfig {
             "Validate on a fixed subset of this many observations, drawn once from the seed (0: all).",
             {0, 100000000});
     v.field("eval_batch_size", eval_batch_size,
-            "Segments per forward pass when no gradient is needed (validation, the semantic head's descriptors): "
-            "small passes stay in cache and are faster per segment (docs/benchmarks.md).", {1, 65536});
+            "Segments per forward pass when no gradient is needed (validation, the semantic head's descriptors); "
+            "results do not depend on it.", {1, 65536});
     v.field("threads", threads, "LibTorch threads.", {1, 256});
     v.field("loader_threads", loader_threads, "Background threads preparing batches.", {1, 64});
     v.field("prefetch_batches", prefetch_batches, "Batches prepared ahead of the network.", {1, 1024});
