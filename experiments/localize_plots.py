@@ -2,7 +2,8 @@
 """Plots of a segmap-localize output folder (run with Debian's /usr/bin/python3, which has matplotlib).
 
   position_error_cdf.png  map-query: fraction of all queries localized within a position error,
-                          one curve per method (SegMap, Scan Context), as in the paper's Fig. 10
+                          one curve per method (SegMap, Scan Context), as in the paper's Fig. 10;
+                          online: per-scan position error of odometry and of the loop-closed trajectory
   trajectory.png          online: ground truth, odometry and the loop-closed trajectory (top view);
                           map-query: ground truth with the localized positions
   map.png                 online: top view of map.ply (the corrected segment map, coloured by segment)
@@ -53,6 +54,34 @@ def read_ply_xy_rgb(path):
         ys.append(y)
         cs.append((r / 255.0, g / 255.0, b / 255.0))
     return xs, ys, cs
+
+
+def plot_online_error_cdf(out):
+    """Online: CDF of the per-scan position error against the ground truth, odometry vs loop-closed."""
+    gt_path = os.path.join(out, "poses_ground_truth.txt")
+    if not os.path.exists(gt_path):
+        return
+    gt = read_poses(gt_path)
+    plt.figure(figsize=(6, 4))
+    for name, style, label in (("poses_odometry.txt", "r--", "odometry"),
+                               ("poses_optimized.txt", "b-", "with loop closures")):
+        p = os.path.join(out, name)
+        if not os.path.exists(p):
+            continue
+        est = read_poses(p)
+        err = sorted(((a[0] - b[0]) ** 2 + (a[1] - b[1]) ** 2 + (a[2] - b[2]) ** 2) ** 0.5
+                     for a, b in zip(est, gt))
+        if err:
+            plt.plot(err, [(i + 1) / len(err) for i in range(len(err))], style,
+                     label="%s (median %.2f m)" % (label, err[len(err) // 2]))
+    plt.xlabel("position error against the ground truth [m]")
+    plt.ylabel("fraction of scans")
+    plt.grid(alpha=0.3)
+    plt.legend()
+    plt.title("position error CDF over the drive")
+    plt.tight_layout()
+    plt.savefig(os.path.join(out, "position_error_cdf.png"), dpi=120)
+    plt.close()
 
 
 def plot_map(out):
@@ -126,6 +155,7 @@ def main(out):
         plt.tight_layout()
         plt.savefig(os.path.join(out, "trajectory.png"), dpi=120)
         plt.close()
+        plot_online_error_cdf(out)
         plot_map(out)
     print(f"localize_plots.py: plots written to {out}")
 
