@@ -56,6 +56,7 @@ def main():
     metrics = read_csv(os.path.join(d, "runs", "segmap", "metrics.csv"))
     sem = read_csv(os.path.join(d, "runs", "segmap", "semantic_metrics.csv"))
     loc = read_summary_yaml(os.path.join(d, "loc", "summary.yaml"))
+    locq = read_summary_yaml(os.path.join(d, "locq", "summary.yaml"))
     times = read_csv(os.path.join(d, "stage_times.csv"))
 
     def median_k(name, lo):
@@ -86,6 +87,8 @@ def main():
         ("median k at completeness 90-100 %, eigen", num(median_k("eigen", 0.9), "%.1f"), "eval/kneighbours.csv", ""),
         ("classification accuracy (validation)", num(last.get(acc_key)) if acc_key else "-", "runs/segmap/metrics.csv", ""),
         ("semantic head accuracy train / validation", "%s / %s" % (num(sem_train), num(sem_val)), "runs/segmap/semantic_metrics.csv", "0.89 / 0.85"),
+        ("localization recall (map-query: queries localized / all queries)", num(locq.get("segmap.recall")), "locq/summary.yaml", ""),
+        ("median localization error [m]", num(locq.get("segmap.median_error_m")), "locq/summary.yaml", ""),
         ("loop closures (online, SegMap descriptor)", loc.get("loop_closures", "-"), "loc/summary.yaml", ""),
         ("median loop-closure error [m]", num(loc.get("closure_median_error_m")), "loc/summary.yaml", ""),
         ("end-point drift, odometry -> with loop closures [m]", "%s -> %s" % (num(drift(loc, "odometry"), "%.2f"), num(drift(loc, "with_loop_closures"), "%.2f")), "loc/summary.yaml", ""),
@@ -116,7 +119,8 @@ def main():
         ("eval/kneighbours_box.png", "The same as box plots"),
         ("runs/segmap/loss.png", "Training: classification and scaled reconstruction loss"),
         ("loc/trajectory.png", "Test drive: ground truth, drifting odometry, and with SegMap loop closures"),
-        ("loc/position_error_cdf.png", "Position error CDF"),
+        ("loc/position_error_cdf.png", "Online: position error CDF over the test drive, odometry against loop-closed"),
+        ("locq/position_error_cdf.png", "Global localization (map-query): fraction of queries localized within a position error"),
         ("loc/map.png", "The segment map after loop closure (loc/map.ply) and the map decoded from its descriptors (loc/map_reconstruction.ply)"),
     ]
     lines += ["", "## Figures", ""]

@@ -67,11 +67,13 @@ if [ "$QUICK" = 1 ]; then
              --set semantic.epochs=20)
   EVAL_SET=(--set roc.negatives_per_positive=100 --set max_reconstructions=500)
   LOC_CONFIG=configs/localize/sim.yaml
+  MAPQ_SET=(--set map_scans=400)
 else
   SIM_TRAIN=(--config configs/sim/town-loops.yaml --set output.max_scans=2600)
   SIM_TEST=(--config configs/sim/town-reverse.yaml --set output.max_scans=2200)
   TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=60 --set max_val_samples=1000 --set semantic.epochs=60)
   EVAL_SET=()
+  MAPQ_SET=(--set map_scans=1100)
   LOC_CONFIG=configs/localize/sim.yaml
 fi
 
@@ -124,6 +126,13 @@ stage_localize() {
     --config "$LOC_CONFIG" --mode online --out "$OUT/loc"
 }
 
+stage_localize_map_query() {  # global localization: map from the first scans, queries from the rest
+  local kitti_dir="$OUT/sim/test" seq=00 set=("${MAPQ_SET[@]}")
+  [ -n "$KITTI" ] && kitti_dir=$KITTI && set=(--set map_scans=3000)
+  "$BIN/segmap-localize" --kitti "$kitti_dir" --sequence "$seq" --model "$OUT/runs/segmap/model.pt" \
+    --config "$LOC_CONFIG" --mode map-query "${set[@]}" --out "$OUT/locq"
+}
+
 stage_report() {
   /usr/bin/python3 experiments/demo_report.py "$OUT"
 }
@@ -146,6 +155,7 @@ run_stage extract "extract segments and ground-truth correspondences (HDF5)" sta
 run_stage train "train SegMap (short schedule) and its semantic head" stage_train
 run_stage eval "evaluate SegMap against the eigenvalue baseline (ROC, k-neighbours)" stage_eval
 run_stage localize "online loop closure with pose-graph correction on the test drive" stage_localize
+run_stage localize_map_query "global localization on the test drive (map from its first scans, queries from the rest)" stage_localize_map_query
 run_stage report "write the report" stage_report
 STAGE_NO=$((STAGE_NO + 1))
 echo

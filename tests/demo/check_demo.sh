@@ -12,6 +12,7 @@ for f in data/train.h5 data/test.h5 runs/segmap/model.pt runs/segmap/metrics.csv
          eval/roc.csv eval/auc.csv eval/kneighbours.csv eval/summary.md eval/roc.png eval/kneighbours.png \
          eval/kneighbours_box.png loc/summary.yaml loc/localizations.csv loc/trajectory.png \
          loc/map.ply loc/map_reconstruction.ply loc/map.png loc/position_error_cdf.png \
+         locq/summary.yaml locq/localizations.csv locq/position_error_cdf.png \
          report.md key_numbers.csv stage_times.csv; do
   check "$f"
 done
@@ -26,6 +27,9 @@ rate = float(rows["pipeline rate, one robot, CPU [Hz]"])
 print("demo --quick: SegMap AUC %.3f, eigenvalue AUC %.3f, online rate %.1f Hz" % (auc, eigen, rate))
 assert 0.5 < auc <= 1.0, "SegMap does not beat chance on ROC AUC"
 assert rate > 0
+recall = float(rows["localization recall (map-query: queries localized / all queries)"])
+assert 0.0 <= recall <= 1.0, "recall out of range"
+print("demo --quick: map-query recall %.3f, median error %s m" % (recall, rows["median localization error [m]"]))
 report = open(d + "/report.md").read()
 for fig in ("eval/roc.png", "eval/kneighbours.png", "runs/segmap/loss.png", "loc/trajectory.png", "loc/map.png"):
     assert fig in report, fig + " is not in report.md"
