@@ -52,14 +52,6 @@ std::vector<std::vector<std::uint32_t>> chunk(const std::vector<std::uint32_t>& 
   return out;
 }
 
-namespace {
-// Fisher-Yates with our own index draw (std::shuffle's use of the generator is unspecified).
-template <class T>
-void shuffle(std::vector<T>& v, std::mt19937_64& rng) {
-  for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[rng() % i]);
-}
-}  // namespace
-
 std::vector<std::vector<std::uint32_t>> plan_epoch(const dataset::SegmentDataset& data,
                                                    const std::vector<std::uint32_t>& observations,
                                                    const TrainConfig& cfg, std::uint64_t epoch) {

@@ -234,7 +234,7 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
     at::manual_seed(mix_seed(cfg.seed, 0x5e3b, static_cast<std::uint64_t>(e)));
     std::mt19937_64 rng(mix_seed(cfg.seed, 0x5e3c, static_cast<std::uint64_t>(e)));
     std::vector<int64_t> order = tr;
-    for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[rng() % i]);
+    shuffle(order, rng);
     m.train(true);
     for (std::size_t i = 0; i < order.size(); i += static_cast<std::size_t>(sc.batch_size)) {
       const std::vector<int64_t> part(order.begin() + static_cast<std::ptrdiff_t>(i),
@@ -333,7 +333,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
   if (cfg.max_val_samples > 0 && val_obs.size() > static_cast<std::size_t>(cfg.max_val_samples)) {
     // A fixed subset for every epoch: shuffled once from the seed, kept in dataset order.
     std::mt19937_64 rng(mix_seed(cfg.seed, 0x7a1, 0));
-    for (std::size_t i = val_obs.size(); i > 1; --i) std::swap(val_obs[i - 1], val_obs[rng() % i]);
+    shuffle(val_obs, rng);
     val_obs.resize(static_cast<std::size_t>(cfg.max_val_samples));
     std::sort(val_obs.begin(), val_obs.end());
   }

@@ -182,16 +182,12 @@ const ScanResult& SegmentationPipeline::process(const PointCloud& points, const 
     if (n >= lo && n <= hi) ++r.num_reportable_segments;
     if (s.last_grown_frame != frame || n < lo) continue;
     if (finished_.count(id)) continue;
-    if (n > hi) {
-      auto it = open_.find(id);
-      if (it != open_.end()) {
-        it->second.track.exceeded_max_size = true;
-        it->second.last_growth_scan = scan_index_;
-      }
-      continue;
-    }
     auto it = open_.find(id);
     if (it != open_.end()) it->second.last_growth_scan = scan_index_;
+    if (n > hi) {
+      if (it != open_.end()) it->second.track.exceeded_max_size = true;
+      continue;
+    }
     if (it == open_.end()) {
       OpenTrack& ot = open_[id];
       ot.track.id = id;

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <map>
 #include <mutex>
+#include <random>
 #include <thread>
 #include <vector>
 
@@ -39,6 +40,13 @@ std::vector<std::uint32_t> labelled_observations(const dataset::SegmentDataset& 
 std::vector<std::vector<std::uint32_t>> plan_epoch(const dataset::SegmentDataset& data,
                                                    const std::vector<std::uint32_t>& observations,
                                                    const TrainConfig& cfg, std::uint64_t epoch);
+
+/// Fisher-Yates with our own index draw (std::shuffle's use of the generator is unspecified, so
+/// results would differ between standard libraries).
+template <class T>
+void shuffle(std::vector<T>& v, std::mt19937_64& rng) {
+  for (std::size_t i = v.size(); i > 1; --i) std::swap(v[i - 1], v[rng() % i]);
+}
 
 /// Consecutive chunks of `observations` (no shuffling), for validation and description.
 std::vector<std::vector<std::uint32_t>> chunk(const std::vector<std::uint32_t>& observations, std::size_t size);
