@@ -20,5 +20,5 @@ map:
   duplicate_time_window_s: 60
 pose_graph:
   loop_sigma_m: 0.05
-  loop_sigma_rad: 0.015
-  robust_loss: cauchy
+  loop_sigma_rad: 0.05
+  robust_loss: huber

@@ -46,9 +46,12 @@ TEST_CASE("pose graph with loop closures reduces the end-point drift", "[localiz
   const double drift_before = (od.back().translation() - gt.back().translation()).norm();
   REQUIRE(drift_before > 3.0);
 
-  for (const std::string loss : {"cauchy", "huber"}) {
+  for (const std::string loss : {"huber", "none"}) {
     PoseGraphConfig cfg;
     cfg.robust_loss = loss;
+    // This odometry is poor (a heading bias of 0.11 deg/m, 20x KITTI's), and the graph is told so:
+    // with the defaults (0.01 deg/m) the drift looks impossible and the robust loss drops the closures.
+    cfg.odometry_sigma_rad_per_m = 0.002;
     PoseGraph graph(cfg);
     graph.add_pose(od[0]);
     const std::size_t lap = static_cast<std::size_t>(2 * M_PI * radius);
@@ -66,6 +69,7 @@ TEST_CASE("pose graph with loop closures reduces the end-point drift", "[localiz
         }
         const auto s = graph.optimize();
         REQUIRE(s.usable);
+        if (i >= lap + 30) CHECK(graph.num_rejected_closures() == 1);  // the wrong one, and only it
       }
     }
     const double drift_after = (graph.pose(n - 1).translation() - gt.back().translation()).norm();
@@ -113,4 +117,54 @@ TEST_CASE("KITTI devkit errors of known trajectories", "[localization][kitti_err
   }
   CHECK(kitti_errors(line, turned).rotation_deg_per_m == Approx(0.01).epsilon(1e-3));
   CHECK_THROWS(kitti_errors(line, PoseList(3)));
+}
+
+TEST_CASE("closures with a few degrees of heading error do not bend the rest of the drive",
+          "[localization][pose_graph]") {
+  // One lap of a 60 m circle, back at the start, then 500 m straight on where nothing is revisited.
+  // The closures at the start of the second lap are what a centroid alignment gives: positions
+  // within 0.3-0.5 m, the heading 2 deg off (all the same way, as from segments seen from the other
+  // side). The odometry drifts like a real one (1 % scale, 0.005 deg/m heading bias). A pose graph
+  // that trusts the closures' heading more than the odometry's rotates the 500 m by 2 deg (17 m at
+  // the end); the defaults must leave the drive at least as good as the odometry.
+  std::mt19937 rng(5);
+  std::normal_distribution<double> nd(0.0, 1.0);
+  const double radius = 60.0;
+  const std::size_t lap = static_cast<std::size_t>(2 * M_PI * radius), n = lap + 560;
+  PoseList gt{Pose::Identity()}, od{Pose::Identity()};
+  for (std::size_t i = 1; i < n; ++i) {
+    Pose d = Pose::Identity();
+    d.translation() = Eigen::Vector3d(1.0, 0, 0);
+    if (i <= lap) d.linear() = Eigen::AngleAxisd(1.0 / radius, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    gt.push_back(gt.back() * d);
+    Pose e = d;
+    e.translation() = 1.01 * d.translation() + 0.005 * Eigen::Vector3d(nd(rng), nd(rng), 0.2 * nd(rng));
+    e.linear() = d.linear() * Eigen::AngleAxisd(8.7e-5 + 2e-5 * nd(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    od.push_back(od.back() * e);
+  }
+  PoseGraphConfig cfg;  // defaults
+  PoseGraph graph(cfg);
+  graph.add_pose(od[0]);
+  for (std::size_t i = 1; i < n; ++i) {
+    graph.add_pose_with_odometry(od[i - 1].inverse() * od[i]);
+    if (i >= lap && i <= lap + 50 && (i - lap) % 5 == 0) {
+      const std::size_t j = i - lap + 3;
+      Pose m = gt[j].inverse() * gt[i];
+      m.linear() = m.linear() * Eigen::AngleAxisd(2.0 * M_PI / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+      m.translation() += Eigen::Vector3d(0.3 + 0.1 * nd(rng), 0.3 + 0.1 * nd(rng), 0.0);
+      graph.add_loop_closure(j, i, m);
+      REQUIRE(graph.optimize().usable);
+    }
+  }
+  const auto e_od = position_errors(gt, od), e_pg = position_errors(gt, graph.poses());
+  double mean_od = 0, mean_pg = 0, tail_od = 0, tail_pg = 0;
+  for (std::size_t i = 0; i < n; ++i) mean_od += e_od[i] / n, mean_pg += e_pg[i] / n;
+  for (std::size_t i = lap + 60; i < n; ++i) tail_od += e_od[i], tail_pg += e_pg[i];
+  INFO("mean position error: odometry " << mean_od << " m, loop-closed " << mean_pg << " m; after the closures "
+                                        << tail_od / double(n - lap - 60) << " -> " << tail_pg / double(n - lap - 60));
+  CHECK(mean_pg < mean_od);
+  CHECK(tail_pg < tail_od);
+  // At the closures themselves the drive is pulled back to within a metre of the truth.
+  CHECK(e_pg[lap + 25] < 1.0);
+  CHECK(e_od[lap + 25] > 2.0);
 }

@@ -1,5 +1,6 @@
 #include "segmap/localization/pose_graph.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <memory>
 
@@ -106,18 +107,45 @@ void PoseGraph::set_pose(std::size_t i, const Pose& p) {
 }
 
 PoseGraphSummary PoseGraph::optimize() {
-  if (config_.robust_loss != "cauchy") return solve(config_.robust_loss);
-  // Cauchy's influence vanishes for large residuals, so from an odometry estimate that has
-  // drifted by many sigmas it would ignore the very closures that correct it. A Huber
-  // solve (bounded but non-vanishing influence) first brings the closures within reach;
-  // Cauchy then discounts the ones that still disagree (wrong matches).
+  for (PoseGraphEdge& e : edges_) e.rejected = false;
+  num_rejected_ = 0;
+  // The first solve is always Huber (bounded but non-vanishing influence): Cauchy's influence
+  // vanishes for large residuals, so from an odometry estimate that drifted by many sigmas it
+  // would ignore the very closures that correct it, and without a robust loss a wrong closure
+  // drags its neighbours along, so that its residual no longer stands out.
+  const bool two_solves = config_.reject_outliers || config_.robust_loss == "cauchy";
+  if (!two_solves) return solve(config_.robust_loss);
   PoseGraphSummary first = solve("huber");
-  PoseGraphSummary second = solve("cauchy");
+  if (config_.reject_outliers) {
+    // A wrong closure disagrees with the odometry and with the other closures, so after the
+    // first solve its residual stands out; it is left out of the second solve. Every
+    // optimize() starts again from all closures: later evidence can bring one back.
+    std::vector<double> res;
+    for (const PoseGraphEdge& e : edges_)
+      if (e.loop_closure) res.push_back(closure_residual_m(e));
+    if (!res.empty()) {
+      std::vector<double> sorted = res;
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double limit = std::max(config_.outlier_min_m, config_.outlier_ratio * sorted[sorted.size() / 2]);
+      std::size_t k = 0;
+      for (PoseGraphEdge& e : edges_)
+        if (e.loop_closure) {
+          e.rejected = res[k++] > limit;
+          num_rejected_ += e.rejected ? 1 : 0;
+        }
+    }
+  }
+  PoseGraphSummary second = solve(config_.robust_loss);
   second.initial_cost = first.initial_cost;
   second.iterations += first.iterations;
   second.ms += first.ms;
   second.usable = first.usable && second.usable;
+  second.rejected = num_rejected_;
   return second;
+}
+
+double PoseGraph::closure_residual_m(const PoseGraphEdge& e) const {
+  return (e.T_from_to.inverse() * pose(e.from).inverse() * pose(e.to)).translation().norm();
 }
 
 PoseGraphSummary PoseGraph::solve(const std::string& robust_loss) {
@@ -136,10 +164,14 @@ PoseGraphSummary PoseGraph::solve(const std::string& robust_loss) {
     problem.AddParameterBlock(poses_[i].q, 4, new ceres::EigenQuaternionManifold());
   };
   for (const PoseGraphEdge& e : edges_) {
+    if (e.rejected) continue;
     add_block(e.from);
     add_block(e.to);
-    const double st = e.loop_closure ? config_.loop_sigma_m : config_.odometry_sigma_m;
-    const double sr = e.loop_closure ? config_.loop_sigma_rad : config_.odometry_sigma_rad;
+    const double step = e.T_from_to.translation().norm();
+    const double st = e.loop_closure ? config_.loop_sigma_m
+                                     : config_.odometry_sigma_m + config_.odometry_sigma_m_per_m * step;
+    const double sr = e.loop_closure ? config_.loop_sigma_rad
+                                     : config_.odometry_sigma_rad + config_.odometry_sigma_rad_per_m * step;
     auto* cost = new ceres::AutoDiffCostFunction<RelativePoseError, 6, 3, 4, 3, 4>(
         new RelativePoseError(e.T_from_to, st, sr));
     ceres::LossFunction* loss = nullptr;
