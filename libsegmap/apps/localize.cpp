@@ -173,26 +173,28 @@ struct Timing {
 std::string timings_csv(const std::vector<Timing>& rows) {
   std::ostringstream os;
   os << "frame,segmentation_ms,description_ms,retrieval_ms,verification_ms,icp_ms,map_update_ms,pose_graph_ms,"
-        "total_ms,baseline_ms,read_ms\n";
+        "total_ms,baseline_ms,read_ms,description_worker_ms\n";
   char buf[512];
   for (const Timing& r : rows) {
     const double total = r.t.total_ms() + r.map_update_ms + r.pose_graph_ms;
-    std::snprintf(buf, sizeof(buf), "%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", r.frame,
+    std::snprintf(buf, sizeof(buf), "%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", r.frame,
                   r.t.segmentation_ms, r.t.description_ms, r.t.retrieval_ms, r.t.verification_ms, r.t.icp_ms,
-                  r.map_update_ms, r.pose_graph_ms, total, r.baseline_ms, r.io_ms);
+                  r.map_update_ms, r.pose_graph_ms, total, r.baseline_ms, r.io_ms, r.t.description_worker_ms);
     os << buf;
   }
   return os.str();
 }
 
-// Mean per stage and the rate of the pipeline (without reading scans from disk).
+// Mean per stage and the rate of the pipeline (without reading scans from disk). The stages are
+// the calling thread's wall time; with localizer.describe_on_worker, "description" is the wait
+// for the worker, whose own time is description_worker_mean_ms (it runs beside the others).
 std::string timing_summary(const std::vector<Timing>& rows) {
   if (rows.empty()) return "";
-  double seg = 0, desc = 0, ret = 0, ver = 0, icp = 0, mu = 0, pg = 0;
+  double seg = 0, desc = 0, ret = 0, ver = 0, icp = 0, mu = 0, pg = 0, worker = 0;
   std::vector<double> totals;
   for (const Timing& r : rows) {
     seg += r.t.segmentation_ms, desc += r.t.description_ms, ret += r.t.retrieval_ms, ver += r.t.verification_ms;
-    icp += r.t.icp_ms, mu += r.map_update_ms, pg += r.pose_graph_ms;
+    icp += r.t.icp_ms, mu += r.map_update_ms, pg += r.pose_graph_ms, worker += r.t.description_worker_ms;
     totals.push_back(r.t.total_ms() + r.map_update_ms + r.pose_graph_ms);
   }
   const double n = double(rows.size());
@@ -203,8 +205,10 @@ std::string timing_summary(const std::vector<Timing>& rows) {
   std::snprintf(buf, sizeof(buf),
                 "timing_scans: %zu\nmean_ms: {segmentation: %.2f, description: %.2f, retrieval: %.2f, "
                 "verification: %.2f, icp: %.2f, map_update: %.2f, pose_graph: %.2f, total: %.2f}\n"
+                "description_worker_mean_ms: %.2f\n"
                 "median_total_ms: %.2f\np95_total_ms: %.2f\nrate_hz: %.2f\n",
-                rows.size(), seg / n, desc / n, ret / n, ver / n, icp / n, mu / n, pg / n, sum / n, median(totals),
+                rows.size(), seg / n, desc / n, ret / n, ver / n, icp / n, mu / n, pg / n, sum / n, worker / n,
+                median(totals),
                 percentile(totals, 0.95), sum > 0 ? 1000.0 * n / sum : 0.0);
   os << buf;
   return os.str();
@@ -535,6 +539,7 @@ int main(int argc, char** argv) {
       io::write_poses_file(outdir / "poses_optimized.txt", est_cam);
       io::write_poses_file(outdir / "poses_odometry.txt", od_cam);
       summary << "scans: " << used.size() << "\nloop_closures: " << closer.graph().num_loop_closures()
+              << "\nloop_closures_rejected: " << closer.graph().num_rejected_closures()
               << "\nclosure_median_error_m: " << median(closure_err) << "\nmap_segments: " << closer.map().size()
               << "\n";
       if (have_gt) {

@@ -6,6 +6,7 @@ segmap_add_test(test_localization
   test_pose_graph.cpp
   test_scan_context.cpp
   test_end_to_end.cpp
+  test_localizer_worker.cpp
   test_kitti_fixtures.cpp
   test_localize_app.cpp
   synthetic_drive.cpp)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <future>
 #include <unordered_set>
 
 #include "segmap/config/fields.hpp"
@@ -21,11 +22,11 @@ Localizer::Localizer(const LocalizerConfig& config, const segmentation::Segmenta
   config::validate(config_);
 }
 
-void Localizer::describe_tracks(const std::vector<segmentation::Track>& tracks) {
-  std::vector<DescribedSegment> out;
-  std::vector<const std::vector<Eigen::Vector3f>*> pts;
-  std::vector<LocalSegment> finals;
-  finals.reserve(tracks.size());
+Localizer::~Localizer() {
+  if (worker_.valid()) worker_.wait();  // its exception, if any, dies with it
+}
+
+void Localizer::add_completed(DescriptionJob& job, const std::vector<segmentation::Track>& tracks) {
   for (const auto& t : tracks) {
     if (t.end == segmentation::TrackEnd::kMerged || t.observations.empty()) {
       local_.erase(t.id);
@@ -51,25 +52,59 @@ void Localizer::describe_tracks(const std::vector<segmentation::Track>& tracks) 
     s.segment.time = fin.time;
     s.segment.source = source_;
     s.segment.num_points = static_cast<std::uint32_t>(fin.points.size());
-    out.push_back(std::move(s));
-    finals.push_back(std::move(fin));
+    job.completed.push_back(std::move(s));
+    job.finals.push_back(std::move(fin));
   }
-  if (out.empty()) return;
-  for (const auto& f : finals) pts.push_back(&f.points);
-  const recognition::DescriptorMatrix d = describer_->describe(pts);
-  timings_.described_segments += pts.size();
-  for (const auto* p : pts) timings_.described_points += p->size();
-  const std::vector<int> cls = describer_->classify(d);
-  for (std::size_t i = 0; i < out.size(); ++i) {
-    out[i].segment.semantic_class = static_cast<std::int16_t>(cls[i]);
-    if (config_.reject_vehicles && cls[i] == kVehicle) {
+}
+
+// Touches only the job and the (thread-safe) describer: it may run on the worker.
+void Localizer::run_job(DescriptionJob& job) {
+  const auto t0 = Clock::now();
+  std::vector<const std::vector<Eigen::Vector3f>*> pts;
+  if (!job.finals.empty()) {
+    for (const auto& f : job.finals) pts.push_back(&f.points);
+    job.d_final = describer_->describe(pts);
+    job.cls_final = describer_->classify(job.d_final);
+  }
+  if (!job.points.empty()) {
+    pts.clear();
+    for (const auto& p : job.points) pts.push_back(&p);
+    job.d_snap = describer_->describe(pts);
+    job.cls_snap = describer_->classify(job.d_snap);
+  }
+  job.ms = ms_since(t0);
+}
+
+void Localizer::apply(DescriptionJob& job) {
+  timings_.description_worker_ms += job.ms;
+  timings_.described_segments += job.finals.size() + job.points.size();
+  for (const auto& f : job.finals) timings_.described_points += f.points.size();
+  for (const auto& p : job.points) timings_.described_points += p.size();
+  for (std::size_t i = 0; i < job.completed.size(); ++i) {
+    DescribedSegment& out = job.completed[i];
+    out.segment.semantic_class = static_cast<std::int16_t>(job.cls_final[i]);
+    if (config_.reject_vehicles && job.cls_final[i] == kVehicle) {
       ++rejected_vehicles_;
       continue;
     }
-    out[i].descriptor = d.col(static_cast<Eigen::Index>(i));
-    if (keep_points_) out[i].segment.points = std::move(finals[i].points);
-    completed_.push_back(std::move(out[i]));
+    out.descriptor = job.d_final.col(static_cast<Eigen::Index>(i));
+    if (keep_points_) out.segment.points = std::move(job.finals[i].points);
+    completed_.push_back(std::move(out));
   }
+  for (std::size_t c = 0; c < job.ids.size(); ++c) {
+    const auto it = local_.find(job.ids[c]);
+    if (it == local_.end()) continue;  // completed or merged since the batch was made
+    it->second.described_size = job.points[c].size();
+    it->second.descriptor = job.d_snap.col(static_cast<Eigen::Index>(c));
+    it->second.semantic_class = job.cls_snap[c];
+  }
+}
+
+void Localizer::collect() {
+  if (!worker_.valid()) return;
+  worker_.get();  // rethrows the worker's exception
+  std::unique_ptr<DescriptionJob> job = std::move(pending_);
+  apply(*job);
 }
 
 const segmentation::ScanResult& Localizer::process(const PointCloud& points, const std::vector<PointLabel>& labels,
@@ -82,41 +117,36 @@ const segmentation::ScanResult& Localizer::process(const PointCloud& points, con
   timings_.segmentation_ms = ms_since(t0);
 
   t0 = Clock::now();
-  describe_tracks(r.completed);
+  collect();  // the previous scan's batch (worker), before deciding what to describe now
+  auto job = std::make_unique<DescriptionJob>();
+  add_completed(*job, r.completed);
 
   std::unordered_set<std::uint32_t> present;
-  std::vector<std::size_t> todo;
-  for (std::size_t i = 0; i < snaps.size(); ++i) {
-    const auto& s = snaps[i];
+  for (auto& s : snaps) {
     present.insert(s.id);
     LocalSegment& l = local_[s.id];
     l.centroid = s.centroid;
     l.frame = frame;
     l.time = time;
     const double grown = static_cast<double>(l.described_size) * (1.0 + config_.describe_growth);
-    if (l.described_size == 0 || static_cast<double>(s.points.size()) >= grown) todo.push_back(i);
+    if (l.described_size == 0 || static_cast<double>(s.points.size()) >= grown) {
+      job->ids.push_back(s.id);
+      job->points.push_back(s.points);
+    }
+    l.points = std::move(s.points);
+    l.labels = std::move(s.labels);
   }
   for (auto it = local_.begin(); it != local_.end();)
     it = present.count(it->first) ? std::next(it) : local_.erase(it);
-  if (!todo.empty()) {
-    std::vector<const std::vector<Eigen::Vector3f>*> pts;
-    for (std::size_t i : todo) pts.push_back(&snaps[i].points);
-    const recognition::DescriptorMatrix d = describer_->describe(pts);
-    timings_.described_segments += pts.size();
-    for (const auto* p : pts) timings_.described_points += p->size();
-    const std::vector<int> cls = describer_->classify(d);
-    for (std::size_t c = 0; c < todo.size(); ++c) {
-      auto& s = snaps[todo[c]];
-      LocalSegment& l = local_[s.id];
-      l.described_size = s.points.size();
-      l.descriptor = d.col(static_cast<Eigen::Index>(c));
-      l.semantic_class = cls[c];
+  if (!job->ids.empty() || !job->finals.empty()) {
+    if (config_.describe_on_worker) {
+      pending_ = std::move(job);
+      DescriptionJob* j = pending_.get();
+      worker_ = std::async(std::launch::async, [this, j] { run_job(*j); });
+    } else {
+      run_job(*job);
+      apply(*job);
     }
-  }
-  for (auto& s : snaps) {
-    LocalSegment& l = local_[s.id];
-    l.points = std::move(s.points);
-    l.labels = std::move(s.labels);
   }
   timings_.description_ms = ms_since(t0);
   return r;
@@ -137,8 +167,9 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
   auto t0 = Clock::now();
   std::vector<std::uint32_t> ids;
   ids.reserve(local_.size());
-  for (const auto& kv : local_)
-    if (!(config_.reject_vehicles && kv.second.semantic_class == kVehicle)) ids.push_back(kv.first);
+  for (const auto& kv : local_)  // not yet described (worker): not a query before its batch is in
+    if (kv.second.described_size > 0 && !(config_.reject_vehicles && kv.second.semantic_class == kVehicle))
+      ids.push_back(kv.first);
   if (ids.size() < static_cast<std::size_t>(config_.min_local_segments)) {
     out.attempted = false;
     return out;
@@ -225,8 +256,11 @@ std::vector<DescribedSegment> Localizer::take_completed() {
 }
 
 void Localizer::flush() {
-  std::vector<segmentation::Track> rest = pipeline_.flush();
-  describe_tracks(rest);
+  collect();
+  DescriptionJob job;
+  add_completed(job, pipeline_.flush());
+  run_job(job);
+  apply(job);
   local_.clear();
 }
 

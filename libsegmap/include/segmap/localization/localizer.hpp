@@ -13,6 +13,7 @@
 // Tracks that merged into another are not: the survivor holds their points.
 
 #include <cstdint>
+#include <future>
 #include <memory>
 #include <unordered_map>
 #include <vector>
@@ -32,6 +33,7 @@ struct LocalizerConfig {
   int localize_every_n_scans = 1;
   int min_local_segments = 7;
   bool reject_vehicles = true;
+  bool describe_on_worker = true;
   recognition::GeometricVerificationConfig verification;
   recognition::IcpConfig icp;
 
@@ -51,6 +53,11 @@ struct LocalizerConfig {
     v.field("reject_vehicles", reject_vehicles,
             "With a describer that classifies (CNN with a semantic head): segments classified as vehicles are "
             "neither queried nor added to the map (paper: 284 of 1341 KITTI 00 segments).");
+    v.field("describe_on_worker", describe_on_worker,
+            "Describe on a worker thread while the next scan is segmented: a scan's new and grown segments "
+            "are described while the caller localizes it and segments the next one, so queries use "
+            "descriptors one scan old and completed segments reach the map one scan later. The result does "
+            "not depend on timing (same input, same output); false describes in process().");
     v.section("verification", verification, "Geometric verification.");
     v.section("icp", icp, "Optional ICP refinement on segment points (needs map.keep_points).");
   }
@@ -63,9 +70,13 @@ struct DescribedSegment {
 };
 
 struct ScanTimings {
+  /// Time on the calling thread; with describe_on_worker, description_ms is the wait for the
+  /// worker plus handing work over, and description_worker_ms the worker's own time for the
+  /// batch whose results arrived in this scan (it ran beside the caller).
   double segmentation_ms = 0, description_ms = 0, retrieval_ms = 0, verification_ms = 0, icp_ms = 0;
+  double description_worker_ms = 0;
   double total_ms() const { return segmentation_ms + description_ms + retrieval_ms + verification_ms + icp_ms; }
-  /// Segments described during the scan (new, grown or completed) and their points.
+  /// Segments described in the batch whose results arrived in this scan (new, grown or completed) and their points.
   std::size_t described_segments = 0, described_points = 0;
 };
 
@@ -100,10 +111,14 @@ class Localizer {
   LocalizationResult localize(const recognition::SegmentMap& map, double query_time, bool time_filter,
                               bool own_source_only = false);
 
-  /// Completed tracks since the last call, described (their last observation).
+  /// Completed tracks since the last call, described (their last observation). With
+  /// describe_on_worker a track completed in scan t is handed out after the process() of scan t+1.
   std::vector<DescribedSegment> take_completed();
-  /// Completes every track still in the local map (end of a drive).
+  /// Completes every track still in the local map (end of a drive); waits for the worker.
   void flush();
+  ~Localizer();
+  Localizer(const Localizer&) = delete;
+  Localizer& operator=(const Localizer&) = delete;
 
   const ScanTimings& timings() const { return timings_; }
   std::size_t num_local_segments() const { return local_.size(); }
@@ -123,7 +138,21 @@ class Localizer {
     double time = 0.0;
     int semantic_class = -1;  ///< of the latest description
   };
-  void describe_tracks(const std::vector<segmentation::Track>& tracks);
+  /// One batch for the describer: the grown snapshots and the completed tracks' final states.
+  struct DescriptionJob {
+    std::vector<std::uint32_t> ids;
+    std::vector<std::vector<Eigen::Vector3f>> points;
+    std::vector<DescribedSegment> completed;
+    std::vector<LocalSegment> finals;
+    recognition::DescriptorMatrix d_snap, d_final;
+    std::vector<int> cls_snap, cls_final;
+    double ms = 0;
+  };
+  void add_completed(DescriptionJob& job, const std::vector<segmentation::Track>& tracks);
+  void run_job(DescriptionJob& job);
+  void apply(DescriptionJob& job);
+  /// Waits for the batch on the worker, if any, and applies its results.
+  void collect();
   std::uint64_t map_id(std::uint32_t track) const { return (std::uint64_t{source_} << 32) | track; }
 
   LocalizerConfig config_;
@@ -136,6 +165,8 @@ class Localizer {
   ScanTimings timings_;
   std::size_t scans_ = 0;
   std::size_t rejected_vehicles_ = 0;
+  std::unique_ptr<DescriptionJob> pending_;
+  std::future<void> worker_;
 };
 
 }  // namespace segmap::localization
