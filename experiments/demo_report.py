@@ -104,6 +104,8 @@ def main():
             break
     if "map_export.points" in loc:
         rows.append(("map points: segments -> decoded", "%s -> %s" % (loc["map_export.points"], loc.get("map_export.reconstruction_points", "-")), "loc/map.ply, loc/map_reconstruction.ply", ""))
+    if "map_export.mesh_triangles" in loc:
+        rows.append(("decoded map as a mesh (coloured by semantic class): triangles, segments", "%s, %s of %s" % (loc["map_export.mesh_triangles"], loc.get("map_export.mesh_segments", "-"), loc.get("map_export.segments", "-")), "loc/map_mesh.ply", ""))
 
     lines = ["# SegMap demo report", "",
              "Everything below was produced by `scripts/demo.sh` on simulated towns (`segmap-simulate`), "

@@ -3,6 +3,7 @@
 // Context baseline on the same queries.
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +19,7 @@
 #include "segmap/app/progress.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
+#include "segmap/description/isosurface.hpp"
 #include "segmap/localization/localizer.hpp"
 #include "segmap/localization/loop_closer.hpp"
 #include "segmap/localization/scan_context.hpp"
@@ -36,6 +38,7 @@ struct LocalizeRunConfig {
   int max_scans = 0;
   bool export_map = true;
   double reconstruction_threshold = 0.0;
+  int mesh_max_triangles = 3000000;
   std::string descriptor = "eigen";
   localization::EigenDescriberConfig eigen;
   description::CnnDescriberConfig cnn;
@@ -64,6 +67,11 @@ struct LocalizeRunConfig {
             "many of the most probable cells as the segment occupies (robust while the decoder's probabilities are "
             "not calibrated: the demo's briefly trained model puts no cell above 0.5).",
             {0.0, 1.0});
+    v.field("mesh_max_triangles", mesh_max_triangles,
+            "map_mesh.ply (the decoded map as a mesh, coloured by semantic class): at most this many triangles, "
+            "the largest segments first (about 13 bytes each, plus 15 per vertex; a briefly trained decoder "
+            "gives some 20 triangles per decoded cell); 0: no mesh.",
+            {0, 1000000000});
     v.choice("descriptor", descriptor, {"eigen", "cnn"},
              "Segment descriptor: eigenvalue features (no model) or the TorchScript CNN (--model).");
     v.section("eigen", eigen, "Eigenvalue descriptor.");
@@ -80,9 +88,19 @@ struct LocalizeRunConfig {
 // map.ply: every map segment's points, moved with the pose-graph correction of the scan it was
 // described in (segments are mapped in the drifting odometry frame); map_reconstruction.ply: the
 // same segments decoded from their descriptors. Returns the summary lines.
+// Colours of the semantic head's classes in map_mesh.ply (other, vehicle, building; unknown grey).
+std::array<std::uint8_t, 3> semantic_colour(int cls) {
+  switch (cls) {
+    case 0: return {110, 190, 90};   // other: green (vegetation, poles, signs)
+    case 1: return {220, 60, 50};    // vehicle: red
+    case 2: return {90, 130, 220};   // building: blue
+    default: return {170, 170, 170};
+  }
+}
+
 std::string export_corrected_map(const localization::LoopCloser& closer, const std::vector<std::size_t>& used,
                                  const PoseList& optimized, localization::SegmentDescriber& describer,
-                                 double threshold, const fs::path& outdir) {
+                                 double threshold, std::size_t max_triangles, const fs::path& outdir) {
   std::unordered_map<std::size_t, std::size_t> node_of_frame;
   for (std::size_t i = 0; i < used.size(); ++i) node_of_frame[used[i]] = i;
   const recognition::SegmentMap& map = closer.map();
@@ -120,7 +138,8 @@ std::string export_corrected_map(const localization::LoopCloser& closer, const s
       pts.push_back(&map.entry(slots[i]).points);
       d.col(static_cast<Eigen::Index>(i)) = map.descriptor(slots[i]);
     }
-    const auto rec = describer.reconstruct(pts, d, static_cast<float>(threshold));
+    std::vector<description::Mesh> meshes;
+    const auto rec = describer.reconstruct(pts, d, static_cast<float>(threshold), max_triangles > 0 ? &meshes : nullptr);
     std::vector<segmentation::ExportSegment> rsegs;
     std::size_t rec_points = 0;
     for (std::size_t i = 0; i < rec.size(); ++i) {
@@ -130,6 +149,26 @@ std::string export_corrected_map(const localization::LoopCloser& closer, const s
     }
     segmentation::write_segments(outdir / "map_reconstruction.ply", rsegs);
     y << ", reconstruction_file: map_reconstruction.ply, reconstruction_points: " << rec_points;
+    if (!meshes.empty()) {
+      // The largest segments first (ties by slot), while the triangle budget lasts.
+      std::vector<std::size_t> order(meshes.size());
+      std::iota(order.begin(), order.end(), std::size_t{0});
+      std::stable_sort(order.begin(), order.end(),
+                       [&](std::size_t a, std::size_t b) { return rec[a].size() > rec[b].size(); });
+      description::Mesh mesh;
+      std::vector<std::array<std::uint8_t, 3>> colours;
+      std::size_t meshed = 0;
+      for (std::size_t i : order) {
+        if (meshes[i].triangles.empty()) continue;
+        if (mesh.triangles.size() + meshes[i].triangles.size() > max_triangles) continue;
+        meshes[i].vertices = moved(meshes[i].vertices, correction[i]);
+        description::append(mesh, meshes[i]);
+        colours.resize(mesh.vertices.size(), semantic_colour(map.entry(slots[i]).semantic_class));
+        ++meshed;
+      }
+      description::write_mesh_ply(outdir / "map_mesh.ply", mesh, colours);
+      y << ", mesh_file: map_mesh.ply, mesh_segments: " << meshed << ", mesh_triangles: " << mesh.triangles.size();
+    }
   }
   const auto rep = map.size_report();
   y << "}\nmap_raw_points_kB: " << rep.raw_point_bytes / 1000.0 << "\nmap_descriptors_kB: "
@@ -564,7 +603,8 @@ int main(int argc, char** argv) {
         summary << errors_yaml("kitti_errors_with_loop_closures", localization::kitti_errors(gt_list, est));
       }
       if (!map_out.empty()) closer.map().save(map_out);
-      if (cfg.export_map) summary << export_corrected_map(closer, used, est, *describer, cfg.reconstruction_threshold, outdir);
+      if (cfg.export_map) summary << export_corrected_map(closer, used, est, *describer, cfg.reconstruction_threshold,
+                                              static_cast<std::size_t>(cfg.mesh_max_triangles), outdir);
     }
 
     summary << timing_summary(timings);

@@ -11,7 +11,7 @@ check() { if [ -s "$out/$1" ]; then echo "ok: $1"; else echo "FAIL: $1 is missin
 for f in data/train.h5 data/test.h5 runs/segmap/model.pt runs/segmap/metrics.csv runs/segmap/loss.png \
          eval/roc.csv eval/auc.csv eval/kneighbours.csv eval/summary.md eval/roc.png eval/kneighbours.png \
          eval/kneighbours_box.png loc/summary.yaml loc/localizations.csv loc/trajectory.png \
-         loc/map.ply loc/map_reconstruction.ply loc/map.png loc/position_error_cdf.png \
+         loc/map.ply loc/map_reconstruction.ply loc/map_mesh.ply loc/map.png loc/position_error_cdf.png \
          locq/summary.yaml locq/localizations.csv locq/position_error_cdf.png \
          report.md key_numbers.csv stage_times.csv; do
   check "$f"

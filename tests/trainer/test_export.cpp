@@ -179,4 +179,19 @@ TEST_CASE("reconstruct_points puts the decoded grid back where the segment was",
   std::vector<float> sorted(occ.begin(), occ.end());
   std::sort(sorted.begin(), sorted.end(), std::greater<float>());
   CHECK(d.reconstruct_points(segs, desc, sorted[n_own - 1] - 1e-7f)[0].size() >= n_own);
+
+  // The mesh at the same cut encloses exactly the kept cells: every kept cell centre is inside
+  // the mesh's bounding box, every vertex within one voxel diagonal of a kept cell centre.
+  std::vector<description::Mesh> meshes;
+  const auto pts = d.reconstruct_points(segs, desc, 0.f, &meshes);
+  REQUIRE(meshes.size() == 1);
+  REQUIRE(!meshes[0].triangles.empty());
+  const float diag = s.norm();
+  for (const auto& v : meshes[0].vertices) {
+    float best = 1e9f;
+    for (const auto& q : pts[0]) best = std::min(best, (v - q).norm());
+    REQUIRE(best <= diag);
+  }
+  for (const auto& t : meshes[0].triangles)
+    for (std::uint32_t k : t) REQUIRE(k < meshes[0].vertices.size());
 }

@@ -160,7 +160,8 @@ std::vector<float> CnnDescriber::reconstruct(const DescriptorMatrix& d) const {
 }
 
 std::vector<std::vector<Eigen::Vector3f>> CnnDescriber::reconstruct_points(
-    const std::vector<const std::vector<Eigen::Vector3f>*>& segments, const DescriptorMatrix& d, float threshold) const {
+    const std::vector<const std::vector<Eigen::Vector3f>*>& segments, const DescriptorMatrix& d, float threshold,
+    std::vector<Mesh>* meshes) const {
   if (!has_decoder()) throw InputError(impl_->source + ": the model has no decoder: nothing to reconstruct");
   if (static_cast<std::size_t>(d.rows()) != segments.size())
     throw InputError("reconstruct_points: " + std::to_string(d.rows()) + " descriptors for " +
@@ -168,6 +169,7 @@ std::vector<std::vector<Eigen::Vector3f>> CnnDescriber::reconstruct_points(
   const auto& p = impl_->pre;
   const std::size_t cells = p.cells(), bs = static_cast<std::size_t>(impl_->cfg.batch_size);
   std::vector<std::vector<Eigen::Vector3f>> out(segments.size());
+  if (meshes) meshes->assign(segments.size(), Mesh{});
   for (std::size_t i = 0; i < segments.size(); i += bs) {
     const auto m = static_cast<Eigen::Index>(std::min(bs, segments.size() - i));
     const std::vector<float> occ = reconstruct(d.middleRows(static_cast<Eigen::Index>(i), m));
@@ -192,6 +194,11 @@ std::vector<std::vector<Eigen::Vector3f>> CnnDescriber::reconstruct_points(
         scales = voxel_scales(aligned, p);
       }
       out[i + static_cast<std::size_t>(k)] = undo_alignment(occupied_cell_centres(prob, scales, p, t), a);
+      if (meshes) {
+        Mesh& mesh = (*meshes)[i + static_cast<std::size_t>(k)];
+        mesh = isosurface(prob, scales, p, t);
+        mesh.vertices = undo_alignment(mesh.vertices, a);
+      }
     }
   }
   return out;

@@ -21,9 +21,10 @@ class CnnSegmentDescriber final : public SegmentDescriber {
   bool can_reconstruct() const override { return cnn_.has_decoder(); }
   std::vector<std::vector<Eigen::Vector3f>> reconstruct(const std::vector<const std::vector<Eigen::Vector3f>*>& segments,
                                                         const recognition::DescriptorMatrix& d,
-                                                        float threshold) override {
+                                                        float threshold,
+                                                        std::vector<description::Mesh>* meshes) override {
     if (!can_reconstruct()) return {};
-    return cnn_.reconstruct_points(segments, d.transpose(), threshold);
+    return cnn_.reconstruct_points(segments, d.transpose(), threshold, meshes);
   }
   bool can_classify() const override { return cnn_.has_semantic_head(); }
   std::vector<int> classify(const recognition::DescriptorMatrix& d) override {

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "segmap/description/isosurface.hpp"
 #include "segmap/description/preprocessing.hpp"
 
 namespace segmap::description {
@@ -68,9 +69,11 @@ class CnnDescriber {
   /// deployed map would store next to the descriptor). `threshold` 0 keeps, per segment, as
   /// many of the most probable cells as the segment itself occupies (ties at the cut are all kept):
   /// robust to a decoder whose probabilities are not calibrated yet. Throws InputError without a decoder.
+  /// With `meshes`, also the isosurface of each decoded grid at the same cut (isosurface.hpp:
+  /// closed around exactly the kept cells), moved back like the points.
   std::vector<std::vector<Eigen::Vector3f>> reconstruct_points(
       const std::vector<const std::vector<Eigen::Vector3f>*>& segments, const DescriptorMatrix& descriptors,
-      float threshold = 0.5f) const;
+      float threshold = 0.5f, std::vector<Mesh>* meshes = nullptr) const;
   /// Semantic logits, one row of 3 (other, vehicle, building) per descriptor.
   DescriptorMatrix classify(const DescriptorMatrix& descriptors) const;
 

@@ -26,11 +26,12 @@ class SegmentDescriber {
   virtual bool can_classify() const { return false; }
   /// True when reconstruct() works (a CNN with a decoder).
   virtual bool can_reconstruct() const { return false; }
-  /// Points decoded from descriptor column i where segment i was (CnnDescriber::reconstruct_points);
-  /// empty when the describer cannot reconstruct.
+  /// Points decoded from descriptor column i where segment i was (CnnDescriber::reconstruct_points),
+  /// with `meshes` also their isosurfaces; empty when the describer cannot reconstruct.
   virtual std::vector<std::vector<Eigen::Vector3f>> reconstruct(
       const std::vector<const std::vector<Eigen::Vector3f>*>& /*segments*/,
-      const recognition::DescriptorMatrix& /*descriptors*/, float /*threshold*/ = 0.5f) {
+      const recognition::DescriptorMatrix& /*descriptors*/, float /*threshold*/ = 0.5f,
+      std::vector<description::Mesh>* /*meshes*/ = nullptr) {
     return {};
   }
   /// Semantic class of each descriptor column: 0 other, 1 vehicle, 2 building.
