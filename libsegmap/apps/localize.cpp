@@ -538,6 +538,7 @@ int main(int argc, char** argv) {
       csv << "query_frame,anchor_frame,inliers,x,y,z,qx,qy,qz,qw,error_m,rotation_error_deg\n";
       std::vector<double> closure_err;
       std::vector<std::size_t> used;
+      std::size_t gated = 0;
       app::Progress prog("drive", frames.size(), "scans");
       for (std::size_t f : frames) {
         Timing tm;
@@ -551,6 +552,7 @@ int main(int argc, char** argv) {
         tm.t = rep.timings;
         tm.map_update_ms = rep.map_update_ms;
         tm.pose_graph_ms = rep.pose_graph_ms;
+        gated += rep.closure_gated ? 1 : 0;
         if (rep.closure_added) {
           const std::size_t fa = used[rep.anchor_node];
           csv << f << "," << fa << "," << rep.localization.inliers << ",";
@@ -579,6 +581,7 @@ int main(int argc, char** argv) {
       io::write_poses_file(outdir / "poses_odometry.txt", od_cam);
       summary << "scans: " << used.size() << "\nloop_closures: " << closer.graph().num_loop_closures()
               << "\nloop_closures_rejected: " << closer.graph().num_rejected_closures()
+              << "\nloop_closures_gated: " << gated
               << "\nclosure_median_error_m: " << median(closure_err) << "\nmap_segments: " << closer.map().size()
               << "\n";
       if (have_gt) {

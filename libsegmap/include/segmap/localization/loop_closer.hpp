@@ -21,7 +21,7 @@ namespace segmap::localization {
 struct LoopCloserConfig {
   int min_scans_between_closures = 5;
   int optimize_every_n_closures = 1;
-  double max_correction_fraction = 0.0;
+  double max_correction_fraction = 0.05;
   double max_correction_floor_m = 10.0;
 
   template <class V>
@@ -34,7 +34,10 @@ struct LoopCloserConfig {
             {1, 1000000});
     v.field("max_correction_fraction", max_correction_fraction,
             "Reject a closure whose relative pose differs from the current estimate by more than this fraction "
-            "of the odometry path between its two poses (plus max_correction_floor_m); 0: no gate.",
+            "of the odometry path between its two poses (plus max_correction_floor_m); 0: no gate. 0.05 is 3-5x "
+            "the drift of a KITTI-class odometry; on the first 1200 scans of the simulated town-loops drive the "
+            "eigenvalue descriptor's 22 closures were all 230-260 m wrong, and the gate rejects every one "
+            "(without it the loop-closed trajectory ends 280 m off instead of 8 m).",
             {0.0, 100.0});
     v.field("max_correction_floor_m", max_correction_floor_m,
             "Allowed correction of the gate at zero path length [m].", {0.0, 1e6});
