@@ -29,7 +29,7 @@ struct EvalConfig {
   double min_time_gap_s = 30.0;
   std::int32_t completeness_bins = 10;
   std::string box_plot;  // descriptor names for kneighbours_box.png (default: the first two)
-  double occupancy_threshold = 0.5;
+  double occupancy_threshold = 0.0;
   std::int32_t max_reconstructions = 2000;
   description::CnnDescriberConfig cnn;
   description::EigenvalueFeatureConfig eigen;
@@ -43,7 +43,11 @@ struct EvalConfig {
     v.field("completeness_bins", completeness_bins, "Bins of segment completeness for the k-neighbours curves.",
             {1, 100});
     v.field("box_plot", box_plot, "Comma-separated descriptor names for the box plot (empty: the first two).");
-    v.field("occupancy_threshold", occupancy_threshold, "Decoder output above this is an occupied voxel.",
+    v.field("occupancy_threshold", occupancy_threshold,
+            "Reconstruction: decoder output above this is an occupied voxel; 0 keeps, per observation, as many of "
+            "the most probable cells as it occupies (as segmap-localize's map reconstruction; independent of how "
+            "well the briefly trained decoder's probabilities are calibrated: after a few minutes of training "
+            "few cells are above 0.5).",
             {0.0, 1.0});
     v.field("max_reconstructions", max_reconstructions, "Observations used for the reconstruction ratio.",
             {1, 100000000});
@@ -92,25 +96,31 @@ DescriptorMatrix describe_cnn(const dataset::SegmentDataset& d, const descriptio
   return out;
 }
 
-// Mean ratio of points with a counterpart within one voxel, original against its decoding.
+// Mean ratio of points with a counterpart within one voxel, original against its decoding
+// (CnnDescriber::reconstruct_points: batched decoder passes, the cells moved back to where the
+// observation was; threshold 0 keeps as many of the most probable cells as it occupies).
 double reconstruction_ratio(const dataset::SegmentDataset& d, const description::CnnDescriber& model,
                             const DescriptorMatrix& desc, const EvalConfig& cfg) {
   const auto& p = model.preprocessing();
   const std::size_t n = std::min<std::size_t>(d.observations.size(), std::size_t(cfg.max_reconstructions));
+  if (n == 0) return 0.0;
   const std::size_t stride = std::max<std::size_t>(1, d.observations.size() / n);
-  double sum = 0;
-  std::size_t used = 0;
-  for (std::size_t i = 0; i < d.observations.size() && used < n; i += stride) {
-    const auto& pts = d.observations[i].points;
-    const auto aligned = description::apply_alignment(pts, description::compute_alignment(pts, p.align));
-    const Eigen::Vector3f scales = description::voxel_scales(aligned, p);
-    const auto rec = model.reconstruct(desc.middleRows(Eigen::Index(i), 1));
-    const auto rec_pts =
-        description::occupied_cell_centres(rec.data(), scales, p, static_cast<float>(cfg.occupancy_threshold));
-    sum += evaluation::reconstruction_ratio(aligned, rec_pts, double(scales.maxCoeff()));
-    ++used;
+  std::vector<std::size_t> rows;
+  for (std::size_t i = 0; i < d.observations.size() && rows.size() < n; i += stride) rows.push_back(i);
+  std::vector<const std::vector<Eigen::Vector3f>*> pts;
+  DescriptorMatrix sub(static_cast<Eigen::Index>(rows.size()), desc.cols());
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    pts.push_back(&d.observations[rows[k]].points);
+    sub.row(static_cast<Eigen::Index>(k)) = desc.row(static_cast<Eigen::Index>(rows[k]));
   }
-  return used ? sum / double(used) : 0.0;
+  const auto rec = model.reconstruct_points(pts, sub, static_cast<float>(cfg.occupancy_threshold));
+  double sum = 0;
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    const auto aligned = description::apply_alignment(*pts[k], description::compute_alignment(*pts[k], p.align));
+    const double voxel = double(description::voxel_scales(aligned, p).maxCoeff());
+    sum += evaluation::reconstruction_ratio(*pts[k], rec[k], voxel);
+  }
+  return sum / double(rows.size());
 }
 
 }  // namespace
