@@ -46,6 +46,7 @@ TEST_CASE("KITTI 08 reverse revisit: scan 1500 is localized against scan 720", "
   Localizer query(lc, sc, *describer, 1);
   const io::Scan b = seq.read_scan(1500, false);
   query.process(b.points, {}, Pose::Identity(), 100.0, 1500);
+  query.wait_for_descriptions();  // a one-shot query: this scan's own descriptors
   const LocalizationResult r = query.localize(map, 100.0, false);
   if (r.accepted) print_pose_error("KITTI 08 720 <- 1500 (eigen, centroids)", r.T_map_local, truth);
   INFO("map segments " << map.size() << ", local segments " << r.local_segments << ", clique " << r.clique_size);
@@ -65,6 +66,7 @@ TEST_CASE("KITTI 08 reverse revisit: scan 1500 is localized against scan 720", "
   for (auto& d : mapper2.take_completed()) map_pts.insert(std::move(d.segment), d.descriptor);
   Localizer query2(icp_cfg, sc, *describer, 1, true);
   query2.process(b.points, {}, Pose::Identity(), 100.0, 1500);
+  query2.wait_for_descriptions();
   const LocalizationResult ri = query2.localize(map_pts, 100.0, false);
   REQUIRE(ri.accepted);
   CHECK(ri.icp_refined);

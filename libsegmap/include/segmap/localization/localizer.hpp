@@ -116,6 +116,9 @@ class Localizer {
   std::vector<DescribedSegment> take_completed();
   /// Completes every track still in the local map (end of a drive); waits for the worker.
   void flush();
+  /// Waits for the worker's batch and applies it: localize() then uses the descriptors of the
+  /// scan just processed (a one-shot query from a single scan needs this; a stream does not).
+  void wait_for_descriptions() { collect(); }
   ~Localizer();
   Localizer(const Localizer&) = delete;
   Localizer& operator=(const Localizer&) = delete;
