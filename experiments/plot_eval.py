@@ -32,6 +32,11 @@ def atomic_save(fig, path):
     os.replace(tmp, path)
 
 
+def style(i):
+    """Distinct colour and line style for series i: the 10 default colours, then dashed, dotted..."""
+    return {"color": "C%d" % (i % 10), "linestyle": ("-", "--", ":", "-.")[(i // 10) % 4]}
+
+
 def plot_roc(d):
     rows = read(os.path.join(d, "roc.csv"))
     aucs = read(os.path.join(d, "auc.csv"))
@@ -41,8 +46,8 @@ def plot_roc(d):
         curves[r["descriptor"]][0].append(float(r["false_positive_rate"]))
         curves[r["descriptor"]][1].append(float(r["true_positive_rate"]))
     fig, ax = plt.subplots(figsize=(5.5, 5))
-    for name, (fpr, tpr) in curves.items():
-        ax.plot(fpr, tpr, label="%s (AUC %.3f)" % (name, auc.get(name, float("nan"))))
+    for i, (name, (fpr, tpr)) in enumerate(curves.items()):
+        ax.plot(fpr, tpr, label="%s (AUC %.3f)" % (name, auc.get(name, float("nan"))), **style(i))
     ax.plot([0, 1], [0, 1], color="grey", linestyle=":", linewidth=1, label="chance")
     ax.set_xlabel("false positive rate")
     ax.set_ylabel("true positive rate")
@@ -52,7 +57,7 @@ def plot_roc(d):
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
     ax.grid(alpha=0.3)
-    ax.legend(loc="lower right")
+    ax.legend(loc="lower right", fontsize=8 if len(curves) > 6 else None)
     atomic_save(fig, os.path.join(d, "roc.png"))
 
 
@@ -62,16 +67,16 @@ def plot_kneighbours(d, box_names):
     for r in rows:
         by[r["descriptor"]].append(r)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for name, rs in by.items():
+    for i, (name, rs) in enumerate(by.items()):
         xs = [(float(r["completeness_lo"]) + float(r["completeness_hi"])) / 2 for r in rs if int(r["count"]) > 0]
         ys = [float(r["median"]) for r in rs if int(r["count"]) > 0]
-        ax.plot(xs, ys, marker="o", label=name)
+        ax.plot(xs, ys, marker="o", label=name, **style(i))
     ax.set_yscale("log")
     ax.set_xlabel("segment completeness (observation size / final size)")
     ax.set_ylabel("median number of neighbours to retrieve the match")
     ax.set_title("Retrieval versus segment completeness")
     ax.grid(alpha=0.3, which="both")
-    ax.legend()
+    ax.legend(fontsize=8 if len(by) > 6 else None)
     atomic_save(fig, os.path.join(d, "kneighbours.png"))
 
     names = [n for n in box_names if n in by] or list(by)[:2]
