@@ -98,4 +98,14 @@ PoseList drifting_odometry(const PoseList& gt, double scale_error, double yaw_bi
   return od;
 }
 
+segmentation::SegmentationPipelineConfig synthetic_town_segmentation() {
+  segmentation::SegmentationPipelineConfig c;
+  c.ground_removal.enabled = false;  // the synthetic town has no ground
+  c.local_map.radius_m = 40.0;
+  c.local_map.voxel_size_m = 0.2;
+  c.euclidean.growing_radius_m = 0.35;
+  c.tracks.min_segment_points = 40;
+  return c;
+}
+
 }  // namespace segmap::test

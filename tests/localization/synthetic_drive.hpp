@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "segmap/common/types.hpp"
+#include "segmap/segmentation/pipeline.hpp"
 
 namespace segmap::test {
 
@@ -22,6 +23,10 @@ struct SyntheticTown {
   /// Points within `range` of the sensor, in the sensor frame.
   PointCloud scan(const Pose& T_w_sensor, double range = 45.0) const;
 };
+
+/// Segmentation for SyntheticTown: no ground, coarser voxels and growing radius (the town is
+/// sampled every 0.2 m), which keeps the tests fast.
+segmentation::SegmentationPipelineConfig synthetic_town_segmentation();
 
 /// Odometry that drifts: each step's motion is scaled, turned by a yaw bias and perturbed.
 PoseList drifting_odometry(const PoseList& gt, double scale_error, double yaw_bias_rad_per_step, unsigned seed);

@@ -15,16 +15,7 @@ using namespace segmap;
 using namespace segmap::localization;
 
 namespace {
-segmentation::SegmentationPipelineConfig seg_config() {
-  segmentation::SegmentationPipelineConfig c;
-  c.ground_removal.enabled = false;  // the synthetic town has no ground
-  c.local_map.radius_m = 40.0;
-  // The town is sampled every 0.2 m: coarser voxels and growing radius keep it fast.
-  c.local_map.voxel_size_m = 0.2;
-  c.euclidean.growing_radius_m = 0.35;
-  c.tracks.min_segment_points = 40;
-  return c;
-}
+segmentation::SegmentationPipelineConfig seg_config() { return test::synthetic_town_segmentation(); }
 double median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());

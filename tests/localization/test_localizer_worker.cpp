@@ -13,12 +13,7 @@ using namespace segmap::localization;
 
 namespace {
 segmentation::SegmentationPipelineConfig seg_config() {
-  segmentation::SegmentationPipelineConfig c;
-  c.ground_removal.enabled = false;  // the synthetic town has no ground
-  c.local_map.radius_m = 40.0;
-  c.local_map.voxel_size_m = 0.2;
-  c.euclidean.growing_radius_m = 0.35;
-  c.tracks.min_segment_points = 40;
+  segmentation::SegmentationPipelineConfig c = test::synthetic_town_segmentation();
   c.tracks.complete_after_scans = 8;
   return c;
 }

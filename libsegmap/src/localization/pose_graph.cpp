@@ -108,7 +108,6 @@ void PoseGraph::set_pose(std::size_t i, const Pose& p) {
 
 PoseGraphSummary PoseGraph::optimize() {
   for (PoseGraphEdge& e : edges_) e.rejected = false;
-  num_rejected_ = 0;
   // The first solve is always Huber (bounded but non-vanishing influence): Cauchy's influence
   // vanishes for large residuals, so from an odometry estimate that drifted by many sigmas it
   // would ignore the very closures that correct it, and without a robust loss a wrong closure
@@ -129,10 +128,7 @@ PoseGraphSummary PoseGraph::optimize() {
       const double limit = std::max(config_.outlier_min_m, config_.outlier_ratio * sorted[sorted.size() / 2]);
       std::size_t k = 0;
       for (PoseGraphEdge& e : edges_)
-        if (e.loop_closure) {
-          e.rejected = res[k++] > limit;
-          num_rejected_ += e.rejected ? 1 : 0;
-        }
+        if (e.loop_closure) e.rejected = res[k++] > limit;
     }
   }
   PoseGraphSummary second = solve(config_.robust_loss);
@@ -140,8 +136,13 @@ PoseGraphSummary PoseGraph::optimize() {
   second.iterations += first.iterations;
   second.ms += first.ms;
   second.usable = first.usable && second.usable;
-  second.rejected = num_rejected_;
+  second.rejected = num_rejected_closures();
   return second;
+}
+
+std::size_t PoseGraph::num_rejected_closures() const {
+  return static_cast<std::size_t>(
+      std::count_if(edges_.begin(), edges_.end(), [](const PoseGraphEdge& e) { return e.rejected; }));
 }
 
 double PoseGraph::closure_residual_m(const PoseGraphEdge& e) const {

@@ -106,7 +106,7 @@ class PoseGraph {
   std::size_t size() const { return poses_.size(); }
   std::size_t num_loop_closures() const { return num_loops_; }
   /// Loop closures left out of the last optimisation as outliers (reject_outliers).
-  std::size_t num_rejected_closures() const { return num_rejected_; }
+  std::size_t num_rejected_closures() const;
   const std::vector<PoseGraphEdge>& edges() const { return edges_; }
   Pose pose(std::size_t index) const;
   PoseList poses() const;
@@ -121,7 +121,6 @@ class PoseGraph {
   void check(std::size_t i, const char* what) const;
   PoseGraphSummary solve(const std::string& robust_loss);
   double closure_residual_m(const PoseGraphEdge& e) const;
-  std::size_t num_rejected_ = 0;
   PoseGraphConfig config_;
   std::vector<State> poses_;
   std::vector<std::uint8_t> fixed_;
