@@ -53,6 +53,7 @@ def main():
     d = sys.argv[1]
     auc = {r["descriptor"]: r for r in read_csv(os.path.join(d, "eval", "auc.csv"))}
     kn = read_csv(os.path.join(d, "eval", "kneighbours.csv"))
+    rec = {r["descriptor"]: r for r in read_csv(os.path.join(d, "eval", "reconstruction.csv"))}
     metrics = read_csv(os.path.join(d, "runs", "segmap", "metrics.csv"))
     sem = read_csv(os.path.join(d, "runs", "segmap", "semantic_metrics.csv"))
     loc = read_summary_yaml(os.path.join(d, "loc", "summary.yaml"))
@@ -85,7 +86,8 @@ def main():
         ("ROC AUC, eigenvalue baseline", num(auc.get("eigen", {}).get("auc")), "eval/auc.csv", ""),
         ("median k at completeness 90-100 %, SegMap", num(median_k("segmap", 0.9), "%.1f"), "eval/kneighbours.csv", "about 1 order of magnitude below the baseline"),
         ("median k at completeness 90-100 %, eigen", num(median_k("eigen", 0.9), "%.1f"), "eval/kneighbours.csv", ""),
-        ("classification accuracy (validation)", num(last.get(acc_key)) if acc_key else "-", "runs/segmap/metrics.csv", ""),
+        ("classification accuracy (validation, train town)", num(last.get(acc_key)) if acc_key else "-", "runs/segmap/metrics.csv", "0.43 over 2500 classes"),
+        ("reconstruction ratio (test drive, 64-d)", num(rec.get("segmap", {}).get("reconstruction_ratio")), "eval/reconstruction.csv", "0.91"),
         ("semantic head accuracy train / validation", "%s / %s" % (num(sem_train), num(sem_val)), "runs/segmap/semantic_metrics.csv", "0.89 / 0.85"),
         ("localization recall (map-query: queries localized / all queries)", num(locq.get("segmap.recall")), "locq/summary.yaml", ""),
         ("median localization error [m]", num(locq.get("segmap.median_error_m")), "locq/summary.yaml", ""),

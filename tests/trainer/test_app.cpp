@@ -1,5 +1,6 @@
 // segmap-train end to end: HDF5 in, metrics, checkpoints, model out; resume; config files.
 
+#include <filesystem>
 #include <sstream>
 
 #include <catch2/catch.hpp>
@@ -64,12 +65,15 @@ TEST_CASE("segmap-train reports bad input in one line", "[trainer][app]") {
 }
 
 TEST_CASE("every config in configs/train loads", "[trainer][app]") {
-  for (const char* name : {"segmap", "segmini", "classification", "autoencoder", "triplet", "semantics"}) {
-    const std::string path = std::string(SEGMAP_SOURCE_DIR) + "/configs/train/" + name + ".yaml";
-    const auto r = test::run_command(test::app_path("segmap-train") + " --config " + path + " --print-config");
-    INFO(name << ": " << r.output);
+  std::size_t n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(std::string(SEGMAP_SOURCE_DIR) + "/configs/train")) {
+    if (e.path().extension() != ".yaml") continue;
+    const auto r = test::run_command(test::app_path("segmap-train") + " --config " + e.path().string() + " --print-config");
+    INFO(e.path() << ": " << r.output);
     CHECK(r.exit_code == 0);
+    ++n;
   }
+  CHECK(n >= 8);  // segmap, segmap-paper, segmap-long, segmini, classification, autoencoder, triplet, semantics
 }
 
 TEST_CASE("Python's torch.jit.load reads the exported model (when python3-torch is installed)", "[trainer][app]") {

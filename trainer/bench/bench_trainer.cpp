@@ -75,7 +75,7 @@ double ms_per_descriptor(const description::CnnDescriber& d, int batch, int repe
 int main(int argc, char** argv) {
   int threads = 2, steps = 3, batch = 64, segments = 256;
   int describe_batch = description::CnnDescriberConfig{}.batch_size;
-  bool skip_train = false, sweep = false;
+  bool skip_train = false, sweep = false, recipe = false;
   std::string only, model;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -86,12 +86,13 @@ int main(int argc, char** argv) {
     else if (a == "--describe-batch") describe_batch = std::atoi(next().c_str());
     else if (a == "--segments") segments = std::atoi(next().c_str());
     else if (a == "--sweep") sweep = true;
+    else if (a == "--recipe") recipe = true;
     else if (a == "--only") only = next();
     else if (a == "--skip-train") skip_train = true;
     else if (a == "--model") model = next();
     else {
       std::fprintf(stderr, "usage: %s [--threads N] [--steps N] [--batch N] [--segments N] [--describe-batch N] "
-                           "[--only segmap|segmini] [--skip-train] [--sweep] [--model FILE.pt]\n", argv[0]);
+                           "[--only segmap|segmini] [--skip-train] [--sweep] [--recipe] [--model FILE.pt]\n", argv[0]);
       return 2;
     }
   }
@@ -106,6 +107,25 @@ int main(int argc, char** argv) {
                 "segments in passes of %d\n",
                 model.c_str(), d.architecture().c_str(), d.preprocessing().grid_x, d.preprocessing().grid_y,
                 d.preprocessing().grid_z, d.descriptor_size(), one, c1, many, cn, segments, describe_batch);
+    return 0;
+  }
+  if (recipe) {  // training-step cost of the recipe options, side by side, median of `steps` steps each
+    std::printf("threads %d, batch %d: seconds per training step (wall [CPU])\n", threads, batch);
+    for (const std::string name : {"segmap", "segmini"}) {
+      if (!only.empty() && only != name) continue;
+      for (double f : {1.0, 0.5, 0.25, 0.0})
+        for (bool bf16 : {false, true}) {
+          auto cfg = preset(name, threads);
+          if (f > 0) cfg.loss.reconstruction_fraction = f;
+          else cfg.loss.reconstruction_weight = 0;
+          cfg.bf16_autocast = bf16;
+          double cpu = 0;
+          const double wall = trainer::time_train_steps(cfg, 1778, batch, steps, &cpu);
+          std::printf("%-8s reconstruction_fraction %-5s %-5s %6.3f [%6.3f]\n", name.c_str(),
+                      f > 0 ? std::to_string(f).substr(0, 4).c_str() : "none", bf16 ? "bf16" : "fp32", wall, cpu);
+          std::fflush(stdout);
+        }
+    }
     return 0;
   }
   const auto dir = std::filesystem::temp_directory_path() / ("bench_trainer-" + std::to_string(::getpid()));

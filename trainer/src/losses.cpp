@@ -8,11 +8,14 @@ at::Tensor weighted_bce_with_logits(const at::Tensor& logits, const at::Tensor& 
   return (gamma * target * pos + (1.0 - gamma) * (1.0 - target) * neg).mean();
 }
 
-at::Tensor classification_loss(const at::Tensor& logits, const at::Tensor& labels) {
+at::Tensor classification_loss(const at::Tensor& logits, const at::Tensor& labels, double label_smoothing) {
   const at::Tensor valid = labels >= 0;
   if (valid.sum().item<int64_t>() == 0) return logits.sum() * 0.0;
   const at::Tensor lp = at::log_softmax(logits.index({valid}), 1);
-  return -lp.gather(1, labels.index({valid}).unsqueeze(1)).mean();
+  const at::Tensor nll = -lp.gather(1, labels.index({valid}).unsqueeze(1)).mean();
+  if (label_smoothing <= 0) return nll;
+  // Target (1 - e) one-hot + e uniform: (1 - e) nll + e mean over classes of -log p.
+  return (1.0 - label_smoothing) * nll - label_smoothing * lp.mean(1).mean();
 }
 
 at::Tensor pairwise_distances(const at::Tensor& x) {

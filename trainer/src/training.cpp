@@ -10,6 +10,7 @@
 #include <set>
 #include <sstream>
 
+#include <ATen/autocast_mode.h>
 #include <torch/csrc/jit/runtime/graph_executor.h>
 #include <torch/torch.h>
 
@@ -20,6 +21,7 @@
 #include "segmap/trainer/batches.hpp"
 #include "segmap/trainer/losses.hpp"
 #include "segmap/trainer/model.hpp"
+#include "segmap/trainer/schedule.hpp"
 
 namespace fs = std::filesystem;
 
@@ -44,6 +46,30 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
+// CPU autocast to bfloat16 for the scope's forward pass (the backward pass follows the forward's types).
+class Bf16Autocast {
+ public:
+  explicit Bf16Autocast(bool on) : on_(on) {
+    if (!on_) return;
+    at::autocast::set_autocast_cpu_dtype(at::kBFloat16);
+    at::autocast::set_cpu_enabled(true);
+  }
+  ~Bf16Autocast() {
+    if (!on_) return;
+    at::autocast::set_cpu_enabled(false);
+    at::autocast::clear_cache();
+  }
+  Bf16Autocast(const Bf16Autocast&) = delete;
+  Bf16Autocast& operator=(const Bf16Autocast&) = delete;
+
+ private:
+  bool on_;
+};
+
+void set_learning_rate(torch::optim::Adam& opt, double lr) {
+  for (auto& g : opt.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+}
+
 // The graph executor's optimisations are not needed to train (the work is in the ATen kernels);
 // the plain interpreter is simpler to reason about for exact reproducibility.
 
@@ -53,18 +79,21 @@ struct Sums {
   bool has_cls = false, has_rec = false, has_tri = false;
 };
 
-// Forward pass and loss of one batch; accumulates metrics.
-at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, int num_classes, Sums& s) {
+// Forward pass and loss of one batch; accumulates metrics. `training`: the training-only options
+// (label smoothing, decoding a part of the batch) apply.
+at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, int num_classes, Sums& s,
+                      bool training) {
   const auto& l = cfg.loss;
   const at::Tensor x = voxels_tensor(b, cfg.preprocessing), sc = scales_tensor(b);
   at::Tensor labels = at::from_blob(b.labels.data(), {static_cast<int64_t>(b.size)}, at::kLong);
   labels = at::where(labels < num_classes, labels, at::full_like(labels, -1));
+  const Bf16Autocast autocast(training && cfg.bf16_autocast);
   const at::Tensor d = encode(m, x, sc);
   at::Tensor loss = at::zeros({}, at::kFloat);
   const double n = static_cast<double>(b.size);
   if (l.classification_weight > 0 && num_classes > 0) {
-    const at::Tensor logits = call(m, "class_logits", d);
-    const at::Tensor lc = classification_loss(logits, labels);
+    const at::Tensor logits = call(m, "class_logits", d).to(at::kFloat);
+    const at::Tensor lc = classification_loss(logits, labels, training ? l.label_smoothing : 0.0);
     loss = loss + l.classification_weight * lc;
     const at::Tensor valid = labels >= 0;
     s.correct += static_cast<std::size_t>((logits.argmax(1) == labels).logical_and(valid).sum().item<int64_t>());
@@ -73,13 +102,20 @@ at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, i
     s.has_cls = true;
   }
   if (l.reconstruction_weight > 0) {
-    const at::Tensor lr = weighted_bce_with_logits(call(m, "decode_logits", d), x, l.bce_gamma);
+    const auto n_dec = training ? std::min<int64_t>(static_cast<int64_t>(b.size),
+                                                    static_cast<int64_t>(std::ceil(l.reconstruction_fraction *
+                                                                                   static_cast<double>(b.size))))
+                                : static_cast<int64_t>(b.size);
+    const at::Tensor lr = n_dec == static_cast<int64_t>(b.size)
+                              ? weighted_bce_with_logits(call(m, "decode_logits", d).to(at::kFloat), x, l.bce_gamma)
+                              : weighted_bce_with_logits(call(m, "decode_logits", d.narrow(0, 0, n_dec)).to(at::kFloat),
+                                                         x.narrow(0, 0, n_dec), l.bce_gamma);
     loss = loss + l.reconstruction_weight * lr;
     s.rec += l.reconstruction_weight * lr.item<double>() * n;
     s.has_rec = true;
   }
   if (l.triplet_weight > 0) {
-    const at::Tensor lt = batch_hard_triplet_loss(d, labels, l.triplet_margin);
+    const at::Tensor lt = batch_hard_triplet_loss(d.to(at::kFloat), labels, l.triplet_margin);
     loss = loss + l.triplet_weight * lt;
     s.tri += lt.item<double>() * n;
     s.has_tri = true;
@@ -271,12 +307,12 @@ std::string metrics_csv(const std::vector<EpochMetrics>& rows) {
   std::string s =
       "epoch,train_loss,train_classification_loss,train_reconstruction_loss_scaled,train_triplet_loss,"
       "train_accuracy,val_loss,val_classification_loss,val_reconstruction_loss_scaled,val_triplet_loss,"
-      "val_accuracy,seconds,samples_per_second,data_wait_fraction\n";
+      "val_accuracy,seconds,samples_per_second,data_wait_fraction,learning_rate\n";
   for (const auto& r : rows) {
     s += std::to_string(r.epoch);
     for (double x : {r.train_loss, r.train_classification, r.train_reconstruction, r.train_triplet, r.train_accuracy,
                      r.val_loss, r.val_classification, r.val_reconstruction, r.val_triplet, r.val_accuracy,
-                     r.seconds, r.samples_per_second, r.data_wait_fraction})
+                     r.seconds, r.samples_per_second, r.data_wait_fraction, r.learning_rate})
       s += "," + fmt(x);
     s += "\n";
   }
@@ -294,13 +330,14 @@ std::vector<EpochMetrics> parse_metrics_csv(const std::string& text) {
     std::istringstream ls(line);
     std::string cell;
     while (std::getline(ls, cell, ',')) v.push_back(cell == "nan" ? kNaN : std::stod(cell));
-    if (v.size() != 14) throw InputError("metrics.csv: a row has " + std::to_string(v.size()) + " columns, not 14");
+    if (v.size() != 15) throw InputError("metrics.csv: a row has " + std::to_string(v.size()) + " columns, not 15");
     EpochMetrics r;
     r.epoch = static_cast<int>(v[0]);
     double* f[] = {&r.train_loss, &r.train_classification, &r.train_reconstruction, &r.train_triplet,
                    &r.train_accuracy, &r.val_loss, &r.val_classification, &r.val_reconstruction,
-                   &r.val_triplet, &r.val_accuracy, &r.seconds, &r.samples_per_second, &r.data_wait_fraction};
-    for (int k = 0; k < 13; ++k) *f[k] = v[static_cast<std::size_t>(k) + 1];
+                   &r.val_triplet, &r.val_accuracy, &r.seconds, &r.samples_per_second, &r.data_wait_fraction,
+                   &r.learning_rate};
+    for (int k = 0; k < 14; ++k) *f[k] = v[static_cast<std::size_t>(k) + 1];
     rows.push_back(r);
   }
   return rows;
@@ -369,6 +406,13 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
   }
 
   const AugmentationConfig* aug = cfg.augmentation.enabled ? &cfg.augmentation : nullptr;
+  // Every epoch plans the same number of batches: the schedule's horizon is known up front and the
+  // global step of a resumed run follows from the epoch it resumes at.
+  const auto steps_per_epoch =
+      cfg.epochs > 0 ? static_cast<std::int64_t>(plan_epoch(data, train_obs, cfg, 1).size()) : std::int64_t{0};
+  const std::int64_t total_steps = steps_per_epoch * cfg.epochs;
+  std::int64_t global_step = steps_per_epoch * (start_epoch - 1);
+  double lr_now = learning_rate_at(cfg, global_step, total_steps);
   for (int epoch = start_epoch; epoch <= cfg.epochs; ++epoch) {
     const auto e64 = static_cast<std::uint64_t>(epoch);
     const auto t0 = std::chrono::steady_clock::now();
@@ -383,9 +427,12 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
     Sums tr;
     Batch b;
     while (loader.next(b)) {
-      const at::Tensor loss = batch_loss(m, b, cfg, num_classes, tr);
+      lr_now = learning_rate_at(cfg, global_step++, total_steps);
+      set_learning_rate(opt, lr_now);
+      const at::Tensor loss = batch_loss(m, b, cfg, num_classes, tr, true);
       opt.zero_grad();
       loss.backward();
+      if (cfg.grad_clip_norm > 0) torch::nn::utils::clip_grad_norm_(params, cfg.grad_clip_norm);
       opt.step();
       if (cb.step) cb.step(tr.samples);
     }
@@ -395,6 +442,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
     finish(tr, r.train_loss, r.train_classification, r.train_reconstruction, r.train_triplet, r.train_accuracy);
     r.data_wait_fraction = train_s > 0 ? loader.wait_seconds() / train_s : 0.0;
     r.samples_per_second = train_s > 0 ? static_cast<double>(tr.samples) / train_s : 0.0;
+    r.learning_rate = lr_now;
 
     // Validation: no augmentation, eval mode.
     m.train(false);
@@ -404,7 +452,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
       BatchLoader vl(val_data, chunk(val_obs, static_cast<std::size_t>(cfg.eval_batch_size)), cfg.preprocessing, nullptr, 0,
                      cfg.loader_threads, cfg.prefetch_batches);
       const int val_classes = val && val->num_classes != num_classes ? 0 : num_classes;
-      while (vl.next(b)) batch_loss(m, b, cfg, val_classes, va);
+      while (vl.next(b)) batch_loss(m, b, cfg, val_classes, va, false);
     }
     finish(va, r.val_loss, r.val_classification, r.val_reconstruction, r.val_triplet, r.val_accuracy);
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -441,22 +489,25 @@ double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int 
   b.semantic.assign(b.size, 0);
   for (std::size_t i = 0; i < b.size; ++i) b.labels[i] = static_cast<std::int64_t>(i % static_cast<std::size_t>(num_classes));
   m.train(true);
-  double total = 0, cpu = 0;
+  std::vector<double> walls;
+  double cpu = 0;
   for (int s = 0; s <= steps; ++s) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::clock_t c0 = std::clock();
     Sums sums;
-    const at::Tensor loss = batch_loss(m, b, cfg, num_classes, sums);
+    const at::Tensor loss = batch_loss(m, b, cfg, num_classes, sums, true);
     opt.zero_grad();
     loss.backward();
     opt.step();
     if (s > 0) {
-      total += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      walls.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       cpu += static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
     }
   }
   if (cpu_seconds_per_step) *cpu_seconds_per_step = cpu / std::max(1, steps);
-  return total / std::max(1, steps);
+  if (walls.empty()) return 0.0;
+  std::nth_element(walls.begin(), walls.begin() + static_cast<std::ptrdiff_t>(walls.size() / 2), walls.end());
+  return walls[walls.size() / 2];
 }
 
 void export_initial_model(const TrainConfig& cfg, int num_classes, const fs::path& path) {

@@ -48,6 +48,8 @@ struct LossConfig {
   double bce_gamma = 0.9;                ///< weight of occupied voxels in the weighted BCE
   double triplet_weight = 0.0;
   double triplet_margin = 0.5;
+  double label_smoothing = 0.0;          ///< 0: the paper's plain cross entropy
+  double reconstruction_fraction = 1.0;  ///< share of each training batch that is decoded
 
   template <class V>
   void visit(V& v) {
@@ -57,6 +59,13 @@ struct LossConfig {
     v.field("bce_gamma", bce_gamma, "gamma: weight of occupied voxels in the reconstruction loss.", {0.0, 1.0});
     v.field("triplet_weight", triplet_weight, "Weight of the batch-hard triplet loss (Hermans et al. 2017).", {0.0, 1e6});
     v.field("triplet_margin", triplet_margin, "Margin of the triplet loss (descriptor units).", {0.0, 1e6});
+    v.field("label_smoothing", label_smoothing,
+            "Label smoothing of the cross entropy: the target puts this much probability uniformly on all classes.",
+            {0.0, 0.99});
+    v.field("reconstruction_fraction", reconstruction_fraction,
+            "Training steps decode (and compute the reconstruction loss of) only the first ceil(this x batch) "
+            "samples of each shuffled batch: the decoder costs more than the encoder. Validation decodes all.",
+            {0.01, 1.0});
   }
 };
 
@@ -74,6 +83,28 @@ struct AugmentationConfig {
     v.field("max_removed_fraction", max_removed_fraction, "Remove a random U[0, this] fraction of the points.", {0.0, 0.9});
     v.field("max_occluded_fraction", max_occluded_fraction,
             "Remove the points on one side of a random vertical plane, a U[0, this] fraction.", {0.0, 0.5});
+  }
+};
+
+/// Learning rate over the global step (see schedule.hpp); the peak is TrainConfig::learning_rate.
+struct LrScheduleConfig {
+  std::string type = "constant";  ///< the paper: a constant 1e-4
+  int warmup_steps = 0;
+  double final_fraction = 0.01;  ///< cosine: learning rate of the last step / peak
+  int decay_every_steps = 1000;  ///< step: decay interval
+  double decay_factor = 0.5;     ///< step: factor per interval
+
+  template <class V>
+  void visit(V& v) {
+    v.choice("type", type, {"constant", "cosine", "step"},
+             "constant: the peak after the warm-up; cosine: half a cosine from the peak to final_fraction x peak "
+             "at the run's last step (epochs x batches per epoch); step: x decay_factor every decay_every_steps.");
+    v.field("warmup_steps", warmup_steps, "Linear warm-up from peak/warmup_steps to the peak (0: none).",
+            {0, 100000000});
+    v.field("final_fraction", final_fraction, "cosine: learning rate at the last step as a fraction of the peak.",
+            {0.0, 1.0});
+    v.field("decay_every_steps", decay_every_steps, "step: steps between decays.", {1, 100000000});
+    v.field("decay_factor", decay_factor, "step: factor applied at each decay.", {0.0, 1.0});
   }
 };
 
@@ -99,9 +130,12 @@ struct TrainConfig {
   LossConfig loss;
   AugmentationConfig augmentation;
   SemanticConfig semantic;
+  LrScheduleConfig lr_schedule;
   int epochs = 30;
   int batch_size = 64;
   double learning_rate = 1e-4;
+  double grad_clip_norm = 0.0;  ///< 0: no clipping (the paper)
+  bool bf16_autocast = false;   ///< training forward passes in bfloat16 where LibTorch's CPU autocast allows
   std::string sampler = "shuffle";
   int samples_per_class = 4;  ///< K of the P x K batches of the "classes" sampler
   int max_batches_per_epoch = 0;
@@ -120,9 +154,16 @@ struct TrainConfig {
     v.section("loss", loss, "Loss weights.");
     v.section("augmentation", augmentation, "Training-time augmentation.");
     v.section("semantic", semantic, "Semantic head on the frozen descriptor.");
+    v.section("lr_schedule", lr_schedule, "Learning-rate schedule over the global step (peak: learning_rate).");
     v.field("epochs", epochs, "Descriptor training epochs (0 with init_model: semantic head only).", {0, 100000});
     v.field("batch_size", batch_size, "Samples per step.", {2, 65536});
-    v.field("learning_rate", learning_rate, "Adam learning rate.", {1e-8, 1.0});
+    v.field("learning_rate", learning_rate, "Adam learning rate (the peak of lr_schedule).", {1e-8, 1.0});
+    v.field("grad_clip_norm", grad_clip_norm,
+            "Clip the global L2 norm of the descriptor gradients to this before each step (0: no clipping).",
+            {0.0, 1e9});
+    v.field("bf16_autocast", bf16_autocast,
+            "Run the training steps' forward passes under LibTorch's CPU autocast to bfloat16 (convolutions and "
+            "linear layers; losses in float). Validation and the exported model stay float32.");
     v.choice("sampler", sampler, {"shuffle", "classes"},
              "shuffle: every training observation once per epoch; classes: batches of "
              "batch_size/samples_per_class classes with samples_per_class observations each (triplet loss).");

@@ -20,6 +20,7 @@ struct EpochMetrics {
   double train_loss = 0, train_classification = 0, train_reconstruction = 0, train_triplet = 0, train_accuracy = 0;
   double val_loss = 0, val_classification = 0, val_reconstruction = 0, val_triplet = 0, val_accuracy = 0;
   double seconds = 0, samples_per_second = 0, data_wait_fraction = 0;
+  double learning_rate = 0;  ///< of the epoch's last step
 };
 
 struct SemanticMetrics {
@@ -53,7 +54,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
                    const std::filesystem::path& out_dir, bool resume, const TrainCallbacks& callbacks = {},
                    const std::string& config_yaml = {});
 
-/// Mean seconds of one training step (forward, loss of cfg.loss, backward, Adam) on random input of
+/// Median seconds of one training step (forward, loss of cfg.loss, backward, Adam) on random input of
 /// `batch` samples, after one warm-up step; optionally also the process CPU seconds per step. For benchmarks.
 double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int steps,
                         double* cpu_seconds_per_step = nullptr);
