@@ -90,13 +90,14 @@ train() {  # train NAME CONFIG [--set ...]
     --set max_batches_per_epoch=60 --set max_val_samples=1000 "$@" "${EXTRA[@]}" "${resume[@]}"
 }
 
-train segmap configs/train/segmap.yaml --set semantic.epochs=60
+# The paper's recipe for every variant (configs/train/segmap.yaml is the CPU recipe of docs/trainer.md).
+train segmap configs/train/segmap-paper.yaml --set semantic.epochs=60
 train segmini configs/train/segmini.yaml
 train classification configs/train/classification.yaml
 train autoencoder configs/train/autoencoder.yaml
 train triplet configs/train/triplet.yaml
 for size in 16 32 128; do  # 64 is the segmap run
-  train "segmap-d$size" configs/train/segmap.yaml --set model.descriptor_size=$size
+  train "segmap-d$size" configs/train/segmap-paper.yaml --set model.descriptor_size=$size
 done
 for size in 16 32 128; do  # the paper's reconstruction table compares SegMap and the autoencoder by size
   train "autoencoder-d$size" configs/train/autoencoder.yaml --set model.descriptor_size=$size

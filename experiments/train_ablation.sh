@@ -36,6 +36,10 @@ VARIANTS=(
   "j-rec25-clip|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 grad_clip_norm=5"
   "k-rec25-dropout0.2|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 model.dropout=0.2"
   "l-rec25-two-towns|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 data=extra"
+  "m-rec25-bf16|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 bf16_autocast=true"
+  "n-rec25-flip|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 augmentation.flip_probability=0.5"
+  "z-recipe|configs/train/segmap.yaml|"
+  "z-recipe-x3.3|configs/train/segmap.yaml|steps_x=3.333333"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }

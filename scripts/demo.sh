@@ -64,14 +64,15 @@ if [ "$QUICK" = 1 ]; then
   SIM_TRAIN=(--config configs/sim/tiny.yaml --seed 7 --set sensor.azimuth_steps=1000)
   SIM_TEST=(--config configs/sim/tiny.yaml --seed 8 --set sensor.azimuth_steps=1000)
   TRAIN_SET=(--set epochs=2 --set max_batches_per_epoch=30 --set batch_size=16 --set max_val_samples=256
-             --set semantic.epochs=20)
+             --set lr_schedule.warmup_steps=10 --set semantic.epochs=20)
   EVAL_SET=(--set roc.negatives_per_positive=100 --set max_reconstructions=500)
   LOC_CONFIG=configs/localize/sim.yaml
   MAPQ_SET=(--set map_scans=400)
 else
   SIM_TRAIN=(--config configs/sim/town-loops.yaml --set output.max_scans=2600)
   SIM_TEST=(--config configs/sim/town-reverse.yaml --set output.max_scans=2200)
-  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=60 --set max_val_samples=1000 --set semantic.epochs=60)
+  # 800 steps of configs/train/segmap.yaml's recipe: about 8 minutes on 2 cores (docs/trainer.md).
+  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=200 --set max_val_samples=1000 --set semantic.epochs=60)
   EVAL_SET=()
   MAPQ_SET=(--set map_scans=1100)
   LOC_CONFIG=configs/localize/sim.yaml

@@ -20,7 +20,7 @@ augmentation:
   enabled: true
 semantic:
   epochs: 100
-epochs: 24
+epochs: 27
 max_batches_per_epoch: 300
 max_val_samples: 1000
 batch_size: 64

@@ -1,4 +1,8 @@
-# SegMap descriptor (Dube et al., IJRR 2019): classification + 200 x weighted BCE reconstruction.
+# SegMap descriptor (Dube et al., IJRR 2019): classification + 200 x weighted BCE reconstruction, plus a
+# batch-hard triplet loss on P x K batches (16 segments x 4 observations), with the CPU recipe of
+# docs/trainer.md ("Training recipe"): Adam with a warm-up and a cosine decay from 1e-3, the decoder trained
+# on a quarter of each batch (a step costs 0.54 s instead of 1.39 s on 2 cores), and random 180-degree
+# flips of the aligned segment. The paper's exact recipe: segmap-paper.yaml.
 # Train: segmap-train --config configs/train/segmap.yaml --data train.h5 --out runs/segmap
 preprocessing:
   grid_x: 32
@@ -20,18 +24,26 @@ loss:
   classification_weight: 1.0
   reconstruction_weight: 200.0
   bce_gamma: 0.9
-  triplet_weight: 0.0
+  triplet_weight: 1.0
+  triplet_margin: 0.5
+  reconstruction_fraction: 0.25
 augmentation:
   enabled: true
   rotate: true
   max_removed_fraction: 0.1
   max_occluded_fraction: 0.5
+  flip_probability: 0.5
 semantic:
   epochs: 0
 epochs: 30
 batch_size: 64
-learning_rate: 1.0e-4
-sampler: shuffle
+learning_rate: 1.0e-3
+lr_schedule:
+  type: cosine
+  warmup_steps: 50
+  final_fraction: 0.01
+sampler: classes
+samples_per_class: 4
 threads: 2
 loader_threads: 1
 prefetch_batches: 4

@@ -31,6 +31,8 @@ struct EvalConfig {
   std::string box_plot;  // descriptor names for kneighbours_box.png (default: the first two)
   double occupancy_threshold = 0.0;
   std::int32_t max_reconstructions = 2000;
+  bool l2_normalized = false;
+  bool write_descriptors = false;
   description::CnnDescriberConfig cnn;
   description::EigenvalueFeatureConfig eigen;
 
@@ -51,6 +53,12 @@ struct EvalConfig {
             {0.0, 1.0});
     v.field("max_reconstructions", max_reconstructions, "Observations used for the reconstruction ratio.",
             {1, 100000000});
+    v.field("l2_normalized", l2_normalized,
+            "Also score every CNN descriptor scaled to unit length, as NAME-l2 (ROC and retrieval only): does "
+            "the descriptor's length carry information or noise?");
+    v.field("write_descriptors", write_descriptors,
+            "Write every descriptor as OUT/descriptors-NAME.npy (float32, one row per observation of --data, "
+            "in dataset order) for analysis with numpy.");
     v.section("cnn", cnn, "The TorchScript describer.");
     v.section("eigen", eigen, "The eigenvalue baseline.");
   }
@@ -160,7 +168,10 @@ int main(int argc, char** argv) {
       r.name = m.substr(0, eq);
       r.model = std::make_unique<description::CnnDescriber>(m.substr(eq + 1), cfg.cnn);
       r.desc = describe_cnn(data, *r.model, r.name);
+      DescriptorMatrix unit;
+      if (cfg.l2_normalized) unit = r.desc.rowwise().normalized();
       runs.push_back(std::move(r));
+      if (cfg.l2_normalized) runs.push_back({runs.back().name + "-l2", std::move(unit), nullptr});
     }
 
     const auto pairs = evaluation::roc_pairs(data, cfg.roc);
@@ -175,6 +186,20 @@ int main(int argc, char** argv) {
     summary << "| descriptor | size | ROC AUC | median k, completeness 90-100 % | median k, 40-50 % | reconstruction | semantic accuracy |\n"
             << "| --- | --- | --- | --- | --- | --- | --- |\n";
     for (const auto& r : runs) {
+      if (cfg.write_descriptors) {
+        // NumPy .npy, version 1.0: magic, header length, a Python dict literal padded to 64 bytes, data.
+        std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(r.desc.rows()) +
+                             ", " + std::to_string(r.desc.cols()) + "), }";
+        while ((10 + header.size() + 1) % 64 != 0) header += ' ';
+        header += '\n';
+        std::string bytes("\x93NUMPY\x01\x00", 8);
+        bytes += static_cast<char>(header.size() & 0xff);
+        bytes += static_cast<char>(header.size() >> 8);
+        bytes += header;
+        const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows = r.desc;
+        bytes.append(reinterpret_cast<const char*>(rows.data()), sizeof(float) * static_cast<std::size_t>(rows.size()));
+        io::write_file_atomic(fs::path(out_dir) / ("descriptors-" + r.name + ".npy"), bytes);
+      }
       const auto curve = evaluation::roc_from_distances(evaluation::pair_distances(r.desc, pairs.positives),
                                                         evaluation::pair_distances(r.desc, pairs.negatives));
       for (const auto& p : curve.points)

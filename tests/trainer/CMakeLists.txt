@@ -1,5 +1,5 @@
 if(TARGET segmap_trainer)  # off with -DSEGMAP_BUILD_...=OFF
-  segmap_add_test(test_trainer test_losses.cpp test_schedule.cpp test_training.cpp test_export.cpp test_app.cpp test_runtime.cpp
+  segmap_add_test(test_trainer test_losses.cpp test_recipe.cpp test_training.cpp test_export.cpp test_app.cpp test_runtime.cpp
     LIBS segmap_trainer)
   add_dependencies(test_trainer segmap-train)
 endif()

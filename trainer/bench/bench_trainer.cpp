@@ -114,15 +114,18 @@ int main(int argc, char** argv) {
     for (const std::string name : {"segmap", "segmini"}) {
       if (!only.empty() && only != name) continue;
       for (double f : {1.0, 0.5, 0.25, 0.0})
-        for (bool bf16 : {false, true}) {
+        for (int variant = 0; variant < (f == 1.0 ? 4 : 2); ++variant) {
+          const bool bf16 = variant % 2 == 1;
           auto cfg = preset(name, threads);
+          cfg.decoder_batch = variant >= 2 ? 16 : 0;
           if (f > 0) cfg.loss.reconstruction_fraction = f;
           else cfg.loss.reconstruction_weight = 0;
           cfg.bf16_autocast = bf16;
           double cpu = 0;
           const double wall = trainer::time_train_steps(cfg, 1778, batch, steps, &cpu);
-          std::printf("%-8s reconstruction_fraction %-5s %-5s %6.3f [%6.3f]\n", name.c_str(),
-                      f > 0 ? std::to_string(f).substr(0, 4).c_str() : "none", bf16 ? "bf16" : "fp32", wall, cpu);
+          std::printf("%-8s reconstruction_fraction %-5s %-5s decoder passes of %-3d %6.3f [%6.3f]\n", name.c_str(),
+                      f > 0 ? std::to_string(f).substr(0, 4).c_str() : "none", bf16 ? "bf16" : "fp32",
+                      cfg.decoder_batch > 0 ? cfg.decoder_batch : batch, wall, cpu);
           std::fflush(stdout);
         }
     }

@@ -78,4 +78,15 @@ std::vector<Eigen::Vector3f> augment_points(const std::vector<Eigen::Vector3f>& 
   return pts;
 }
 
+void rotate_grid_180(float* cells, const description::PreprocessingConfig& pre) {
+  const std::size_t nx = static_cast<std::size_t>(pre.grid_x), ny = static_cast<std::size_t>(pre.grid_y),
+                    nz = static_cast<std::size_t>(pre.grid_z);
+  const std::size_t columns = nx * ny;  // column c = i * ny + j maps to columns - 1 - c
+  for (std::size_t c = 0; c < columns / 2; ++c) {
+    float* a = cells + c * nz;
+    float* b = cells + (columns - 1 - c) * nz;
+    for (std::size_t k = 0; k < nz; ++k) std::swap(a[k], b[k]);
+  }
+}
+
 }  // namespace segmap::trainer

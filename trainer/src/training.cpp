@@ -106,10 +106,29 @@ at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, i
                                                     static_cast<int64_t>(std::ceil(l.reconstruction_fraction *
                                                                                    static_cast<double>(b.size))))
                                 : static_cast<int64_t>(b.size);
-    const at::Tensor lr = n_dec == static_cast<int64_t>(b.size)
-                              ? weighted_bce_with_logits(call(m, "decode_logits", d).to(at::kFloat), x, l.bce_gamma)
-                              : weighted_bce_with_logits(call(m, "decode_logits", d.narrow(0, 0, n_dec)).to(at::kFloat),
-                                                         x.narrow(0, 0, n_dec), l.bce_gamma);
+    // The decoder runs in passes of at most decoder_batch samples: the same loss (a mean over all decoded
+    // cells), but LibTorch's 3-D transposed convolutions are disproportionately slow on large batches.
+    // Decode n_dec samples spread evenly over the batch (the classes sampler puts a class's samples next to
+    // each other: a spread subset covers the most classes). The decoder runs in passes of at most
+    // decoder_batch samples: the same loss (a mean over all decoded cells), but LibTorch's 3-D transposed
+    // convolutions are disproportionately slow on large batches.
+    const auto bs = static_cast<int64_t>(b.size);
+    at::Tensor dd = d, xx = x;
+    if (n_dec < bs) {
+      std::vector<int64_t> rows(static_cast<std::size_t>(n_dec));
+      for (int64_t j = 0; j < n_dec; ++j) rows[static_cast<std::size_t>(j)] = j * bs / n_dec;
+      const at::Tensor idx = at::tensor(rows, at::kLong);
+      dd = d.index_select(0, idx);
+      xx = x.index_select(0, idx);
+    }
+    const int64_t pass = cfg.decoder_batch > 0 ? cfg.decoder_batch : n_dec;
+    at::Tensor lr_sum = at::zeros({}, at::kFloat);
+    for (int64_t i0 = 0; i0 < n_dec; i0 += pass) {
+      const int64_t np = std::min(pass, n_dec - i0);
+      const at::Tensor logits = call(m, "decode_logits", dd.narrow(0, i0, np)).to(at::kFloat);
+      lr_sum = lr_sum + weighted_bce_with_logits(logits, xx.narrow(0, i0, np), l.bce_gamma) * static_cast<double>(np);
+    }
+    const at::Tensor lr = lr_sum / static_cast<double>(n_dec);
     loss = loss + l.reconstruction_weight * lr;
     s.rec += l.reconstruction_weight * lr.item<double>() * n;
     s.has_rec = true;

@@ -49,7 +49,7 @@ struct LossConfig {
   double triplet_weight = 0.0;
   double triplet_margin = 0.5;
   double label_smoothing = 0.0;          ///< 0: the paper's plain cross entropy
-  double reconstruction_fraction = 1.0;  ///< share of each training batch that is decoded
+  double reconstruction_fraction = 1.0;  ///< share of each training batch that is decoded (spread over it)
 
   template <class V>
   void visit(V& v) {
@@ -63,8 +63,8 @@ struct LossConfig {
             "Label smoothing of the cross entropy: the target puts this much probability uniformly on all classes.",
             {0.0, 0.99});
     v.field("reconstruction_fraction", reconstruction_fraction,
-            "Training steps decode (and compute the reconstruction loss of) only the first ceil(this x batch) "
-            "samples of each shuffled batch: the decoder costs more than the encoder. Validation decodes all.",
+            "Training steps decode (and compute the reconstruction loss of) only ceil(this x batch) samples of "
+            "each batch, spread evenly over it: the decoder costs more than the encoder. Validation decodes all.",
             {0.01, 1.0});
   }
 };
@@ -75,6 +75,7 @@ struct AugmentationConfig {
   bool rotate = true;                   ///< random rotation about z
   double max_removed_fraction = 0.1;    ///< random removal of U[0, this] of the points
   double max_occluded_fraction = 0.5;   ///< points on one side of a random plane, U[0, this]
+  double flip_probability = 0.0;        ///< rotate the aligned grid by 180 degrees about z
 
   template <class V>
   void visit(V& v) {
@@ -83,6 +84,11 @@ struct AugmentationConfig {
     v.field("max_removed_fraction", max_removed_fraction, "Remove a random U[0, this] fraction of the points.", {0.0, 0.9});
     v.field("max_occluded_fraction", max_occluded_fraction,
             "Remove the points on one side of a random vertical plane, a U[0, this] fraction.", {0.0, 0.5});
+    v.field("flip_probability", flip_probability,
+            "Rotate the aligned, voxelized segment by 180 degrees about the vertical axis with this probability: "
+            "the alignment's flip rule decides by where the points are, and a segment seen from the other side "
+            "of the street can come out flipped; this teaches the descriptor not to depend on it.",
+            {0.0, 1.0});
   }
 };
 
@@ -140,6 +146,7 @@ struct TrainConfig {
   int samples_per_class = 4;  ///< K of the P x K batches of the "classes" sampler
   int max_batches_per_epoch = 0;
   int max_val_samples = 0;  ///< validate on a fixed seeded subset of this size (0: all)
+  int decoder_batch = 0;     ///< samples per decoder pass in training (0: the whole decoded part at once)
   int eval_batch_size = 64;  ///< segments per forward pass without gradients (validation, semantic descriptors)
   int threads = 2;         ///< LibTorch intra-op threads
   int loader_threads = 1;  ///< background threads for augmentation and voxelization
@@ -172,6 +179,9 @@ struct TrainConfig {
     v.field("max_val_samples", max_val_samples,
             "Validate on a fixed subset of this many observations, drawn once from the seed (0: all).",
             {0, 100000000});
+    v.field("decoder_batch", decoder_batch,
+            "Samples per decoder pass of a training step (0: all at once); the loss does not depend on it "
+            "beyond float rounding.", {0, 65536});
     v.field("eval_batch_size", eval_batch_size,
             "Segments per forward pass when no gradient is needed (validation, the semantic head's descriptors); "
             "results do not depend on it.", {1, 65536});

@@ -4,8 +4,11 @@
 #include "torch_catch.hpp"  // first: see there
 
 #include <cmath>
+#include <random>
 
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/trainer/augmentation.hpp"
+#include "segmap/trainer/batches.hpp"
 #include "segmap/trainer/losses.hpp"
 #include "segmap/trainer/model.hpp"
 #include "segmap/trainer/schedule.hpp"
@@ -17,7 +20,7 @@
 using namespace segmap;
 using namespace segmap::trainer;
 
-TEST_CASE("the learning-rate schedule gives the documented values", "[trainer][schedule]") {
+TEST_CASE("the learning-rate schedule gives the documented values", "[trainer][recipe]") {
   TrainConfig c;
   c.learning_rate = 2e-3;
   SECTION("constant, no warm-up: the paper") {
@@ -59,7 +62,7 @@ TEST_CASE("the learning-rate schedule gives the documented values", "[trainer][s
   }
 }
 
-TEST_CASE("label smoothing is the cross entropy with a smoothed target", "[trainer][schedule]") {
+TEST_CASE("label smoothing is the cross entropy with a smoothed target", "[trainer][recipe]") {
   at::manual_seed(3);
   const at::Tensor logits = at::randn({5, 7}, at::kDouble);
   const at::Tensor labels = at::tensor(std::vector<int64_t>{0, 6, -1, 3, 3}, at::kLong);
@@ -83,7 +86,7 @@ TEST_CASE("label smoothing is the cross entropy with a smoothed target", "[train
         Approx(classification_loss(logits, labels).item<double>()));
 }
 
-TEST_CASE("a resumed run continues the learning-rate schedule where it stopped", "[trainer][schedule]") {
+TEST_CASE("a resumed run continues the learning-rate schedule where it stopped", "[trainer][recipe]") {
   const auto data = test::synthetic_dataset(4, 6, 1);
   auto cfg = test::tiny_config();
   cfg.epochs = 4;
@@ -127,7 +130,7 @@ TEST_CASE("a resumed run continues the learning-rate schedule where it stopped",
   for (int e = 0; e < 4; ++e) CHECK(c.epochs[e].train_loss == a.epochs[e].train_loss);
 }
 
-TEST_CASE("reconstruction_fraction decodes the first part of each training batch only", "[trainer][schedule]") {
+TEST_CASE("reconstruction_fraction decodes a part of each training batch only; decoder passes do not matter", "[trainer][recipe]") {
   const auto data = test::synthetic_dataset(4, 6, 1);
   auto cfg = test::tiny_config();
   cfg.epochs = 2;
@@ -140,9 +143,15 @@ TEST_CASE("reconstruction_fraction decodes the first part of each training batch
   CHECK(a.epochs[0].train_reconstruction != b.epochs[0].train_reconstruction);
   CHECK(std::isfinite(b.epochs[1].val_reconstruction));
   CHECK(b.epochs[1].val_reconstruction > 0);
+  // Passes of 1 sample instead of all at once: the same loss up to float rounding.
+  test::TempDir passes("segmap-recpasses");
+  cfg.decoder_batch = 1;
+  const auto c = train(cfg, data, nullptr, passes.path(), false);
+  CHECK(c.epochs[0].train_reconstruction == Approx(b.epochs[0].train_reconstruction).epsilon(1e-4));
+  CHECK(c.epochs[1].val_loss == Approx(b.epochs[1].val_loss).epsilon(1e-3));
 }
 
-TEST_CASE("bf16 autocast trains close to float32 and exports a float32 model", "[trainer][schedule]") {
+TEST_CASE("bf16 autocast trains close to float32 and exports a float32 model", "[trainer][recipe]") {
   const auto data = test::synthetic_dataset(4, 6, 1);
   auto cfg = test::tiny_config();
   cfg.epochs = 2;
@@ -157,4 +166,63 @@ TEST_CASE("bf16 autocast trains close to float32 and exports a float32 model", "
   CHECK(std::isfinite(b.epochs[1].val_loss));
   const auto m = load_module(b16 / "model.pt");
   for (const auto& p : m.named_parameters(false)) CHECK(p.value.scalar_type() == at::kFloat);
+}
+
+TEST_CASE("rotate_grid_180 is the segment rotated by 180 degrees about its centroid", "[trainer][recipe]") {
+  description::PreprocessingConfig pre;
+  pre.grid_x = 8;
+  pre.grid_y = 6;
+  pre.grid_z = 4;
+  pre.align = false;  // so that the rotation of the points is not undone
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  for (int trial = 0; trial < 20; ++trial) {
+    std::vector<Eigen::Vector3f> pts(50);
+    for (auto& p : pts) p = Eigen::Vector3f(3 * u(rng) + 10, 2 * u(rng) - 4, u(rng));
+    Eigen::Vector3f c = Eigen::Vector3f::Zero();
+    for (const auto& p : pts) c += p;
+    c /= static_cast<float>(pts.size());
+    std::vector<Eigen::Vector3f> rotated;
+    for (const auto& p : pts) rotated.emplace_back(2 * c.x() - p.x(), 2 * c.y() - p.y(), p.z());
+    std::vector<float> a(pre.cells()), b(pre.cells()), oracle(pre.cells());
+    description::voxelize_segment(pts, pre, a.data());
+    description::voxelize_segment(rotated, pre, b.data());
+    // Oracle: the index map written out.
+    for (int i = 0; i < 8; ++i)
+      for (int j = 0; j < 6; ++j)
+        for (int k = 0; k < 4; ++k) oracle[((7 - i) * 6 + (5 - j)) * 4 + k] = a[(i * 6 + j) * 4 + k];
+    rotate_grid_180(a.data(), pre);
+    CHECK(a == oracle);
+    // Points on a cell boundary may fall either way after rotating in float: allow a few cells.
+    std::size_t differ = 0;
+    for (std::size_t q = 0; q < a.size(); ++q) differ += a[q] != b[q];
+    CHECK(differ <= 2);
+  }
+}
+
+TEST_CASE("flip_probability flips about that share of the samples, seeded, and nothing else", "[trainer][recipe]") {
+  const auto data = test::synthetic_dataset(3, 20, 0);
+  auto cfg = test::tiny_config();
+  std::vector<std::uint32_t> obs;
+  for (std::uint32_t i = 0; i < data.observations.size(); ++i) obs.push_back(i);
+  Batch plain, flipped, again;
+  build_batch(data, obs, cfg.preprocessing, &cfg.augmentation, 11, plain);
+  auto aug = cfg.augmentation;
+  aug.flip_probability = 0.5;
+  build_batch(data, obs, cfg.preprocessing, &aug, 11, flipped);
+  build_batch(data, obs, cfg.preprocessing, &aug, 11, again);
+  CHECK(flipped.voxels == again.voxels);
+  const std::size_t cells = cfg.preprocessing.cells();
+  std::size_t n_flipped = 0;
+  for (std::size_t i = 0; i < obs.size(); ++i) {
+    std::vector<float> p(plain.voxels.begin() + i * cells, plain.voxels.begin() + (i + 1) * cells);
+    const std::vector<float> f(flipped.voxels.begin() + i * cells, flipped.voxels.begin() + (i + 1) * cells);
+    if (p == f) continue;
+    rotate_grid_180(p.data(), cfg.preprocessing);
+    CHECK(p == f);  // a sample differs only by the flip
+    ++n_flipped;
+  }
+  INFO(n_flipped << " of " << obs.size() << " flipped");
+  CHECK(n_flipped > obs.size() / 4);
+  CHECK(n_flipped < 3 * obs.size() / 4);
 }
