@@ -106,8 +106,6 @@ at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, i
                                                     static_cast<int64_t>(std::ceil(l.reconstruction_fraction *
                                                                                    static_cast<double>(b.size))))
                                 : static_cast<int64_t>(b.size);
-    // The decoder runs in passes of at most decoder_batch samples: the same loss (a mean over all decoded
-    // cells), but LibTorch's 3-D transposed convolutions are disproportionately slow on large batches.
     // Decode n_dec samples spread evenly over the batch (the classes sampler puts a class's samples next to
     // each other: a spread subset covers the most classes). The decoder runs in passes of at most
     // decoder_batch samples: the same loss (a mean over all decoded cells), but LibTorch's 3-D transposed
