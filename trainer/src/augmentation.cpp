@@ -78,6 +78,12 @@ std::vector<Eigen::Vector3f> augment_points(const std::vector<Eigen::Vector3f>& 
   return pts;
 }
 
+bool draw_flip(const AugmentationConfig& cfg, std::uint64_t seed) {
+  if (cfg.flip_probability <= 0) return false;
+  std::mt19937_64 rng(seed);
+  return uniform(rng, 0.0, 1.0) < cfg.flip_probability;
+}
+
 void rotate_grid_180(float* cells, const description::PreprocessingConfig& pre) {
   const std::size_t nx = static_cast<std::size_t>(pre.grid_x), ny = static_cast<std::size_t>(pre.grid_y),
                     nz = static_cast<std::size_t>(pre.grid_z);

@@ -26,12 +26,7 @@ void build_batch(const dataset::SegmentDataset& data, const std::vector<std::uin
     if (augment && augment->enabled) {
       std::mt19937_64 rng(mix_seed(sample_seed, i));
       s = description::voxelize_segment(augment_points(obs.points, *augment, rng), pre, &out.voxels[i * cells]);
-      if (augment->flip_probability > 0) {
-        // Its own stream, so that the other augmentations do not change when this one is switched on.
-        std::mt19937_64 flip_rng(mix_seed(sample_seed, i, 0xf11b));
-        if (static_cast<double>(flip_rng() >> 11) * (1.0 / 9007199254740992.0) < augment->flip_probability)
-          rotate_grid_180(&out.voxels[i * cells], pre);
-      }
+      if (draw_flip(*augment, mix_seed(sample_seed, i, 0xf11b))) rotate_grid_180(&out.voxels[i * cells], pre);
     } else {
       s = description::voxelize_segment(obs.points, pre, &out.voxels[i * cells]);
     }

@@ -102,15 +102,14 @@ at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, i
     s.has_cls = true;
   }
   if (l.reconstruction_weight > 0) {
-    const auto n_dec = training ? std::min<int64_t>(static_cast<int64_t>(b.size),
-                                                    static_cast<int64_t>(std::ceil(l.reconstruction_fraction *
-                                                                                   static_cast<double>(b.size))))
-                                : static_cast<int64_t>(b.size);
+    const auto bs = static_cast<int64_t>(b.size);
+    const auto n_dec = training ? std::min<int64_t>(bs, static_cast<int64_t>(std::ceil(l.reconstruction_fraction *
+                                                                                   static_cast<double>(bs))))
+                                : bs;
     // Decode n_dec samples spread evenly over the batch (the classes sampler puts a class's samples next to
     // each other: a spread subset covers the most classes). The decoder runs in passes of at most
     // decoder_batch samples: the same loss (a mean over all decoded cells), but LibTorch's 3-D transposed
     // convolutions are disproportionately slow on large batches.
-    const auto bs = static_cast<int64_t>(b.size);
     at::Tensor dd = d, xx = x;
     if (n_dec < bs) {
       std::vector<int64_t> rows(static_cast<std::size_t>(n_dec));

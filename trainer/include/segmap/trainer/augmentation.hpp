@@ -21,6 +21,10 @@ std::uint64_t mix_seed(std::uint64_t a, std::uint64_t b = 0, std::uint64_t c = 0
 std::vector<Eigen::Vector3f> augment_points(const std::vector<Eigen::Vector3f>& points,
                                             const AugmentationConfig& cfg, std::mt19937_64& rng);
 
+/// Whether a sample is flipped (rotate_grid_180), with probability cfg.flip_probability, from a generator
+/// seeded with `seed` (its own stream: the other augmentations do not change when flips are switched on).
+bool draw_flip(const AugmentationConfig& cfg, std::uint64_t seed);
+
 /// Rotates a voxel grid [grid_x, grid_y, grid_z] (row-major, z fastest) by 180 degrees about the
 /// vertical axis through its centre: cell (i, j, k) moves to (grid_x-1-i, grid_y-1-j, k). The grid is
 /// centred on the segment's centroid, so this is the segment rotated about its centroid.
