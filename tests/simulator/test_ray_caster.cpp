@@ -121,14 +121,17 @@ TEST_CASE("simulator: beam elevations follow the HDL-64E model", "[simulator][se
   const auto e = beam_elevations_deg(cfg);
   REQUIRE(e.size() == 64);
   CHECK(e.front() == Approx(2.0));
-  CHECK(e.back() == Approx(-24.8));
+  CHECK(e.back() == Approx(-23.8));  // KITTI's lowest returns, not the spec's -24.8
+  const double span = 2.0 + 23.8;
   for (std::size_t b = 1; b < e.size(); ++b) CHECK(e[b] < e[b - 1]);
   // Dense upper block (about 1/3 deg), sparser lower block (about 1/2 deg).
-  CHECK(e[0] - e[1] == Approx(0.333).margin(0.01));
-  CHECK(e[40] - e[41] == Approx(0.515).margin(0.01));
+  CHECK(e[0] - e[1] == Approx(span * 0.385 / 31).margin(1e-9));
+  CHECK(e[0] - e[1] == Approx(0.32).margin(0.01));
+  CHECK(e[40] - e[41] == Approx(span * 0.596 / 31).margin(1e-9));
+  CHECK(e[40] - e[41] == Approx(0.50).margin(0.01));
   cfg.layout = "uniform";
   const auto u = beam_elevations_deg(cfg);
-  CHECK(u[1] - u[2] == Approx(26.8 / 63).margin(1e-9));
+  CHECK(u[1] - u[2] == Approx(span / 63).margin(1e-9));
 }
 
 TEST_CASE("simulator: rays of the scan pattern hit a flat ground at the model's elevations", "[simulator][sensor]") {

@@ -62,7 +62,7 @@ TEST_CASE("simulator: segmap-simulate writes a KITTI sequence the reader accepts
     CHECK(scan.labels.size() == scan.points.size());
     CHECK(scan.dropped_nonfinite == 0u);
   }
-  // The velodyne pose the reader reconstructs sits 1.73 m above the road, upright.
+  // The velodyne pose the reader reconstructs sits 1.8 m above the road (sensor.height_m), upright.
   const Pose T = seq.pose_velo(10);
   CHECK(T.linear()(2, 2) > 0.99);
   // The file's velodyne poses are the simulator's, relative to the first scan.

@@ -92,6 +92,27 @@ struct Builder {
   }
 };
 
+/// The front yard of a building [a, a + width] standing `setback` back: a lawn (terrain), lined by a
+/// hedge or a low fence with an entrance, bushes by the facade, often a tree, sometimes a hedge
+/// along the property line.
+void front_yard(World& w, Rng& rng, const Frame2& f, double a, double width, double setback) {
+  const auto& c = w.config;
+  const double gate = a + width * rng.uniform(0.3, 0.7);
+  if (rng.chance(c.hedge_prob)) {
+    const double h = rng.uniform(0.8, 1.9);
+    add_hedge(w, rng, f.at(a + 0.4, 0.6), f.at(gate - 0.8, 0.6), h);
+    add_hedge(w, rng, f.at(gate + 0.8, 0.6), f.at(a + width - 0.4, 0.6), h);
+  } else if (rng.chance(0.4)) {
+    add_fence(w, rng, f.at(a + 0.2, 0.3), f.at(gate - 0.6, 0.3), 0.6, 1.2);
+    add_fence(w, rng, f.at(gate + 0.6, 0.3), f.at(a + width - 0.2, 0.3), 0.6, 1.2);
+  }
+  const int bushes = rng.integer(1, 4);
+  for (int k = 0; k < bushes; ++k)
+    add_bush(w, rng, f.at(a + rng.uniform(1.0, width - 1.0), setback - rng.uniform(0.7, 1.5)), rng.uniform(0.4, 1.0));
+  if (rng.chance(0.65)) add_tree(w, rng, f.at(a + rng.uniform(2.0, width - 2.0), rng.uniform(2.0, setback - 1.5)), rng.uniform(0.6, 1.3));
+  if (rng.chance(c.hedge_prob * 0.5)) add_hedge(w, rng, f.at(a + 0.4, 1.2), f.at(a + 0.4, setback - 0.3), rng.uniform(1.0, 2.0));
+}
+
 void frontage(World& w, Rng& rng, const Frame2& f, double start, double end, double max_depth) {
   const auto& c = w.config;
   Builder b{w, rng, f};
@@ -99,11 +120,13 @@ void frontage(World& w, Rng& rng, const Frame2& f, double start, double end, dou
   while (a < end - 6.0) {
     const double width = std::min(end - a, rng.uniform(10.0, 28.0));
     if (width < 6.0) break;
-    const double setback = rng.chance(0.5) ? rng.uniform(0.0, 0.5) : rng.uniform(1.0, 4.0);
+    const bool yard = max_depth > 16.0 && rng.chance(c.front_yard_prob);
+    const double setback = yard ? rng.uniform(4.0, 9.0) : rng.chance(0.5) ? rng.uniform(0.0, 0.5) : rng.uniform(1.0, 4.0);
     const double depth = std::max(6.0, std::min(max_depth - setback, rng.uniform(10.0, 22.0)));
     const double height = rng.uniform(c.building_min_height_m, std::max(c.building_min_height_m, c.building_max_height_m));
     b.building(a, width, setback, depth, height);
-    if (setback > 2.0 && rng.chance(0.4)) add_bush(w, rng, f.at(a + rng.uniform(1.0, width - 1.0), setback / 2), rng.uniform(0.5, 1.0));
+    if (yard) front_yard(w, rng, f, a, width, setback);
+    else if (setback > 2.0 && rng.chance(0.4)) add_bush(w, rng, f.at(a + rng.uniform(1.0, width - 1.0), setback / 2), rng.uniform(0.5, 1.0));
     a += width;
     if (rng.chance(c.building_gap_prob)) {
       const double gap = std::min(end - a, rng.uniform(3.0, 12.0));
@@ -122,7 +145,23 @@ void park(World& w, Rng& rng, const Eigen::AlignedBox2d& lot) {
   const int bushes = static_cast<int>(size.prod() / 500.0);
   for (int k = 0; k < bushes; ++k)
     add_bush(w, rng, lot.min() + Vector2d(rng.uniform(1, size.x() - 1), rng.uniform(1, size.y() - 1)), rng.uniform(0.5, 1.3));
-  if (rng.chance(w.config.fence_prob)) {
+  // Shrub beds: a few bushes close together.
+  const int beds = static_cast<int>(size.prod() / 1500.0);
+  for (int k = 0; k < beds; ++k) {
+    const Vector2d m = lot.min() + Vector2d(rng.uniform(3, size.x() - 3), rng.uniform(3, size.y() - 3));
+    const int n = rng.integer(3, 6);
+    for (int q = 0; q < n; ++q) add_bush(w, rng, m + Vector2d(rng.uniform(-2, 2), rng.uniform(-2, 2)), rng.uniform(0.4, 0.8));
+  }
+  if (rng.chance(w.config.hedge_prob)) {
+    const Vector2d a = lot.min() + Vector2d(0.8, 0.8), c = lot.max() - Vector2d(0.8, 0.8);
+    const Vector2d b(c.x(), a.y()), d(a.x(), c.y());
+    const double h = rng.uniform(1.0, 2.0);
+    for (auto [p, q] : {std::pair{a, b}, std::pair{b, c}, std::pair{c, d}, std::pair{d, a}}) {
+      const Vector2d m = (p + q) / 2, dir = (q - p).normalized();
+      add_hedge(w, rng, p, m - 2.5 * dir, h);
+      add_hedge(w, rng, m + 2.5 * dir, q, h);
+    }
+  } else if (rng.chance(w.config.fence_prob)) {
     const Vector2d a = lot.min() + Vector2d(0.3, 0.3), c = lot.max() - Vector2d(0.3, 0.3);
     const Vector2d b(c.x(), a.y()), d(a.x(), c.y());
     // Each side with an entrance gap in the middle.

@@ -9,6 +9,7 @@
 #include <xmmintrin.h>
 
 #include "segmap/common/error.hpp"
+#include "segmap/sim/random.hpp"
 
 namespace segmap::sim {
 
@@ -146,6 +147,40 @@ void RayCaster::cast(const Eigen::Vector3f& o, const float* dx, const float* dy,
       h.primitive = rh.hit.primID[i];
     }
   }
+}
+
+RayHit RayCaster::cast_one(const Eigen::Vector3f& o, const Eigen::Vector3f& d, float tnear, float tfar) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh;
+  rh.ray.org_x = o.x();
+  rh.ray.org_y = o.y();
+  rh.ray.org_z = o.z();
+  rh.ray.dir_x = d.x();
+  rh.ray.dir_y = d.y();
+  rh.ray.dir_z = d.z();
+  rh.ray.tnear = tnear;
+  rh.ray.tfar = tfar;
+  rh.ray.time = 0.f;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->top, &ctx, &rh);
+  RayHit h;
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
+  const float nn = std::sqrt(rh.hit.Ng_x * rh.hit.Ng_x + rh.hit.Ng_y * rh.hit.Ng_y + rh.hit.Ng_z * rh.hit.Ng_z);
+  h.t = rh.ray.tfar;
+  h.cos_incidence = nn > 0 ? std::abs(rh.hit.Ng_x * d.x() + rh.hit.Ng_y * d.y() + rh.hit.Ng_z * d.z()) / nn : 0.f;
+  h.layer = rh.hit.instID[0];
+  h.primitive = rh.hit.primID;
+  return h;
+}
+
+bool passes_through(std::uint64_t key, std::uint32_t ray, int crossing, float transmission) {
+  const std::uint64_t h = mix64(hash_of(key, 0x7a55, ray) + static_cast<std::uint64_t>(crossing));
+  return unit_from_hash(h) < static_cast<double>(transmission);
 }
 
 }  // namespace segmap::sim

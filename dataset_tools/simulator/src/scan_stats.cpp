@@ -5,10 +5,48 @@
 #include <cstdio>
 
 #include "segmap/io/semantic_classes.hpp"
+#include "segmap/segmentation/pipeline.hpp"
 
 namespace segmap::sim {
 
-ScanStats scan_stats(const io::Scan& scan) {
+StatClass stat_class_of(std::uint16_t semantic) {
+  namespace id = semantic_id;
+  if (semantic == id::kUnlabeled || semantic == id::kOutlier) return StatClass::kUnlabelled;
+  if (is_ground(semantic)) return StatClass::kGround;
+  if (semantic == id::kBuilding) return StatClass::kBuilding;
+  if (semantic == id::kVegetation || semantic == id::kTrunk) return StatClass::kVegetation;
+  if (segment_class_of(semantic) == SegmentClass::kVehicle) return StatClass::kVehicle;
+  if (semantic == id::kFence) return StatClass::kFence;
+  if (semantic == id::kPole || semantic == id::kTrafficSign) return StatClass::kPoleSign;
+  return StatClass::kOther;
+}
+
+const char* stat_class_name(StatClass c) {
+  static const char* names[kStatClasses] = {"ground", "building", "vegetation", "vehicle",
+                                            "fence", "pole+sign", "other", "unlabelled"};
+  return names[static_cast<std::size_t>(c)];
+}
+
+namespace {
+
+void add_segments(const io::Scan& scan, const segmentation::SegmentationPipelineConfig& cfg, ScanStats& s) {
+  segmentation::SegmentationPipeline pipe(cfg);
+  pipe.process(scan.points, scan.labels, Pose::Identity(), 0.0, scan.frame);
+  const auto segs = pipe.segments();
+  s.segmented = true;
+  s.segments = segs.size();
+  if (!s.labelled) return;
+  for (const auto& seg : segs) {
+    std::array<std::size_t, kStatClasses> votes{};
+    for (const auto& l : seg.labels) ++votes[static_cast<std::size_t>(stat_class_of(l.semantic))];
+    const auto best = std::max_element(votes.begin(), votes.end()) - votes.begin();
+    ++s.segment_classes[static_cast<std::size_t>(best)];
+  }
+}
+
+}  // namespace
+
+ScanStats scan_stats(const io::Scan& scan, const segmentation::SegmentationPipelineConfig* segmentation) {
   ScanStats s;
   s.points = scan.points.size();
   s.labelled = !scan.labels.empty();
@@ -22,7 +60,10 @@ ScanStats scan_stats(const io::Scan& scan) {
     ++s.range_hist[bin];
     s.range_sum += r;
     if (p.z < -1.73f + 0.25f) ++s.ground_geometric;
-    if (s.labelled && is_ground(scan.labels[i].semantic)) ++s.ground_labelled;
+    if (s.labelled) {
+      if (is_ground(scan.labels[i].semantic)) ++s.ground_labelled;
+      ++s.class_points[static_cast<std::size_t>(stat_class_of(scan.labels[i].semantic))];
+    }
     s.intensity.push_back(p.intensity);
     const double az = std::atan2(p.y, p.x);
     // A new beam starts where the azimuth crosses the front from the right to the left.
@@ -30,6 +71,7 @@ ScanStats scan_stats(const io::Scan& scan) {
     ++s.ring_points.back();
     prev_az = az;
   }
+  if (segmentation) add_segments(scan, *segmentation, s);
   return s;
 }
 
@@ -53,7 +95,8 @@ std::string format_stats(const std::string& title, const std::vector<ScanStats>&
   line("== %s: %zu scans\n", title.c_str(), scans.size());
   if (scans.empty()) return out;
   double pts = 0, gl = 0, gg = 0, rsum = 0;
-  std::size_t lab_scans = 0, lab_points = 0;
+  std::size_t lab_scans = 0, lab_points = 0, seg_scans = 0, segs = 0, lab_segs = 0;
+  std::array<double, kStatClasses> cls{}, seg_cls{};
   std::array<double, kRangeEdges.size()> hist{};
   std::vector<double> per_ring, rings, upper_share, inten;
   std::size_t pmin = scans[0].points, pmax = 0;
@@ -68,6 +111,15 @@ std::string format_stats(const std::string& title, const std::vector<ScanStats>&
       ++lab_scans;
       lab_points += s.points;
       gl += static_cast<double>(s.ground_labelled);
+      for (std::size_t c = 0; c < kStatClasses; ++c) cls[c] += static_cast<double>(s.class_points[c]);
+    }
+    if (s.segmented) {
+      ++seg_scans;
+      segs += s.segments;
+      if (s.labelled) {
+        lab_segs += s.segments;
+        for (std::size_t c = 0; c < kStatClasses; ++c) seg_cls[c] += static_cast<double>(s.segment_classes[c]);
+      }
     }
     rings.push_back(static_cast<double>(s.ring_points.size()));
     double upper = 0;
@@ -95,6 +147,22 @@ std::string format_stats(const std::string& title, const std::vector<ScanStats>&
   line("upper 32 beams       %.1f %% of points\n", 100 * percentile(upper_share, 0.5));
   line("intensity            p10 %.2f  median %.2f  p90 %.2f\n", percentile(inten, 0.1), percentile(inten, 0.5),
        percentile(inten, 0.9));
+  if (lab_scans) {
+    out += "classes [% of points] ";
+    for (std::size_t c = 0; c < kStatClasses; ++c)
+      line(" %s %.1f", stat_class_name(static_cast<StatClass>(c)), 100 * cls[c] / static_cast<double>(lab_points));
+    out += "\n";
+  }
+  if (seg_scans) {
+    line("segments per scan    %.1f (the scan alone, %zu scans)\n", static_cast<double>(segs) / static_cast<double>(seg_scans),
+         seg_scans);
+    if (lab_segs) {
+      out += "segments by class [%]";
+      for (std::size_t c = 0; c < kStatClasses; ++c)
+        line(" %s %.1f", stat_class_name(static_cast<StatClass>(c)), 100 * seg_cls[c] / static_cast<double>(lab_segs));
+      out += "\n";
+    }
+  }
   return out;
 }
 

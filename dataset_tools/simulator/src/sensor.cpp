@@ -50,10 +50,11 @@ bool hits_ego_vehicle(const SensorConfig& cfg, float dx, float dy, float dz) {
   // A VW Passat estate like KITTI's, the sensor on a rack above the roof, a little ahead of
   // the roof's centre. Boxes relative to the sensor [m].
   const float ground = static_cast<float>(-cfg.height_m);
-  // Sized so that the share of each low beam it hides matches KITTI 00's scans (about 46 %
-  // of the lowest beam, 20 % at -18 deg, none above -10 deg).
-  const float roof_lo[3] = {-1.9f, -0.8f, ground}, roof_hi[3] = {0.45f, 0.8f, -0.45f};
-  const float body_lo[3] = {-3.0f, -0.92f, ground}, body_hi[3] = {2.2f, 0.92f, -0.80f};
+  // Sized (least squares over the lower 32 beams) so that the share of each beam it hides
+  // matches the missing returns per beam of the nine real scans in the fixtures: none above
+  // -15 deg, about 10 % at -17 deg, 20 % at -20 deg, 43 % on the lowest beam.
+  const float roof_lo[3] = {-1.3f, -0.8f, ground}, roof_hi[3] = {-0.2f, 0.8f, -0.5f};
+  const float body_lo[3] = {-2.8f, -0.92f, ground}, body_hi[3] = {2.0f, 0.92f, -0.80f};
   return ray_hits_box(dx, dy, dz, roof_lo, roof_hi) || ray_hits_box(dx, dy, dz, body_lo, body_hi);
 }
 

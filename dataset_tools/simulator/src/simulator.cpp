@@ -127,15 +127,24 @@ void Simulator::make_scan(std::size_t k, ScanData& out) {
       caster_->cast(o, &wx_[r0], &wy_[r0], &wz_[r0], m, tnear, tfar, hits);
       for (std::size_t i = 0; i < m; ++i) {
         const std::size_t r = r0 + i;
-        const RayHit& h = hits[i];
+        RayHit& h = hits[i];
         range_[r] = -1.f;
         if (h.t < 0 || p.blocked[r]) continue;
-        const ObjectInfo& obj = object_of(h.layer, h.primitive);
-        const Return ret = make_return(s, key, static_cast<std::uint32_t>(r), h, obj.reflectivity);
+        const ObjectInfo* obj = &object_of(h.layer, h.primitive);
+        if (obj->transmission > 0.f) {
+          // Foliage and fences let part of the beams through.
+          const Eigen::Vector3f d(wx_[r], wy_[r], wz_[r]);
+          const RayHit last = trace_through(*caster_, o, d, tfar, h, key, static_cast<std::uint32_t>(r),
+                                            [&](const RayHit& x) { return object_of(x.layer, x.primitive).transmission; });
+          if (last.t < 0) continue;
+          h = last;
+          obj = &object_of(last.layer, last.primitive);
+        }
+        const Return ret = make_return(s, key, static_cast<std::uint32_t>(r), h, obj->reflectivity);
         if (!ret.valid) continue;
         range_[r] = ret.range;
         intensity_[r] = ret.intensity;
-        label_[r] = PointLabel{obj.semantic, obj.instance}.encode();
+        label_[r] = PointLabel{obj->semantic, obj->instance}.encode();
       }
     }
   };

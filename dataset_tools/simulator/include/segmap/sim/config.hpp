@@ -25,11 +25,16 @@ struct WorldConfig {
   double building_min_height_m = 5.0;
   double building_max_height_m = 24.0;
   double building_gap_prob = 0.25;
-  double parked_cars_per_100m = 7.0;
-  double tree_spacing_m = 14.0;
-  double tree_prob = 0.6;
+  double parked_cars_per_100m = 3.5;
+  double tree_spacing_m = 6.0;
+  double tree_prob = 0.9;
   double pole_spacing_m = 32.0;
   double fence_prob = 0.5;
+  double front_yard_prob = 0.8;
+  double hedge_prob = 0.7;
+  double canopy_density = 0.9;
+  double hedge_density = 0.9;
+  double clutter_per_100m = 4.0;
 
   template <class V>
   void visit(V& v) {
@@ -52,6 +57,15 @@ struct WorldConfig {
     v.field("tree_prob", tree_prob, "Chance that a tree slot holds a tree.", {0, 1});
     v.field("pole_spacing_m", pole_spacing_m, "Spacing of street lights [m].", {5, 500});
     v.field("fence_prob", fence_prob, "Chance that a gap between buildings is fenced or walled.", {0, 1});
+    v.field("front_yard_prob", front_yard_prob,
+            "Chance that a building stands 4-9 m back behind a front yard (lawn, hedge or low fence, bushes, a tree).", {0, 1});
+    v.field("hedge_prob", hedge_prob, "Chance that a front yard or a park is lined by a hedge.", {0, 1});
+    v.field("canopy_density", canopy_density,
+            "Mean share of the beams through the middle of a tree canopy that return from it; the rest pass "
+            "through the foliage (varies by +-0.1 per tree).", {0, 1});
+    v.field("hedge_density", hedge_density, "Share of the beams through a hedge or bush that return from it.", {0, 1});
+    v.field("clutter_per_100m", clutter_per_100m, "Street clutter (bins, benches, bollards, bicycles, signs) per 100 m of sidewalk.",
+            {0, 50});
   }
 };
 
@@ -113,10 +127,10 @@ struct SensorConfig {
   int beams = 64;
   std::string layout = "hdl64";
   double fov_up_deg = 2.0;
-  double fov_down_deg = -24.8;
-  int azimuth_steps = 2083;
+  double fov_down_deg = -23.8;
+  int azimuth_steps = 2170;
   double rate_hz = 10.0;
-  double height_m = 1.73;
+  double height_m = 1.8;
   double min_range_m = 2.5;
   double max_range_m = 120.0;
   double range_noise_m = 0.02;
@@ -130,10 +144,10 @@ struct SensorConfig {
     v.choice("layout", layout, {"hdl64", "uniform"},
              "Beam elevations: hdl64 = two blocks of 32 (dense upper block, as the HDL-64E); uniform = evenly spaced.");
     v.field("fov_up_deg", fov_up_deg, "Elevation of the top beam [deg].", {-90, 90});
-    v.field("fov_down_deg", fov_down_deg, "Elevation of the bottom beam [deg].", {-90, 90});
-    v.field("azimuth_steps", azimuth_steps, "Firings per revolution (HDL-64E at 10 Hz: about 2083).", {16, 20000});
+    v.field("fov_down_deg", fov_down_deg, "Elevation of the bottom beam [deg] (the HDL-64E's spec says -24.8; KITTI's lowest beam returns lie at -23.7).", {-90, 90});
+    v.field("azimuth_steps", azimuth_steps, "Firings per revolution (the HDL-64E's spec at 10 Hz gives 2083; KITTI's scans hold up to 2159-2166 points per beam, so its spin is a little slower).", {16, 20000});
     v.field("rate_hz", rate_hz, "Revolutions per second (one scan each).", {1, 100});
-    v.field("height_m", height_m, "Sensor height above the road [m].", {0.3, 10});
+    v.field("height_m", height_m, "Sensor height above the road [m] (KITTI documents 1.73; its scans put the road 1.8 m below the sensor).", {0.3, 10});
     v.field("min_range_m", min_range_m, "Returns closer than this are dropped (ego vehicle) [m].", {0, 50});
     v.field("max_range_m", max_range_m, "Maximum range [m].", {1, 1000});
     v.field("range_noise_m", range_noise_m, "Gaussian range noise, standard deviation [m].", {0, 1});

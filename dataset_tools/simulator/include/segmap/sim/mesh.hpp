@@ -18,6 +18,9 @@ struct ObjectInfo {
   std::uint16_t instance = 0;
   /// Diffuse reflectivity in [0, 1] (drives intensity and dropouts).
   float reflectivity = 0.3f;
+  /// Probability that a ray crossing one of its surfaces goes on through it (foliage, chain-link
+  /// fences); 0 for solid things. Decided per ray and crossing, deterministically.
+  float transmission = 0.f;
   /// World-frame bounding box, grown as triangles are added.
   Eigen::AlignedBox3f bounds;
 };

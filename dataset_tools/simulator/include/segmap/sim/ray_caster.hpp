@@ -4,6 +4,7 @@
 // of the current epoch, and the moving cars of the current scan.
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 
 #include <Eigen/Core>
@@ -29,11 +30,34 @@ class RayCaster {
   /// hits in [tnear, tfar]. Safe to call from several threads at once between commits.
   void cast(const Eigen::Vector3f& origin, const float* dx, const float* dy, const float* dz, std::size_t n,
             float tnear, float tfar, RayHit* hits) const;
+  /// One ray (continuing through partly transparent surfaces: trace_through).
+  RayHit cast_one(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float tnear, float tfar) const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+/// Whether the ray `ray` of the frame with hash `key` goes on through the `crossing`-th partly
+/// transparent surface it meets (probability `transmission`): a hash, so the same every run.
+bool passes_through(std::uint64_t key, std::uint32_t ray, int crossing, float transmission);
+
+/// At most this many transparent surfaces are crossed by one ray; the next one returns it.
+constexpr int kMaxCrossings = 8;
+
+/// Follows a ray from its first hit through partly transparent surfaces: while the surface hit
+/// has transmission t > 0 (`transmission_of(hit)`) and passes_through() says so, the ray goes on
+/// from just behind it. Returns the hit that returns the ray (t < 0: none).
+template <class TransmissionOf>
+RayHit trace_through(const RayCaster& caster, const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float tfar,
+                     RayHit hit, std::uint64_t key, std::uint32_t ray, const TransmissionOf& transmission_of) {
+  for (int crossing = 0; hit.t >= 0 && crossing < kMaxCrossings; ++crossing) {
+    const float t = transmission_of(hit);
+    if (!(t > 0.f) || !passes_through(key, ray, crossing, t)) break;
+    hit = caster.cast_one(origin, dir, hit.t + 1e-3f, tfar);
+  }
+  return hit;
+}
 
 /// Sets flush-to-zero and denormals-are-zero for the calling thread (Embree's advice).
 void enable_ftz_daz();

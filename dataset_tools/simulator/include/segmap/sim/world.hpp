@@ -78,10 +78,25 @@ void add_ground(World& w);
 void add_buildings(World& w, Rng& rng);
 void add_street_objects(World& w, Rng& rng);
 void add_parking(World& w, Rng& rng);
+/// A tree of one of three species (round-crowned, conifer, spreading), `scale` its age/size
+/// (1: a mature street tree): trunk, branches, and a canopy that lets part of the beams through.
 void add_tree(World& w, Rng& rng, const Eigen::Vector2d& xy, double scale);
+/// Canopy of object `obj`: two nested irregular shells, each crossing of a shell surface passed
+/// with surface_transmission(density, 4), so that `density` of the beams through the middle return.
+void add_canopy(World& w, Rng& rng, const Eigen::Vector3d& centre, const Eigen::Vector3d& radii, double density,
+                std::uint32_t obj);
+/// Per-surface transmission such that a ray crossing `crossings` surfaces returns with probability `density`.
+float surface_transmission(double density, int crossings);
 void add_bush(World& w, Rng& rng, const Eigen::Vector2d& xy, double radius);
-/// Fence (thin panel and posts) or wall from a to b on the ground.
-void add_fence(World& w, Rng& rng, const Eigen::Vector2d& a, const Eigen::Vector2d& b);
+/// Hedge from a to b, `height` tall, of one object (partly transparent: world.hedge_density).
+void add_hedge(World& w, Rng& rng, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double height);
+/// Fence (thin panel and posts, partly see-through) or wall from a to b on the ground; with
+/// max_height > 0 always a fence between min_height and max_height (front-yard fences).
+void add_fence(World& w, Rng& rng, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double min_height = 0,
+               double max_height = 0);
+/// One piece of street clutter at `xy` on a surface `lift` above the terrain, `along` the street:
+/// a bin, a bench, a row of bollards, a bicycle or a sign on a pole.
+void add_clutter(World& w, Rng& rng, const Eigen::Vector2d& xy, const Eigen::Vector2d& along, double lift);
 /// Lot area of block (i, j) inside its sidewalks.
 Eigen::AlignedBox2d block_lot(const World& w, int i, int j);
 bool is_park(const World& w, int i, int j);
