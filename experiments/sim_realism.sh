@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Realism figures of the simulator next to real KITTI scans (docs/simulator.md):
-# points per scan, range histogram, ground returns, points per beam, intensity.
+# points per scan, range histogram, ground returns, points per beam, intensity, the share
+# of each class and the segments per scan (configs/segmentation/kitti.yaml's defaults) by class.
 # usage: experiments/sim_realism.sh [OUT_DIR]   (needs SEGMAP_KITTI_FIXTURES for the real side)
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -38,6 +38,8 @@ VARIANTS=(
   "l-rec25-two-towns|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 data=extra"
   "m-rec25-bf16|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 bf16_autocast=true"
   "n-rec25-flip|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 augmentation.flip_probability=0.5"
+  "y-recipe-class0.3|configs/train/segmap.yaml|loss.classification_weight=0.3"
+  "y-recipe-noclass|configs/train/segmap.yaml|loss.classification_weight=0"
   "z-recipe|configs/train/segmap.yaml|"
   "z-recipe-x3.3|configs/train/segmap.yaml|steps_x=3.333333"
 )
