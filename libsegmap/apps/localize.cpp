@@ -19,6 +19,7 @@
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/localizer.hpp"
 #include "segmap/localization/loop_closer.hpp"
+#include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
 #include "segmap/localization/trajectory_errors.hpp"
 #include "localize_map_export.hpp"
@@ -45,6 +46,7 @@ struct LocalizeRunConfig {
   localization::LoopCloserConfig loop_closure;
   localization::PoseGraphConfig pose_graph;
   localization::ScanContextConfig scan_context;
+  localization::QueryEvaluationConfig evaluation;
 
   template <class V>
   void visit(V& v) {
@@ -79,6 +81,9 @@ struct LocalizeRunConfig {
     v.section("loop_closure", loop_closure, "Online mode: loop closures.");
     v.section("pose_graph", pose_graph, "Online mode: pose graph.");
     v.section("scan_context", scan_context, "Scan Context baseline (--baseline scancontext).");
+    v.section("evaluation", evaluation,
+              "map-query: revisit queries, recall, precision and the precision-recall curve (pr_curve.csv); "
+              "online: revisit scans.");
   }
 };
 
@@ -112,19 +117,20 @@ void pose_cols(std::ostringstream& os, const Pose& p) {
 struct Timing {
   std::size_t frame = 0;
   localization::ScanTimings t;
-  double map_update_ms = 0, pose_graph_ms = 0, baseline_ms = 0, io_ms = 0;
+  double map_update_ms = 0, pose_graph_ms = 0, baseline_ms = 0, io_ms = 0, baseline_icp_ms = 0;
 };
 
 std::string timings_csv(const std::vector<Timing>& rows) {
   std::ostringstream os;
   os << "frame,segmentation_ms,description_ms,retrieval_ms,verification_ms,icp_ms,map_update_ms,pose_graph_ms,"
-        "total_ms,baseline_ms,read_ms,description_worker_ms\n";
+        "total_ms,baseline_ms,read_ms,description_worker_ms,baseline_icp_ms\n";
   char buf[512];
   for (const Timing& r : rows) {
     const double total = r.t.total_ms() + r.map_update_ms + r.pose_graph_ms;
-    std::snprintf(buf, sizeof(buf), "%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", r.frame,
+    std::snprintf(buf, sizeof(buf), "%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", r.frame,
                   r.t.segmentation_ms, r.t.description_ms, r.t.retrieval_ms, r.t.verification_ms, r.t.icp_ms,
-                  r.map_update_ms, r.pose_graph_ms, total, r.baseline_ms, r.io_ms, r.t.description_worker_ms);
+                  r.map_update_ms, r.pose_graph_ms, total, r.baseline_ms, r.io_ms, r.t.description_worker_ms,
+                  r.baseline_icp_ms);
     os << buf;
   }
   return os.str();
@@ -375,13 +381,46 @@ int main(int argc, char** argv) {
               << "\nmap_compression: " << rep.compression() << "\n";
       if (!map_out.empty()) map.save(map_out);
 
-      localization::Localizer query(cfg.localizer, cfg.segmentation, *describer, 1, cfg.map.keep_points);
-      csv << "query_frame,method,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg\n";
-      std::vector<double> seg_err, sc_err;
-      std::size_t attempts = 0, n_queries = 0;
+      // Revisit classification: each query's true distance to the nearest map scan's true position.
+      std::vector<Eigen::Vector3d> map_pos, query_pos;
+      for (std::size_t i = 0; i < frames.size(); ++i)
+        (i < n_map ? map_pos : query_pos).push_back(gt_seq.pose_velo(frames[i]).translation());
+      const std::vector<double> nearest_map = localization::nearest_distances(map_pos, query_pos);
+
+      // The queries are verified down to the precision-recall curve's lowest threshold; a query is
+      // localized at the configured one. The clique and its pose do not depend on the threshold
+      // (exact maximum clique), so every point of the curve is what a run at that threshold gives.
+      const int min_consistent = cfg.localizer.verification.min_consistent;
+      localization::LocalizerConfig query_cfg = cfg.localizer;
+      query_cfg.verification.min_consistent = std::min(min_consistent, cfg.evaluation.pr_min_consistent);
+      localization::Localizer query(query_cfg, cfg.segmentation, *describer, 1, cfg.map.keep_points);
+      const bool with_sc_icp = with_sc && cfg.scan_context.icp.enabled;
+      csv << "query_frame,method,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg,score,nearest_map_m,"
+             "true_x,true_y,true_z\n";
+      std::vector<localization::QueryOutcome> seg_out, sc_out, sci_out;
+      std::size_t attempts = 0, n_queries = 0, sc_refined = 0;
+      auto row = [&](std::size_t f, const char* method, bool localized, const Pose* est, const Pose& gt,
+                     double inliers, double score, double nearest, localization::QueryOutcome& o) {
+        o.nearest_map_m = nearest;
+        o.score = score;
+        csv << f << "," << method << "," << (localized ? 1 : 0) << ",";
+        char tail[160];
+        std::snprintf(tail, sizeof(tail), ",%.6g,%.3f,%.3f,%.3f,%.3f\n", score, nearest, gt.translation().x(),
+                      gt.translation().y(), gt.translation().z());
+        if (est) {
+          o.has_estimate = true;
+          o.error_m = (est->translation() - gt.translation()).norm();
+          o.yaw_error_deg = yaw_deg(*est, gt);
+          pose_cols(csv, *est);
+          csv << "," << inliers << "," << o.error_m << "," << o.yaw_error_deg << tail;
+        } else {
+          csv << ",,,,,,," << inliers << ",," << tail;
+        }
+      };
       app::Progress prog("queries", frames.size() - n_map, "scans");
       for (std::size_t i = n_map; i < frames.size(); ++i, ++n_queries) {
         const std::size_t f = frames[i];
+        const double nearest = nearest_map[i - n_map];
         Timing tm;
         tm.frame = f;
         auto t0 = Clock::now();
@@ -393,50 +432,76 @@ int main(int argc, char** argv) {
         const localization::LocalizationResult r = query.localize(map, gt_seq.time(f), false);
         tm.t = query.timings();
         attempts += r.attempted ? 1 : 0;
-        csv << f << ",segmap," << (r.accepted ? 1 : 0) << ",";
-        if (r.accepted) {
-          const Pose est = r.T_map_local * od;
-          const double e = (est.translation() - gt.translation()).norm();
-          seg_err.push_back(e);
-          pose_cols(csv, est);
-          csv << "," << r.inliers << "," << e << "," << yaw_deg(est, gt) << "\n";
-        } else {
-          csv << ",,,,,,," << r.clique_size << ",,\n";
-        }
+        seg_out.emplace_back();
+        const Pose est = r.T_map_local * od;
+        const bool seg_localized = r.accepted && r.clique_size >= static_cast<std::size_t>(min_consistent);
+        row(f, "segmap", seg_localized, r.accepted ? &est : nullptr, gt, double(r.clique_size),
+            double(r.clique_size), nearest, seg_out.back());
         if (with_sc) {
           t0 = Clock::now();
           const auto m = sc.query(localization::make_scan_context(scan.points, cfg.scan_context));
           tm.baseline_ms = ms_since(t0);
-          csv << f << ",scancontext," << (m.found ? 1 : 0) << ",";
-          if (m.found) {
-            const Pose est = sc.estimated_pose(m);
-            const double e = (est.translation() - gt.translation()).norm();
-            sc_err.push_back(e);
-            pose_cols(csv, est);
-            csv << ",0," << e << "," << yaw_deg(est, gt) << "\n";
-          } else {
-            csv << ",,,,,,,,,\n";
+          // Every query has a best map scan (distance < 1: some column pair was compared); it is
+          // accepted when its distance is within max_distance (m.found).
+          const bool has = sc.size() > 0 && m.distance < 1.0;
+          const Pose sc_est = has ? sc.estimated_pose(m) : Pose::Identity();
+          sc_out.emplace_back();
+          row(f, "scancontext", m.found, has ? &sc_est : nullptr, gt, 0, m.distance, nearest, sc_out.back());
+          if (with_sc_icp) {
+            t0 = Clock::now();
+            Pose ref = sc_est;
+            if (has) {
+              const io::Scan map_scan = gt_seq.read_scan(frames[m.map_index], false);
+              const auto rf = localization::refine_match_icp(scan.points, map_scan.points, sc.pose(m.map_index),
+                                                             m.yaw_rad, cfg.scan_context.icp);
+              ref = rf.T_w_query;
+              sc_refined += rf.refined ? 1 : 0;
+            }
+            tm.baseline_icp_ms = ms_since(t0);
+            sci_out.emplace_back();
+            row(f, "scancontext_icp", m.found, has ? &ref : nullptr, gt, 0, m.distance, nearest, sci_out.back());
           }
         }
         timings.push_back(tm);
         prog.add();
       }
       prog.finish();
-      auto stats = [&](const char* name, const std::vector<double>& e) {
-        std::size_t within1 = 0, within3 = 0;
-        for (double x : e) within1 += x < 1.0, within3 += x < 3.0;
-        char buf[512];
-        const double nq = double(std::max<std::size_t>(1, n_queries));
-        std::snprintf(buf, sizeof(buf),
-                      "%s: {localized: %zu, queries: %zu, recall: %.4f, recall_within_1m: %.4f, recall_within_3m: "
-                      "%.4f, median_error_m: %.3f, p90_error_m: %.3f}\n",
-                      name, e.size(), n_queries, double(e.size()) / nq, double(within1) / nq, double(within3) / nq,
-                      median(e), percentile(e, 0.9));
-        summary << buf;
+      using localization::ScoreOrder;
+      const auto& ev = cfg.evaluation;
+      std::string pr = localization::pr_curve_csv_header(ev);
+      std::size_t non_finite = 0;
+      auto report = [&](const char* name, const std::vector<localization::QueryOutcome>& o, double threshold,
+                        ScoreOrder order, const std::vector<double>& thresholds) {
+        const auto s = localization::summarize_queries(o, threshold, order, ev);
+        non_finite += s.non_finite;
+        summary << name << ": " << localization::query_summary_yaml(s, ev);
+        pr += localization::pr_curve_csv_rows(name, localization::precision_recall_curve(o, thresholds, order, ev));
+        return s;
       };
-      summary << "queries: " << n_queries << "\nattempted: " << attempts << "\n";
-      stats("segmap", seg_err);
-      if (with_sc) stats("scancontext", sc_err);
+      const auto all = localization::summarize_queries(seg_out, min_consistent, ScoreOrder::kHigherAccepts, ev);
+      char buf[512];
+      std::snprintf(buf, sizeof(buf),
+                    "evaluation: {revisit_radius_m: %g, revisit_radius_paper_m: %g, correct_within_m: %g, "
+                    "precise_within_m: %g}\nqueries: %zu\nrevisit_queries: %zu\nrevisit_queries_paper: %zu\n"
+                    "attempted: %zu\n",
+                    ev.revisit_radius_m, ev.revisit_radius_paper_m, ev.correct_within_m, ev.precise_within_m,
+                    n_queries, all.revisit, all.revisit_paper, attempts);
+      summary << buf;
+      report("segmap", seg_out, min_consistent, ScoreOrder::kHigherAccepts,
+             localization::clique_thresholds(seg_out, query_cfg.verification.min_consistent));
+      if (with_sc) {
+        const auto th = localization::distance_thresholds(cfg.scan_context.max_distance);
+        report("scancontext", sc_out, cfg.scan_context.max_distance, ScoreOrder::kLowerAccepts, th);
+        if (with_sc_icp) {
+          report("scancontext_icp", sci_out, cfg.scan_context.max_distance, ScoreOrder::kLowerAccepts, th);
+          summary << "scancontext_icp_refined: " << sc_refined << "\n";
+        }
+      }
+      if (non_finite > 0)
+        app::warn(std::to_string(non_finite) +
+                  " accepted estimates have a non-finite position error: counted as non_finite_errors in "
+                  "summary.yaml, not as localized");
+      io::write_file_atomic(outdir / "pr_curve.csv", pr);
     } else {  // online loop closure
       if (cfg.export_map) cfg.map.keep_points = true;
       localization::LoopCloser closer(cfg.loop_closure, cfg.localizer, cfg.segmentation, cfg.map, cfg.pose_graph,
@@ -497,6 +562,26 @@ int main(int argc, char** argv) {
           gt_cam.push_back(gt_seq.pose_cam0(f));
         }
         io::write_poses_file(outdir / "poses_ground_truth.txt", gt_cam);
+        {  // How much the drive revisits, and how wrong the accepted closures are.
+          std::vector<Eigen::Vector3d> pos;
+          std::vector<double> times;
+          for (std::size_t i = 0; i < used.size(); ++i) {
+            pos.push_back(gt_list[i].translation());
+            times.push_back(gt_seq.time(used[i]));
+          }
+          const auto rv = localization::online_revisits(pos, times, cfg.evaluation.revisit_radius_m,
+                                                        cfg.localizer.time_filter_s);
+          std::size_t wrong = 0;
+          double worst = 0;
+          for (double e : closure_err) wrong += e > cfg.evaluation.correct_within_m, worst = std::max(worst, e);
+          char rb[384];
+          std::snprintf(rb, sizeof(rb),
+                        "revisit_scans: %zu\nrevisit_definition: {radius_m: %g, older_than_s: %g}\n"
+                        "closures_wrong: {beyond_m: %g, count: %zu, max_error_m: %.3f}\n",
+                        std::size_t(std::count(rv.begin(), rv.end(), std::uint8_t{1})), cfg.evaluation.revisit_radius_m,
+                        cfg.localizer.time_filter_s, cfg.evaluation.correct_within_m, wrong, worst);
+          summary << rb;
+        }
         const double d_od = (closer.odometry().back().translation() - gt_list.back().translation()).norm();
         const double d_pg = (est.back().translation() - gt_list.back().translation()).norm();
         const auto pe_od = localization::position_errors(gt_list, closer.odometry());

@@ -9,6 +9,8 @@ segmap_add_test(test_localization
   test_localizer_worker.cpp
   test_kitti_fixtures.cpp
   test_localize_app.cpp
+  test_query_evaluation.cpp
+  test_localization_script.cpp
   synthetic_drive.cpp)
 add_dependencies(test_localization segmap-localize)
 

@@ -1,6 +1,8 @@
 // segmap-localize end to end on a synthetic KITTI folder: both modes, the Scan Context
 // baseline, and the outputs the issue lists.
 #include <fstream>
+#include <regex>
+#include <sstream>
 
 #include <catch2/catch.hpp>
 
@@ -15,6 +17,37 @@ namespace {
 std::string read(const fs::path& p) {
   std::ifstream f(p);
   return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+}
+// `key: N` inside the summary line that starts with `method: {`; -1 when absent.
+long summary_count(const std::string& summary, const std::string& method, const std::string& key) {
+  std::istringstream in(summary);
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind(method + ": {", 0) == 0) {
+      std::smatch m;
+      if (std::regex_search(line, m, std::regex("[{ ]" + key + ": ([0-9]+)"))) return std::stol(m[1]);
+    }
+  return -1;
+}
+// Column `col` of the pr_curve.csv row of `method` at `threshold`; empty when absent.
+std::string pr_value(const std::string& csv, const std::string& method, const std::string& threshold,
+                     const std::string& col) {
+  std::istringstream in(csv);
+  std::string header;
+  std::getline(in, header);
+  std::vector<std::string> names;
+  {
+    std::istringstream h(header);
+    for (std::string c; std::getline(h, c, ',');) names.push_back(c);
+  }
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> v;
+    std::istringstream l(line);
+    for (std::string c; std::getline(l, c, ',');) v.push_back(c);
+    if (v.size() >= 2 && v[0] == method && v[1] == threshold)
+      for (std::size_t i = 0; i < names.size() && i < v.size(); ++i)
+        if (names[i] == col) return v[i];
+  }
+  return "";
 }
 }  // namespace
 
@@ -52,8 +85,38 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     CHECK(csv.find(",scancontext,") != std::string::npos);
     CHECK(fs::exists(tmp / "mq/timings.csv"));
     const std::string sum = read(tmp / "mq/summary.yaml");
+    INFO(sum);
     CHECK(sum.find("rate_hz:") != std::string::npos);
     CHECK(sum.find("map_compression:") != std::string::npos);
+    CHECK(sum.find("revisit_queries: ") != std::string::npos);
+    CHECK(sum.find("segmap: {threshold: 7,") != std::string::npos);
+    CHECK(sum.find("scancontext: {threshold: 0.2,") != std::string::npos);
+    CHECK(sum.find("scancontext_icp: {threshold: 0.2,") != std::string::npos);
+    // The drive revisits its start after 1.3 laps: every query is within 5 m of a map scan.
+    CHECK(summary_count(sum, "segmap", "revisit_queries") == summary_count(sum, "segmap", "queries"));
+    const long localized = summary_count(sum, "segmap", "localized");
+    CHECK(localized > 0);
+    std::size_t csv_localized = 0;
+    for (std::size_t p = csv.find(",segmap,1,"); p != std::string::npos; p = csv.find(",segmap,1,", p + 1)) ++csv_localized;
+    CHECK(long(csv_localized) == localized);
+    // The precision-recall curve's point at the configured threshold is the summary.
+    const std::string pr = read(tmp / "mq/pr_curve.csv");
+    CHECK(pr_value(pr, "segmap", "7", "localized") == std::to_string(localized));
+    CHECK(pr_value(pr, "segmap", "3", "localized") != "");
+    CHECK(pr_value(pr, "scancontext", "0.2", "localized") ==
+          std::to_string(summary_count(sum, "scancontext", "localized")));
+    // ... and its point at 9 is what a run with min_consistent 9 reports (queries verified down to
+    // 3 give the same cliques and poses as a run at 9).
+    const auto r9 = test::run_command(common + " --mode map-query --set map_scans=116"
+                                               " --set localizer.verification.min_consistent=9 --out " +
+                                      (tmp / "mq9").string());
+    INFO(r9.output);
+    REQUIRE(r9.exit_code == 0);
+    const std::string sum9 = read(tmp / "mq9/summary.yaml");
+    CHECK(sum9.find("segmap: {threshold: 9,") != std::string::npos);
+    CHECK(pr_value(pr, "segmap", "9", "localized") == std::to_string(summary_count(sum9, "segmap", "localized")));
+    CHECK(pr_value(pr, "segmap", "9", "correct") == std::to_string(summary_count(sum9, "segmap", "correct")));
+    CHECK(summary_count(sum9, "segmap", "localized") <= localized);
   }
   SECTION("online loop closure") {
     const auto r = test::run_command(common + " --mode online --set localizer.time_filter_s=20"
@@ -67,6 +130,8 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     const std::string sum = read(tmp / "on/summary.yaml");
     CHECK(sum.find("kitti_errors_with_loop_closures:") != std::string::npos);
     CHECK(sum.find("loop_closures: 0\n") == std::string::npos);
+    CHECK(sum.find("revisit_scans: ") != std::string::npos);
+    CHECK(sum.find("closures_wrong: {beyond_m: 3, count: ") != std::string::npos);
   }
   SECTION("two robots against one central map") {
     const auto r = test::run_command(common + " --robots 2 --set localizer.time_filter_s=20 --out " +

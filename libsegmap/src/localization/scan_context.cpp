@@ -5,7 +5,10 @@
 
 #include <Eigen/Geometry>
 
+#include <unordered_map>
+
 #include "segmap/common/error.hpp"
+#include "segmap/recognition/icp.hpp"
 
 namespace segmap::localization {
 
@@ -52,6 +55,63 @@ double scan_context_distance(const ScanContextDescriptor& a, const ScanContextDe
   }
   if (best_shift) *best_shift = best_s;
   return best;
+}
+
+std::vector<Eigen::Vector3f> voxel_downsample(const PointCloud& points, double voxel_m, double max_range_m) {
+  struct Cell {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    std::size_t n = 0;
+  };
+  std::unordered_map<std::uint64_t, std::size_t> index;
+  std::vector<Cell> cells;
+  const double inv = 1.0 / voxel_m;
+  for (const PointXYZI& p : points) {
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) continue;
+    if (std::hypot(double(p.x), double(p.y)) > max_range_m) continue;
+    // 21 bits per axis: +-1 million voxels, far beyond any scan's range.
+    const auto key = [&](float v) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(double(v) * inv)) + (1 << 20)) &
+             0x1FFFFFu;
+    };
+    const std::uint64_t k = key(p.x) | (key(p.y) << 21) | (key(p.z) << 42);
+    const auto [it, inserted] = index.emplace(k, cells.size());
+    if (inserted) cells.emplace_back();
+    Cell& c = cells[it->second];
+    c.sum += Eigen::Vector3d(p.x, p.y, p.z);
+    ++c.n;
+  }
+  std::vector<Eigen::Vector3f> out;
+  out.reserve(cells.size());
+  for (const Cell& c : cells) out.push_back((c.sum / double(c.n)).cast<float>());
+  return out;
+}
+
+ScanContextRefinement refine_match_icp(const PointCloud& query, const PointCloud& map_scan, const Pose& T_w_map,
+                                       double yaw_rad, const ScanContextIcpConfig& c) {
+  ScanContextRefinement out;
+  Pose init = Pose::Identity();
+  init.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  out.T_w_query = T_w_map * init;
+  const std::vector<Eigen::Vector3f> src = voxel_downsample(query, c.voxel_m, c.max_range_m);
+  const std::vector<Eigen::Vector3f> dst = voxel_downsample(map_scan, c.voxel_m, c.max_range_m);
+  out.points = src.size();
+  recognition::IcpConfig icp;
+  icp.enabled = true;
+  Pose T = init;
+  if (c.coarse_iterations > 0) {
+    icp.max_iterations = c.coarse_iterations;
+    icp.max_correspondence_m = c.coarse_correspondence_m;
+    T = recognition::icp_point_to_point(src, dst, T, icp).T;
+  }
+  icp.max_iterations = c.fine_iterations;
+  icp.max_correspondence_m = c.fine_correspondence_m;
+  const recognition::IcpResult r = recognition::icp_point_to_point(src, dst, T, icp);
+  out.inliers = r.inliers;
+  if (!src.empty() && double(r.inliers) >= c.min_inlier_fraction * double(src.size()) && r.T.matrix().allFinite()) {
+    out.T_w_query = T_w_map * r.T;
+    out.refined = true;
+  }
+  return out;
 }
 
 ScanContextDatabase::ScanContextDatabase(ScanContextConfig config) : config_(config) {}

@@ -16,6 +16,40 @@
 
 namespace segmap::localization {
 
+/// The "fair second baseline": Scan Context's matched map pose refined by our point-to-point ICP
+/// of the query scan onto the matched map scan (both voxel-downsampled), from the match's yaw.
+struct ScanContextIcpConfig {
+  bool enabled = true;
+  double voxel_m = 1.0;
+  double max_range_m = 40.0;
+  int coarse_iterations = 15;
+  double coarse_correspondence_m = 4.0;
+  int fine_iterations = 30;
+  double fine_correspondence_m = 1.0;
+  double min_inlier_fraction = 0.5;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("enabled", enabled,
+            "Also report scancontext_icp: every Scan Context estimate refined by ICP against its map scan "
+            "(read again from disk; about 0.1 s a query on the shared 2 cores).");
+    v.field("voxel_m", voxel_m, "Both scans are reduced to one point (the mean) per voxel of this side [m].",
+            {0.05, 100.0});
+    v.field("max_range_m", max_range_m, "Only points within this horizontal range enter ICP [m].", {1.0, 1000.0});
+    v.field("coarse_iterations", coarse_iterations, "ICP iterations of the coarse stage.", {0, 1000});
+    v.field("coarse_correspondence_m", coarse_correspondence_m,
+            "Pairs farther apart are ignored in the coarse stage (a map scan is up to a lane or more away) [m].",
+            {0.01, 100.0});
+    v.field("fine_iterations", fine_iterations, "ICP iterations of the fine stage.", {1, 1000});
+    v.field("fine_correspondence_m", fine_correspondence_m, "Pairs farther apart are ignored in the fine stage [m].",
+            {0.01, 100.0});
+    v.field("min_inlier_fraction", min_inlier_fraction,
+            "The refinement is kept when at least this fraction of the query's points has a pair within the fine "
+            "distance at the end; otherwise the estimate stays Scan Context's.",
+            {0.0, 1.0});
+  }
+};
+
 struct ScanContextConfig {
   int rings = 20;
   int sectors = 60;
@@ -23,6 +57,7 @@ struct ScanContextConfig {
   double height_offset_m = 2.0;
   int candidates = 10;
   double max_distance = 0.2;
+  ScanContextIcpConfig icp;
 
   template <class V>
   void visit(V& v) {
@@ -34,6 +69,7 @@ struct ScanContextConfig {
     v.field("candidates", candidates, "Map scans preselected by ring key (published: 10).", {1, 100000});
     v.field("max_distance", max_distance,
             "A match is accepted when its column-shift distance is at most this (0..1).", {0.0, 1.0});
+    v.section("icp", icp, "Scan Context + ICP, the second baseline.");
   }
 };
 
@@ -53,6 +89,20 @@ struct ScanContextMatch {
   double distance = 1.0;
   double yaw_rad = 0.0;        ///< rotation of the query relative to the map scan about z
 };
+
+/// One point per voxel (the mean of its points) of the finite points within `max_range_m`
+/// (horizontal) of the sensor, in order of first appearance.
+std::vector<Eigen::Vector3f> voxel_downsample(const PointCloud& points, double voxel_m, double max_range_m);
+
+struct ScanContextRefinement {
+  Pose T_w_query = Pose::Identity();  ///< refined, or the match's pose when not kept
+  bool refined = false;
+  std::size_t inliers = 0, points = 0;
+};
+/// Refines a match: ICP of `query` (sensor-frame points) onto `map_scan` (the matched map scan's
+/// sensor-frame points, pose `T_w_map`), starting from the match's yaw about z.
+ScanContextRefinement refine_match_icp(const PointCloud& query, const PointCloud& map_scan, const Pose& T_w_map,
+                                       double yaw_rad, const ScanContextIcpConfig& config);
 
 class ScanContextDatabase {
  public:

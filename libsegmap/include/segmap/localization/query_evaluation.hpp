@@ -1,0 +1,113 @@
+#pragma once
+// Evaluation of map-then-query localization the way place-recognition papers report it:
+// which queries can be localized at all (revisits), recall over those and over all
+// queries, precision, and the precision-recall curve over the acceptance threshold.
+//
+// Definitions (docs/localization.md, "Evaluation"):
+//   revisit query   its true position lies within `revisit_radius_m` (5 m) of a map scan's true
+//                   position (3-D distance; also reported for `revisit_radius_paper_m`)
+//   estimate        what a method returns for a query, with a score; it is accepted (the query is
+//                   "localized") when the score passes the threshold: segment verification accepts
+//                   a clique of at least `threshold` consistent correspondences (higher score
+//                   accepts), Scan Context a column-shift distance of at most `threshold`
+//   correct         an accepted estimate within `correct_within_m` (3 m) of the true position
+//   recall_revisit  correct revisit queries / revisit queries
+//   recall_all      correct queries / all queries
+//   precision_Xm    accepted estimates within X m of the truth / accepted estimates (1 m, 3 m)
+// An accepted estimate whose error is not finite is counted (`non_finite`) and not localized.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace segmap::localization {
+
+struct QueryEvaluationConfig {
+  double revisit_radius_m = 5.0;
+  double revisit_radius_paper_m = 3.0;
+  double correct_within_m = 3.0;
+  double precise_within_m = 1.0;
+  int pr_min_consistent = 3;
+
+  template <class V>
+  void visit(V& v) {
+    v.field("revisit_radius_m", revisit_radius_m,
+            "A query is a revisit when its true position is within this of a map scan's true position [m].",
+            {0.0, 1e6});
+    v.field("revisit_radius_paper_m", revisit_radius_paper_m,
+            "Second revisit radius, reported next to the first (3 m: the match distance of the LocNet-style "
+            "KITTI evaluation, as we read the paper's protocol) [m].",
+            {0.0, 1e6});
+    v.field("correct_within_m", correct_within_m,
+            "An accepted localization within this of the truth is correct: recall counts correct "
+            "localizations; precision_<this>m is their fraction of the localizations [m].",
+            {0.0, 1e6});
+    v.field("precise_within_m", precise_within_m, "The tighter precision figure, precision_<this>m [m].",
+            {0.0, 1e6});
+    v.field("pr_min_consistent", pr_min_consistent,
+            "Lowest verification threshold of the precision-recall curve: queries are verified down to it, "
+            "and a query counts as localized at the configured localizer.verification.min_consistent.",
+            {3, 10000});
+  }
+};
+
+/// Distance from each query position to the nearest map position (kd-tree); +inf without map positions.
+std::vector<double> nearest_distances(const std::vector<Eigen::Vector3d>& map_positions,
+                                      const std::vector<Eigen::Vector3d>& query_positions);
+
+/// Online revisits: scan i revisits when a scan at least `min_gap_s` older lies within `radius_m`
+/// of it (times must not decrease; throws InputError otherwise or on a size mismatch).
+std::vector<std::uint8_t> online_revisits(const std::vector<Eigen::Vector3d>& positions,
+                                          const std::vector<double>& times, double radius_m, double min_gap_s);
+
+enum class ScoreOrder {
+  kHigherAccepts,  ///< accepted when score >= threshold (clique size)
+  kLowerAccepts,   ///< accepted when score <= threshold (descriptor distance)
+};
+bool accepts(ScoreOrder order, double score, double threshold);
+
+struct QueryOutcome {
+  double nearest_map_m = 0.0;  ///< true position to the nearest map scan's true position
+  bool has_estimate = false;
+  double score = 0.0;
+  double error_m = 0.0;        ///< position error of the estimate
+  double yaw_error_deg = 0.0;  ///< rotation error of the estimate (angle of R_true^-1 R_est)
+};
+
+struct QuerySummary {
+  double threshold = 0.0;
+  std::size_t queries = 0, revisit = 0, revisit_paper = 0;
+  std::size_t localized = 0;                ///< accepted, finite estimates
+  std::size_t within_precise = 0, correct = 0;
+  std::size_t revisit_correct = 0, revisit_paper_correct = 0;
+  std::size_t localized_non_revisit = 0;    ///< accepted estimates of queries that are no revisit
+  std::size_t non_finite = 0;               ///< accepted estimates with a non-finite error
+  /// NaN where the denominator is 0 (no revisit queries, nothing localized).
+  double recall_revisit = 0, recall_revisit_paper = 0, recall_all = 0;
+  double precision_precise = 0, precision_correct = 0;
+  double median_error_m = 0, p90_error_m = 0, median_yaw_error_deg = 0;  ///< of the localized
+};
+
+QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double threshold, ScoreOrder order,
+                               const QueryEvaluationConfig& config);
+
+/// One summary per threshold (in the given order).
+std::vector<QuerySummary> precision_recall_curve(const std::vector<QueryOutcome>& outcomes,
+                                                 const std::vector<double>& thresholds, ScoreOrder order,
+                                                 const QueryEvaluationConfig& config);
+
+/// Clique-size thresholds lowest, lowest + 1, ..., largest estimate score + 1 (where nothing is accepted).
+std::vector<double> clique_thresholds(const std::vector<QueryOutcome>& outcomes, int lowest);
+/// Distance thresholds 0, step, ..., 1 and `configured` (sorted, no duplicates).
+std::vector<double> distance_thresholds(double configured, double step = 0.005);
+
+/// CSV header and rows of a curve (method, threshold, counts, precision, recalls; empty cells for NaN).
+std::string pr_curve_csv_header(const QueryEvaluationConfig& config);
+std::string pr_curve_csv_rows(const std::string& method, const std::vector<QuerySummary>& curve);
+/// A one-line YAML flow map of a summary (NaN as null); precision keys are named by the config's
+/// distances (precision_1m, precision_3m by default).
+std::string query_summary_yaml(const QuerySummary& s, const QueryEvaluationConfig& config);
+
+}  // namespace segmap::localization

@@ -1,0 +1,179 @@
+#include "segmap/localization/query_evaluation.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "segmap/common/error.hpp"
+#include "segmap/recognition/centroid_index.hpp"
+
+namespace segmap::localization {
+
+namespace {
+double ratio(std::size_t a, std::size_t b) {
+  return b ? double(a) / double(b) : std::numeric_limits<double>::quiet_NaN();
+}
+double median_of(std::vector<double> v) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+// Nearest rank after rounding p * (n - 1), as segmap-localize has always reported p90.
+double percentile_of(std::vector<double> v, double p) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
+}
+std::string num(double x, const char* fmt, const char* nan) {
+  if (!std::isfinite(x)) return nan;
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), fmt, x);
+  return buf;
+}
+std::string metres(double m) { return num(m, "%g", "nan") + "m"; }
+}  // namespace
+
+std::vector<double> nearest_distances(const std::vector<Eigen::Vector3d>& map_positions,
+                                      const std::vector<Eigen::Vector3d>& query_positions) {
+  recognition::CentroidIndex index;
+  for (const auto& p : map_positions) index.add(p);
+  std::vector<double> out(query_positions.size(), std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < query_positions.size(); ++i) {
+    std::uint32_t id = 0;
+    double d = 0;
+    if (index.nearest(query_positions[i], id, d)) out[i] = d;
+  }
+  return out;
+}
+
+std::vector<std::uint8_t> online_revisits(const std::vector<Eigen::Vector3d>& positions,
+                                          const std::vector<double>& times, double radius_m, double min_gap_s) {
+  if (positions.size() != times.size())
+    throw InputError("online_revisits: " + std::to_string(positions.size()) + " positions but " +
+                     std::to_string(times.size()) + " times");
+  std::vector<std::uint8_t> out(positions.size(), 0);
+  recognition::CentroidIndex index;
+  std::size_t added = 0;  // scans [0, added) are in the index: all at least min_gap_s older than scan i
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    if (i > 0 && times[i] < times[i - 1])
+      throw InputError("online_revisits: time goes back at scan " + std::to_string(i));
+    while (added < i && times[added] <= times[i] - min_gap_s) index.add(positions[added++]);
+    std::uint32_t id = 0;
+    double d = 0;
+    if (index.nearest(positions[i], id, d) && d <= radius_m) out[i] = 1;
+  }
+  return out;
+}
+
+bool accepts(ScoreOrder order, double score, double threshold) {
+  return order == ScoreOrder::kHigherAccepts ? score >= threshold : score <= threshold;
+}
+
+QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double threshold, ScoreOrder order,
+                               const QueryEvaluationConfig& c) {
+  QuerySummary s;
+  s.threshold = threshold;
+  s.queries = outcomes.size();
+  std::vector<double> errors, yaws;
+  for (const QueryOutcome& q : outcomes) {
+    const bool revisit = q.nearest_map_m <= c.revisit_radius_m;
+    const bool revisit_paper = q.nearest_map_m <= c.revisit_radius_paper_m;
+    s.revisit += revisit;
+    s.revisit_paper += revisit_paper;
+    if (!q.has_estimate || !accepts(order, q.score, threshold)) continue;
+    if (!std::isfinite(q.error_m)) {
+      ++s.non_finite;
+      continue;
+    }
+    ++s.localized;
+    errors.push_back(q.error_m);
+    if (std::isfinite(q.yaw_error_deg)) yaws.push_back(q.yaw_error_deg);
+    if (!revisit) ++s.localized_non_revisit;
+    s.within_precise += q.error_m <= c.precise_within_m;
+    if (q.error_m <= c.correct_within_m) {
+      ++s.correct;
+      s.revisit_correct += revisit;
+      s.revisit_paper_correct += revisit_paper;
+    }
+  }
+  s.recall_revisit = ratio(s.revisit_correct, s.revisit);
+  s.recall_revisit_paper = ratio(s.revisit_paper_correct, s.revisit_paper);
+  s.recall_all = ratio(s.correct, s.queries);
+  s.precision_precise = ratio(s.within_precise, s.localized);
+  s.precision_correct = ratio(s.correct, s.localized);
+  s.median_error_m = median_of(errors);
+  s.p90_error_m = percentile_of(errors, 0.9);
+  s.median_yaw_error_deg = median_of(yaws);
+  return s;
+}
+
+std::vector<QuerySummary> precision_recall_curve(const std::vector<QueryOutcome>& outcomes,
+                                                 const std::vector<double>& thresholds, ScoreOrder order,
+                                                 const QueryEvaluationConfig& config) {
+  std::vector<QuerySummary> out;
+  out.reserve(thresholds.size());
+  for (double t : thresholds) out.push_back(summarize_queries(outcomes, t, order, config));
+  return out;
+}
+
+std::vector<double> clique_thresholds(const std::vector<QueryOutcome>& outcomes, int lowest) {
+  double top = lowest;
+  for (const QueryOutcome& q : outcomes)
+    if (q.has_estimate && std::isfinite(q.score)) top = std::max(top, q.score);
+  std::vector<double> out;
+  for (double t = lowest; t <= std::floor(top) + 1; t += 1) out.push_back(t);
+  return out;
+}
+
+std::vector<double> distance_thresholds(double configured, double step) {
+  if (!(step > 0)) throw ConfigError("distance_thresholds: step must be > 0");
+  std::vector<double> out;
+  const int n = static_cast<int>(std::lround(1.0 / step));
+  for (int i = 0; i <= n; ++i) out.push_back(std::min(1.0, i * step));
+  out.push_back(configured);
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end(), [](double a, double b) { return std::abs(a - b) < 1e-12; }),
+            out.end());
+  return out;
+}
+
+std::string pr_curve_csv_header(const QueryEvaluationConfig& c) {
+  return "method,threshold,queries,revisit_queries,localized,correct,within_" + metres(c.precise_within_m) +
+         ",precision_" + metres(c.precise_within_m) + ",precision_" + metres(c.correct_within_m) +
+         ",recall_revisit,recall_revisit_paper,recall_all\n";
+}
+
+std::string pr_curve_csv_rows(const std::string& method, const std::vector<QuerySummary>& curve) {
+  std::string out;
+  for (const QuerySummary& s : curve) {
+    char buf[256];
+    std::snprintf(buf, sizeof(buf), "%s,%.6g,%zu,%zu,%zu,%zu,%zu,", method.c_str(), s.threshold, s.queries,
+                  s.revisit, s.localized, s.correct, s.within_precise);
+    out += buf;
+    out += num(s.precision_precise, "%.6f", "") + "," + num(s.precision_correct, "%.6f", "") + "," +
+           num(s.recall_revisit, "%.6f", "") + "," + num(s.recall_revisit_paper, "%.6f", "") + "," +
+           num(s.recall_all, "%.6f", "") + "\n";
+  }
+  return out;
+}
+
+std::string query_summary_yaml(const QuerySummary& s, const QueryEvaluationConfig& c) {
+  char buf[512];
+  std::snprintf(buf, sizeof(buf),
+                "{threshold: %.6g, queries: %zu, revisit_queries: %zu, revisit_queries_paper: %zu, localized: %zu, "
+                "correct: %zu, within_precise: %zu, localized_non_revisit: %zu, non_finite_errors: %zu, ",
+                s.threshold, s.queries, s.revisit, s.revisit_paper, s.localized, s.correct, s.within_precise,
+                s.localized_non_revisit, s.non_finite);
+  return buf + std::string("recall_revisit: ") + num(s.recall_revisit, "%.4f", "null") +
+         ", recall_revisit_paper: " + num(s.recall_revisit_paper, "%.4f", "null") +
+         ", recall_all: " + num(s.recall_all, "%.4f", "null") +
+         ", precision_" + metres(c.precise_within_m) + ": " + num(s.precision_precise, "%.4f", "null") +
+         ", precision_" + metres(c.correct_within_m) + ": " + num(s.precision_correct, "%.4f", "null") +
+         ", median_error_m: " + num(s.median_error_m, "%.3f", "null") +
+         ", p90_error_m: " + num(s.p90_error_m, "%.3f", "null") +
+         ", median_yaw_error_deg: " + num(s.median_yaw_error_deg, "%.3f", "null") + "}\n";
+}
+
+}  // namespace segmap::localization
