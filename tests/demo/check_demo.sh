@@ -27,9 +27,13 @@ rate = float(rows["pipeline rate, one robot, CPU [Hz]"])
 print("demo --quick: SegMap AUC %.3f, eigenvalue AUC %.3f, online rate %.1f Hz" % (auc, eigen, rate))
 assert 0.5 < auc <= 1.0, "SegMap does not beat chance on ROC AUC"
 assert rate > 0
-recall = float(rows["localization recall (map-query: queries localized / all queries)"])
-assert 0.0 <= recall <= 1.0, "recall out of range"
-print("demo --quick: map-query recall %.3f, median error %s m" % (recall, rows["median localization error [m]"]))
+rec = rows["localization recall over revisit queries (map-query; over all queries in brackets)"].split()
+recall_all = float(rec[1].strip("()"))
+recall = float("nan") if rec[0] == "-" else float(rec[0])  # "-": no query revisits the map
+assert 0.0 <= recall_all <= 1.0, "recall out of range"
+assert rec[0] == "-" or 0.0 <= recall <= 1.0, "recall over revisits out of range"
+print("demo --quick: map-query recall over revisits %.3f (all queries %.3f), median error %s m"
+      % (recall, recall_all, rows["median localization error [m]"]))
 report = open(d + "/report.md").read()
 for fig in ("eval/roc.png", "eval/kneighbours.png", "runs/segmap/loss.png", "loc/trajectory.png", "loc/map.png"):
     assert fig in report, fig + " is not in report.md"
