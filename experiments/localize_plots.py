@@ -6,6 +6,9 @@
                           online: per-scan position error of odometry and of the loop-closed trajectory
   trajectory.png          online: ground truth, odometry and the loop-closed trajectory (top view);
                           map-query: ground truth with the localized positions
+  pr_curve.png            map-query: precision (within 3 m) against recall over revisit queries over the
+                          acceptance threshold (pr_curve.csv), one curve per method, dots at the
+                          configured threshold (summary.yaml)
   map.png                 online: top view of map.ply (the corrected segment map, coloured by segment)
                           next to map_reconstruction.ply (the map decoded from the descriptors)
 Usage: localize_plots.py OUT_DIR
@@ -103,6 +106,44 @@ def plot_map(out):
     plt.close(fig)
 
 
+def plot_pr_curve(out):
+    path = os.path.join(out, "pr_curve.csv")
+    if not os.path.exists(path):
+        return
+    rows = list(csv.DictReader(open(path)))
+    summary = {}
+    sp = os.path.join(out, "summary.yaml")
+    if os.path.exists(sp):
+        for line in open(sp):
+            if ": {threshold: " in line:
+                name, rest = line.split(": {", 1)
+                summary[name] = dict(p.split(": ", 1) for p in rest.rstrip().rstrip("}").split(", ") if ": " in p)
+    prec = next((k for k in (rows[0].keys() if rows else []) if k.startswith("precision_") and k != "precision_1m"),
+                "precision_3m")
+    plt.figure(figsize=(6, 4.5))
+    for m in sorted({r["method"] for r in rows}):
+        pts = [(float(r["recall_revisit"]), float(r[prec])) for r in rows
+               if r["method"] == m and r["recall_revisit"] and r[prec]]
+        if not pts:
+            continue
+        line, = plt.plot([p[0] for p in pts], [p[1] for p in pts], "-", label=m)
+        s = summary.get(m, {})
+        try:
+            plt.plot([float(s["recall_revisit"])], [float(s[prec])], "o", color=line.get_color())
+        except (KeyError, ValueError):
+            pass
+    plt.xlim(0, 1)
+    plt.ylim(0, 1.02)
+    plt.xlabel("recall over revisit queries")
+    plt.ylabel(prec.replace("_", " within "))
+    plt.grid(alpha=0.3)
+    plt.legend(loc="lower left")
+    plt.title("precision-recall over the acceptance threshold (dots: configured)", fontsize=9)
+    plt.tight_layout()
+    plt.savefig(os.path.join(out, "pr_curve.png"), dpi=120)
+    plt.close()
+
+
 def main(out):
     rows = list(csv.DictReader(open(os.path.join(out, "localizations.csv"))))
     if rows and "method" in rows[0]:
@@ -138,6 +179,7 @@ def main(out):
         plt.tight_layout()
         plt.savefig(os.path.join(out, "trajectory.png"), dpi=120)
         plt.close()
+        plot_pr_curve(out)
     else:
         plt.figure(figsize=(6, 6))
         for name, style in (("poses_ground_truth.txt", "k-"), ("poses_odometry.txt", "r--"),
