@@ -7,7 +7,7 @@
 # and figures and OUT/commands.txt with every command it ran.
 #
 #   experiments/localization.sh OUT [--model M] [--segmini M] [--kitti DIR] [--data DIR]
-#                                   [--map-scans N] [--no-online] [--keep-data]
+#                                   [--map-scans N] [--no-online] [--keep-data] [--force]
 #
 #   --model M      SegMap CNN (TorchScript from segmap-train); default: demo-out/runs/segmap/model.pt
 #                  if it exists. Without a model the CNN rows are left out (said so in README.md).
@@ -19,6 +19,8 @@
 #                  already simulated there (DIR/NAME/.done) are reused.
 #   --map-scans N  scans that build each map (default 3000, the paper's).
 #   --keep-data    keep the simulated drives (default: deleted at the end).
+#   --force        redo every step (default: a rerun into the same OUT reuses each step that
+#                  completed, OUT/.done-STEP; e.g. adding --segmini runs only the SegMini steps).
 #
 # Heavy steps run under nice -n 10, one after another. Same seed, same output. Takes about
 # 45-60 min on the shared 2-core machine with a model (docs/localization.md has the timings).
@@ -38,6 +40,7 @@ DATA=""
 MAP_SCANS=3000
 ONLINE=1
 KEEP=0
+FORCE=0
 while [ $# -gt 0 ]; do
   case "$1" in
     --model) MODEL=$2; MODEL_SET=1; shift 2 ;;
@@ -47,6 +50,7 @@ while [ $# -gt 0 ]; do
     --map-scans) MAP_SCANS=$2; shift 2 ;;
     --no-online) ONLINE=0; shift ;;
     --keep-data) KEEP=1; shift ;;
+    --force) FORCE=1; shift ;;
     -h|--help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "localization.sh: unknown option '$1' (try --help)" >&2; exit 2 ;;
     *) [ -z "$OUT" ] || { echo "localization.sh: one OUT folder only ('$1')" >&2; exit 2; }; OUT=$1; shift ;;
@@ -70,17 +74,21 @@ done
 mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
 DATA=${DATA:-$OUT/sim}
-CMDS=$OUT/commands.txt
-: > "$CMDS"
 T0=$SECONDS
-
-# run NAME CMD...: runs a heavy command niced, logs it to commands.txt and OUT/logs/NAME.log,
-# and records its wall time in OUT/times.csv.
 mkdir -p "$OUT/logs"
-echo "step,seconds" > "$OUT/times.csv"
+[ "$FORCE" = 1 ] && rm -f "$OUT"/.done-* "$OUT/times.csv" "$OUT/commands.txt"
+[ -f "$OUT/times.csv" ] || echo "step,seconds" > "$OUT/times.csv"
+touch "$OUT/commands.txt"
+
+done_step() { [ -f "$OUT/.done-$1" ]; }
+# run NAME CMD...: runs a heavy command niced (unless done before), logs it to OUT/commands.txt
+# and OUT/logs/NAME.log, and records its wall time in OUT/times.csv.
 run() {
   local name=$1; shift
-  echo "$*" | sed "s#$SRC/##g" >> "$CMDS"
+  if done_step "$name"; then echo "[localization.sh] $name: done before, reused (--force to redo)"; return; fi
+  local cmd
+  cmd=$(echo "$*" | sed "s#$SRC/##g")
+  grep -qxF -- "$cmd" "$OUT/commands.txt" || echo "$cmd" >> "$OUT/commands.txt"
   echo "[localization.sh] $name ($((SECONDS - T0)) s so far)"
   local t=$SECONDS
   if ! nice -n 10 "$@" > "$OUT/logs/$name.log" 2>&1; then
@@ -88,13 +96,29 @@ run() {
     echo "localization.sh: step '$name' failed; its log: $OUT/logs/$name.log" >&2
     exit 1
   fi
-  echo "$name,$((SECONDS - t))" >> "$OUT/times.csv"
+  { grep -v "^$name," "$OUT/times.csv"; echo "$name,$((SECONDS - t))"; } > "$OUT/times.csv.tmp"
+  mv "$OUT/times.csv.tmp" "$OUT/times.csv"
+  touch "$OUT/.done-$name"
+}
+
+# Steps of a drive that are still to do (simulate only when some are).
+pending() {  # pending LABEL
+  local l=$1 s
+  for s in "$l-cnn" "$l-eigen" "$l-segmini" "$l-online"; do
+    case "$s" in
+      *-cnn) [ -n "$MODEL" ] || continue ;;
+      *-segmini) [ -n "$SEGMINI" ] || continue ;;
+      *-online) [ "$l" = loops ] && [ "$ONLINE" = 1 ] || continue ;;
+    esac
+    done_step "$s" || return 0
+  done
+  return 1
 }
 
 simulate() {  # simulate NAME PRESET
   local dir=$DATA/$1
   if [ -f "$dir/.done" ]; then echo "[localization.sh] reusing $dir"; return; fi
-  rm -rf "$dir"
+  rm -rf "$dir" "$OUT/.done-simulate-$1"
   run "simulate-$1" "$BIN/segmap-simulate" --config "$SRC/configs/sim/$2.yaml" --out "$dir" --sequence 00 --quiet
   touch "$dir/.done"
 }
@@ -115,11 +139,11 @@ map_query() {
   fi
 }
 
-online() {  # online KITTI_DIR SEQ LABEL
+online() {  # online KITTI_DIR SEQ STEP: into OUT/online
   local d=(--model "$MODEL")
   [ -n "$MODEL" ] || d=(--descriptor eigen)
-  run "$3-online" "$BIN/segmap-localize" --kitti "$1" --sequence "$2" --config "$SRC/configs/localize/kitti.yaml" \
-    --mode online --set export_map=false "${d[@]}" --out "$OUT/$3"
+  run "$3" "$BIN/segmap-localize" --kitti "$1" --sequence "$2" --config "$SRC/configs/localize/kitti.yaml" \
+    --mode online --set export_map=false "${d[@]}" --out "$OUT/online"
 }
 
 if [ -n "$KITTI" ]; then
@@ -127,20 +151,24 @@ if [ -n "$KITTI" ]; then
   map_query "$KITTI" 00 kitti00
   map_query "$KITTI" 08 kitti08
   if [ "$ONLINE" = 1 ] && [ -f "$KITTI/odometry/00.txt" ]; then
-    online "$KITTI" 00 online
+    online "$KITTI" 00 kitti00-online
   elif [ "$ONLINE" = 1 ]; then
     echo "[localization.sh] no $KITTI/odometry/00.txt (a drifting odometry of 00): online loop closure skipped" \
       | tee "$OUT/online-skipped.txt"
   fi
 else
   echo "simulated: configs/sim/town-loops.yaml, configs/sim/town-reverse.yaml" > "$OUT/setting.txt"
-  simulate loops town-loops
-  map_query "$DATA/loops" 00 loops
-  if [ "$ONLINE" = 1 ]; then online "$DATA/loops" 00 online; fi
-  [ "$KEEP" = 1 ] || rm -rf "$DATA/loops"
-  simulate reverse town-reverse
-  map_query "$DATA/reverse" 00 reverse
-  [ "$KEEP" = 1 ] || rm -rf "$DATA/reverse"
+  if pending loops; then
+    simulate loops town-loops
+    map_query "$DATA/loops" 00 loops
+    if [ "$ONLINE" = 1 ]; then online "$DATA/loops" 00 loops-online; fi
+    [ "$KEEP" = 1 ] || rm -rf "$DATA/loops"
+  fi
+  if pending reverse; then
+    simulate reverse town-reverse
+    map_query "$DATA/reverse" 00 reverse
+    [ "$KEEP" = 1 ] || rm -rf "$DATA/reverse"
+  fi
   [ "$KEEP" = 1 ] || rmdir "$DATA" 2>/dev/null || true
 fi
 {
@@ -149,6 +177,7 @@ fi
   echo "map_scans: $MAP_SCANS"
   echo "git: $(git -C "$SRC" rev-parse --short HEAD 2>/dev/null || echo unknown)"
 } >> "$OUT/setting.txt"
-echo "total,$((SECONDS - T0))" >> "$OUT/times.csv"
+{ grep -v "^total," "$OUT/times.csv"; echo "total,$((SECONDS - T0))"; } > "$OUT/times.csv.tmp"
+mv "$OUT/times.csv.tmp" "$OUT/times.csv"
 "$PY" "$SRC/experiments/localization_report.py" "$OUT"
 echo "[localization.sh] done in $((SECONDS - T0)) s: $OUT/README.md"

@@ -331,8 +331,9 @@ TEST_CASE("localization evaluation: Scan Context + ICP: a match from the other l
   const ScanContextRefinement r = refine_match_icp(query, map_scan, T_w_map, m.yaw_rad, sc.icp);
   CHECK(r.refined);
   const Pose d = truth.inverse() * r.T_w_query;
-  // Voxel means (1 m voxels in each sensor's own grid) limit the accuracy to a few decimetres.
-  CHECK(d.translation().norm() < 0.4);
+  // The fine stage's 0.4 m voxels matter: on 1 m voxels alone (each in its sensor's own grid, so
+  // their means differ between the scans) this ended 0.25 m off.
+  CHECK(d.translation().norm() < 0.1);
   CHECK(Eigen::AngleAxisd(d.rotation()).angle() < 0.01);
 
   // Unrelated scans: ICP finds few pairs and the estimate stays Scan Context's.

@@ -92,17 +92,20 @@ ScanContextRefinement refine_match_icp(const PointCloud& query, const PointCloud
   Pose init = Pose::Identity();
   init.linear() = Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   out.T_w_query = T_w_map * init;
-  const std::vector<Eigen::Vector3f> src = voxel_downsample(query, c.voxel_m, c.max_range_m);
-  const std::vector<Eigen::Vector3f> dst = voxel_downsample(map_scan, c.voxel_m, c.max_range_m);
-  out.points = src.size();
   recognition::IcpConfig icp;
   icp.enabled = true;
   Pose T = init;
   if (c.coarse_iterations > 0) {
     icp.max_iterations = c.coarse_iterations;
     icp.max_correspondence_m = c.coarse_correspondence_m;
-    T = recognition::icp_point_to_point(src, dst, T, icp).T;
+    T = recognition::icp_point_to_point(voxel_downsample(query, c.voxel_m, c.max_range_m),
+                                        voxel_downsample(map_scan, c.voxel_m, c.max_range_m), T, icp)
+            .T;
   }
+  // Fine stage on finer voxels: a voxel mean depends on which of its surfaces a scan sees.
+  const std::vector<Eigen::Vector3f> src = voxel_downsample(query, c.fine_voxel_m, c.max_range_m);
+  const std::vector<Eigen::Vector3f> dst = voxel_downsample(map_scan, c.fine_voxel_m, c.max_range_m);
+  out.points = src.size();
   icp.max_iterations = c.fine_iterations;
   icp.max_correspondence_m = c.fine_correspondence_m;
   const recognition::IcpResult r = recognition::icp_point_to_point(src, dst, T, icp);

@@ -21,6 +21,7 @@ namespace segmap::localization {
 struct ScanContextIcpConfig {
   bool enabled = true;
   double voxel_m = 1.0;
+  double fine_voxel_m = 0.4;
   double max_range_m = 40.0;
   int coarse_iterations = 15;
   double coarse_correspondence_m = 4.0;
@@ -33,8 +34,9 @@ struct ScanContextIcpConfig {
     v.field("enabled", enabled,
             "Also report scancontext_icp: every Scan Context estimate refined by ICP against its map scan "
             "(read again from disk; about 0.1 s a query on the shared 2 cores).");
-    v.field("voxel_m", voxel_m, "Both scans are reduced to one point (the mean) per voxel of this side [m].",
-            {0.05, 100.0});
+    v.field("voxel_m", voxel_m,
+            "Coarse stage: both scans are reduced to one point (the mean) per voxel of this side [m].", {0.05, 100.0});
+    v.field("fine_voxel_m", fine_voxel_m, "Fine stage: the same with voxels of this side [m].", {0.05, 100.0});
     v.field("max_range_m", max_range_m, "Only points within this horizontal range enter ICP [m].", {1.0, 1000.0});
     v.field("coarse_iterations", coarse_iterations, "ICP iterations of the coarse stage.", {0, 1000});
     v.field("coarse_correspondence_m", coarse_correspondence_m,
