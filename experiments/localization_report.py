@@ -79,6 +79,18 @@ def methods_of(out, drive):
     return res
 
 
+def best_at_precision(d, key, p=0.99):
+    """Highest recall over revisits on the method's PR curve at precision (3 m) >= p, and its threshold."""
+    best = None
+    for r in read_csv(os.path.join(d, "pr_curve.csv")):
+        if r["method"] != key:
+            continue
+        rc, pc = fnum(r["recall_revisit"]), fnum(r["precision_3m"])
+        if rc is not None and pc is not None and pc >= p and (best is None or rc > best[0]):
+            best = (rc, r["threshold"])
+    return "-" if best is None else "%.3f (%s)" % best
+
+
 def targets(ms):
     """The issue's head-to-head targets, SegMap CNN against Scan Context."""
     by = {m[0]: m[3] for m in ms}
@@ -250,15 +262,16 @@ def main():
                       s0.get("revisit_queries", "-"), s0.get("evaluation.revisit_radius_m", "-"),
                       s0.get("revisit_queries_paper", "-"), s0.get("evaluation.revisit_radius_paper_m", "-")), "",
                   "| method | threshold | recall over revisits (5 m) | (3 m) | recall over all | precision 1 m | precision 3 m "
-                  "| median / p90 error [m] | median rotation error [deg] | localized / queries |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+                  "| median / p90 error [m] | median rotation error [deg] | localized / queries "
+                  "| best recall over revisits at precision >= 0.99 (threshold) |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for label, d, key, s in ms:
             g = lambda k: s.get(key + "." + k)
-            lines.append("| %s | %s | **%s** | %s | %s | %s | %s | %s / %s | %s | %s / %s |" % (
+            lines.append("| %s | %s | **%s** | %s | %s | %s | %s | %s / %s | %s | %s / %s | %s |" % (
                 label, g("threshold") or "-", fmt(g("recall_revisit")), fmt(g("recall_revisit_paper")),
                 fmt(g("recall_all")), fmt(g("precision_1m"), "%.4f"), fmt(g("precision_3m"), "%.4f"),
                 fmt(g("median_error_m")), fmt(g("p90_error_m")), fmt(g("median_yaw_error_deg"), "%.2f"),
-                g("localized") or "-", g("queries") or "-"))
+                g("localized") or "-", g("queries") or "-", best_at_precision(d, key)))
         t = targets(ms)
         if t:
             lines += ["", "Targets (issue #17), SegMap CNN against Scan Context:", "",
