@@ -20,10 +20,11 @@
 #   --map-scans N  scans that build each map (default 3000, the paper's).
 #   --keep-data    keep the simulated drives (default: deleted at the end).
 #   --force        redo every step (default: a rerun into the same OUT reuses each step that
-#                  completed, OUT/.done-STEP; e.g. adding --segmini runs only the SegMini steps).
+#                  completed, OUT/.done-STEP; e.g. adding --segmini runs only the SegMini steps;
+#                  a step is reused whatever the options: a different --model needs --force).
 #
-# Heavy steps run under nice -n 10, one after another. Same seed, same output. Takes about
-# 45-60 min on the shared 2-core machine with a model (docs/localization.md has the timings).
+# Heavy steps run under nice -n 10, one after another. Same seed, same output. Took 27 min on
+# the shared 2-core machine with CNN and SegMini (docs/localization.md has the timings).
 set -euo pipefail
 SRC=$(cd "$(dirname "$0")/.." && pwd)
 BUILD_DIR=${SEGMAP_BUILD_DIR:-$SRC/build}
@@ -51,7 +52,7 @@ while [ $# -gt 0 ]; do
     --no-online) ONLINE=0; shift ;;
     --keep-data) KEEP=1; shift ;;
     --force) FORCE=1; shift ;;
-    -h|--help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,27p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "localization.sh: unknown option '$1' (try --help)" >&2; exit 2 ;;
     *) [ -z "$OUT" ] || { echo "localization.sh: one OUT folder only ('$1')" >&2; exit 2; }; OUT=$1; shift ;;
   esac
