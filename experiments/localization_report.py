@@ -149,7 +149,7 @@ def figures(out, present, lines):
                 ax.text(b.get_x() + b.get_width() / 2, y + 0.01, "%.3f" % y, ha="center", fontsize=7, rotation=90)
         ax.set_xticks(range(len(present)))
         ax.set_xticklabels([d for d, _ in present])
-        ax.set_ylim(0, 1.15)
+        ax.set_ylim(0, 1.3)
         ax.set_ylabel("recall over revisit queries (within 3 m)")
         ax.legend(fontsize=7, loc="upper right", ncol=2)
         ax.grid(axis="y", alpha=0.3)
@@ -200,7 +200,7 @@ def figures(out, present, lines):
         ax.set_xlabel("position error [m]")
         ax.set_ylabel("fraction of revisit queries localized")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8, loc="upper left")
+        ax.legend(fontsize=8, loc="lower right")
         fig.tight_layout()
         name = "error_cdf_%s.png" % drive
         fig.savefig(os.path.join(out, name), dpi=120)
