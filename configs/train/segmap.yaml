@@ -1,8 +1,10 @@
-# SegMap descriptor (Dube et al., IJRR 2019): classification + 200 x weighted BCE reconstruction, plus a
+# SegMap descriptor (Dube et al., IJRR 2019): 0.3 x classification + 200 x weighted BCE reconstruction, plus a
 # batch-hard triplet loss on P x K batches (16 segments x 4 observations), with the CPU recipe of
 # docs/trainer.md ("Training recipe"): Adam with a warm-up and a cosine decay from 1e-3, the decoder trained
 # on a quarter of each batch (a step costs 0.54 s instead of 1.39 s on 2 cores), and random 180-degree
-# flips of the aligned segment. The paper's exact recipe: segmap-paper.yaml.
+# flips of the aligned segment. The classification weight is 0.3, not the paper's 1: on the demo's data the
+# cross entropy over single tracks of one town pulls against retrieval in another (median k 34 -> 17 at
+# 240 steps; docs/trainer.md, "Ablation"). The paper's exact recipe: segmap-paper.yaml.
 # Train: segmap-train --config configs/train/segmap.yaml --data train.h5 --out runs/segmap
 preprocessing:
   grid_x: 32
@@ -21,7 +23,7 @@ model:
   dropout: 0.5
   classifier_dropout: 0.35
 loss:
-  classification_weight: 1.0
+  classification_weight: 0.3
   reconstruction_weight: 200.0
   bce_gamma: 0.9
   triplet_weight: 1.0
