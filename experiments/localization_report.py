@@ -7,10 +7,11 @@ Every number comes from a file segmap-localize wrote (summary.yaml, pr_curve.csv
 localizations.csv); every command is in OUT/commands.txt. Figures need matplotlib
 (Debian's python3-matplotlib); without it the tables are still written.
 """
-import csv
 import os
-import re
 import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from demo_report import read_csv, read_summary_yaml as read_summary  # noqa: E402
 
 DRIVES = [("loops", "town-loops (same-direction revisits)"),
           ("reverse", "town-reverse (opposite-direction revisits)"),
@@ -24,33 +25,6 @@ METHODS = [("cnn", "segmap", "SegMap CNN"),
            ("eigen", "scancontext", "Scan Context"),
            ("cnn", "scancontext_icp", "Scan Context + ICP"),
            ("eigen", "scancontext_icp", "Scan Context + ICP")]
-
-
-def read_summary(path):
-    """The flat 'key: value' / 'key: {a: 1, b: 2}' YAML that segmap-localize writes."""
-    out = {}
-    if not os.path.exists(path):
-        return out
-    for line in open(path):
-        m = re.match(r"^([A-Za-z0-9_]+):\s*(.*)$", line.rstrip())
-        if not m:
-            continue
-        key, value = m.group(1), m.group(2)
-        if value.startswith("{"):
-            for part in value.strip("{}").split(","):
-                if ":" in part:
-                    k, v = part.split(":", 1)
-                    out[key + "." + k.strip()] = v.strip()
-        else:
-            out[key] = value
-    return out
-
-
-def read_csv(path):
-    if not os.path.exists(path):
-        return []
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
 
 
 def fnum(x):
