@@ -23,8 +23,14 @@
 #include "segmap/localization/scan_context.hpp"
 #include "segmap/localization/trajectory_errors.hpp"
 #include "localize_map_export.hpp"
+#include "localize_timing.hpp"
 
 using namespace segmap;
+using segmap::app::median;
+using segmap::app::percentile;
+using segmap::app::Timing;
+using segmap::app::timing_summary;
+using segmap::app::timings_csv;
 namespace fs = std::filesystem;
 
 namespace {
@@ -90,17 +96,6 @@ struct LocalizeRunConfig {
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
-double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
-}
 double yaw_deg(const Pose& a, const Pose& b) {
   const Eigen::AngleAxisd aa((a.inverse() * b).rotation());
   return aa.angle() * 180.0 / M_PI;
@@ -112,57 +107,6 @@ void pose_cols(std::ostringstream& os, const Pose& p) {
   std::snprintf(buf, sizeof(buf), "%.4f,%.4f,%.4f,%.6f,%.6f,%.6f,%.6f", p.translation().x(), p.translation().y(),
                 p.translation().z(), q.x(), q.y(), q.z(), q.w());
   os << buf;
-}
-
-struct Timing {
-  std::size_t frame = 0;
-  localization::ScanTimings t;
-  double map_update_ms = 0, pose_graph_ms = 0, baseline_ms = 0, io_ms = 0, baseline_icp_ms = 0;
-};
-
-std::string timings_csv(const std::vector<Timing>& rows) {
-  std::ostringstream os;
-  os << "frame,segmentation_ms,description_ms,retrieval_ms,verification_ms,icp_ms,map_update_ms,pose_graph_ms,"
-        "total_ms,baseline_ms,read_ms,description_worker_ms,baseline_icp_ms\n";
-  char buf[512];
-  for (const Timing& r : rows) {
-    const double total = r.t.total_ms() + r.map_update_ms + r.pose_graph_ms;
-    std::snprintf(buf, sizeof(buf), "%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", r.frame,
-                  r.t.segmentation_ms, r.t.description_ms, r.t.retrieval_ms, r.t.verification_ms, r.t.icp_ms,
-                  r.map_update_ms, r.pose_graph_ms, total, r.baseline_ms, r.io_ms, r.t.description_worker_ms,
-                  r.baseline_icp_ms);
-    os << buf;
-  }
-  return os.str();
-}
-
-// Mean per stage and the rate of the pipeline (without reading scans from disk). The stages are
-// the calling thread's wall time; with localizer.describe_on_worker, "description" is the wait
-// for the worker, whose own time is description_worker_mean_ms (it runs beside the others).
-std::string timing_summary(const std::vector<Timing>& rows) {
-  if (rows.empty()) return "";
-  double seg = 0, desc = 0, ret = 0, ver = 0, icp = 0, mu = 0, pg = 0, worker = 0;
-  std::vector<double> totals;
-  for (const Timing& r : rows) {
-    seg += r.t.segmentation_ms, desc += r.t.description_ms, ret += r.t.retrieval_ms, ver += r.t.verification_ms;
-    icp += r.t.icp_ms, mu += r.map_update_ms, pg += r.pose_graph_ms, worker += r.t.description_worker_ms;
-    totals.push_back(r.t.total_ms() + r.map_update_ms + r.pose_graph_ms);
-  }
-  const double n = double(rows.size());
-  double sum = 0;
-  for (double t : totals) sum += t;
-  std::ostringstream os;
-  char buf[1024];
-  std::snprintf(buf, sizeof(buf),
-                "timing_scans: %zu\nmean_ms: {segmentation: %.2f, description: %.2f, retrieval: %.2f, "
-                "verification: %.2f, icp: %.2f, map_update: %.2f, pose_graph: %.2f, total: %.2f}\n"
-                "description_worker_mean_ms: %.2f\n"
-                "median_total_ms: %.2f\np95_total_ms: %.2f\nrate_hz: %.2f\n",
-                rows.size(), seg / n, desc / n, ret / n, ver / n, icp / n, mu / n, pg / n, sum / n, worker / n,
-                median(totals),
-                percentile(totals, 0.95), sum > 0 ? 1000.0 * n / sum : 0.0);
-  os << buf;
-  return os.str();
 }
 
 std::string errors_yaml(const char* name, const localization::KittiErrors& e) {

@@ -1,0 +1,29 @@
+#pragma once
+// segmap-localize's per-scan timings: timings.csv and the summary.yaml lines, and the order
+// statistics its summaries use.
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "segmap/localization/localizer.hpp"
+
+namespace segmap::app {
+
+struct Timing {
+  std::size_t frame = 0;
+  localization::ScanTimings t;
+  double map_update_ms = 0, pose_graph_ms = 0, baseline_ms = 0, io_ms = 0, baseline_icp_ms = 0;
+};
+
+/// NaN for an empty vector.
+double median(std::vector<double> v);
+/// Nearest-rank percentile, p in [0, 1]; NaN for an empty vector.
+double percentile(std::vector<double> v, double p);
+
+/// timings.csv: one row per scan.
+std::string timings_csv(const std::vector<Timing>& rows);
+/// Mean per stage and the rate of the pipeline (without reading scans from disk), as summary.yaml lines.
+std::string timing_summary(const std::vector<Timing>& rows);
+
+}  // namespace segmap::app
