@@ -25,7 +25,7 @@ struct WorldConfig {
   double building_min_height_m = 5.0;
   double building_max_height_m = 24.0;
   double building_gap_prob = 0.25;
-  double parked_cars_per_100m = 3.5;
+  double parked_cars_per_100m = 2.5;
   double tree_spacing_m = 6.0;
   double tree_prob = 0.9;
   double pole_spacing_m = 32.0;
@@ -34,7 +34,7 @@ struct WorldConfig {
   double hedge_prob = 0.7;
   double canopy_density = 0.9;
   double hedge_density = 0.9;
-  double clutter_per_100m = 4.0;
+  double clutter_per_100m = 8.0;
 
   template <class V>
   void visit(V& v) {
