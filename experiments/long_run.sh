@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The long SegMap training of docs/trainer.md (issue #14): about two hours on 2 CPU cores.
 # Simulates three train towns (the demo's town-loops, town-loops with seed 3, town-reverse with seed 5)
-# and the demo's test town (town-reverse, seed 2: never in training), extracts and merges the train
+# and the demo's test drive (configs/sim/demo-test.yaml: town-reverse's town, seed 2, never in training), extracts and merges the train
 # datasets, trains configs/train/segmap-long.yaml (or CONFIG), and evaluates the model against the
 # eigenvalue baseline on the test drive.
 #
@@ -48,7 +48,7 @@ town() {  # town NAME simulate-args...: simulated drive -> OUT/data/NAME.h5 (sca
 town loops1 --config configs/sim/town-loops.yaml --set output.max_scans=2600
 town loops3 --config configs/sim/town-loops.yaml --seed 3 --set output.max_scans=2600
 town reverse5 --config configs/sim/town-reverse.yaml --seed 5 --set output.max_scans=2200
-town test --config configs/sim/town-reverse.yaml --set output.max_scans=2200
+town test --config configs/sim/demo-test.yaml
 [ -s "$OUT/data/train-towns.h5" ] || "$BIN/segmap-dataset" merge "$OUT/data/loops1.h5" "$OUT/data/loops3.h5" \
   "$OUT/data/reverse5.h5" --out "$OUT/data/train-towns.h5"
 

@@ -9,7 +9,7 @@
 #
 #   experiments/paper_descriptors.sh OUT [--data TRAIN.h5 TEST.h5 | --full KITTI_DIR] [--set key=value ...]
 #
-# Default: the demo's towns (town-loops 2600 scans to train, town-reverse 2200 to test), simulated
+# Default: the demo's drives (town-loops 2600 scans to train, demo-test 1804 to test), simulated
 # and extracted into OUT/sim and OUT/data. --data: existing segmap-dataset files (scripts/demo.sh
 # leaves them in demo-out/data/). --full KITTI_DIR: the paper's split of the official KITTI odometry
 # download (sequences 05 and 06 to train, 00 to test; velodyne + poses); use EPOCHS=30 for the
@@ -68,12 +68,12 @@ elif [ -n "$KITTI" ]; then
   SOURCE="KITTI odometry at $KITTI: sequences 05 and 06 (train), 00 (test), as in the paper"
 else
   [ -s "$OUT/data/train.h5" ] || simulate "$OUT/sim/train" --config configs/sim/town-loops.yaml --set output.max_scans=2600
-  [ -s "$OUT/data/test.h5" ] || simulate "$OUT/sim/test" --config configs/sim/town-reverse.yaml --set output.max_scans=2200
+  [ -s "$OUT/data/test.h5" ] || simulate "$OUT/sim/test" --config configs/sim/demo-test.yaml
   extract "$OUT/data/train.h5" --kitti "$OUT/sim/train" --sequences 00 --config configs/dataset/sim.yaml
   extract "$OUT/data/test.h5" --kitti "$OUT/sim/test" --sequences 00 --config configs/dataset/sim.yaml
   rm -rf "$OUT/sim"  # 2.3 MB per scan; the segments are in the datasets
   TRAIN=$OUT/data/train.h5 TEST=$OUT/data/test.h5
-  SOURCE="simulated towns (configs/sim/town-loops.yaml, 2600 scans, to train; configs/sim/town-reverse.yaml, 2200 scans, to test)"
+  SOURCE="simulated towns (configs/sim/town-loops.yaml, 2600 scans, to train; configs/sim/demo-test.yaml, 1804 scans, to test)"
 fi
 for f in "$TRAIN" "$TEST"; do [ -f "$f" ] || { echo "paper_descriptors: $f not found" >&2; exit 1; }; done
 SCHEDULE="$EPOCHS epochs of at most 60 batches of 64, 1000 validation samples${EXTRA[*]:+, }${EXTRA[*]}"

@@ -70,12 +70,12 @@ if [ "$QUICK" = 1 ]; then
   MAPQ_SET=(--set map_scans=400)
 else
   SIM_TRAIN=(--config configs/sim/town-loops.yaml --set output.max_scans=2600)
-  SIM_TEST=(--config configs/sim/town-reverse.yaml --set output.max_scans=2200)
+  SIM_TEST=(--config configs/sim/demo-test.yaml)
   # 240 steps of configs/train/segmap.yaml's recipe (about 2.5 minutes on 2 cores): more steps of it retrieve
   # worse on the other town (800: median k 65 instead of 21; docs/trainer.md, "Ablation").
-  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=60 --set max_val_samples=1000 --set semantic.epochs=60)
+  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=60 --set max_val_samples=1000 --set semantic.epochs=30)
   EVAL_SET=()
-  MAPQ_SET=(--set map_scans=1100)
+  MAPQ_SET=(--set map_scans=500)  # the first pass of demo-test.yaml
   LOC_CONFIG=configs/localize/sim.yaml
 fi
 

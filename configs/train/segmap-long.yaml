@@ -1,5 +1,7 @@
-# SegMap, the long schedule on 2 CPU cores (issue #14): the recipe of segmap.yaml over about two hours
-# with one LibTorch thread, on the merged train towns (never the test town), then the semantic head.
+# SegMap, the long schedule on 2 CPU cores (issue #14): the recipe of segmap.yaml (0.3 x classification +
+# 200 x weighted BCE reconstruction of a quarter of each batch + batch-hard triplet on 16 x 4 batches,
+# 180-degree flips, Adam 1e-3 with warm-up and cosine decay) over about two hours with one LibTorch thread
+# (6300 steps of 64 at about 1.2 s), on the merged train towns (never the test town), then the semantic head.
 #   experiments/long_run.sh OUT      (simulates and extracts the towns, trains, evaluates; see docs/trainer.md)
 # or, with the datasets at hand:
 #   segmap-train --config configs/train/segmap-long.yaml --data train-towns.h5 --out runs/segmap-long
@@ -12,15 +14,21 @@ preprocessing:
 model:
   architecture: segmap
 loss:
-  classification_weight: 1.0
+  classification_weight: 0.3
   reconstruction_weight: 200.0
   bce_gamma: 0.9
+  triplet_weight: 1.0
+  triplet_margin: 0.5
   reconstruction_fraction: 0.25
 augmentation:
   enabled: true
+  rotate: true
+  max_removed_fraction: 0.1
+  max_occluded_fraction: 0.5
+  flip_probability: 0.5
 semantic:
-  epochs: 100
-epochs: 27
+  epochs: 40
+epochs: 21
 max_batches_per_epoch: 300
 max_val_samples: 1000
 batch_size: 64
@@ -29,7 +37,9 @@ lr_schedule:
   type: cosine
   warmup_steps: 200
   final_fraction: 0.01
-sampler: shuffle
+sampler: classes
+samples_per_class: 4
 threads: 1
 loader_threads: 1
+prefetch_batches: 4
 seed: 1
