@@ -1,4 +1,4 @@
-// Map-query evaluation: revisit classification, recall and precision, the precision-recall
+// Map-query evaluation: revisit classification (distance and direction), recall and precision, the precision-recall
 // curve over the verification threshold, and Scan Context's ICP refinement. Each fast path is
 // checked against a slow oracle written from the definitions in query_evaluation.hpp.
 #include <cmath>
@@ -8,6 +8,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "segmap/io/kitti.hpp"
 #include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
 
@@ -27,15 +28,19 @@ double brute_nearest(const std::vector<Eigen::Vector3d>& map, const Eigen::Vecto
 struct OracleCounts {
   double recall_revisit, recall_revisit_paper, recall_all, precision_1m, precision_3m;
   std::size_t localized;
+  std::size_t same, opposite, same_ok, opposite_ok;
+  double recall_same, recall_opposite;
 };
 OracleCounts oracle(const std::vector<QueryOutcome>& qs, double threshold, bool higher_accepts) {
   std::size_t revisit = 0, revisit_paper = 0, localized = 0, within1 = 0, within3 = 0, revisit_ok = 0,
-              revisit_paper_ok = 0;
+              revisit_paper_ok = 0, n_same = 0, n_opposite = 0, same_ok = 0, opposite_ok = 0;
   for (const QueryOutcome& q : qs) {
     const bool is_revisit = q.nearest_map_m <= 5.0;
     const bool is_revisit_paper = q.nearest_map_m <= 3.0;
     if (is_revisit) ++revisit;
     if (is_revisit_paper) ++revisit_paper;
+    if (is_revisit && q.opposite_direction) ++n_opposite;
+    if (is_revisit && !q.opposite_direction) ++n_same;
     bool accepted = false;
     if (q.has_estimate) {
       if (higher_accepts && q.score >= threshold) accepted = true;
@@ -48,12 +53,15 @@ OracleCounts oracle(const std::vector<QueryOutcome>& qs, double threshold, bool 
       ++within3;
       if (is_revisit) ++revisit_ok;
       if (is_revisit_paper) ++revisit_paper_ok;
+      if (is_revisit && q.opposite_direction) ++opposite_ok;
+      if (is_revisit && !q.opposite_direction) ++same_ok;
     }
   }
   const double nan = std::numeric_limits<double>::quiet_NaN();
   auto frac = [&](std::size_t a, std::size_t b) { return b == 0 ? nan : double(a) / double(b); };
   return {frac(revisit_ok, revisit), frac(revisit_paper_ok, revisit_paper), frac(within3, qs.size()),
-          frac(within1, localized), frac(within3, localized), localized};
+          frac(within1, localized), frac(within3, localized), localized,
+          n_same, n_opposite, same_ok, opposite_ok, frac(same_ok, n_same), frac(opposite_ok, n_opposite)};
 }
 
 bool same(double a, double b) { return (std::isnan(a) && std::isnan(b)) || std::abs(a - b) < 1e-12; }
@@ -107,7 +115,111 @@ TEST_CASE("localization evaluation: nearest map distance equals brute force on r
   for (auto& p : map) p = {u(rng), u(rng), z(rng)};
   for (auto& p : q) p = {u(rng), u(rng), z(rng)};
   const auto d = nearest_distances(map, q);
-  for (std::size_t i = 0; i < q.size(); ++i) REQUIRE(std::abs(d[i] - brute_nearest(map, q[i])) < 1e-9);
+  const auto n = nearest_map_scans(map, q);
+  REQUIRE(n.size() == q.size());
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    REQUIRE(std::abs(d[i] - brute_nearest(map, q[i])) < 1e-9);
+    std::size_t best = 0;  // oracle: the index of the closest map position
+    for (std::size_t j = 1; j < map.size(); ++j)
+      if ((map[j] - q[i]).norm() < (map[best] - q[i]).norm()) best = j;
+    REQUIRE(n[i].index == best);
+    REQUIRE(n[i].distance_m == d[i]);
+  }
+}
+
+namespace {
+// KITTI's cam0 convention: x right, y down, z forward. A pose at (x, z) on the ground, turned
+// `yaw_right_deg` to the right (about the camera's y axis, which points down) from the first
+// frame's forward direction, as a velodyne pose through KITTI 00's Tr (velodyne -> cam0).
+Pose velo_from_cam0_ground(double x_right, double z_forward, double yaw_right_deg) {
+  Eigen::Matrix3d tr;
+  tr << 4.276802385584e-04, -9.999672484946e-01, -8.084491683471e-03, -7.210626507497e-03, 8.081198471645e-03,
+      -9.999413164504e-01, 9.999738645903e-01, 4.859485810390e-04, -7.206933692422e-03;
+  Pose Tr = Pose::Identity();
+  Tr.linear() = Eigen::Quaterniond(tr).normalized().toRotationMatrix();
+  Tr.translation() = Eigen::Vector3d(-1.198459927713e-02, -5.403984729748e-02, -2.921968648686e-01);
+  Pose P = Pose::Identity();
+  P.linear() = Eigen::AngleAxisd(yaw_right_deg * M_PI / 180.0, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  P.translation() = Eigen::Vector3d(x_right, 0, z_forward);
+  return io::velo_pose_from_cam0(P, Tr);
+}
+}  // namespace
+
+TEST_CASE("localization evaluation: revisit direction: a return pass is opposite, crossings split at 90 degrees",
+          "[localization][evaluation]") {
+  // The camera's z axis is forward: turned right by a, the velodyne's heading (x axis on the
+  // world's x-y plane, y left) is -a; the first frame is the identity.
+  CHECK(std::abs(ground_heading_rad(velo_from_cam0_ground(0, 0, 0))) < 1e-12);
+  for (double a : {30.0, 90.0, -120.0, 179.0}) {
+    INFO("turned right by " << a);
+    CHECK(heading_difference_deg(ground_heading_rad(velo_from_cam0_ground(5, 7, a)), -a * M_PI / 180.0) < 0.01);
+    // Driving forward 10 m moves the velodyne along its own heading (to 0.03 degrees: in KITTI's Tr the
+    // velodyne's x axis is that far from the camera's z axis).
+    const Pose p0 = velo_from_cam0_ground(5, 7, a);
+    const Pose p1 = velo_from_cam0_ground(5 + 10 * std::sin(a * M_PI / 180.0), 7 + 10 * std::cos(a * M_PI / 180.0), a);
+    const Eigen::Vector3d step = p1.translation() - p0.translation();
+    CHECK(heading_difference_deg(std::atan2(step.y(), step.x()), ground_heading_rad(p0)) < 0.05);
+  }
+
+  // The map: a straight pass of 100 m along the first frame's forward direction, one scan a metre.
+  PoseList map;
+  for (int i = 0; i < 100; ++i) map.push_back(velo_from_cam0_ground(0, i, 0));
+  // Queries, with how far along the pass they are, the expected heading difference and direction.
+  struct Expect { double along_m, difference_deg; bool opposite; };
+  PoseList q;
+  std::vector<Expect> want;
+  auto add = [&](double x, double z, double yaw, double difference, bool opposite) {
+    q.push_back(velo_from_cam0_ground(x, z, yaw));
+    want.push_back({z, difference, opposite});
+  };
+  // The same pass again, 1 m to the right, weaving by up to 40 degrees: same direction.
+  for (int i = 0; i < 9; ++i) add(1, 30.3 + i, 10.0 * (i - 4), 10.0 * std::abs(i - 4), false);
+  // The return pass the other way in the lane 3.5 m to the left, weaving by up to 40 degrees: opposite.
+  for (int i = 0; i < 9; ++i) add(-3.5, 80.0 - 7 * i, 180.0 + 10.0 * (i - 4), 180.0 - 10.0 * std::abs(i - 4), true);
+  // A street crossing the pass at 50 m: 88 degrees to either side is the same direction, 92 the opposite.
+  for (double yaw : {88.0, -88.0, 92.0, -92.0})
+    for (double x = -4; x <= 4; x += 2) add(x, 50.0, yaw, std::abs(yaw), std::abs(yaw) > 90);
+
+  const std::vector<QueryRevisit> r = classify_revisits(map, q, QueryEvaluationConfig{});
+  REQUIRE(r.size() == q.size());
+  std::size_t opposite = 0;
+  for (std::size_t i = 0; i < q.size(); ++i) {
+    INFO("query " << i << " at " << q[i].translation().transpose() << ", heading difference "
+                  << r[i].heading_difference_deg);
+    // Its nearest map scan (oracle: all of them) is level with it on the pass, within 5 m.
+    std::size_t best = 0;
+    for (std::size_t j = 1; j < map.size(); ++j)
+      if ((map[j].translation() - q[i].translation()).norm() < (map[best].translation() - q[i].translation()).norm())
+        best = j;
+    CHECK(r[i].nearest.index == best);
+    CHECK(std::abs(double(best) - want[i].along_m) <= 1.0);
+    CHECK(r[i].nearest.distance_m == Approx((map[best].translation() - q[i].translation()).norm()));
+    CHECK(r[i].nearest.distance_m <= 5.0);
+    CHECK(r[i].heading_difference_deg == Approx(want[i].difference_deg).margin(0.05));
+    CHECK(r[i].opposite_direction == want[i].opposite);
+    opposite += r[i].opposite_direction;
+  }
+  CHECK(opposite == 9 + 10);
+
+  // Exactly 90 degrees is the same direction ("more than 90" is opposite); the threshold is a setting.
+  CHECK(heading_difference_deg(0, M_PI / 2) == 90.0);
+  CHECK(heading_difference_deg(-3.0, 3.0) == Approx((2 * M_PI - 6.0) * 180 / M_PI));  // wraps around
+  CHECK(heading_difference_deg(0.5, 0.5 + 4 * M_PI) == Approx(0.0).margin(1e-9));
+  PoseList along_x(1, Pose::Identity()), along_minus_y(1, Pose::Identity());
+  along_minus_y[0].linear() << 0, 1, 0, -1, 0, 0, 0, 0, 1;  // exactly, not through cos(pi / 2)
+  const QueryRevisit right_angle = classify_revisits(along_x, along_minus_y, QueryEvaluationConfig{})[0];
+  CHECK(right_angle.heading_difference_deg == 90.0);
+  CHECK_FALSE(right_angle.opposite_direction);
+  QueryEvaluationConfig strict;
+  strict.opposite_heading_deg = 45;
+  CHECK(classify_revisits(along_x, along_minus_y, strict)[0].opposite_direction);
+
+  // No map: no nearest scan, nothing opposite.
+  for (const QueryRevisit& x : classify_revisits({}, q, QueryEvaluationConfig{})) {
+    CHECK(x.nearest.index == NearestMapScan::kNone);
+    CHECK(std::isinf(x.nearest.distance_m));
+    CHECK_FALSE(x.opposite_direction);
+  }
 }
 
 TEST_CASE("localization evaluation: online revisits: the second lap revisits, the first does not", "[localization][evaluation]") {
@@ -146,10 +258,12 @@ TEST_CASE("localization evaluation: recall and precision: a hand-counted case an
   //   revisit (nearest 1 m): localized 0.2 m | localized 2 m | localized 40 m (wrong) | clique 5 (not
   //   accepted) | no estimate;  revisit at 4 m: localized 0.5 m;  not revisits (nearest 20 m):
   //   localized 0.3 m (seen from afar) | localized 60 m | nothing | a NaN error (counted, not localized).
+  // Driving the other way (last field): the 2 m and the 4 m revisit, and the 0.3 m query that is no
+  // revisit (so it counts in neither direction).
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::vector<QueryOutcome> q = {
-      {1, true, 9, 0.2, 1}, {1, true, 7, 2.0, 1}, {1, true, 8, 40, 90}, {1, true, 5, 0.1, 1}, {1, false, 0, 0, 0},
-      {4, true, 12, 0.5, 2}, {20, true, 7, 0.3, 1}, {20, true, 10, 60, 3}, {20, false, 0, 0, 0},
+      {1, true, 9, 0.2, 1}, {1, true, 7, 2.0, 1, true}, {1, true, 8, 40, 90}, {1, true, 5, 0.1, 1}, {1, false, 0, 0, 0},
+      {4, true, 12, 0.5, 2, true}, {20, true, 7, 0.3, 1, true}, {20, true, 10, 60, 3}, {20, false, 0, 0, 0},
       {20, true, 11, nan, nan},
   };
   const QuerySummary s = summarize_queries(q, 7, ScoreOrder::kHigherAccepts, cfg);
@@ -166,15 +280,44 @@ TEST_CASE("localization evaluation: recall and precision: a hand-counted case an
   CHECK(s.precision_precise == Approx(3.0 / 6));  // 0.2, 0.5, 0.3
   CHECK(s.precision_correct == Approx(4.0 / 6));
   CHECK(s.median_error_m == Approx(0.5 * (0.5 + 2.0)));  // of 0.2 0.3 0.5 2 40 60
+  // By direction: same 0.2 | 40 (wrong) | clique 5 | no estimate; opposite 2 | 0.5.
+  CHECK(s.revisit_same == 4);
+  CHECK(s.revisit_opposite == 2);
+  CHECK(s.revisit_same_correct == 1);
+  CHECK(s.revisit_opposite_correct == 2);
+  CHECK(s.recall_revisit_same == Approx(1.0 / 4));
+  CHECK(s.recall_revisit_opposite == Approx(1.0));
   const std::string yaml = query_summary_yaml(s, cfg);
   CHECK(yaml.find("precision_1m: 0.5000") != std::string::npos);
   CHECK(yaml.find("precision_3m: 0.6667") != std::string::npos);
   CHECK(yaml.find("recall_revisit: 0.5000") != std::string::npos);
+  CHECK(yaml.find("revisit_same: 4, revisit_opposite: 2, revisit_same_correct: 1, revisit_opposite_correct: 2,") !=
+        std::string::npos);
+  CHECK(yaml.find("recall_revisit_same: 0.2500, recall_revisit_opposite: 1.0000,") != std::string::npos);
+  // The keys scripts read are still there, once each.
+  for (const char* key : {"{threshold: ", " queries: ", " revisit_queries: ", " localized: ", " correct: ",
+                          " recall_revisit: ", " recall_all: ", " median_error_m: "}) {
+    INFO(key);
+    CHECK(yaml.find(key) != std::string::npos);
+    CHECK(yaml.find(key) == yaml.rfind(key));
+  }
+
+  // No query drives the other way: opposite recall is undefined (null), same equals all revisits.
+  std::vector<QueryOutcome> forward = q;
+  for (auto& o : forward) o.opposite_direction = false;
+  const QuerySummary fs = summarize_queries(forward, 7, ScoreOrder::kHigherAccepts, cfg);
+  CHECK(fs.revisit_same == 6);
+  CHECK(fs.revisit_opposite == 0);
+  CHECK(fs.recall_revisit_same == Approx(fs.recall_revisit));
+  CHECK(std::isnan(fs.recall_revisit_opposite));
+  CHECK(query_summary_yaml(fs, cfg).find("recall_revisit_opposite: null") != std::string::npos);
 
   // Nothing accepted: recall 0, precision undefined (null), never a division by zero.
   const QuerySummary none = summarize_queries(q, 100, ScoreOrder::kHigherAccepts, cfg);
   CHECK(none.localized == 0);
   CHECK(none.recall_revisit == 0.0);
+  CHECK(none.recall_revisit_same == 0.0);
+  CHECK(none.recall_revisit_opposite == 0.0);
   CHECK(std::isnan(none.precision_correct));
   CHECK(query_summary_yaml(none, cfg).find("precision_3m: null") != std::string::npos);
 
@@ -191,6 +334,7 @@ TEST_CASE("localization evaluation: recall and precision: a hand-counted case an
       o.score = higher ? clique(rng) : u(rng);
       o.error_m = u(rng) < 0.02 ? nan : err(rng) * err(rng);
       o.yaw_error_deg = err(rng);
+      o.opposite_direction = u(rng) < 0.4;
     }
     const double th = higher ? clique(rng) : u(rng);
     const auto got = summarize_queries(r, th, higher ? ScoreOrder::kHigherAccepts : ScoreOrder::kLowerAccepts, cfg);
@@ -201,6 +345,13 @@ TEST_CASE("localization evaluation: recall and precision: a hand-counted case an
     REQUIRE(same(got.recall_all, want.recall_all));
     REQUIRE(same(got.precision_precise, want.precision_1m));
     REQUIRE(same(got.precision_correct, want.precision_3m));
+    REQUIRE(got.revisit_same == want.same);
+    REQUIRE(got.revisit_opposite == want.opposite);
+    REQUIRE(got.revisit_same + got.revisit_opposite == got.revisit);
+    REQUIRE(got.revisit_same_correct == want.same_ok);
+    REQUIRE(got.revisit_opposite_correct == want.opposite_ok);
+    REQUIRE(same(got.recall_revisit_same, want.recall_same));
+    REQUIRE(same(got.recall_revisit_opposite, want.recall_opposite));
   }
 }
 

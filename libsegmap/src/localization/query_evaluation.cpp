@@ -35,15 +35,62 @@ std::string num(double x, const char* fmt, const char* nan) {
 std::string metres(double m) { return num(m, "%g", "nan") + "m"; }
 }  // namespace
 
-std::vector<double> nearest_distances(const std::vector<Eigen::Vector3d>& map_positions,
-                                      const std::vector<Eigen::Vector3d>& query_positions) {
+std::vector<NearestMapScan> nearest_map_scans(const std::vector<Eigen::Vector3d>& map_positions,
+                                              const std::vector<Eigen::Vector3d>& query_positions) {
   recognition::CentroidIndex index;
-  for (const auto& p : map_positions) index.add(p);
-  std::vector<double> out(query_positions.size(), std::numeric_limits<double>::infinity());
+  std::vector<std::size_t> map_index;  // by index id
+  for (std::size_t i = 0; i < map_positions.size(); ++i) {
+    const std::uint32_t id = index.add(map_positions[i]);
+    if (id >= map_index.size()) map_index.resize(id + 1, NearestMapScan::kNone);
+    map_index[id] = i;
+  }
+  NearestMapScan none;
+  none.distance_m = std::numeric_limits<double>::infinity();
+  std::vector<NearestMapScan> out(query_positions.size(), none);
   for (std::size_t i = 0; i < query_positions.size(); ++i) {
     std::uint32_t id = 0;
     double d = 0;
-    if (index.nearest(query_positions[i], id, d)) out[i] = d;
+    if (index.nearest(query_positions[i], id, d)) out[i] = {map_index[id], d};
+  }
+  return out;
+}
+
+std::vector<double> nearest_distances(const std::vector<Eigen::Vector3d>& map_positions,
+                                      const std::vector<Eigen::Vector3d>& query_positions) {
+  std::vector<double> out;
+  out.reserve(query_positions.size());
+  for (const NearestMapScan& n : nearest_map_scans(map_positions, query_positions)) out.push_back(n.distance_m);
+  return out;
+}
+
+double ground_heading_rad(const Pose& T_w_velo) {
+  const Eigen::Vector3d forward = T_w_velo.linear().col(0);
+  if (forward.head<2>().squaredNorm() == 0.0) return 0.0;
+  return std::atan2(forward.y(), forward.x());
+}
+
+double heading_difference_deg(double a, double b) {
+  double d = std::fmod(std::abs(a - b), 2 * M_PI);
+  if (d > M_PI) d = 2 * M_PI - d;
+  return d * 180.0 / M_PI;
+}
+
+std::vector<QueryRevisit> classify_revisits(const PoseList& map_poses, const PoseList& query_poses,
+                                            const QueryEvaluationConfig& config) {
+  std::vector<Eigen::Vector3d> map_pos, query_pos;
+  map_pos.reserve(map_poses.size());
+  query_pos.reserve(query_poses.size());
+  for (const Pose& T : map_poses) map_pos.push_back(T.translation());
+  for (const Pose& T : query_poses) query_pos.push_back(T.translation());
+  const std::vector<NearestMapScan> nearest = nearest_map_scans(map_pos, query_pos);
+  std::vector<QueryRevisit> out(query_poses.size());
+  for (std::size_t i = 0; i < query_poses.size(); ++i) {
+    QueryRevisit& r = out[i];
+    r.nearest = nearest[i];
+    if (r.nearest.index == NearestMapScan::kNone) continue;
+    r.heading_difference_deg =
+        heading_difference_deg(ground_heading_rad(query_poses[i]), ground_heading_rad(map_poses[r.nearest.index]));
+    r.opposite_direction = r.heading_difference_deg > config.opposite_heading_deg;
   }
   return out;
 }
@@ -82,6 +129,9 @@ QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double
     const bool revisit_paper = q.nearest_map_m <= c.revisit_radius_paper_m;
     s.revisit += revisit;
     s.revisit_paper += revisit_paper;
+    const bool same = revisit && !q.opposite_direction, opposite = revisit && q.opposite_direction;
+    s.revisit_same += same;
+    s.revisit_opposite += opposite;
     if (!q.has_estimate || !accepts(order, q.score, threshold)) continue;
     if (!std::isfinite(q.error_m)) {
       ++s.non_finite;
@@ -96,10 +146,14 @@ QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double
       ++s.correct;
       s.revisit_correct += revisit;
       s.revisit_paper_correct += revisit_paper;
+      s.revisit_same_correct += same;
+      s.revisit_opposite_correct += opposite;
     }
   }
   s.recall_revisit = ratio(s.revisit_correct, s.revisit);
   s.recall_revisit_paper = ratio(s.revisit_paper_correct, s.revisit_paper);
+  s.recall_revisit_same = ratio(s.revisit_same_correct, s.revisit_same);
+  s.recall_revisit_opposite = ratio(s.revisit_opposite_correct, s.revisit_opposite);
   s.recall_all = ratio(s.correct, s.queries);
   s.precision_precise = ratio(s.within_precise, s.localized);
   s.precision_correct = ratio(s.correct, s.localized);
@@ -166,8 +220,14 @@ std::string query_summary_yaml(const QuerySummary& s, const QueryEvaluationConfi
                 "correct: %zu, within_precise: %zu, localized_non_revisit: %zu, non_finite_errors: %zu, ",
                 s.threshold, s.queries, s.revisit, s.revisit_paper, s.localized, s.correct, s.within_precise,
                 s.localized_non_revisit, s.non_finite);
-  return buf + std::string("recall_revisit: ") + num(s.recall_revisit, "%.4f", "null") +
+  char split[256];
+  std::snprintf(split, sizeof(split),
+                "revisit_same: %zu, revisit_opposite: %zu, revisit_same_correct: %zu, revisit_opposite_correct: %zu, ",
+                s.revisit_same, s.revisit_opposite, s.revisit_same_correct, s.revisit_opposite_correct);
+  return buf + std::string(split) + "recall_revisit: " + num(s.recall_revisit, "%.4f", "null") +
          ", recall_revisit_paper: " + num(s.recall_revisit_paper, "%.4f", "null") +
+         ", recall_revisit_same: " + num(s.recall_revisit_same, "%.4f", "null") +
+         ", recall_revisit_opposite: " + num(s.recall_revisit_opposite, "%.4f", "null") +
          ", recall_all: " + num(s.recall_all, "%.4f", "null") +
          ", precision_" + metres(c.precise_within_m) + ": " + num(s.precision_precise, "%.4f", "null") +
          ", precision_" + metres(c.correct_within_m) + ": " + num(s.precision_correct, "%.4f", "null") +

@@ -6,12 +6,22 @@
 // Definitions (docs/localization.md, "Evaluation"):
 //   revisit query   its true position lies within `revisit_radius_m` (5 m) of a map scan's true
 //                   position (3-D distance; also reported for `revisit_radius_paper_m`)
+//   heading         the direction of a true velodyne pose's forward (x) axis projected on the ground
+//                   plane, the world's x-y plane (KittiSequence::pose_velo: the world is the first
+//                   scan's velodyne frame, x forward, y left, z up; in cam0 terms the camera's z axis
+//                   on the world's x-z plane)
+//   opposite        a revisit query whose heading differs from its nearest map scan's by more than
+//                   `opposite_heading_deg` (90 degrees); "same" direction otherwise (exactly 90
+//                   included; a forward axis with no ground-plane component has heading 0)
 //   estimate        what a method returns for a query, with a score; it is accepted (the query is
 //                   "localized") when the score passes the threshold: segment verification accepts
 //                   a clique of at least `threshold` consistent correspondences (higher score
 //                   accepts), Scan Context a column-shift distance of at most `threshold`
 //   correct         an accepted estimate within `correct_within_m` (3 m) of the true position
 //   recall_revisit  correct revisit queries / revisit queries
+//   recall_revisit_same, recall_revisit_opposite
+//                   the same over the revisit queries of one direction (revisit_same + revisit_opposite
+//                   = revisit)
 //   recall_all      correct queries / all queries
 //   precision_Xm    accepted estimates within X m of the truth / accepted estimates (1 m, 3 m)
 // An accepted estimate whose error is not finite is counted (`non_finite`) and not localized.
@@ -22,6 +32,8 @@
 
 #include <Eigen/Core>
 
+#include "segmap/common/types.hpp"
+
 namespace segmap::localization {
 
 struct QueryEvaluationConfig {
@@ -30,6 +42,7 @@ struct QueryEvaluationConfig {
   double correct_within_m = 3.0;
   double precise_within_m = 1.0;
   int pr_min_consistent = 3;
+  double opposite_heading_deg = 90.0;
 
   template <class V>
   void visit(V& v) {
@@ -50,12 +63,41 @@ struct QueryEvaluationConfig {
             "Lowest verification threshold of the precision-recall curve: queries are verified down to it, "
             "and a query counts as localized at the configured localizer.verification.min_consistent.",
             {3, 10000});
+    v.field("opposite_heading_deg", opposite_heading_deg,
+            "A revisit query drives the opposite direction when its heading differs from its nearest map "
+            "scan's by more than this, else the same direction [deg].",
+            {0.0, 180.0});
   }
 };
 
+/// A query's nearest map scan (kd-tree over the map positions).
+struct NearestMapScan {
+  static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
+  std::size_t index = kNone;  ///< into the map positions; kNone without map positions
+  double distance_m = 0.0;    ///< +inf without map positions
+};
+std::vector<NearestMapScan> nearest_map_scans(const std::vector<Eigen::Vector3d>& map_positions,
+                                              const std::vector<Eigen::Vector3d>& query_positions);
 /// Distance from each query position to the nearest map position (kd-tree); +inf without map positions.
 std::vector<double> nearest_distances(const std::vector<Eigen::Vector3d>& map_positions,
                                       const std::vector<Eigen::Vector3d>& query_positions);
+
+/// Heading of a velodyne pose T_w_velo: the angle of its x axis on the world's x-y plane,
+/// atan2(y, x) in [-pi, pi] [rad]; 0 when that axis is vertical.
+double ground_heading_rad(const Pose& T_w_velo);
+/// Difference of two headings, wrapped to [0, 180] [deg].
+double heading_difference_deg(double heading_a_rad, double heading_b_rad);
+
+/// Revisit classification of one query against the map (true velodyne poses); the direction is set
+/// for every query, and counts only for revisits.
+struct QueryRevisit {
+  NearestMapScan nearest;
+  double heading_difference_deg = 0.0;  ///< to the nearest map scan; 0 without map scans
+  bool opposite_direction = false;      ///< heading_difference_deg > config.opposite_heading_deg
+};
+/// For each query pose, its nearest map scan by position and whether it drives the other way.
+std::vector<QueryRevisit> classify_revisits(const PoseList& map_poses, const PoseList& query_poses,
+                                            const QueryEvaluationConfig& config);
 
 /// Online revisits: scan i revisits when a scan at least `min_gap_s` older lies within `radius_m`
 /// of it (times must not decrease; throws InputError otherwise or on a size mismatch).
@@ -74,6 +116,7 @@ struct QueryOutcome {
   double score = 0.0;
   double error_m = 0.0;        ///< position error of the estimate
   double yaw_error_deg = 0.0;  ///< rotation error of the estimate (angle of R_true^-1 R_est)
+  bool opposite_direction = false;  ///< heading opposite to the nearest map scan's (QueryRevisit)
 };
 
 struct QuerySummary {
@@ -82,10 +125,13 @@ struct QuerySummary {
   std::size_t localized = 0;                ///< accepted, finite estimates
   std::size_t within_precise = 0, correct = 0;
   std::size_t revisit_correct = 0, revisit_paper_correct = 0;
+  std::size_t revisit_same = 0, revisit_opposite = 0;  ///< revisit queries by direction
+  std::size_t revisit_same_correct = 0, revisit_opposite_correct = 0;
   std::size_t localized_non_revisit = 0;    ///< accepted estimates of queries that are no revisit
   std::size_t non_finite = 0;               ///< accepted estimates with a non-finite error
   /// NaN where the denominator is 0 (no revisit queries, nothing localized).
   double recall_revisit = 0, recall_revisit_paper = 0, recall_all = 0;
+  double recall_revisit_same = 0, recall_revisit_opposite = 0;
   double precision_precise = 0, precision_correct = 0;
   double median_error_m = 0, p90_error_m = 0, median_yaw_error_deg = 0;  ///< of the localized
 };
