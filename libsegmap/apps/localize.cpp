@@ -325,11 +325,13 @@ int main(int argc, char** argv) {
               << "\nmap_compression: " << rep.compression() << "\n";
       if (!map_out.empty()) map.save(map_out);
 
-      // Revisit classification: each query's true distance to the nearest map scan's true position.
-      std::vector<Eigen::Vector3d> map_pos, query_pos;
+      // Revisit classification: each query's true distance to the nearest map scan's true position,
+      // and whether it drives the other way (heading against that scan's).
+      PoseList map_poses, query_poses;
       for (std::size_t i = 0; i < frames.size(); ++i)
-        (i < n_map ? map_pos : query_pos).push_back(gt_seq.pose_velo(frames[i]).translation());
-      const std::vector<double> nearest_map = localization::nearest_distances(map_pos, query_pos);
+        (i < n_map ? map_poses : query_poses).push_back(gt_seq.pose_velo(frames[i]));
+      const std::vector<localization::QueryRevisit> revisits =
+          localization::classify_revisits(map_poses, query_poses, cfg.evaluation);
 
       // The queries are verified down to the precision-recall curve's lowest threshold; a query is
       // localized at the configured one. The clique and its pose do not depend on the threshold
@@ -340,17 +342,21 @@ int main(int argc, char** argv) {
       localization::Localizer query(query_cfg, cfg.segmentation, *describer, 1, cfg.map.keep_points);
       const bool with_sc_icp = with_sc && cfg.scan_context.icp.enabled;
       csv << "query_frame,method,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg,score,nearest_map_m,"
-             "true_x,true_y,true_z\n";
+             "true_x,true_y,true_z,heading_difference_deg,opposite_direction\n";
       std::vector<localization::QueryOutcome> seg_out, sc_out, sci_out;
       std::size_t attempts = 0, n_queries = 0, sc_refined = 0;
       auto row = [&](std::size_t f, const char* method, bool localized, const Pose* est, const Pose& gt,
-                     double inliers, double score, double nearest, localization::QueryOutcome& o) {
+                     double inliers, double score, const localization::QueryRevisit& rv,
+                     localization::QueryOutcome& o) {
+        const double nearest = rv.nearest.distance_m;
         o.nearest_map_m = nearest;
+        o.opposite_direction = rv.opposite_direction;
         o.score = score;
         csv << f << "," << method << "," << (localized ? 1 : 0) << ",";
-        char tail[160];
-        std::snprintf(tail, sizeof(tail), ",%.6g,%.3f,%.3f,%.3f,%.3f\n", score, nearest, gt.translation().x(),
-                      gt.translation().y(), gt.translation().z());
+        char tail[192];
+        std::snprintf(tail, sizeof(tail), ",%.6g,%.3f,%.3f,%.3f,%.3f,%.1f,%d\n", score, nearest, gt.translation().x(),
+                      gt.translation().y(), gt.translation().z(), rv.heading_difference_deg,
+                      rv.opposite_direction ? 1 : 0);
         if (est) {
           o.has_estimate = true;
           o.error_m = (est->translation() - gt.translation()).norm();
@@ -364,7 +370,7 @@ int main(int argc, char** argv) {
       app::Progress prog("queries", frames.size() - n_map, "scans");
       for (std::size_t i = n_map; i < frames.size(); ++i, ++n_queries) {
         const std::size_t f = frames[i];
-        const double nearest = nearest_map[i - n_map];
+        const localization::QueryRevisit& revisit = revisits[i - n_map];
         Timing tm;
         tm.frame = f;
         auto t0 = Clock::now();
@@ -380,7 +386,7 @@ int main(int argc, char** argv) {
         const Pose est = r.T_map_local * od;
         const bool seg_localized = r.accepted && r.clique_size >= static_cast<std::size_t>(min_consistent);
         row(f, "segmap", seg_localized, r.accepted ? &est : nullptr, gt, double(r.clique_size),
-            double(r.clique_size), nearest, seg_out.back());
+            double(r.clique_size), revisit, seg_out.back());
         if (with_sc) {
           t0 = Clock::now();
           const auto m = sc.query(localization::make_scan_context(scan.points, cfg.scan_context));
@@ -390,7 +396,7 @@ int main(int argc, char** argv) {
           const bool has = sc.size() > 0 && m.distance < 1.0;
           const Pose sc_est = has ? sc.estimated_pose(m) : Pose::Identity();
           sc_out.emplace_back();
-          row(f, "scancontext", m.found, has ? &sc_est : nullptr, gt, 0, m.distance, nearest, sc_out.back());
+          row(f, "scancontext", m.found, has ? &sc_est : nullptr, gt, 0, m.distance, revisit, sc_out.back());
           if (with_sc_icp) {
             t0 = Clock::now();
             Pose ref = sc_est;
@@ -403,7 +409,7 @@ int main(int argc, char** argv) {
             }
             tm.baseline_icp_ms = ms_since(t0);
             sci_out.emplace_back();
-            row(f, "scancontext_icp", m.found, has ? &ref : nullptr, gt, 0, m.distance, nearest, sci_out.back());
+            row(f, "scancontext_icp", m.found, has ? &ref : nullptr, gt, 0, m.distance, revisit, sci_out.back());
           }
         }
         timings.push_back(tm);
@@ -426,10 +432,12 @@ int main(int argc, char** argv) {
       char buf[512];
       std::snprintf(buf, sizeof(buf),
                     "evaluation: {revisit_radius_m: %g, revisit_radius_paper_m: %g, correct_within_m: %g, "
-                    "precise_within_m: %g}\nqueries: %zu\nrevisit_queries: %zu\nrevisit_queries_paper: %zu\n"
+                    "precise_within_m: %g, opposite_heading_deg: %g}\nqueries: %zu\nrevisit_queries: %zu\n"
+                    "revisit_queries_same: %zu\nrevisit_queries_opposite: %zu\nrevisit_queries_paper: %zu\n"
                     "attempted: %zu\n",
                     ev.revisit_radius_m, ev.revisit_radius_paper_m, ev.correct_within_m, ev.precise_within_m,
-                    n_queries, all.revisit, all.revisit_paper, attempts);
+                    ev.opposite_heading_deg, n_queries, all.revisit, all.revisit_same, all.revisit_opposite,
+                    all.revisit_paper, attempts);
       summary << buf;
       report("segmap", seg_out, min_consistent, ScoreOrder::kHigherAccepts,
              localization::clique_thresholds(seg_out, query_cfg.verification.min_consistent));

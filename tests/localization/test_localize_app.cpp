@@ -94,6 +94,17 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     CHECK(sum.find("scancontext_icp: {threshold: 0.2,") != std::string::npos);
     // The drive revisits its start after 1.3 laps: every query is within 5 m of a map scan.
     CHECK(summary_count(sum, "segmap", "revisit_queries") == summary_count(sum, "segmap", "queries"));
+    // ... driving the same way round: every revisit is a same-direction one, for every method.
+    CHECK(sum.find("\nrevisit_queries_opposite: 0\n") != std::string::npos);
+    CHECK(sum.find("\nrevisit_queries_same: " + std::to_string(summary_count(sum, "segmap", "revisit_queries")) +
+                   "\n") != std::string::npos);
+    for (const char* method : {"segmap", "scancontext", "scancontext_icp"}) {
+      INFO(method);
+      CHECK(summary_count(sum, method, "revisit_same") == summary_count(sum, method, "revisit_queries"));
+      CHECK(summary_count(sum, method, "revisit_opposite") == 0);
+      CHECK(summary_count(sum, method, "revisit_same_correct") == summary_count(sum, method, "correct"));
+    }
+    CHECK(sum.find("recall_revisit_opposite: null") != std::string::npos);
     const long localized = summary_count(sum, "segmap", "localized");
     CHECK(localized > 0);
     std::size_t csv_localized = 0;
