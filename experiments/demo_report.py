@@ -46,6 +46,25 @@ def num(x, fmt="%.3f"):
         return "-"
 
 
+def revisit_recall(locq, method="segmap"):
+    """Recall over revisit queries, split by direction when the summary has it (older ones do not).
+
+    e.g. "0.690 (same direction 0.800 over 489, opposite 0.550 over 462; all queries 0.130)"."""
+    g = lambda k: locq.get(method + "." + k)
+    split = []
+    for key, label in (("same", "same direction"), ("opposite", "opposite")):
+        n = g("revisit_" + key) or locq.get("revisit_queries_" + key)
+        if n is None:
+            split = []
+            break
+        split.append("%s %s over %s" % (label, num(g("recall_revisit_" + key)), n) if n != "0"
+                     else "no %s revisits" % ("opposite-direction" if key == "opposite" else "same-direction"))
+    if all(x.startswith("no ") for x in split):
+        split = []  # no revisit queries at all: the recall is "-" anyway
+    inner = "; ".join(p for p in (", ".join(split), "all queries " + num(g("recall_all"))) if p)
+    return "%s (%s)" % (num(g("recall_revisit")), inner)
+
+
 def main():
     if len(sys.argv) != 2:
         sys.stderr.write(__doc__)
@@ -89,9 +108,9 @@ def main():
         ("classification accuracy (validation, train town)", num(last.get(acc_key)) if acc_key else "-", "runs/segmap/metrics.csv", "0.43 over 2500 classes"),
         ("reconstruction ratio (test drive, 64-d)", num(rec.get("segmap", {}).get("reconstruction_ratio")), "eval/reconstruction.csv", "0.91"),
         ("semantic head accuracy train / validation", "%s / %s" % (num(sem_train), num(sem_val)), "runs/segmap/semantic_metrics.csv", "0.89 / 0.85"),
-        ("localization recall over revisit queries (map-query; over all queries in brackets)",
-         "%s (%s)" % (num(locq.get("segmap.recall_revisit")), num(locq.get("segmap.recall_all"))), "locq/summary.yaml",
-         "recall over revisits; paper: +6 % over LocNet on KITTI 00"),
+        ("localization recall over revisit queries (map-query; by direction and over all queries in brackets)",
+         revisit_recall(locq), "locq/summary.yaml",
+         "recall over revisits; paper: +6 % over LocNet on KITTI 00 (opposite-direction revisits the hard case)"),
         ("map-query: revisit queries (within %s m of a map scan) / all queries" % locq.get("evaluation.revisit_radius_m", "5"),
          "%s / %s" % (locq.get("revisit_queries", "-"), locq.get("queries", "-")), "locq/summary.yaml", ""),
         ("localization precision (map-query: localizations within 3 m)", num(locq.get("segmap.precision_3m"), "%.4f"), "locq/summary.yaml", ""),

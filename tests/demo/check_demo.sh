@@ -18,7 +18,7 @@ for f in data/train.h5 data/test.h5 runs/segmap/model.pt runs/segmap/metrics.csv
 done
 # The report's numbers parse, and SegMap beats chance.
 /usr/bin/python3 - "$out" <<'PY' || fail=1
-import csv, sys
+import csv, re, sys
 d = sys.argv[1]
 rows = {r["quantity"]: r["value"] for r in csv.DictReader(open(d + "/key_numbers.csv"))}
 auc = float(rows["ROC AUC, SegMap"])
@@ -27,11 +27,16 @@ rate = float(rows["pipeline rate, one robot, CPU [Hz]"])
 print("demo --quick: SegMap AUC %.3f, eigenvalue AUC %.3f, online rate %.1f Hz" % (auc, eigen, rate))
 assert 0.5 < auc <= 1.0, "SegMap does not beat chance on ROC AUC"
 assert rate > 0
-rec = rows["localization recall over revisit queries (map-query; over all queries in brackets)"].split()
-recall_all = float(rec[1].strip("()"))
-recall = float("nan") if rec[0] == "-" else float(rec[0])  # "-": no query revisits the map
+# e.g. "0.690 (same direction 0.800 over 489, opposite 0.550 over 462; all queries 0.130)"
+rec = rows["localization recall over revisit queries (map-query; by direction and over all queries in brackets)"]
+first = rec.split()[0]
+recall = float("nan") if first == "-" else float(first)  # "-": no query revisits the map
+recall_all = float(re.search(r"all queries ([0-9.]+)\)", rec).group(1))
 assert 0.0 <= recall_all <= 1.0, "recall out of range"
-assert rec[0] == "-" or 0.0 <= recall <= 1.0, "recall over revisits out of range"
+assert first == "-" or 0.0 <= recall <= 1.0, "recall over revisits out of range"
+for label in ("same direction", "opposite"):  # absent when no revisit drives that way
+    m = re.search(label + r" ([0-9.]+|-) over ([0-9]+)", rec)
+    assert m is None or m.group(1) == "-" or 0.0 <= float(m.group(1)) <= 1.0, label + " recall out of range"
 print("demo --quick: map-query recall over revisits %.3f (all queries %.3f), median error %s m"
       % (recall, recall_all, rows["median localization error [m]"]))
 report = open(d + "/report.md").read()
