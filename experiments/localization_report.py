@@ -220,8 +220,9 @@ def main():
     lines += ["Definitions (docs/localization.md, \"Evaluation\"): a query is a *revisit* when its true position is "
               "within 5 m (second figure: 3 m) of a map scan's true position; a localization is *correct* within 3 m "
               "of the truth; recall over revisits = correct revisit queries / revisit queries; recall over all = "
-              "correct queries / all queries; precision = localizations within 1 m (3 m) / localizations. "
-              "Errors are over the localized queries. Scan Context + ICP: Scan Context's matched map scan, "
+              "correct queries / all queries; same / opposite direction: recall over the revisits whose heading "
+              "differs from their nearest map scan's by at most / more than 90 degrees; precision = localizations "
+              "within 1 m (3 m) / localizations. Errors are over the localized queries. Scan Context + ICP: Scan Context's matched map scan, "
               "refined by our ICP of the query scan onto it.", ""]
     present = []
     for drive, title in DRIVES:
@@ -231,19 +232,22 @@ def main():
         present.append((drive, ms))
         s0 = ms[0][3]
         lines += ["## Map-query on %s" % title, "",
-                  "Map: first %s scans, %s map segments (%s); queries: %s, of them %s revisits within %s m, %s within %s m." % (
+                  "Map: first %s scans, %s map segments (%s); queries: %s, of them %s revisits within %s m%s, %s within %s m." % (
                       s0.get("map_scans", "-"), s0.get("map_segments", "-"), ms[0][0], s0.get("queries", "-"),
                       s0.get("revisit_queries", "-"), s0.get("evaluation.revisit_radius_m", "-"),
+                      " (%s same direction, %s opposite)" % (s0["revisit_queries_same"], s0["revisit_queries_opposite"])
+                      if "revisit_queries_same" in s0 and "revisit_queries_opposite" in s0 else "",
                       s0.get("revisit_queries_paper", "-"), s0.get("evaluation.revisit_radius_paper_m", "-")), "",
-                  "| method | threshold | recall over revisits (5 m) | (3 m) | recall over all | precision 1 m | precision 3 m "
+                  "| method | threshold | recall over revisits (5 m) | (3 m) | same direction | opposite direction "
+                  "| recall over all | precision 1 m | precision 3 m "
                   "| median / p90 error [m] | median rotation error [deg] | localized / queries "
                   "| best recall over revisits at precision >= 0.99 (threshold) |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
         for label, d, key, s in ms:
             g = lambda k: s.get(key + "." + k)
-            lines.append("| %s | %s | **%s** | %s | %s | %s | %s | %s / %s | %s | %s / %s | %s |" % (
+            lines.append("| %s | %s | **%s** | %s | %s | %s | %s | %s | %s | %s / %s | %s | %s / %s | %s |" % (
                 label, g("threshold") or "-", fmt(g("recall_revisit")), fmt(g("recall_revisit_paper")),
-                fmt(g("recall_all")), fmt(g("precision_1m"), "%.4f"), fmt(g("precision_3m"), "%.4f"),
+                fmt(g("recall_revisit_same")), fmt(g("recall_revisit_opposite")), fmt(g("recall_all")), fmt(g("precision_1m"), "%.4f"), fmt(g("precision_3m"), "%.4f"),
                 fmt(g("median_error_m")), fmt(g("p90_error_m")), fmt(g("median_yaw_error_deg"), "%.2f"),
                 g("localized") or "-", g("queries") or "-", best_at_precision(d, key)))
         t = targets(ms)
