@@ -49,6 +49,13 @@ TEST_CASE("ROC positives are all observation pairs of corresponding tracks, nega
   for (auto [i, j] : pairs.positives) CHECK(d.observations[i].centroid == d.observations[j].centroid);
   const auto again = roc_pairs(d, cfg);
   CHECK(again.negatives == pairs.negatives);  // seeded
+  // The cap on the total: the same stream of samples, cut at max_negatives; positives are all kept.
+  cfg.max_negatives = 100;
+  const auto capped = roc_pairs(d, cfg);
+  CHECK(capped.positives == pairs.positives);
+  REQUIRE(capped.negatives.size() == 100);
+  CHECK(std::equal(capped.negatives.begin(), capped.negatives.end(), pairs.negatives.begin()));
+  cfg.max_negatives = 50000000;
   cfg.min_negative_distance_m = 1e4;
   CHECK_THROWS_WITH(roc_pairs(d, cfg), Catch::Matchers::Contains("too small an area"));
 }

@@ -231,3 +231,49 @@ TEST_CASE("the semantic head trains on the frozen descriptor with a split by seg
   CHECK(s2.epochs.empty());
   CHECK(s2.semantic.size() == 2);
 }
+
+TEST_CASE("the semantic head's observations: at most k per segment, evenly spaced, always the last", "[trainer]") {
+  // Segments of 1..9 observations, interleaved as the extraction writes them (scan by scan), plus
+  // observations without points (never used).
+  dataset::SegmentDataset d;
+  d.sequences.push_back({"synthetic", "memory"});
+  for (std::uint32_t scan = 0; scan < 9; ++scan)
+    for (std::uint32_t track = 0; track < 9; ++track) {
+      if (scan > track) continue;  // track t has t + 1 observations
+      dataset::SegmentObservation o;
+      o.track = track;
+      o.scan = scan;
+      if (!(track == 4 && scan == 2)) o.points.push_back({0.f, 0.f, 0.f});
+      d.observations.push_back(o);
+    }
+  // The slow oracle: each segment's observations with points in order; keep all when k is 0 or >= n,
+  // else k of them whose gaps differ by at most one and whose last is the segment's last.
+  for (int k : {0, 1, 2, 3, 5, 100}) {
+    INFO("k = " << k);
+    const std::vector<std::uint32_t> got = semantic_observations(d, k);
+    CHECK(std::is_sorted(got.begin(), got.end()));
+    for (std::uint32_t track = 0; track < 9; ++track) {
+      std::vector<std::size_t> all, kept;
+      for (std::size_t i = 0; i < d.observations.size(); ++i)
+        if (d.observations[i].track == track && !d.observations[i].points.empty()) all.push_back(i);
+      for (std::uint32_t i : got)
+        if (d.observations[i].track == track) kept.push_back(i);
+      INFO("track " << track << " with " << all.size() << " observations");
+      const std::size_t want = k == 0 ? all.size() : std::min<std::size_t>(all.size(), static_cast<std::size_t>(k));
+      REQUIRE(kept.size() == want);
+      CHECK(kept.back() == all.back());
+      std::vector<std::size_t> pos;  // positions of the kept ones in the segment's order
+      for (std::size_t i : kept) pos.push_back(static_cast<std::size_t>(std::find(all.begin(), all.end(), i) - all.begin()));
+      for (std::size_t j = 0; j < pos.size(); ++j) REQUIRE(pos[j] < all.size());
+      std::size_t lo = all.size(), hi = 0;
+      for (std::size_t j = 1; j < pos.size(); ++j) {
+        CHECK(pos[j] > pos[j - 1]);
+        lo = std::min(lo, pos[j] - pos[j - 1]);
+        hi = std::max(hi, pos[j] - pos[j - 1]);
+      }
+      if (pos.size() > 1) CHECK(hi - lo <= 1);
+    }
+  }
+  // The observation without points is never used.
+  for (std::uint32_t i : semantic_observations(d, 0)) CHECK(!d.observations[i].points.empty());
+}

@@ -203,19 +203,15 @@ void write_checkpoint(const fs::path& out_dir, int epoch, torch::jit::Module& m,
 
 // --- the semantic head on frozen descriptors ---
 
+
 std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const TrainConfig& cfg,
                                                  const dataset::SegmentDataset& data, const fs::path& out_dir,
                                                  const TrainCallbacks& cb) {
   const auto& sc = cfg.semantic;
   // Every observation with points; split 70/30 by segment (sequence, track).
-  std::vector<std::uint32_t> obs;
+  const std::vector<std::uint32_t> all_obs = semantic_observations(data, 0);
   std::set<std::pair<std::uint32_t, std::uint32_t>> segments;
-  for (std::size_t i = 0; i < data.observations.size(); ++i) {
-    const auto& o = data.observations[i];
-    if (o.points.empty()) continue;
-    obs.push_back(static_cast<std::uint32_t>(i));
-    segments.insert({o.sequence, o.track});
-  }
+  for (std::uint32_t i : all_obs) segments.insert({data.observations[i].sequence, data.observations[i].track});
   if (segments.size() < 2) throw InputError("the semantic head needs at least 2 segments");
   std::vector<std::pair<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>>> keyed;
   for (const auto& s : segments) keyed.push_back({mix_seed(cfg.seed, 0x5e3a, s.first, s.second), s});
@@ -224,6 +220,20 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
   const std::size_t n_train = std::max<std::size_t>(
       1, std::min(keyed.size() - 1, static_cast<std::size_t>(std::lround(sc.train_fraction * keyed.size()))));
   for (std::size_t i = 0; i < n_train; ++i) train_segments.insert(keyed[i].second);
+  // Training segments contribute at most max_observations_per_segment observations; validation
+  // segments all of theirs, so that the validation figure does not depend on the cap.
+  std::vector<std::uint32_t> obs;
+  {
+    const std::vector<std::uint32_t> capped = semantic_observations(data, sc.max_observations_per_segment);
+    const auto is_train = [&](std::uint32_t i) {
+      return train_segments.count({data.observations[i].sequence, data.observations[i].track}) > 0;
+    };
+    for (std::uint32_t i : capped)
+      if (is_train(i)) obs.push_back(i);
+    for (std::uint32_t i : all_obs)
+      if (!is_train(i)) obs.push_back(i);
+    std::sort(obs.begin(), obs.end());
+  }
 
   // Frozen descriptors of every observation (eval mode, no augmentation).
   const auto t_desc = std::chrono::steady_clock::now();
@@ -318,6 +328,23 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
 }
 
 }  // namespace
+
+std::vector<std::uint32_t> semantic_observations(const dataset::SegmentDataset& data, int max_per_segment) {
+  std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::uint32_t>> by_segment;
+  for (std::size_t i = 0; i < data.observations.size(); ++i) {
+    const auto& o = data.observations[i];
+    if (!o.points.empty()) by_segment[{o.sequence, o.track}].push_back(static_cast<std::uint32_t>(i));
+  }
+  std::vector<std::uint32_t> out;
+  for (const auto& [segment, list] : by_segment) {
+    const std::size_t n = list.size();
+    const std::size_t k = max_per_segment > 0 ? std::min(n, static_cast<std::size_t>(max_per_segment)) : n;
+    // The j-th of k evenly spaced picks is the observation at ceil((j + 1) n / k) - 1: the last pick is n - 1.
+    for (std::size_t j = 0; j < k; ++j) out.push_back(list[((j + 1) * n + k - 1) / k - 1]);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
 
 std::string metrics_csv(const std::vector<EpochMetrics>& rows) {
   std::string s =

@@ -40,7 +40,7 @@ PairSet roc_pairs(const SegmentDataset& data, const RocPairConfig& cfg) {
       for (auto j : obs_of[tb]) out.positives.emplace_back(i, j);
   }
   const std::size_t n = data.observations.size();
-  const std::size_t want = out.positives.size() * cfg.negatives_per_positive;
+  const std::size_t want = std::min(out.positives.size() * cfg.negatives_per_positive, cfg.max_negatives);
   if (n < 2 || want == 0) return out;
   std::mt19937_64 rng(cfg.seed);
   std::uniform_int_distribution<std::uint32_t> pick(0, static_cast<std::uint32_t>(n - 1));

@@ -18,12 +18,18 @@ using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Ei
 
 struct RocPairConfig {
   std::size_t negatives_per_positive = 1000;  // paper: 1000
+  std::size_t max_negatives = 50000000;       // cap on the total (memory, time): 0.8 GB of pairs
   double min_negative_distance_m = 20.0;      // negatives: centroids farther apart than this
   std::uint64_t seed = 0;
   template <class V>
   void visit(V& v) {
     v.field("negatives_per_positive", negatives_per_positive, "Negative pairs sampled per positive pair.",
             {1.0, 1e6});
+    v.field("max_negatives", max_negatives,
+            "At most this many negative pairs in all (drives with many revisits have hundreds of thousands of "
+            "positives; 1000 negatives each would take gigabytes and most of the evaluation's time, for an AUC "
+            "that 50 million already pins to about 1e-4).",
+            {1.0, 1e10});
     v.field("min_negative_distance_m", min_negative_distance_m,
             "Negative pairs: observations whose centroids are farther apart than this [m].", {0.0, 1e6});
     v.field("seed", seed, "Seed of the negative sampling.");
@@ -35,7 +41,8 @@ struct PairSet {
 };
 
 /// Positives: every pair of observations of two tracks joined by a correspondence.
-/// Negatives: sampled uniformly among observation pairs farther apart than the distance.
+/// Negatives: sampled uniformly among observation pairs farther apart than the distance,
+/// negatives_per_positive per positive and at most max_negatives in all.
 PairSet roc_pairs(const dataset::SegmentDataset& data, const RocPairConfig& cfg);
 
 /// L2 distance between the descriptors of each pair.

@@ -120,6 +120,7 @@ struct SemanticConfig {
   int batch_size = 64;
   double learning_rate = 1e-3;
   double train_fraction = 0.7;  ///< split by segment (track), not by observation
+  int max_observations_per_segment = 0;  ///< 0: every observation
 
   template <class V>
   void visit(V& v) {
@@ -127,6 +128,11 @@ struct SemanticConfig {
     v.field("batch_size", batch_size, "Batch size of the semantic head.", {1, 65536});
     v.field("learning_rate", learning_rate, "Adam learning rate of the semantic head.", {1e-8, 1.0});
     v.field("train_fraction", train_fraction, "Fraction of segments used for training, the rest validates.", {0.05, 0.95});
+    v.field("max_observations_per_segment", max_observations_per_segment,
+            "Train on at most this many observations of each training segment, evenly spaced over its growth and "
+            "always with the last (most complete) one; validation uses every observation. The growing observations "
+            "of a track are near-duplicates, and describing all of them is most of the head's cost (0: all).",
+            {0, 1000000});
   }
 };
 

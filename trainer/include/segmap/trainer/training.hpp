@@ -62,6 +62,11 @@ double time_train_steps(const TrainConfig& cfg, int num_classes, int batch, int 
 /// Exports a freshly initialised (untrained) model: for benchmarks and tests of the deployment path.
 void export_initial_model(const TrainConfig& cfg, int num_classes, const std::filesystem::path& path);
 
+/// The observations (indices into data.observations, ascending) that the semantic head uses: every
+/// one with points, or, with max_per_segment > 0, at most that many per segment (sequence, track),
+/// evenly spaced in the segment's order of observation and always including its last one.
+std::vector<std::uint32_t> semantic_observations(const dataset::SegmentDataset& data, int max_per_segment);
+
 std::string metrics_csv(const std::vector<EpochMetrics>& rows);
 std::vector<EpochMetrics> parse_metrics_csv(const std::string& text);
 std::string semantic_metrics_csv(const std::vector<SemanticMetrics>& rows);
