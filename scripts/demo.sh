@@ -73,7 +73,8 @@ else
   SIM_TEST=(--config configs/sim/demo-test.yaml)
   # 240 steps of configs/train/segmap.yaml's recipe (about 2.5 minutes on 2 cores): more steps of it retrieve
   # worse on the other town (800: median k 65 instead of 21; docs/trainer.md, "Ablation").
-  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=60 --set max_val_samples=1000 --set semantic.epochs=30)
+  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=60 --set max_val_samples=1000 --set semantic.epochs=30
+             --set semantic.max_observations_per_segment=2)
   EVAL_SET=()
   MAPQ_SET=(--set map_scans=500)  # the first pass of demo-test.yaml
   LOC_CONFIG=configs/localize/sim.yaml

@@ -1,10 +1,13 @@
 #include "ground_truth.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <exception>
 #include <map>
 #include <numeric>
 #include <random>
 #include <set>
+#include <thread>
 
 #include "convex_polytope.hpp"
 
@@ -34,6 +37,28 @@ struct UnionFind {
     if (a != b) parent[std::max(a, b)] = std::min(a, b);
   }
 };
+
+// Runs f(0), ..., f(n - 1) on up to hardware_concurrency threads (items taken in turn from a
+// counter); the first exception is rethrown. f must only write what item i owns.
+template <class F>
+void for_each_index(std::size_t n, const F& f) {
+  const std::size_t threads = std::min<std::size_t>(std::max(1u, std::thread::hardware_concurrency()), 8);
+  std::atomic<std::size_t> next{0};
+  std::exception_ptr error;
+  std::atomic<bool> failed{false};
+  auto work = [&] {
+    for (std::size_t i; !failed && (i = next++) < n;) try {
+        f(i);
+      } catch (...) {
+        if (!failed.exchange(true)) error = std::current_exception();
+      }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < std::min(threads, n); ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  if (error) std::rethrow_exception(error);
+}
 
 // Deterministic pseudo-random number in [0, 1) from a seed and a key.
 double hash_unit(std::uint64_t seed, std::uint64_t key) {
@@ -67,12 +92,19 @@ std::vector<CandidatePair> candidate_pairs(const SegmentDataset& data, const Cor
   std::sort(pairs.begin(), pairs.end(), [](const CandidatePair& x, const CandidatePair& y) {
     return std::tie(x.a, x.b) < std::tie(y.a, y.b);
   });
-  // Hulls once per observation involved.
-  std::map<std::uint32_t, ConvexPolytope> hulls;
-  for (const auto& p : pairs)
-    for (std::uint32_t k : {p.a, p.b})
-      if (!hulls.count(k)) hulls.emplace(k, convex_hull(world_points_d(data.observations[k])));
-  for (auto& p : pairs) p.jaccard = jaccard_index(hulls.at(p.a), hulls.at(p.b));
+  // Hulls once per observation involved, then the Jaccard index of each pair: every item is
+  // independent, so they run in parallel and the result does not depend on the thread count.
+  std::vector<std::uint32_t> involved;
+  for (const auto& p : pairs) involved.insert(involved.end(), {p.a, p.b});
+  std::sort(involved.begin(), involved.end());
+  involved.erase(std::unique(involved.begin(), involved.end()), involved.end());
+  std::vector<ConvexPolytope> hulls(involved.size());
+  for_each_index(involved.size(),
+                 [&](std::size_t k) { hulls[k] = convex_hull(world_points_d(data.observations[involved[k]])); });
+  const auto hull_of = [&](std::uint32_t obs) -> const ConvexPolytope& {
+    return hulls[static_cast<std::size_t>(std::lower_bound(involved.begin(), involved.end(), obs) - involved.begin())];
+  };
+  for_each_index(pairs.size(), [&](std::size_t i) { pairs[i].jaccard = jaccard_index(hull_of(pairs[i].a), hull_of(pairs[i].b)); });
   return pairs;
 }
 
