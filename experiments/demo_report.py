@@ -53,7 +53,7 @@ def revisit_recall(locq, method="segmap"):
     g = lambda k: locq.get(method + "." + k)
     split = []
     for key, label in (("same", "same direction"), ("opposite", "opposite")):
-        n = g("revisit_" + key) or locq.get("revisit_queries_" + key)
+        n = g("revisit_" + key)
         if n is None:
             split = []
             break

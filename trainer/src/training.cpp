@@ -203,7 +203,6 @@ void write_checkpoint(const fs::path& out_dir, int epoch, torch::jit::Module& m,
 
 // --- the semantic head on frozen descriptors ---
 
-
 std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const TrainConfig& cfg,
                                                  const dataset::SegmentDataset& data, const fs::path& out_dir,
                                                  const TrainCallbacks& cb) {
