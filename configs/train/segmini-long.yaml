@@ -1,0 +1,50 @@
+# SegMini, the long schedule (issue #14): segmap-long.yaml's recipe and steps (0.3 x classification +
+# 200 x weighted BCE reconstruction of a quarter of each batch + batch-hard triplet on 16 x 4 batches,
+# 180-degree flips, Adam 1e-3 with warm-up and cosine decay, 6300 steps of 64, one LibTorch thread) at
+# SegMini's sizes (segmini.yaml: half the filters and dense sizes, 64-d descriptor), about half of
+# SegMap's time per step. On the long run's merged train towns:
+#   experiments/long_run.sh OUT --config configs/train/segmini-long.yaml --run segmini-long
+preprocessing:
+  grid_x: 32
+  grid_y: 32
+  grid_z: 16
+  min_voxel_m: 0.1
+  align: true
+model:
+  architecture: segmini
+  conv1_filters: 16
+  conv2_filters: 32
+  conv3_filters: 32
+  fc_size: 256
+  descriptor_size: 64
+  decoder_channels: 16
+loss:
+  classification_weight: 0.3
+  reconstruction_weight: 200.0
+  bce_gamma: 0.9
+  triplet_weight: 1.0
+  triplet_margin: 0.5
+  reconstruction_fraction: 0.25
+augmentation:
+  enabled: true
+  rotate: true
+  max_removed_fraction: 0.1
+  max_occluded_fraction: 0.5
+  flip_probability: 0.5
+semantic:
+  epochs: 40
+epochs: 21
+max_batches_per_epoch: 300
+max_val_samples: 1000
+batch_size: 64
+learning_rate: 1.0e-3
+lr_schedule:
+  type: cosine
+  warmup_steps: 200
+  final_fraction: 0.01
+sampler: classes
+samples_per_class: 4
+threads: 1
+loader_threads: 1
+prefetch_batches: 4
+seed: 1
