@@ -11,22 +11,26 @@
 #include <memory>
 #include <numeric>
 #include <sstream>
-#include <thread>
+#include <optional>
 
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/localizer.hpp"
-#include "segmap/localization/loop_closer.hpp"
+#include "segmap/localization/segmap_system.hpp"
 #include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
 #include "segmap/localization/trajectory_errors.hpp"
+#include "localize_csv.hpp"
 #include "localize_map_export.hpp"
+#include "localize_robots.hpp"
 #include "localize_timing.hpp"
 
 using namespace segmap;
 using segmap::app::median;
+using segmap::app::pose_cols;
+using segmap::app::yaw_deg;
 using segmap::app::percentile;
 using segmap::app::Timing;
 using segmap::app::timing_summary;
@@ -35,9 +39,10 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// The system's keys (mode, map_scans, correct_map, segmentation, localizer, map, loop_closure,
+// pose_graph) sit at the top level, as before the system was a library component.
 struct LocalizeRunConfig {
-  std::string mode = "map-query";
-  int map_scans = 3000;
+  localization::SegMapSystemConfig system;
   int scan_stride = 1;
   int max_scans = 0;
   bool export_map = true;
@@ -46,21 +51,12 @@ struct LocalizeRunConfig {
   std::string descriptor = "eigen";
   localization::EigenDescriberConfig eigen;
   description::CnnDescriberConfig cnn;
-  segmentation::SegmentationPipelineConfig segmentation;
-  localization::LocalizerConfig localizer;
-  recognition::SegmentMapConfig map;
-  localization::LoopCloserConfig loop_closure;
-  localization::PoseGraphConfig pose_graph;
   localization::ScanContextConfig scan_context;
   localization::QueryEvaluationConfig evaluation;
 
   template <class V>
   void visit(V& v) {
-    v.choice("mode", mode, {"map-query", "online"},
-             "map-query: map from the first map_scans scans (ground-truth poses), queries from the rest; "
-             "online: loop closure with pose-graph correction over the whole drive.");
-    v.field("map_scans", map_scans, "map-query: scans (after the stride) that build the map (paper: 3000).",
-            {1, 100000000});
+    system.visit(v);
     v.field("scan_stride", scan_stride, "Use every n-th scan of the sequence.", {1, 1000});
     v.field("max_scans", max_scans, "Stop after this many scans in total (0: all).", {0, 100000000});
     v.field("export_map", export_map,
@@ -81,11 +77,6 @@ struct LocalizeRunConfig {
              "Segment descriptor: eigenvalue features (no model) or the TorchScript CNN (--model).");
     v.section("eigen", eigen, "Eigenvalue descriptor.");
     v.section("cnn", cnn, "CNN descriptor (LibTorch).");
-    v.section("segmentation", segmentation, "Segmentation pipeline.");
-    v.section("localizer", localizer, "Retrieval and verification.");
-    v.section("map", map, "Segment map.");
-    v.section("loop_closure", loop_closure, "Online mode: loop closures.");
-    v.section("pose_graph", pose_graph, "Online mode: pose graph.");
     v.section("scan_context", scan_context, "Scan Context baseline (--baseline scancontext).");
     v.section("evaluation", evaluation,
               "map-query: revisit queries, recall, precision and the precision-recall curve (pr_curve.csv); "
@@ -95,19 +86,6 @@ struct LocalizeRunConfig {
 
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-
-double yaw_deg(const Pose& a, const Pose& b) {
-  const Eigen::AngleAxisd aa((a.inverse() * b).rotation());
-  return aa.angle() * 180.0 / M_PI;
-}
-
-void pose_cols(std::ostringstream& os, const Pose& p) {
-  const Eigen::Quaterniond q(p.rotation());
-  char buf[256];
-  std::snprintf(buf, sizeof(buf), "%.4f,%.4f,%.4f,%.6f,%.6f,%.6f,%.6f", p.translation().x(), p.translation().y(),
-                p.translation().z(), q.x(), q.y(), q.z(), q.w());
-  os << buf;
-}
 
 std::string errors_yaml(const char* name, const localization::KittiErrors& e) {
   char buf[256];
@@ -193,7 +171,7 @@ int main(int argc, char** argv) {
     const bool have_gt = gt_seq.has_poses();
 
     std::string odom_file = odometry;
-    if (odom_file.empty() && cfg.mode == "online") {
+    if (odom_file.empty() && cfg.system.mode == "online") {
       const fs::path def = fs::path(root) / "odometry" / (sequence + ".txt");
       if (fs::exists(def)) odom_file = def.string();
       else app::warn("no odometry file (" + def.string() + "); the online run uses the ground-truth poses as odometry");
@@ -212,113 +190,45 @@ int main(int argc, char** argv) {
 
     std::vector<Timing> timings;
     std::ostringstream summary;
-    summary << "sequence: " << sequence << "\nmode: " << cfg.mode << "\ndescriptor: " << describer->name() << "\n";
+    summary << "sequence: " << sequence << "\nmode: " << cfg.system.mode << "\ndescriptor: " << describer->name() << "\n";
     std::ostringstream csv;
     const auto wall0 = Clock::now();
 
     if (robots > 1) {
       if (!have_gt) throw InputError("--robots needs ground-truth poses (poses/" + sequence + ".txt)");
-      const std::size_t n_r = static_cast<std::size_t>(robots);
-      const std::size_t per = frames.size() / n_r;
-      if (per < 10) throw ConfigError("--robots " + std::to_string(robots) + " leaves fewer than 10 scans per robot");
-      std::vector<std::unique_ptr<localization::Localizer>> locs;
-      for (std::size_t r = 0; r < n_r; ++r)
-        locs.push_back(std::make_unique<localization::Localizer>(cfg.localizer, cfg.segmentation, *describer,
-                                                                 static_cast<std::uint16_t>(r), false));
-      recognition::SegmentMap map(describer->dim(), cfg.map);
-      csv << "query_frame,robot,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg\n";
-      std::vector<double> errs;
-      std::size_t associations = 0, cloud_bytes = 0, segment_bytes = 0, descriptor_bytes = 0;
-      std::vector<std::size_t> robot_assoc(n_r, 0);
-      app::Progress prog("robots", per, "steps");
-      const double t_begin = gt_seq.time(frames[0]);
-      double t_span = 0;
-      for (std::size_t step = 0; step < per; ++step) {
-        // The robots segment and describe their scans in parallel (one thread each) ...
-        std::vector<io::Scan> scans(n_r);
-        std::vector<Timing> tms(n_r);
-        std::vector<std::thread> threads;
-        for (std::size_t r = 0; r < n_r; ++r)
-          threads.emplace_back([&, r] {
-            const std::size_t f = frames[r * per + step];
-            scans[r] = gt_seq.read_scan(f);
-            locs[r]->process(scans[r].points, scans[r].labels, gt_seq.pose_velo(f), gt_seq.time(f), f);
-            tms[r].t = locs[r]->timings();
-          });
-        for (auto& t : threads) t.join();
-        // ... then the central thread updates the map and localizes each robot against it.
-        for (std::size_t r = 0; r < n_r; ++r) {
-          const std::size_t f = frames[r * per + step];
-          auto t0 = Clock::now();
-          for (auto& d : locs[r]->take_completed()) map.insert(std::move(d.segment), d.descriptor);
-          tms[r].map_update_ms = ms_since(t0);
-          const auto res = locs[r]->localize(map, gt_seq.time(f), true, /*own_source_only=*/true);
-          const auto& lt = locs[r]->timings();
-          tms[r].t.retrieval_ms = lt.retrieval_ms;
-          tms[r].t.verification_ms = lt.verification_ms;
-          tms[r].frame = f;
-          cloud_bytes += 12 * scans[r].points.size();
-          segment_bytes += 12 * tms[r].t.described_points;
-          descriptor_bytes += tms[r].t.described_segments * (static_cast<std::size_t>(describer->dim()) * 4 + 36);
-          csv << f << "," << r << "," << (res.accepted ? 1 : 0) << ",";
-          if (res.accepted) {
-            const Pose gt = gt_seq.pose_velo(f);
-            const Pose est = res.T_map_local * gt;
-            const double e = (est.translation() - gt.translation()).norm();
-            errs.push_back(e);
-            ++associations;
-            ++robot_assoc[r];
-            pose_cols(csv, est);
-            csv << "," << res.inliers << "," << e << "," << yaw_deg(est, gt) << "\n";
-          } else {
-            csv << ",,,,,,," << res.clique_size << ",,\n";
-          }
-          timings.push_back(tms[r]);
-        }
-        t_span = gt_seq.time(frames[step]) - t_begin;
-        prog.add();
-      }
-      prog.finish();
-      const double secs = std::max(1e-9, t_span);
-      std::size_t within3 = 0;
-      for (double e : errs) within3 += e < 3.0 ? 1 : 0;
-      summary << "associations_within_3m: " << within3 << "\n";
-      char buf[1024];
-      std::snprintf(buf, sizeof(buf),
-                    "robots: %d\nsteps: %zu\nplayback_s: %.1f\nglobal_associations: %zu\nmedian_association_error_m: %.3f\n"
-                    "map_segments: %zu\nbandwidth_kB_per_s: {local_clouds: %.1f, segments: %.1f, descriptors: %.1f}\n",
-                    robots, per, secs, associations, median(errs), map.size(), cloud_bytes / 1000.0 / secs,
-                    segment_bytes / 1000.0 / secs, descriptor_bytes / 1000.0 / secs);
-      summary << buf << "associations_per_robot: [";
-      for (std::size_t r = 0; r < n_r; ++r) summary << (r ? ", " : "") << robot_assoc[r];
-      summary << "]\n";
-      if (!map_out.empty()) map.save(map_out);
-    } else if (cfg.mode == "map-query") {
+      summary << app::run_robots(robots, gt_seq, frames, cfg.system.localizer, cfg.system.segmentation,
+                                 cfg.system.map, *describer, map_out, csv, timings);
+    } else if (cfg.system.mode == "map-query") {
       if (!have_gt) throw InputError("map-query needs ground-truth poses (poses/" + sequence + ".txt) for the map");
-      const std::size_t n_map = std::min(frames.size(), static_cast<std::size_t>(cfg.map_scans));
+      const std::size_t n_map = std::min(frames.size(), static_cast<std::size_t>(cfg.system.map_scans));
       if (n_map == frames.size())
-        throw ConfigError("map_scans = " + std::to_string(cfg.map_scans) + " leaves no queries among " +
+        throw ConfigError("map_scans = " + std::to_string(cfg.system.map_scans) + " leaves no queries among " +
                           std::to_string(frames.size()) + " scans; lower it (--set map_scans=N)");
-      recognition::SegmentMap map(describer->dim(), cfg.map);
       localization::ScanContextDatabase sc(cfg.scan_context);
       const bool with_sc = baseline == "scancontext";
+      // The queries are verified down to the precision-recall curve's lowest threshold; a query is
+      // localized at the configured one. The clique and its pose do not depend on the threshold
+      // (exact maximum clique), so every point of the curve is what a run at that threshold gives.
+      const int min_consistent = cfg.system.localizer.verification.min_consistent;
+      const int verified_down_to = std::min(min_consistent, cfg.evaluation.pr_min_consistent);
+      localization::SegMapSystemConfig sys_cfg = cfg.system;
+      sys_cfg.map_scans = static_cast<int>(n_map);
+      localization::SegMapSystem system(sys_cfg, *describer, verified_down_to);
       {
-        localization::Localizer mapper(cfg.localizer, cfg.segmentation, *describer, 0, cfg.map.keep_points);
         app::Progress prog("map", n_map, "scans");
         for (std::size_t i = 0; i < n_map; ++i) {
           const std::size_t f = frames[i];
           const io::Scan scan = gt_seq.read_scan(f);
           const Pose T = gt_seq.pose_velo(f);
-          mapper.process(scan.points, scan.labels, T, gt_seq.time(f), f);
-          for (auto& d : mapper.take_completed()) map.insert(std::move(d.segment), d.descriptor);
+          system.process({&scan.points, &scan.labels, T, gt_seq.time(f), f, T});
           if (with_sc) sc.add(scan.points, T);
           prog.add();
         }
-        mapper.flush();
-        for (auto& d : mapper.take_completed()) map.insert(std::move(d.segment), d.descriptor);
+        system.finish_map();
         prog.finish();
-        summary << "rejected_vehicles: " << mapper.rejected_vehicles() << "\n";
+        summary << "rejected_vehicles: " << system.rejected_vehicles() << "\n";
       }
+      const recognition::SegmentMap& map = system.map();
       const auto rep = map.size_report();
       summary << "map_scans: " << n_map << "\nmap_segments: " << map.size() << "\nmap_raw_points_kB: "
               << rep.raw_point_bytes / 1000.0 << "\nmap_descriptors_kB: " << rep.descriptor_bytes / 1000.0
@@ -333,13 +243,6 @@ int main(int argc, char** argv) {
       const std::vector<localization::QueryRevisit> revisits =
           localization::classify_revisits(map_poses, query_poses, cfg.evaluation);
 
-      // The queries are verified down to the precision-recall curve's lowest threshold; a query is
-      // localized at the configured one. The clique and its pose do not depend on the threshold
-      // (exact maximum clique), so every point of the curve is what a run at that threshold gives.
-      const int min_consistent = cfg.localizer.verification.min_consistent;
-      localization::LocalizerConfig query_cfg = cfg.localizer;
-      query_cfg.verification.min_consistent = std::min(min_consistent, cfg.evaluation.pr_min_consistent);
-      localization::Localizer query(query_cfg, cfg.segmentation, *describer, 1, cfg.map.keep_points);
       const bool with_sc_icp = with_sc && cfg.scan_context.icp.enabled;
       csv << "query_frame,method,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg,score,nearest_map_m,"
              "true_x,true_y,true_z,heading_difference_deg,opposite_direction\n";
@@ -378,14 +281,12 @@ int main(int argc, char** argv) {
         tm.io_ms = ms_since(t0);
         const Pose od = drive.pose_velo(f);
         const Pose gt = gt_seq.pose_velo(f);
-        query.process(scan.points, scan.labels, od, gt_seq.time(f), f);
-        const localization::LocalizationResult r = query.localize(map, gt_seq.time(f), false);
-        tm.t = query.timings();
+        const localization::ScanReport q = system.process({&scan.points, &scan.labels, od, gt_seq.time(f), f, gt});
+        const localization::LocalizationResult& r = q.localization;
+        tm.t = q.timings;
         attempts += r.attempted ? 1 : 0;
         seg_out.emplace_back();
-        const Pose est = r.T_map_local * od;
-        const bool seg_localized = r.accepted && r.clique_size >= static_cast<std::size_t>(min_consistent);
-        row(f, "segmap", seg_localized, r.accepted ? &est : nullptr, gt, double(r.clique_size),
+        row(f, "segmap", q.localized, r.accepted ? &q.T_world_sensor : nullptr, gt, double(r.clique_size),
             double(r.clique_size), revisit, seg_out.back());
         if (with_sc) {
           t0 = Clock::now();
@@ -440,7 +341,7 @@ int main(int argc, char** argv) {
                     all.revisit_paper, attempts);
       summary << buf;
       report("segmap", seg_out, min_consistent, ScoreOrder::kHigherAccepts,
-             localization::clique_thresholds(seg_out, query_cfg.verification.min_consistent));
+             localization::clique_thresholds(seg_out, verified_down_to));
       if (with_sc) {
         const auto th = localization::distance_thresholds(cfg.scan_context.max_distance);
         report("scancontext", sc_out, cfg.scan_context.max_distance, ScoreOrder::kLowerAccepts, th);
@@ -455,9 +356,8 @@ int main(int argc, char** argv) {
                   "summary.yaml, not as localized");
       io::write_file_atomic(outdir / "pr_curve.csv", pr);
     } else {  // online loop closure
-      if (cfg.export_map) cfg.map.keep_points = true;
-      localization::LoopCloser closer(cfg.loop_closure, cfg.localizer, cfg.segmentation, cfg.map, cfg.pose_graph,
-                                      *describer);
+      if (cfg.export_map) cfg.system.map.keep_points = true;
+      localization::SegMapSystem system(cfg.system, *describer);
       csv << "query_frame,anchor_frame,inliers,x,y,z,qx,qy,qz,qw,error_m,rotation_error_deg\n";
       std::vector<double> closure_err;
       std::vector<std::size_t> used;
@@ -469,22 +369,20 @@ int main(int argc, char** argv) {
         const auto t0 = Clock::now();
         const io::Scan scan = gt_seq.read_scan(f);
         tm.io_ms = ms_since(t0);
-        const localization::LoopCloserReport rep =
-            closer.process(scan.points, scan.labels, drive.pose_velo(f), gt_seq.time(f), f);
+        const std::optional<Pose> truth = have_gt ? std::optional<Pose>(gt_seq.pose_velo(f)) : std::nullopt;
+        const localization::ScanReport rep =
+            system.process({&scan.points, &scan.labels, drive.pose_velo(f), gt_seq.time(f), f, truth});
         used.push_back(f);
         tm.t = rep.timings;
         tm.map_update_ms = rep.map_update_ms;
         tm.pose_graph_ms = rep.pose_graph_ms;
-        gated += rep.closure_gated ? 1 : 0;
-        if (rep.closure_added) {
-          const std::size_t fa = used[rep.anchor_node];
-          csv << f << "," << fa << "," << rep.localization.inliers << ",";
-          pose_cols(csv, rep.T_anchor_node);
-          if (have_gt) {
-            const Pose truth = gt_seq.pose_velo(fa).inverse() * gt_seq.pose_velo(f);
-            const double e = (truth.inverse() * rep.T_anchor_node).translation().norm();
-            closure_err.push_back(e);
-            csv << "," << e << "," << yaw_deg(truth, rep.T_anchor_node) << "\n";
+        gated += rep.closure.gated ? 1 : 0;
+        if (rep.closure.added) {
+          csv << f << "," << rep.anchor_frame << "," << rep.localization.inliers << ",";
+          pose_cols(csv, rep.closure.T_anchor_node);
+          if (rep.has_error) {
+            closure_err.push_back(rep.error_m);
+            csv << "," << rep.error_m << "," << rep.rotation_error_deg << "\n";
           } else {
             csv << ",,\n";
           }
@@ -493,19 +391,19 @@ int main(int argc, char** argv) {
         prog.add();
       }
       prog.finish();
-      closer.finish();
-      const PoseList est = closer.poses();
+      system.finish();
+      const PoseList est = system.poses();
       PoseList est_cam, od_cam, gt_list;
       for (std::size_t i = 0; i < used.size(); ++i) {
         est_cam.push_back(io::cam0_pose_from_velo(est[i], Tr));
-        od_cam.push_back(io::cam0_pose_from_velo(closer.odometry()[i], Tr));
+        od_cam.push_back(io::cam0_pose_from_velo(system.odometry()[i], Tr));
       }
       io::write_poses_file(outdir / "poses_optimized.txt", est_cam);
       io::write_poses_file(outdir / "poses_odometry.txt", od_cam);
-      summary << "scans: " << used.size() << "\nloop_closures: " << closer.graph().num_loop_closures()
-              << "\nloop_closures_rejected: " << closer.graph().num_rejected_closures()
+      summary << "scans: " << used.size() << "\nloop_closures: " << system.loop_closer().graph().num_loop_closures()
+              << "\nloop_closures_rejected: " << system.loop_closer().graph().num_rejected_closures()
               << "\nloop_closures_gated: " << gated
-              << "\nclosure_median_error_m: " << median(closure_err) << "\nmap_segments: " << closer.map().size()
+              << "\nclosure_median_error_m: " << median(closure_err) << "\nmap_segments: " << system.map().size()
               << "\n";
       if (have_gt) {
         PoseList gt_cam;
@@ -522,7 +420,7 @@ int main(int argc, char** argv) {
             times.push_back(gt_seq.time(used[i]));
           }
           const auto rv = localization::online_revisits(pos, times, cfg.evaluation.revisit_radius_m,
-                                                        cfg.localizer.time_filter_s);
+                                                        cfg.system.localizer.time_filter_s);
           std::size_t wrong = 0;
           double worst = 0;
           for (double e : closure_err) wrong += e > cfg.evaluation.correct_within_m, worst = std::max(worst, e);
@@ -531,12 +429,12 @@ int main(int argc, char** argv) {
                         "revisit_scans: %zu\nrevisit_definition: {radius_m: %g, older_than_s: %g}\n"
                         "closures_wrong: {beyond_m: %g, count: %zu, max_error_m: %.3f}\n",
                         std::size_t(std::count(rv.begin(), rv.end(), std::uint8_t{1})), cfg.evaluation.revisit_radius_m,
-                        cfg.localizer.time_filter_s, cfg.evaluation.correct_within_m, wrong, worst);
+                        cfg.system.localizer.time_filter_s, cfg.evaluation.correct_within_m, wrong, worst);
           summary << rb;
         }
-        const double d_od = (closer.odometry().back().translation() - gt_list.back().translation()).norm();
+        const double d_od = (system.odometry().back().translation() - gt_list.back().translation()).norm();
         const double d_pg = (est.back().translation() - gt_list.back().translation()).norm();
-        const auto pe_od = localization::position_errors(gt_list, closer.odometry());
+        const auto pe_od = localization::position_errors(gt_list, system.odometry());
         const auto pe_pg = localization::position_errors(gt_list, est);
         char buf[512];
         std::snprintf(buf, sizeof(buf),
@@ -545,11 +443,11 @@ int main(int argc, char** argv) {
                       d_od, d_pg, std::accumulate(pe_od.begin(), pe_od.end(), 0.0) / double(pe_od.size()),
                       std::accumulate(pe_pg.begin(), pe_pg.end(), 0.0) / double(pe_pg.size()));
         summary << buf;
-        summary << errors_yaml("kitti_errors_odometry", localization::kitti_errors(gt_list, closer.odometry()));
+        summary << errors_yaml("kitti_errors_odometry", localization::kitti_errors(gt_list, system.odometry()));
         summary << errors_yaml("kitti_errors_with_loop_closures", localization::kitti_errors(gt_list, est));
       }
-      if (!map_out.empty()) closer.map().save(map_out);
-      if (cfg.export_map) summary << app::export_corrected_map(closer, used, est, *describer, cfg.reconstruction_threshold,
+      if (!map_out.empty()) system.map().save(map_out);
+      if (cfg.export_map) summary << app::export_corrected_map(system, used, *describer, cfg.reconstruction_threshold,
                                               static_cast<std::size_t>(cfg.mesh_max_triangles), outdir);
     }
 

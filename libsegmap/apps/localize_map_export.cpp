@@ -25,12 +25,14 @@ std::array<std::uint8_t, 3> semantic_colour(int cls) {
 
 }  // namespace
 
-std::string export_corrected_map(const localization::LoopCloser& closer, const std::vector<std::size_t>& used,
-                                 const PoseList& optimized, localization::SegmentDescriber& describer,
+std::string export_corrected_map(const localization::SegMapSystem& system, const std::vector<std::size_t>& used,
+                                 localization::SegmentDescriber& describer,
                                  double threshold, std::size_t max_triangles, const std::filesystem::path& outdir) {
   std::unordered_map<std::size_t, std::size_t> node_of_frame;
   for (std::size_t i = 0; i < used.size(); ++i) node_of_frame[used[i]] = i;
-  const recognition::SegmentMap& map = closer.map();
+  const recognition::SegmentMap& map = system.map();
+  const PoseList optimized = system.poses();
+  const bool corrected = system.config().correct_map;
   std::vector<std::uint32_t> slots;
   std::vector<Pose, Eigen::aligned_allocator<Pose>> correction;
   for (std::uint32_t s = 0; s < map.slots(); ++s) {
@@ -38,7 +40,7 @@ std::string export_corrected_map(const localization::LoopCloser& closer, const s
     const auto it = node_of_frame.find(static_cast<std::size_t>(map.entry(s).frame));
     if (it == node_of_frame.end()) continue;
     slots.push_back(s);
-    correction.push_back(optimized[it->second] * closer.odometry()[it->second].inverse());
+    correction.push_back(corrected ? Pose::Identity() : optimized[it->second] * system.odometry()[it->second].inverse());
   }
   auto moved = [](const std::vector<Eigen::Vector3f>& pts, const Pose& C) {
     const Eigen::Matrix3f R = C.linear().cast<float>();

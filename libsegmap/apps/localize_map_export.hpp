@@ -5,18 +5,18 @@
 #include <string>
 #include <vector>
 
-#include "segmap/localization/loop_closer.hpp"
+#include "segmap/localization/segmap_system.hpp"
 
 namespace segmap::app {
 
-/// Writes map.ply (every map segment's points, moved with the pose-graph correction of the scan it
-/// was described in: segments are mapped in the drifting odometry frame) and, when the describer
+/// Writes map.ply (every map segment's points in the corrected frame: as the system holds them with
+/// correct_map, else moved with the pose-graph correction of the scan they were described in) and, when the describer
 /// can reconstruct, map_reconstruction.ply (the same segments decoded from their descriptors at
 /// `threshold`) and map_mesh.ply (their isosurfaces, coloured by semantic class, at most
 /// `max_triangles`, the largest segments first; 0: no mesh). `used[i]` is the frame of pose-graph
 /// node i. Returns the summary.yaml lines.
-std::string export_corrected_map(const localization::LoopCloser& closer, const std::vector<std::size_t>& used,
-                                 const PoseList& optimized, localization::SegmentDescriber& describer,
+std::string export_corrected_map(const localization::SegMapSystem& system, const std::vector<std::size_t>& used,
+                                 localization::SegmentDescriber& describer,
                                  double threshold, std::size_t max_triangles, const std::filesystem::path& outdir);
 
 }  // namespace segmap::app

@@ -8,7 +8,7 @@
 #include <catch2/catch.hpp>
 
 #include "segmap/localization/localizer.hpp"
-#include "segmap/localization/loop_closer.hpp"
+#include "segmap/localization/segmap_system.hpp"
 #include "synthetic_drive.hpp"
 
 using namespace segmap;
@@ -79,7 +79,12 @@ TEST_CASE("online loop closure: the pose graph reduces the end-point drift", "[l
   lc.time_filter_s = 20.0;
   recognition::SegmentMapConfig mc;
   mc.duplicate_time_window_s = lc.time_filter_s;
-  LoopCloser closer(LoopCloserConfig{}, lc, seg_config(), mc, PoseGraphConfig{}, *describer);
+  SegMapSystemConfig sc;
+  sc.mode = "online";
+  sc.localizer = lc;
+  sc.segmentation = seg_config();
+  sc.map = mc;
+  SegMapSystem system(sc, *describer);
 
   PoseList gt;
   for (double s = 0; s < 1.35 * town.perimeter(); s += 2.0) gt.push_back(town.road_pose(s));
@@ -88,19 +93,21 @@ TEST_CASE("online loop closure: the pose graph reduces the end-point drift", "[l
   std::vector<double> closure_errors;
   double seg_ms = 0, desc_ms = 0, ret_ms = 0, ver_ms = 0, pg_ms = 0;
   for (std::size_t i = 0; i < gt.size(); ++i) {
-    const LoopCloserReport rep = closer.process(town.scan(gt[i]), {}, od[i], 0.2 * double(i), i);
+    const PointCloud cloud = town.scan(gt[i]);
+    const ScanReport rep = system.process({&cloud, nullptr, od[i], 0.2 * double(i), i, std::nullopt});
     seg_ms += rep.timings.segmentation_ms;
     desc_ms += rep.timings.description_ms;
     ret_ms += rep.timings.retrieval_ms;
     ver_ms += rep.timings.verification_ms;
     pg_ms += rep.pose_graph_ms;
-    if (rep.closure_added) {
+    if (rep.closure.added) {
       ++closures;
-      const Pose truth = gt[rep.anchor_node].inverse() * gt[rep.node];
-      closure_errors.push_back((truth.inverse() * rep.T_anchor_node).translation().norm());
+      const Pose truth = gt[rep.closure.anchor_node].inverse() * gt[rep.node];
+      closure_errors.push_back((truth.inverse() * rep.closure.T_anchor_node).translation().norm());
     }
   }
-  const PoseList est = closer.poses();
+  system.finish();
+  const PoseList est = system.poses();
   const double before = (od.back().translation() - gt.back().translation()).norm();
   const double after = (est.back().translation() - gt.back().translation()).norm();
   INFO("closures " << closures << " drift before " << before << " m, after " << after << " m, median closure error "

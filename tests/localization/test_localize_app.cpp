@@ -7,6 +7,7 @@
 #include <catch2/catch.hpp>
 
 #include "segmap/io/kitti.hpp"
+#include "segmap/localization/segmap_system.hpp"
 #include "synthetic_drive.hpp"
 #include "test_support.hpp"
 
@@ -143,6 +144,57 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     CHECK(sum.find("loop_closures: 0\n") == std::string::npos);
     CHECK(sum.find("revisit_scans: ") != std::string::npos);
     CHECK(sum.find("closures_wrong: {beyond_m: 3, count: ") != std::string::npos);
+  }
+  SECTION("online: the app's closures and trajectory are the component's, fed the same scans") {
+    const auto r = test::run_command(common + " --mode online --set localizer.time_filter_s=20"
+                                              " --set map.duplicate_time_window_s=20 --out " + (tmp / "on2").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    // The same configuration, without the app: the --set overrides of `common` and the online ones.
+    localization::SegMapSystemConfig c;
+    c.mode = "online";
+    c.segmentation.ground_removal.enabled = false;
+    c.segmentation.local_map.radius_m = 40;
+    c.segmentation.local_map.voxel_size_m = 0.2;
+    c.segmentation.euclidean.growing_radius_m = 0.35;
+    c.segmentation.tracks.min_segment_points = 40;
+    c.localizer.time_filter_s = 20;
+    c.map.duplicate_time_window_s = 20;
+    c.map.keep_points = true;  // the app keeps them for map.ply
+    io::KittiReaderConfig rc;
+    rc.poses_file = tmp / "odometry/00.txt";
+    const auto seq = io::KittiSequence::open(tmp.path(), "00", rc);
+    auto describer = localization::make_eigen_describer();
+    localization::SegMapSystem system(c, *describer);
+    std::vector<std::pair<std::size_t, std::size_t>> closures;
+    for (std::size_t f : seq.frames()) {
+      const io::Scan scan = seq.read_scan(f);
+      const auto rep = system.process({&scan.points, &scan.labels, seq.pose_velo(f), seq.time(f), f, gt[f]});
+      if (rep.closure.added) closures.emplace_back(f, rep.anchor_frame);
+    }
+    system.finish();
+    REQUIRE(closures.size() > 0);
+    std::vector<std::pair<std::size_t, std::size_t>> app_closures;
+    {
+      std::istringstream in(read(tmp / "on2/localizations.csv"));
+      std::string line;
+      std::getline(in, line);
+      while (std::getline(in, line)) {
+        std::istringstream l(line);
+        std::string a, b;
+        std::getline(l, a, ',');
+        std::getline(l, b, ',');
+        app_closures.emplace_back(std::stoul(a), std::stoul(b));
+      }
+    }
+    CHECK(app_closures == closures);
+    const PoseList app_poses = io::read_poses(tmp / "on2/poses_optimized.txt");  // Tr = identity
+    const PoseList est = system.poses();
+    REQUIRE(app_poses.size() == est.size());
+    double worst = 0;
+    for (std::size_t i = 0; i < est.size(); ++i)
+      worst = std::max(worst, (app_poses[i].matrix() - est[i].matrix()).cwiseAbs().maxCoeff());
+    CHECK(worst < 1e-9);  // written with 17 digits, through the identity Tr
   }
   SECTION("two robots against one central map") {
     const auto r = test::run_command(common + " --robots 2 --set localizer.time_filter_s=20 --out " +

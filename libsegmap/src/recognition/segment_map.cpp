@@ -88,6 +88,33 @@ std::vector<std::uint32_t> SegmentMap::within(const Eigen::Vector3d& p, double r
   return out;
 }
 
+std::size_t SegmentMap::transform_entries(const std::function<bool(const MapSegment&, Pose& delta)>& delta_of) {
+  std::size_t moved = 0;
+  Pose delta = Pose::Identity();
+  for (std::size_t i = 0; i < entries_.size(); ++i) {
+    if (!alive_[i]) continue;
+    MapSegment& e = entries_[i];
+    delta.setIdentity();
+    if (!delta_of(e, delta)) continue;
+    e.centroid = delta * e.centroid;
+    const Eigen::Matrix3f R = delta.linear().cast<float>();
+    const Eigen::Vector3f t = delta.translation().cast<float>();
+    for (auto& p : e.points) p = R * p + t;
+    ++moved;
+  }
+  if (moved == 0) return 0;
+  CentroidIndex fresh;
+  slot_of_kd_.assign(live_, 0);
+  for (std::size_t i = 0; i < entries_.size(); ++i) {
+    if (!alive_[i]) continue;
+    const std::uint32_t kd = fresh.add(entries_[i].centroid);
+    kd_id_[i] = kd;
+    slot_of_kd_[kd] = static_cast<std::uint32_t>(i);
+  }
+  centroids_ = std::move(fresh);
+  return moved;
+}
+
 void SegmentMap::compact() {
   SegmentMap fresh(index_.dim(), config_);
   SegmentMapConfig no_dups = config_;

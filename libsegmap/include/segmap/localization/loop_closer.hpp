@@ -1,17 +1,18 @@
 #pragma once
-// Online loop closure over one drive: every scan is segmented and described, complete
-// segments enter the drive's own segment map, the current local segments are localized
-// against the part of the map older than the time filter, and each accepted localization
-// becomes a loop-closure constraint of an SE(3) pose graph over the odometry, which is
-// re-optimised incrementally.
+// Loop closing over one drive: the pose graph of its scans (odometry edges), the closures
+// that localizations against the map add to it, the odometry-consistency gate that keeps
+// wrong closures out, and when to re-optimise. It owns neither the segment map nor the
+// localizer: the online system (segmap_system.hpp) feeds it one localization per scan.
 //
-// Loop-closure measurement: the localization gives T (map <- local) in the odometry frame;
-// the map segments were observed around pose a, the local ones around the current pose b,
-// both with odometry O. Locally the odometry is right, so the relative pose of b in a is
-//   T_ab = O_a^-1 * T * O_b.
+// Loop-closure measurement: the localization gives T (map <- local); the local segments are
+// in the drive's odometry frame around the current pose b (odometry O_b), the matched map
+// segments were observed around pose a, which the map holds at M_a: the odometry pose O_a
+// for a map in the odometry frame, the graph's estimate P_a for a map that follows the pose
+// graph's corrections. Locally the odometry is right, so the relative pose of b in a is
+//   T_ab = M_a^-1 * T * O_b.
 
+#include <cstddef>
 #include <unordered_map>
-#include <vector>
 
 #include "segmap/localization/localizer.hpp"
 #include "segmap/localization/pose_graph.hpp"
@@ -44,43 +45,48 @@ struct LoopCloserConfig {
   }
 };
 
-struct LoopCloserReport {
-  std::size_t node = 0;
-  LocalizationResult localization;
-  bool closure_added = false;
-  bool closure_gated = false;  ///< accepted localization rejected by the odometry-consistency gate
+/// What one localization did to the pose graph.
+struct ClosureOutcome {
+  bool added = false;
+  bool gated = false;  ///< accepted localization rejected by the odometry-consistency gate
   std::size_t anchor_node = 0;
-  Pose T_anchor_node = Pose::Identity();  ///< the measurement added (when closure_added)
-  ScanTimings timings;
-  double map_update_ms = 0, pose_graph_ms = 0;
-  double total_ms() const { return timings.total_ms() + map_update_ms + pose_graph_ms; }
+  Pose T_anchor_node = Pose::Identity();  ///< the measurement (when added or gated)
+  bool optimized = false;                 ///< the graph was re-optimised after this closure
+  double pose_graph_ms = 0;
 };
 
 class LoopCloser {
  public:
-  LoopCloser(const LoopCloserConfig& config, const LocalizerConfig& localizer,
-             const segmentation::SegmentationPipelineConfig& segmentation, const recognition::SegmentMapConfig& map,
-             const PoseGraphConfig& pose_graph, SegmentDescriber& describer);
+  LoopCloser(const LoopCloserConfig& config, const PoseGraphConfig& pose_graph);
 
-  /// One scan with its (drifting) odometry pose.
-  LoopCloserReport process(const PointCloud& points, const std::vector<PointLabel>& labels,
-                           const Pose& T_odom_sensor, double time, std::size_t frame);
+  /// Adds the node of the next scan: its odometry pose, linked to the previous scan's node by
+  /// the odometry step. Frames must be unique. Returns the node.
+  std::size_t add_scan(const Pose& T_odom_sensor, std::size_t frame);
 
-  /// Completes the remaining tracks into the map and optimises pending closures (end of the drive).
-  void finish();
-  /// Optimised pose of every processed scan, in order.
+  /// Turns the localization of the latest scan into a closure, or not (not accepted, too soon
+  /// after the last closure, anchor not of this drive, or gated). `map_follows_graph`: the map
+  /// holds the anchor at the graph's estimate (else at its odometry pose). Re-optimises every
+  /// optimize_every_n_closures closures.
+  ClosureOutcome close(const LocalizationResult& localization, bool map_follows_graph);
+
+  /// Optimises pending closures (end of the drive); true when it did.
+  bool finish();
+
+  /// Node of a frame of this drive; false when the frame is not one.
+  bool node_of_frame(std::size_t frame, std::size_t& node) const;
+  std::size_t frame_of_node(std::size_t node) const { return frames_.at(node); }
+  std::size_t size() const { return odometry_.size(); }
+  /// Current estimate of every scan, in order.
   PoseList poses() const { return graph_.poses(); }
   const PoseList& odometry() const { return odometry_; }
   const PoseGraph& graph() const { return graph_; }
-  const recognition::SegmentMap& map() const { return map_; }
-  const Localizer& localizer() const { return localizer_; }
+  const LoopCloserConfig& config() const { return config_; }
 
  private:
   LoopCloserConfig config_;
-  Localizer localizer_;
-  recognition::SegmentMap map_;
   PoseGraph graph_;
   PoseList odometry_;
+  std::vector<std::size_t> frames_;
   std::unordered_map<std::size_t, std::size_t> node_of_frame_;
   std::size_t last_closure_node_ = 0;
   bool any_closure_ = false;

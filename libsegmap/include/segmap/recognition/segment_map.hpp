@@ -12,10 +12,12 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "segmap/common/types.hpp"
 #include "segmap/recognition/centroid_index.hpp"
 #include "segmap/recognition/descriptor_index.hpp"
 
@@ -90,6 +92,12 @@ class SegmentMap {
                                          const std::vector<std::uint8_t>& allowed = {}) const;
   /// Slot indices of the live entries within `radius` of `p`.
   std::vector<std::uint32_t> within(const Eigen::Vector3d& p, double radius) const;
+
+  /// Moves live entries rigidly: for each live entry for which `delta_of` returns true, centroid' =
+  /// delta * centroid and its points likewise; the centroid index is rebuilt once (its ids are
+  /// never reused, so moving entries one by one would grow it on every update). The online
+  /// system's map update after a pose-graph correction. Returns the entries moved.
+  std::size_t transform_entries(const std::function<bool(const MapSegment&, Pose& delta)>& delta_of);
 
   /// Drops replaced entries (indices change).
   void compact();
