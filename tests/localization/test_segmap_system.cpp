@@ -145,3 +145,140 @@ TEST_CASE("SegMapSystem online without map correction gives the hand-written loo
   CHECK(worst == 0.0);  // same operations in the same order: bit for bit
   CHECK(system.map().size() == ref.map_segments);
 }
+
+TEST_CASE("SegMapSystem map correction: each map segment is at its scan's corrected pose applied to its local centroid",
+          "[localization][system]") {
+  // A drive with a planted drift (1 % scale error and 0.001 rad of yaw per 2 m step: some 28 m at
+  // the end, odometry edges of KITTI quality or worse), so that the closures correct by metres.
+  const Drive d(1.35, 2.0, 0.01, 0.001);
+  auto describer = make_eigen_describer();
+  const SegMapSystemConfig c = online_config(true);
+  SegMapSystem system(c, *describer);
+  // The oracle's own bookkeeping: the same Localizer on the same scans hands out the same completed
+  // segments (it never sees the map), with their centroids in the odometry frame.
+  Localizer oracle(c.localizer, c.segmentation, *describer, 0, false);
+  struct Local {
+    std::size_t frame;
+    Eigen::Vector3d centroid_odom;
+  };
+  std::map<std::uint64_t, Local> seen;
+  auto take = [&] {
+    for (auto& s : oracle.take_completed()) seen[s.segment.id] = {std::size_t(s.segment.frame), s.segment.centroid};
+  };
+  // centroid = P_k * O_k^-1 * c_odom for every live map segment, P the graph's current estimate.
+  auto check_map = [&](const char* when) {
+    const PoseList P = system.poses();
+    const recognition::SegmentMap& map = system.map();
+    std::size_t checked = 0;
+    double worst = 0, largest_correction = 0;
+    for (std::uint32_t s = 0; s < map.slots(); ++s) {
+      if (!map.alive(s)) continue;
+      const auto& e = map.entry(s);
+      const auto it = seen.find(e.id);
+      REQUIRE(it != seen.end());
+      REQUIRE(it->second.frame == e.frame);
+      const std::size_t k = it->second.frame;  // frame i is node i here
+      const Eigen::Vector3d local = d.od[k].inverse() * it->second.centroid_odom;
+      worst = std::max(worst, (P[k] * local - e.centroid).norm());
+      largest_correction = std::max(largest_correction, (P[k] * local - it->second.centroid_odom).norm());
+      ++checked;
+    }
+    INFO(when << ": " << checked << " segments, worst " << worst << " m, largest correction " << largest_correction);
+    CHECK(checked == map.size());
+    CHECK(worst < 1e-6);
+    return largest_correction;
+  };
+  std::size_t optimisations = 0, closures = 0;
+  double largest = 0;
+  for (std::size_t i = 0; i < d.gt.size(); ++i) {
+    const PointCloud cloud = d.town.scan(d.gt[i]);
+    oracle.process(cloud, {}, d.od[i], d.time(i), i);
+    take();
+    const ScanReport r = system.process({&cloud, nullptr, d.od[i], d.time(i), i, d.gt[i]});
+    closures += r.closure.added ? 1 : 0;
+    if (r.closure.optimized) {
+      ++optimisations;
+      CHECK(r.segments_moved > 0);
+      largest = std::max(largest, check_map("after an optimisation"));
+    }
+  }
+  system.finish();
+  oracle.flush();
+  take();
+  largest = std::max(largest, check_map("at the end"));
+  REQUIRE(optimisations >= 3);
+  CHECK(largest > 2.0);  // the corrections were real: metres, not round-off
+  // The corrected map is nearer the truth than the odometry's: segment k's true place is
+  // G_k * O_k^-1 * c_odom.
+  double err_corrected = 0, err_odometry = 0;
+  std::size_t n = 0;
+  const recognition::SegmentMap& map = system.map();
+  for (std::uint32_t s = 0; s < map.slots(); ++s) {
+    if (!map.alive(s)) continue;
+    const auto& l = seen.at(map.entry(s).id);
+    const Eigen::Vector3d truth = d.gt[l.frame] * (d.od[l.frame].inverse() * l.centroid_odom);
+    err_corrected += (map.entry(s).centroid - truth).norm();
+    err_odometry += (l.centroid_odom - truth).norm();
+    ++n;
+  }
+  double traj_od = 0, traj_pg = 0;
+  const PoseList est = system.poses();
+  for (std::size_t i = 0; i < est.size(); ++i) {
+    traj_od += (d.od[i].translation() - d.gt[i].translation()).norm() / double(est.size());
+    traj_pg += (est[i].translation() - d.gt[i].translation()).norm() / double(est.size());
+  }
+  INFO("mean map error: odometry " << err_odometry / n << " m, corrected " << err_corrected / n << " m; closures "
+                                   << closures << "; mean trajectory error " << traj_od << " -> " << traj_pg);
+  // Measured: 12.8 -> 7.6 m, the trajectory's 12.7 -> 7.0 m (the drive revisits only its first
+  // third, so the middle of the lap stays partly uncorrected): the map follows the trajectory.
+  CHECK(err_corrected < 0.7 * err_odometry);
+  CHECK(err_corrected / double(n) < traj_pg + 1.5);
+  const double before = (d.od.back().translation() - d.gt.back().translation()).norm();
+  const double after = (system.poses().back().translation() - d.gt.back().translation()).norm();
+  CHECK(after < 0.5 * before);
+}
+
+TEST_CASE("SegmentMap::transform_entries moves centroids, points and the centroid index", "[localization][system]") {
+  recognition::SegmentMapConfig mc;
+  mc.keep_points = true;
+  recognition::SegmentMap map(2, mc);
+  for (int i = 0; i < 20; ++i) {
+    recognition::MapSegment s;
+    s.id = std::uint64_t(i);
+    s.centroid = Eigen::Vector3d(10.0 * i, 0, 0);
+    s.frame = std::uint64_t(i % 2);
+    s.num_points = 1;
+    s.points = {Eigen::Vector3f(10.0f * float(i), 1.0f, 0.0f)};
+    map.insert(s, Eigen::Vector2f(float(i), 0.0f));
+  }
+  Pose delta = Pose::Identity();
+  delta.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  delta.translation() = Eigen::Vector3d(0, 0, 5);
+  const std::size_t moved = map.transform_entries([&](const recognition::MapSegment& e, Pose& d) {
+    if (e.frame != 1) return false;
+    d = delta;
+    return true;
+  });
+  CHECK(moved == 10);
+  for (std::uint32_t s = 0; s < map.slots(); ++s) {
+    const auto& e = map.entry(s);
+    const Eigen::Vector3d orig(10.0 * double(e.id), 0, 0);
+    const Eigen::Vector3d want = e.frame == 1 ? Eigen::Vector3d(0, 10.0 * double(e.id), 5) : orig;
+    CHECK((e.centroid - want).norm() < 1e-12);
+    const Eigen::Vector3d p = e.points.at(0).cast<double>();
+    const Eigen::Vector3d pwant = e.frame == 1 ? Eigen::Vector3d(-1, 10.0 * double(e.id), 5) : Eigen::Vector3d(orig.x(), 1, 0);
+    CHECK((p - pwant).norm() < 1e-4);
+    // The radius search finds each entry at its new place only.
+    const auto at_new = map.within(want, 0.5);
+    CHECK(at_new == std::vector<std::uint32_t>{s});
+    if (e.frame == 1 && e.id != 0) CHECK(map.within(orig, 0.5).empty());
+  }
+  // A new segment near a moved one is a duplicate there (the index follows the move).
+  recognition::MapSegment dup;
+  dup.id = 100;
+  dup.centroid = Eigen::Vector3d(0, 30, 5.5);  // near moved entry 3
+  dup.num_points = 5;
+  const auto res = map.insert(dup, Eigen::Vector2f(0, 0));
+  CHECK(res.inserted);
+  CHECK(res.replaced == 1);
+}

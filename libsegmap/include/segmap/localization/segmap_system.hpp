@@ -36,7 +36,7 @@ namespace segmap::localization {
 struct SegMapSystemConfig {
   std::string mode = "map-query";
   int map_scans = 3000;
-  bool correct_map = false;
+  bool correct_map = true;
   segmentation::SegmentationPipelineConfig segmentation;
   LocalizerConfig localizer;
   recognition::SegmentMapConfig map;
