@@ -19,6 +19,7 @@
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/localizer.hpp"
 #include "segmap/localization/segmap_system.hpp"
+#include "segmap/localization/map_file.hpp"
 #include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
 #include "segmap/localization/trajectory_errors.hpp"
@@ -114,14 +115,14 @@ int main(int argc, char** argv) {
                "with a pose graph; optionally against the Scan Context baseline on the same queries.",
                "segmap-localize"};
   app::CommonOptions common;
-  std::string root, sequence = "00", model, descriptor, mode, out, baseline, odometry, map_out;
+  std::string root, sequence = "00", model, descriptor, mode, out, baseline, odometry, map_out, map_in;
   std::string plot_script =
 #ifdef SEGMAP_SOURCE_DIR
       std::string(SEGMAP_SOURCE_DIR) + "/experiments/localize_plots.py";
 #else
       "";
 #endif
-  bool no_plots = false;
+  bool no_plots = false, map_points = false;
   int robots = 1;
   app::add_common_options(cli, common);
   cli.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
@@ -134,7 +135,14 @@ int main(int argc, char** argv) {
   cli.add_option("--odometry", odometry,
                  "KITTI poses file of the drive's odometry (online default: <kitti>/odometry/<seq>.txt if present; "
                  "map-query default: ground truth for the queries too)");
-  cli.add_option("--save-map", map_out, "Write the final segment map to this file");
+  cli.add_option("--save-map", map_out,
+                 "Write the final segment map to this map file (docs/localization.md, \"Map files\"): map-query the "
+                 "map of the map scans, online the loop-closed map");
+  cli.add_flag("--map-points", map_points,
+               "With --save-map: store the segments' points too (12 bytes a point; sets map.keep_points)");
+  cli.add_option("--map", map_in,
+                 "map-query against this saved map (--save-map) instead of one built from the first map_scans scans: "
+                 "every scan is a query. The descriptor (and model) must be the map's");
   cli.add_option("--plot-script", plot_script, "Plotting script run with Debian's /usr/bin/python3")->capture_default_str();
   cli.add_flag("--no-plots", no_plots, "Write only the CSV and text outputs");
   cli.add_option("--robots", robots,
@@ -154,6 +162,10 @@ int main(int argc, char** argv) {
     if (!baseline.empty() && baseline != "scancontext")
       throw ConfigError("--baseline '" + baseline + "' is unknown; the one available is: scancontext");
     if (cfg.descriptor == "cnn" && model.empty()) throw ConfigError("descriptor cnn needs --model model.pt");
+    if (!map_in.empty() && (robots > 1 || cfg.system.mode != "map-query"))
+      throw ConfigError("--map works with --mode map-query (online with a saved map as its prior is not implemented)");
+    if (map_points && map_out.empty()) throw ConfigError("--map-points needs --save-map FILE");
+    if (map_points) cfg.system.map.keep_points = true;
     const fs::path outdir(out);
     fs::create_directories(outdir);
 
@@ -199,8 +211,19 @@ int main(int argc, char** argv) {
       summary << app::run_robots(robots, gt_seq, frames, cfg.system.localizer, cfg.system.segmentation,
                                  cfg.system.map, *describer, map_out, csv, timings);
     } else if (cfg.system.mode == "map-query") {
-      if (!have_gt) throw InputError("map-query needs ground-truth poses (poses/" + sequence + ".txt) for the map");
-      const std::size_t n_map = std::min(frames.size(), static_cast<std::size_t>(cfg.system.map_scans));
+      std::optional<localization::MapFile> saved;
+      if (!map_in.empty()) {
+        saved = localization::load_map_file(map_in, cfg.system.map);
+        localization::check_map_descriptor(map_in, saved->descriptor, describer->signature());
+        if (saved->scan_poses.empty())
+          throw InputError(map_in + ": the map file holds no scan poses; map-query evaluates revisits against them");
+        if (!baseline.empty()) throw ConfigError("--baseline needs the map's scans; it does not run with --map");
+      }
+      if (!have_gt)
+        throw InputError("map-query needs ground-truth poses (poses/" + sequence + ".txt) " +
+                         (saved ? "to evaluate the queries" : "for the map"));
+      const std::size_t n_map = saved ? 0 : std::min(frames.size(), static_cast<std::size_t>(cfg.system.map_scans));
+      if (!saved && n_map == 0) throw ConfigError("map_scans = 0 builds no map; give a saved map with --map FILE");
       if (n_map == frames.size())
         throw ConfigError("map_scans = " + std::to_string(cfg.system.map_scans) + " leaves no queries among " +
                           std::to_string(frames.size()) + " scans; lower it (--set map_scans=N)");
@@ -213,7 +236,9 @@ int main(int argc, char** argv) {
       const int verified_down_to = std::min(min_consistent, cfg.evaluation.pr_min_consistent);
       localization::SegMapSystemConfig sys_cfg = cfg.system;
       sys_cfg.map_scans = static_cast<int>(n_map);
-      localization::SegMapSystem system(sys_cfg, *describer, verified_down_to);
+      localization::SegMapSystem system(sys_cfg, *describer, verified_down_to,
+                                        saved ? std::optional<recognition::SegmentMap>(std::move(saved->map))
+                                              : std::nullopt);
       {
         app::Progress prog("map", n_map, "scans");
         for (std::size_t i = 0; i < n_map; ++i) {
@@ -233,13 +258,16 @@ int main(int argc, char** argv) {
       summary << "map_scans: " << n_map << "\nmap_segments: " << map.size() << "\nmap_raw_points_kB: "
               << rep.raw_point_bytes / 1000.0 << "\nmap_descriptors_kB: " << rep.descriptor_bytes / 1000.0
               << "\nmap_compression: " << rep.compression() << "\n";
-      if (!map_out.empty()) map.save(map_out);
-
       // Revisit classification: each query's true distance to the nearest map scan's true position,
-      // and whether it drives the other way (heading against that scan's).
-      PoseList map_poses, query_poses;
+      // and whether it drives the other way (heading against that scan's). A saved map brings the
+      // poses of its scans.
+      PoseList map_poses = saved ? saved->scan_poses : PoseList{}, query_poses;
       for (std::size_t i = 0; i < frames.size(); ++i)
         (i < n_map ? map_poses : query_poses).push_back(gt_seq.pose_velo(frames[i]));
+      if (saved) summary << "map_file: " << map_in << "\nmap_file_scans: " << map_poses.size() << "\n";
+      if (!map_out.empty())
+        localization::save_map_file(map_out, map, describer->signature(), map_poses, map_points,
+                                    "segmap-localize map-query, " + root + " sequence " + sequence);
       const std::vector<localization::QueryRevisit> revisits =
           localization::classify_revisits(map_poses, query_poses, cfg.evaluation);
 
@@ -446,7 +474,9 @@ int main(int argc, char** argv) {
         summary << errors_yaml("kitti_errors_odometry", localization::kitti_errors(gt_list, system.odometry()));
         summary << errors_yaml("kitti_errors_with_loop_closures", localization::kitti_errors(gt_list, est));
       }
-      if (!map_out.empty()) system.map().save(map_out);
+      if (!map_out.empty())
+        localization::save_map_file(map_out, system.map(), describer->signature(), est, map_points,
+                                    "segmap-localize online, " + root + " sequence " + sequence);
       if (cfg.export_map) summary << app::export_corrected_map(system, used, *describer, cfg.reconstruction_threshold,
                                               static_cast<std::size_t>(cfg.mesh_max_triangles), outdir);
     }

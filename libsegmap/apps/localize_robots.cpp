@@ -11,6 +11,7 @@
 
 #include "segmap/app/progress.hpp"
 #include "segmap/common/error.hpp"
+#include "segmap/localization/map_file.hpp"
 #include "localize_csv.hpp"
 
 namespace segmap::app {
@@ -100,7 +101,8 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
   summary << buf << "associations_per_robot: [";
   for (std::size_t r = 0; r < n_r; ++r) summary << (r ? ", " : "") << robot_assoc[r];
   summary << "]\n";
-  if (!map_out.empty()) map.save(map_out);
+  if (!map_out.empty())
+    localization::save_map_file(map_out, map, describer.signature(), {}, false, "segmap-localize --robots");
   return summary.str();
 }
 

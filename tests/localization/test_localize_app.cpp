@@ -196,6 +196,38 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
       worst = std::max(worst, (app_poses[i].matrix() - est[i].matrix()).cwiseAbs().maxCoeff());
     CHECK(worst < 1e-9);  // written with 17 digits, through the identity Tr
   }
+  SECTION("--save-map writes a map file that --map localizes against; mismatches are one clear line") {
+    const std::string map = (tmp / "day1.map").string();
+    const auto r = test::run_command(common + " --mode map-query --set map_scans=116 --save-map " + map + " --out " +
+                                     (tmp / "save").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    const auto q = test::run_command(common + " --mode map-query --map " + map + " --out " + (tmp / "load").string());
+    INFO(q.output);
+    REQUIRE(q.exit_code == 0);
+    const std::string sum = read(tmp / "load/summary.yaml");
+    CHECK(sum.find("map_file: " + map + "\n") != std::string::npos);
+    CHECK(sum.find("map_file_scans: 116\n") != std::string::npos);
+    CHECK(summary_count(sum, "segmap", "queries") == long(gt.size()));  // every scan is a query
+    CHECK(summary_count(sum, "segmap", "correct") > long(gt.size()) / 2);
+    const auto bad = test::run_command(common + " --mode map-query --set eigen.features.vertical_extent=false --map " +
+                                       map + " --out " + (tmp / "bad").string());
+    CHECK(bad.exit_code == 1);
+    CHECK(bad.output.find("day1.map: the map was described by eigen") != std::string::npos);
+    CHECK(bad.output.find("descriptor size (8 vs 7 values)") != std::string::npos);
+    {
+      std::string bytes = read(map);
+      bytes.resize(bytes.size() / 2);
+      std::ofstream(tmp / "half.map", std::ios::binary) << bytes;
+    }
+    const auto cut = test::run_command(common + " --mode map-query --map " + (tmp / "half.map").string() + " --out " +
+                                       (tmp / "cut").string());
+    CHECK(cut.exit_code == 1);
+    CHECK(cut.output.find("half.map: truncated map file") != std::string::npos);
+    const auto online = test::run_command(common + " --mode online --map " + map + " --out " + (tmp / "x").string());
+    CHECK(online.exit_code == 1);
+    CHECK(online.output.find("--map works with --mode map-query") != std::string::npos);
+  }
   SECTION("two robots against one central map") {
     const auto r = test::run_command(common + " --robots 2 --set localizer.time_filter_s=20 --out " +
                                      (tmp / "robots").string());

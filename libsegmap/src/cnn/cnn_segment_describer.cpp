@@ -1,6 +1,7 @@
 // The TorchScript CNN as a SegmentDescriber (localization/segment_describer.hpp). Lives in
 // segmap_cnn with the CnnDescriber, so that only programs using the CNN load LibTorch.
 
+#include "segmap/io/atomic_file.hpp"
 #include "segmap/localization/segment_describer.hpp"
 
 namespace segmap::localization {
@@ -8,7 +9,20 @@ namespace segmap::localization {
 namespace {
 class CnnSegmentDescriber final : public SegmentDescriber {
  public:
-  CnnSegmentDescriber(const std::string& path, const description::CnnDescriberConfig& c) : cnn_(path, c) {}
+  CnnSegmentDescriber(const std::string& path, const description::CnnDescriberConfig& c) : cnn_(path, c) {
+    const std::string bytes = io::read_file(path);
+    model_hash_ = fnv1a64(bytes.data(), bytes.size());
+  }
+  DescriptorSignature signature() const override {
+    DescriptorSignature sig;
+    sig.kind = "cnn";
+    sig.dim = dim();
+    sig.parameters = "architecture=" + cnn_.architecture();
+    sig.has_preprocessing = true;
+    sig.preprocessing = cnn_.preprocessing();
+    sig.model_hash = model_hash_;
+    return sig;
+  }
   int dim() const override { return cnn_.descriptor_size(); }
   std::string name() const override { return "cnn (" + cnn_.architecture() + ")"; }
   recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) override {
@@ -41,6 +55,7 @@ class CnnSegmentDescriber final : public SegmentDescriber {
 
  private:
   description::CnnDescriber cnn_;
+  std::uint64_t model_hash_ = 0;
 };
 
 }  // namespace

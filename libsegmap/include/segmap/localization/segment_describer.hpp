@@ -3,6 +3,7 @@
 // descriptor column per segment out. Implementations wrap the eigenvalue features (the
 // paper's baseline, no model needed) and the TorchScript CNN.
 
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -15,11 +16,37 @@
 
 namespace segmap::localization {
 
+/// What makes descriptors comparable: two describers whose signatures are equal give the same
+/// descriptor for the same segment. Stored in a map file (map_file.hpp) and checked on loading.
+struct DescriptorSignature {
+  std::string kind;        ///< "eigen" or "cnn"
+  int dim = 0;             ///< values per descriptor
+  std::string parameters;  ///< canonical text of what changes the values (eigen: its config; cnn: architecture)
+  bool has_preprocessing = false;  ///< cnn: the voxelization it was trained with
+  description::PreprocessingConfig preprocessing;
+  std::uint64_t model_hash = 0;  ///< cnn: FNV-1a 64 of the model file's bytes (its weights)
+  /// One line for messages, e.g. "cnn (architecture=segmap), 64 values, grid 32x32x16, min voxel 0.1 m, align 1,
+  /// model 0x1234abcd...".
+  std::string describe() const;
+  /// Empty when `other` gives comparable descriptors, else what differs.
+  std::string difference(const DescriptorSignature& other) const;
+};
+
+/// FNV-1a 64 of a byte string (map-file checksums, model fingerprints).
+std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t seed = 0xcbf29ce484222325ull);
+
 class SegmentDescriber {
  public:
   virtual ~SegmentDescriber() = default;
   virtual int dim() const = 0;
   virtual std::string name() const = 0;
+  /// What a map described by this describer must match (map_file.hpp); by default its name and size.
+  virtual DescriptorSignature signature() const {
+    DescriptorSignature s;
+    s.kind = name();
+    s.dim = dim();
+    return s;
+  }
   /// One column per segment (points in the world frame, z up).
   virtual recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) = 0;
   /// True when classify() works (a CNN with a semantic head).

@@ -69,6 +69,8 @@ class SegmentMap {
 
   int descriptor_dim() const { return index_.dim(); }
   const SegmentMapConfig& config() const { return config_; }
+  /// The rules for later inserts (a loaded map's duplicate rule, keep_points for new segments).
+  void set_config(const SegmentMapConfig& config) { config_ = config; }
   /// Live entries.
   std::size_t size() const { return live_; }
   /// Storage slots (live + replaced, until compaction). Indices run over [0, slots()).

@@ -1,0 +1,214 @@
+#include "segmap/localization/map_file.hpp"
+
+#include <cmath>
+#include <cstring>
+
+#include "segmap/common/error.hpp"
+#include "segmap/io/atomic_file.hpp"
+
+namespace segmap::localization {
+
+namespace {
+constexpr char kMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'M', 'F'};
+constexpr char kOldMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'M', '1'};
+// Per record before the descriptor: id u64, centroid 3 f64, frame u64, time f64, class i16,
+// source u16, num_points u32, stored points u32.
+constexpr std::size_t kRecordHeader = 8 + 24 + 8 + 8 + 2 + 2 + 4 + 4;
+
+template <class T>
+void put(std::string& s, const T& v) {
+  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+void put_string(std::string& s, const std::string& v) {
+  put(s, static_cast<std::uint32_t>(v.size()));
+  s += v;
+}
+
+// Sequential reader: running out of bytes is "truncated", with what was being read.
+class Reader {
+ public:
+  Reader(const std::string& s, std::string where) : s_(s), where_(std::move(where)) {}
+  void need(std::size_t n, const std::string& what) const {
+    if (s_.size() - off_ < n)
+      throw InputError(where_ + "truncated map file: " + std::to_string(s_.size()) + " bytes, ends inside " + what);
+  }
+  template <class T>
+  T get(const std::string& what) {
+    need(sizeof(T), what);
+    T v;
+    std::memcpy(&v, s_.data() + off_, sizeof(T));
+    off_ += sizeof(T);
+    return v;
+  }
+  std::string get_string(const std::string& what) {
+    const auto n = get<std::uint32_t>(what);
+    if (n > 1u << 20) throw InputError(where_ + "corrupt map file: " + what + " of " + std::to_string(n) + " bytes");
+    need(n, what);
+    std::string v = s_.substr(off_, n);
+    off_ += n;
+    return v;
+  }
+  void copy(void* dst, std::size_t n, const std::string& what) {
+    need(n, what);
+    std::memcpy(dst, s_.data() + off_, n);
+    off_ += n;
+  }
+  std::size_t offset() const { return off_; }
+  void seek(std::size_t off) { off_ = off; }
+  std::size_t left() const { return s_.size() - off_; }
+
+ private:
+  const std::string& s_;
+  std::string where_;
+  std::size_t off_ = 0;
+};
+}  // namespace
+
+void save_map_file(const std::filesystem::path& path, const recognition::SegmentMap& map,
+                   const DescriptorSignature& d, const PoseList& scan_poses, bool with_points,
+                   const std::string& producer) {
+  if (d.dim != map.descriptor_dim())
+    throw OutputError(path.string() + ": the map's descriptors have " + std::to_string(map.descriptor_dim()) +
+                      " values, its signature says " + std::to_string(d.dim));
+  std::string header;
+  put(header, static_cast<std::uint32_t>(d.dim));
+  put(header, static_cast<std::uint64_t>(map.size()));
+  put(header, static_cast<std::uint64_t>(scan_poses.size()));
+  put(header, static_cast<std::uint8_t>(with_points ? 1 : 0));
+  put(header, static_cast<std::uint8_t>(d.has_preprocessing ? 1 : 0));
+  put(header, static_cast<std::uint8_t>(d.preprocessing.align ? 1 : 0));
+  put(header, std::uint8_t{0});
+  put(header, static_cast<std::int32_t>(d.preprocessing.grid_x));
+  put(header, static_cast<std::int32_t>(d.preprocessing.grid_y));
+  put(header, static_cast<std::int32_t>(d.preprocessing.grid_z));
+  put(header, d.preprocessing.min_voxel_m);
+  put(header, d.model_hash);
+  put_string(header, d.kind);
+  put_string(header, d.parameters);
+  put_string(header, producer);
+
+  std::string s(kMagic, sizeof(kMagic));
+  put(s, kMapFileVersion);
+  put(s, static_cast<std::uint32_t>(header.size()));
+  s += header;
+  for (const Pose& p : scan_poses)
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 4; ++c) put(s, p.matrix()(r, c));
+  for (std::uint32_t i = 0; i < map.slots(); ++i) {
+    if (!map.alive(i)) continue;
+    const recognition::MapSegment& e = map.entry(i);
+    put(s, e.id);
+    for (int k = 0; k < 3; ++k) put(s, e.centroid[k]);
+    put(s, e.frame);
+    put(s, e.time);
+    put(s, e.semantic_class);
+    put(s, e.source);
+    put(s, e.num_points);
+    const std::uint32_t stored = with_points ? static_cast<std::uint32_t>(e.points.size()) : 0;
+    put(s, stored);
+    const auto desc = map.descriptor(i);
+    s.append(reinterpret_cast<const char*>(desc.data()), sizeof(float) * static_cast<std::size_t>(desc.size()));
+    for (std::uint32_t k = 0; k < stored; ++k) s.append(reinterpret_cast<const char*>(e.points[k].data()), 12);
+  }
+  put(s, fnv1a64(s.data(), s.size()));
+  io::write_file_atomic(path, s);
+}
+
+MapFile load_map_file(const std::filesystem::path& path, const recognition::SegmentMapConfig& config) {
+  const std::string s = io::read_file(path);
+  const std::string where = path.string() + ": ";
+  if (s.size() >= 8 && std::memcmp(s.data(), kOldMagic, 8) == 0)
+    throw InputError(where + "a segment map of the old format (SEGMAPM1, SegmentMap::save), which records no "
+                             "descriptor; write a map file with segmap-localize --save-map");
+  if (s.size() < 8 || std::memcmp(s.data(), kMagic, 8) != 0)
+    throw InputError(where + "not a segmap map file (no SEGMAPMF magic)");
+  Reader r(s, where);
+  r.seek(8);
+  const auto version = r.get<std::uint32_t>("the version");
+  if (version != kMapFileVersion)
+    throw InputError(where + "map file version " + std::to_string(version) + "; this build reads version " +
+                     std::to_string(kMapFileVersion));
+  const auto header_bytes = r.get<std::uint32_t>("the header size");
+  r.need(header_bytes, "the header");
+  const std::size_t body = r.offset() + header_bytes;
+  MapFile out;
+  DescriptorSignature& d = out.descriptor;
+  d.dim = static_cast<int>(r.get<std::uint32_t>("the header"));
+  const auto segments = r.get<std::uint64_t>("the header");
+  const auto poses = r.get<std::uint64_t>("the header");
+  out.with_points = r.get<std::uint8_t>("the header") != 0;
+  d.has_preprocessing = r.get<std::uint8_t>("the header") != 0;
+  d.preprocessing.align = r.get<std::uint8_t>("the header") != 0;
+  r.get<std::uint8_t>("the header");
+  d.preprocessing.grid_x = r.get<std::int32_t>("the header");
+  d.preprocessing.grid_y = r.get<std::int32_t>("the header");
+  d.preprocessing.grid_z = r.get<std::int32_t>("the header");
+  d.preprocessing.min_voxel_m = r.get<double>("the header");
+  d.model_hash = r.get<std::uint64_t>("the header");
+  d.kind = r.get_string("the descriptor kind");
+  d.parameters = r.get_string("the descriptor parameters");
+  out.producer = r.get_string("the producer");
+  if (r.offset() > body) throw InputError(where + "corrupt map file: header longer than its stated size");
+  r.seek(body);
+  if (d.dim <= 0 || d.dim > 100000)
+    throw InputError(where + "corrupt map file: descriptor size " + std::to_string(d.dim));
+  const std::size_t min_record = kRecordHeader + std::size_t(d.dim) * 4;
+  if (poses > r.left() / 96 || segments > r.left() / min_record)
+    throw InputError(where + "truncated map file: " + std::to_string(s.size()) + " bytes cannot hold the " +
+                     std::to_string(poses) + " poses and " + std::to_string(segments) + " segments of its header");
+  for (std::uint64_t i = 0; i < poses; ++i) {
+    Eigen::Matrix<double, 3, 4> m;
+    for (int row = 0; row < 3; ++row)
+      for (int c = 0; c < 4; ++c) m(row, c) = r.get<double>("the scan poses");
+    if (!m.allFinite()) throw InputError(where + "corrupt map file: scan pose " + std::to_string(i) + " is not finite");
+    Pose p = Pose::Identity();
+    p.matrix().topRows<3>() = m;
+    out.scan_poses.push_back(p);
+  }
+  recognition::SegmentMapConfig no_dups = config;
+  no_dups.duplicate_distance_m = 0;  // the saved segments are already unique
+  recognition::SegmentMap map(d.dim, no_dups);
+  Eigen::VectorXf desc(d.dim);
+  for (std::uint64_t i = 0; i < segments; ++i) {
+    const std::string what = "segment " + std::to_string(i) + " of " + std::to_string(segments);
+    recognition::MapSegment e;
+    e.id = r.get<std::uint64_t>(what);
+    for (int k = 0; k < 3; ++k) e.centroid[k] = r.get<double>(what);
+    e.frame = r.get<std::uint64_t>(what);
+    e.time = r.get<double>(what);
+    e.semantic_class = r.get<std::int16_t>(what);
+    e.source = r.get<std::uint16_t>(what);
+    e.num_points = r.get<std::uint32_t>(what);
+    const auto stored = r.get<std::uint32_t>(what);
+    r.copy(desc.data(), std::size_t(d.dim) * 4, what);
+    if (!e.centroid.allFinite() || !std::isfinite(e.time) || !desc.allFinite())
+      throw InputError(where + "corrupt map file: " + what + " has a non-finite centroid, time or descriptor");
+    r.need(std::size_t(stored) * 12, what);
+    if (config.keep_points) {
+      e.points.resize(stored);
+      for (std::uint32_t k = 0; k < stored; ++k) r.copy(e.points[k].data(), 12, what);
+    } else {
+      r.seek(r.offset() + std::size_t(stored) * 12);
+    }
+    map.insert(std::move(e), desc);
+  }
+  if (r.left() < 8) throw InputError(where + "truncated map file: " + std::to_string(s.size()) + " bytes, no checksum");
+  if (r.left() > 8)
+    throw InputError(where + "corrupt map file: " + std::to_string(r.left() - 8) + " bytes after the last segment");
+  const auto stored_sum = r.get<std::uint64_t>("the checksum");
+  if (stored_sum != fnv1a64(s.data(), s.size() - 8))
+    throw InputError(where + "corrupt map file: checksum mismatch (the file was changed after it was written)");
+  map.set_config(config);  // duplicate replacement applies again to segments inserted later
+  out.map = std::move(map);
+  return out;
+}
+
+void check_map_descriptor(const std::filesystem::path& path, const DescriptorSignature& map,
+                          const DescriptorSignature& model) {
+  const std::string diff = map.difference(model);
+  if (diff.empty()) return;
+  throw InputError(path.string() + ": the map was described by " + map.describe() + "; this run describes with " +
+                   model.describe() + ": they differ in " + diff + ". Localize with the descriptor (and model) that built the map");
+}
+
+}  // namespace segmap::localization
