@@ -224,9 +224,10 @@ int main(int argc, char** argv) {
                          (saved ? "to evaluate the queries" : "for the map"));
       const std::size_t n_map = saved ? 0 : std::min(frames.size(), static_cast<std::size_t>(cfg.system.map_scans));
       if (!saved && n_map == 0) throw ConfigError("map_scans = 0 builds no map; give a saved map with --map FILE");
-      if (n_map == frames.size())
+      if (n_map == frames.size() && map_out.empty())
         throw ConfigError("map_scans = " + std::to_string(cfg.system.map_scans) + " leaves no queries among " +
-                          std::to_string(frames.size()) + " scans; lower it (--set map_scans=N)");
+                          std::to_string(frames.size()) + " scans; lower it (--set map_scans=N), or save the map "
+                          "(--save-map FILE) to build a map only");
       localization::ScanContextDatabase sc(cfg.scan_context);
       const bool with_sc = baseline == "scancontext";
       // The queries are verified down to the precision-recall curve's lowest threshold; a query is
