@@ -112,6 +112,18 @@ TEST_CASE("SegMapSystem online without map correction gives the hand-written loo
   REQUIRE(ref.closures.size() >= 3);
 
   SegMapSystem system(c, *describer);
+  const PointCloud cloud0 = d.town.scan(d.gt[0]);
+  {  // A non-finite pose is an error naming the frame, before anything changes ...
+    Pose bad = Pose::Identity();
+    bad.translation().x() = std::nan("");
+    try {
+      system.process({&cloud0, nullptr, bad, 0.0, 7, std::nullopt});
+      FAIL("no error");
+    } catch (const InputError& e) {
+      CHECK(std::string(e.what()).find("frame 7 has a non-finite pose") != std::string::npos);
+    }
+  }
+  // ... and leaves no trace: the drive below still gets nodes 0, 1, ... and the reference's results.
   std::vector<Closure> closures;
   std::size_t gated = 0;
   for (std::size_t i = 0; i < d.gt.size(); ++i) {
@@ -130,6 +142,7 @@ TEST_CASE("SegMapSystem online without map correction gives the hand-written loo
     CHECK(r.segments_moved == 0);
   }
   system.finish();
+  CHECK_THROWS_AS(system.process({&cloud0, nullptr, Pose::Identity(), 0.0, 99999, std::nullopt}), InputError);
   INFO("closures " << closures.size() << " (reference " << ref.closures.size() << "), gated " << gated);
   REQUIRE(closures.size() == ref.closures.size());
   CHECK(gated == ref.gated);

@@ -113,6 +113,8 @@ void SegMapSystem::finish() {
 ScanReport SegMapSystem::process(const ScanInput& in) {
   if (finished_) throw InputError("SegMapSystem::process after finish()");
   if (!in.points) throw InputError("SegMapSystem::process: no points");
+  if (!in.T_odom_sensor.matrix().allFinite() || !std::isfinite(in.time))
+    throw InputError("SegMapSystem::process: frame " + std::to_string(in.frame) + " has a non-finite pose or time");
   static const std::vector<PointLabel> kNoLabels;
   const std::vector<PointLabel>& labels = in.labels ? *in.labels : kNoLabels;
   ScanReport rep;
