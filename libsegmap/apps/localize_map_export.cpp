@@ -1,5 +1,5 @@
-// segmap-localize's map export (online mode): the segment map moved by the pose-graph
-// correction, its reconstruction from the descriptors, and that reconstruction as a mesh.
+// segmap-localize's map export (online mode): the segment map after SegMapSystem::finish(), which
+// has moved it by the pose-graph correction, its reconstruction from the descriptors, and that reconstruction as a mesh.
 #include "localize_map_export.hpp"
 
 #include <array>
@@ -31,30 +31,18 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
   std::unordered_map<std::size_t, std::size_t> node_of_frame;
   for (std::size_t i = 0; i < used.size(); ++i) node_of_frame[used[i]] = i;
   const recognition::SegmentMap& map = system.map();
-  const PoseList optimized = system.poses();
-  const bool corrected = system.config().correct_map;
   std::vector<std::uint32_t> slots;
-  std::vector<Pose, Eigen::aligned_allocator<Pose>> correction;
   for (std::uint32_t s = 0; s < map.slots(); ++s) {
     if (!map.alive(s) || map.entry(s).points.empty()) continue;
     const auto it = node_of_frame.find(static_cast<std::size_t>(map.entry(s).frame));
     if (it == node_of_frame.end()) continue;
     slots.push_back(s);
-    correction.push_back(corrected ? Pose::Identity() : optimized[it->second] * system.odometry()[it->second].inverse());
   }
-  auto moved = [](const std::vector<Eigen::Vector3f>& pts, const Pose& C) {
-    const Eigen::Matrix3f R = C.linear().cast<float>();
-    const Eigen::Vector3f t = C.translation().cast<float>();
-    std::vector<Eigen::Vector3f> out;
-    out.reserve(pts.size());
-    for (const auto& p : pts) out.push_back(R * p + t);
-    return out;
-  };
   std::vector<segmentation::ExportSegment> segs;
   std::size_t points = 0;
   for (std::size_t i = 0; i < slots.size(); ++i) {
     const auto& e = map.entry(slots[i]);
-    segs.push_back({static_cast<std::uint32_t>(e.id), moved(e.points, correction[i])});
+    segs.push_back({static_cast<std::uint32_t>(e.id), e.points});
     points += e.points.size();
   }
   segmentation::write_segments(outdir / "map.ply", segs);
@@ -73,7 +61,7 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
     std::size_t rec_points = 0;
     for (std::size_t i = 0; i < rec.size(); ++i) {
       const auto& e = map.entry(slots[i]);
-      rsegs.push_back({static_cast<std::uint32_t>(e.id), moved(rec[i], correction[i])});
+      rsegs.push_back({static_cast<std::uint32_t>(e.id), rec[i]});
       rec_points += rec[i].size();
     }
     segmentation::write_segments(outdir / "map_reconstruction.ply", rsegs);
@@ -90,7 +78,6 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
       for (std::size_t i : order) {
         if (meshes[i].triangles.empty()) continue;
         if (mesh.triangles.size() + meshes[i].triangles.size() > max_triangles) continue;
-        meshes[i].vertices = moved(meshes[i].vertices, correction[i]);
         description::append(mesh, meshes[i]);
         colours.resize(mesh.vertices.size(), semantic_colour(map.entry(slots[i]).semantic_class));
         ++meshed;

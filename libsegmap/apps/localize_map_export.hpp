@@ -9,8 +9,8 @@
 
 namespace segmap::app {
 
-/// Writes map.ply (every map segment's points in the corrected frame: as the system holds them with
-/// correct_map, else moved with the pose-graph correction of the scan they were described in) and, when the describer
+/// After system.finish() (which has moved the map into the corrected frame): writes map.ply (every
+/// map segment's points) and, when the describer
 /// can reconstruct, map_reconstruction.ply (the same segments decoded from their descriptors at
 /// `threshold`) and map_mesh.ply (their isosurfaces, coloured by semantic class, at most
 /// `max_triangles`, the largest segments first; 0: no mesh). `used[i]` is the frame of pose-graph

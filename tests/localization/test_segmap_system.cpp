@@ -159,13 +159,14 @@ TEST_CASE("SegMapSystem online without map correction gives the hand-written loo
   CHECK(system.map().size() == ref.map_segments);
 }
 
-TEST_CASE("SegMapSystem map correction: each map segment is at its scan's corrected pose applied to its local centroid",
-          "[localization][system]") {
+// Each map segment is at its scan's corrected pose applied to its local centroid: at the end in
+// either setting, and after every optimisation with correct_map (during_run).
+static void check_map_correction(bool during_run) {
   // A drive with a planted drift (1 % scale error and 0.001 rad of yaw per 2 m step: some 28 m at
   // the end, odometry edges of KITTI quality or worse), so that the closures correct by metres.
   const Drive d(1.35, 2.0, 0.01, 0.001);
   auto describer = make_eigen_describer();
-  const SegMapSystemConfig c = online_config(true);
+  const SegMapSystemConfig c = online_config(during_run);
   SegMapSystem system(c, *describer);
   // The oracle's own bookkeeping: the same Localizer on the same scans hands out the same completed
   // segments (it never sees the map), with their centroids in the odometry frame.
@@ -211,9 +212,12 @@ TEST_CASE("SegMapSystem map correction: each map segment is at its scan's correc
     closures += r.closure.added ? 1 : 0;
     if (r.closure.optimized) {
       ++optimisations;
-      CHECK(r.segments_moved > 0);
-      largest = std::max(largest, check_map("after an optimisation"));
+      if (during_run) {
+        CHECK(r.segments_moved > 0);
+        largest = std::max(largest, check_map("after an optimisation"));
+      }
     }
+    if (!during_run) CHECK(r.segments_moved == 0);
   }
   system.finish();
   oracle.flush();
@@ -249,6 +253,16 @@ TEST_CASE("SegMapSystem map correction: each map segment is at its scan's correc
   const double before = (d.od.back().translation() - d.gt.back().translation()).norm();
   const double after = (system.poses().back().translation() - d.gt.back().translation()).norm();
   CHECK(after < 0.5 * before);
+}
+
+TEST_CASE("SegMapSystem map correction during the run (correct_map): every segment follows every optimisation",
+          "[localization][system]") {
+  check_map_correction(true);
+}
+
+TEST_CASE("SegMapSystem map correction at the end (default): the odometry-frame map moves once at finish()",
+          "[localization][system]") {
+  check_map_correction(false);
 }
 
 TEST_CASE("SegmentMap::transform_entries moves centroids, points and the centroid index", "[localization][system]") {

@@ -105,9 +105,17 @@ void SegMapSystem::finish() {
     return;
   }
   const bool optimized = closer_.finish();
-  if (optimized && config_.correct_map) apply_correction();
+  if (config_.correct_map) {
+    if (optimized) apply_correction();
+    mapper_->flush();
+    insert_completed(*mapper_, true);
+    return;
+  }
+  // The map is in the odometry frame: move it once, by P_k O_k^-1, into the corrected frame.
   mapper_->flush();
-  insert_completed(*mapper_, config_.correct_map);
+  insert_completed(*mapper_, false);
+  placed_ = closer_.odometry();
+  apply_correction();
 }
 
 ScanReport SegMapSystem::process(const ScanInput& in) {

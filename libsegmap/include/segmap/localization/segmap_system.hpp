@@ -6,16 +6,18 @@
 //
 // Two configurations (`mode`):
 //   online     every scan is localized against the part of the drive's own map older than the
-//              time filter; accepted localizations become loop closures; after each
-//              optimisation the map segments move with the corrected poses of the scans they
-//              were described in (`correct_map`), so later queries see the corrected map.
+//              time filter; accepted localizations become loop closures. At finish() the map
+//              segments move with the final corrected poses of the scans they were described in,
+//              so the saved and exported map is the corrected map; with `correct_map` they also
+//              move after every optimisation during the run, so later queries see it.
 //   map-query  the first `map_scans` scans build the map from their (trusted) poses; every
 //              later scan is a query, localized against the whole map, which it does not change.
 //              A map loaded from a file (map_file.hpp) is a map-query map with map_scans 0.
 //
-// Frames: the map is in the frame of the poses it was built with. Online with correct_map, a
-// segment described in scan k at odometry pose O_k is held at P_k * O_k^-1 * x, P_k the pose
-// graph's current estimate of k; without, at x (the odometry frame), as before the redesign.
+// Frames: the map is in the frame of the poses it was built with. Online, a segment described in
+// scan k at odometry pose O_k is held at x (the odometry frame) during the run and at
+// P_k * O_k^-1 * x after finish(), P_k the pose graph's final estimate of k; with correct_map at
+// P_k * O_k^-1 * x throughout, P_k the current estimate.
 
 #include <cstddef>
 #include <cstdint>
@@ -36,7 +38,7 @@ namespace segmap::localization {
 struct SegMapSystemConfig {
   std::string mode = "map-query";
   int map_scans = 3000;
-  bool correct_map = true;
+  bool correct_map = false;
   segmentation::SegmentationPipelineConfig segmentation;
   LocalizerConfig localizer;
   recognition::SegmentMapConfig map;
@@ -53,8 +55,12 @@ struct SegMapSystemConfig {
             {0, 100000000});
     v.field("correct_map", correct_map,
             "online: after each pose-graph optimisation, move every map segment with the corrected pose of the "
-            "scan it was described in, so that later queries and the saved map see the corrected map (false: "
-            "the map stays in the drifting odometry frame, as before issue 16).");
+            "scan it was described in, so that later queries see the corrected map (false: the map stays in "
+            "the odometry frame during the run, and closures are measured against it). Either way the map is "
+            "corrected once at the end, so the saved map (--save-map) and map.ply are in the corrected frame. "
+            "Default false: on the demo's drive, true gave 0.14-0.30 m higher mean position errors in three "
+            "settings (a closure measured against a map placed by the current estimate is not independent of "
+            "it; docs/localization.md).");
     v.section("segmentation", segmentation, "Segmentation pipeline.");
     v.section("localizer", localizer, "Retrieval and verification.");
     v.section("map", map, "Segment map.");
