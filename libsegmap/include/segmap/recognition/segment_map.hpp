@@ -12,10 +12,12 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "segmap/common/types.hpp"
 #include "segmap/recognition/centroid_index.hpp"
 #include "segmap/recognition/descriptor_index.hpp"
 
@@ -67,6 +69,8 @@ class SegmentMap {
 
   int descriptor_dim() const { return index_.dim(); }
   const SegmentMapConfig& config() const { return config_; }
+  /// The rules for later inserts (a loaded map's duplicate rule, keep_points for new segments).
+  void set_config(const SegmentMapConfig& config) { config_ = config; }
   /// Live entries.
   std::size_t size() const { return live_; }
   /// Storage slots (live + replaced, until compaction). Indices run over [0, slots()).
@@ -90,6 +94,12 @@ class SegmentMap {
                                          const std::vector<std::uint8_t>& allowed = {}) const;
   /// Slot indices of the live entries within `radius` of `p`.
   std::vector<std::uint32_t> within(const Eigen::Vector3d& p, double radius) const;
+
+  /// Moves live entries rigidly: for each live entry for which `delta_of` returns true, centroid' =
+  /// delta * centroid and its points likewise; the centroid index is rebuilt once (its ids are
+  /// never reused, so moving entries one by one would grow it on every update). The online
+  /// system's map update after a pose-graph correction. Returns the entries moved.
+  std::size_t transform_entries(const std::function<bool(const MapSegment&, Pose& delta)>& delta_of);
 
   /// Drops replaced entries (indices change).
   void compact();
