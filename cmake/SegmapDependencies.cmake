@@ -19,8 +19,11 @@ if(SEGMAP_BUILD_DATASET_TOOLS)
 endif()
 # LibTorch (CPU): the trainer, and libsegmap's TorchScript descriptor.
 find_package(Torch REQUIRED)        # ${TORCH_LIBRARIES}, ${TORCH_INCLUDE_DIRS}
+# PCL: its I/O for segmap_pcl (PCD/PLY prior maps, --map-cloud); the tests also use it as an oracle
+# and for ICP. Its find is slow and lists many VTK targets: link only the components needed.
+set(_segmap_pcl_components common io)
 if(SEGMAP_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
-  # PCL only for test oracles and ICP; its find is slow and lists many VTK targets.
-  find_package(PCL 1.13 REQUIRED COMPONENTS common search kdtree filters segmentation io registration)
+  list(APPEND _segmap_pcl_components search kdtree filters segmentation registration)
 endif()
+find_package(PCL 1.13 REQUIRED COMPONENTS ${_segmap_pcl_components})

@@ -4,9 +4,9 @@
 
 # Sources by concern: every .cpp under src/<concern>/ (except src/app, which is
 # segmap_app, and src/cnn, which is segmap_cnn, below). A new file needs no edit here;
-# re-run cmake (CONFIGURE_DEPENDS).
+# re-run cmake (CONFIGURE_DEPENDS). src/pcl is segmap_pcl, below.
 file(GLOB_RECURSE SEGMAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn)/")
+list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn|pcl)/")
 
 add_library(segmap SHARED ${SEGMAP_SOURCES})
 add_library(segmap::segmap ALIAS segmap)
@@ -35,6 +35,18 @@ set_target_properties(segmap_cnn PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME cnn)
 
+# segmap_pcl: reading PCD/PLY point clouds through pcl::io (io/point_cloud_file.hpp; --map-cloud).
+# A library of its own because libpcl_io loads VTK: only the programs that read such files pay
+# for it. Only pcl_io and pcl_common are linked (PCL_LIBRARIES lists VTK and Qt targets); PCL
+# stays out of the headers and is included by one source file.
+file(GLOB SEGMAP_PCL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/pcl/*.cpp)
+add_library(segmap_pcl SHARED ${SEGMAP_PCL_SOURCES})
+add_library(segmap::pcl ALIAS segmap_pcl)
+target_link_libraries(segmap_pcl PUBLIC segmap PRIVATE pcl_io pcl_common segmap_warnings)
+set_target_properties(segmap_pcl PROPERTIES
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  EXPORT_NAME pcl)
+
 add_library(segmap_app STATIC
   src/app/cli.cpp
   src/app/progress.cpp
@@ -54,7 +66,7 @@ segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
 segmap_add_app(segmap-segment apps/segment.cpp)
 segmap_add_app(segmap-localize apps/localize.cpp apps/localize_map_export.cpp apps/localize_robots.cpp
                apps/localize_timing.cpp)
-target_link_libraries(segmap-localize PRIVATE segmap_cnn)
+target_link_libraries(segmap-localize PRIVATE segmap_cnn segmap_pcl)
 # Where the plotting script lives (experiments/localize_plots.py); --plot-script overrides it.
 target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 segmap_add_app(segmap-eval apps/eval.cpp)
@@ -65,7 +77,7 @@ install(PROGRAMS ${PROJECT_SOURCE_DIR}/experiments/plot_eval.py DESTINATION ${CM
 
 # --- install as a CMake package: find_package(segmap) gives segmap::segmap ---
 include(CMakePackageConfigHelpers)
-install(TARGETS segmap segmap_cnn EXPORT segmapTargets
+install(TARGETS segmap segmap_cnn segmap_pcl EXPORT segmapTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}

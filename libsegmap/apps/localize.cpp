@@ -17,8 +17,10 @@
 #include "segmap/app/progress.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
+#include "segmap/io/point_cloud_file.hpp"
 #include "segmap/localization/localizer.hpp"
 #include "segmap/localization/segmap_system.hpp"
+#include "segmap/localization/map_cloud.hpp"
 #include "segmap/localization/map_file.hpp"
 #include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
@@ -54,6 +56,7 @@ struct LocalizeRunConfig {
   description::CnnDescriberConfig cnn;
   localization::ScanContextConfig scan_context;
   localization::QueryEvaluationConfig evaluation;
+  localization::MapCloudConfig map_cloud;
 
   template <class V>
   void visit(V& v) {
@@ -82,6 +85,9 @@ struct LocalizeRunConfig {
     v.section("evaluation", evaluation,
               "map-query: revisit queries, recall, precision and the precision-recall curve (pr_curve.csv); "
               "online: revisit scans.");
+    v.section("map_cloud", map_cloud,
+              "--map-cloud: segmenting a dense prior map cloud into a segment map (docs/localization.md, \"Prior "
+              "dense maps\").");
   }
 };
 
@@ -115,7 +121,7 @@ int main(int argc, char** argv) {
                "with a pose graph; optionally against the Scan Context baseline on the same queries.",
                "segmap-localize"};
   app::CommonOptions common;
-  std::string root, sequence = "00", model, descriptor, mode, out, baseline, odometry, map_out, map_in;
+  std::string root, sequence = "00", model, descriptor, mode, out, baseline, odometry, map_out, map_in, map_cloud;
   std::string plot_script =
 #ifdef SEGMAP_SOURCE_DIR
       std::string(SEGMAP_SOURCE_DIR) + "/experiments/localize_plots.py";
@@ -143,6 +149,10 @@ int main(int argc, char** argv) {
   cli.add_option("--map", map_in,
                  "map-query against this saved map (--save-map) instead of one built from the first map_scans scans: "
                  "every scan is a query. The descriptor (and model) must be the map's");
+  cli.add_option("--map-cloud", map_cloud,
+                 "map-query against a segment map segmented from this dense point cloud (.pcd or .ply, e.g. another "
+                 "SLAM system's accumulated map; its frame is the world frame of the ground-truth poses) with the "
+                 "run's segmentation settings: every scan is a query");
   cli.add_option("--plot-script", plot_script, "Plotting script run with Debian's /usr/bin/python3")->capture_default_str();
   cli.add_flag("--no-plots", no_plots, "Write only the CSV and text outputs");
   cli.add_option("--robots", robots,
@@ -164,6 +174,10 @@ int main(int argc, char** argv) {
     if (cfg.descriptor == "cnn" && model.empty()) throw ConfigError("descriptor cnn needs --model model.pt");
     if (!map_in.empty() && (robots > 1 || cfg.system.mode != "map-query"))
       throw ConfigError("--map works with --mode map-query (online with a saved map as its prior is not implemented)");
+    if (!map_cloud.empty() && !map_in.empty())
+      throw ConfigError("--map-cloud and --map are mutually exclusive: give one prior map");
+    if (!map_cloud.empty() && (robots > 1 || cfg.system.mode != "map-query"))
+      throw ConfigError("--map-cloud works with --mode map-query only (every scan is a query against the prior cloud)");
     if (map_points && map_out.empty()) throw ConfigError("--map-points needs --save-map FILE");
     if (map_points) cfg.system.map.keep_points = true;
     const fs::path outdir(out);
@@ -212,7 +226,33 @@ int main(int argc, char** argv) {
                                  cfg.system.map, *describer, map_out, csv, timings);
     } else if (cfg.system.mode == "map-query") {
       std::optional<localization::MapFile> saved;
-      if (!map_in.empty()) {
+      std::string cloud_summary;
+      if (!map_cloud.empty()) {
+        // A prior dense cloud: segmented into a map-query map with no map scans (map_cloud.hpp).
+        const auto t0 = Clock::now();
+        io::PointCloudFile file = io::read_point_cloud_file(map_cloud, cfg.map_cloud.drop_non_finite);
+        if (file.non_finite > 0)
+          app::warn(map_cloud + ": dropped " + std::to_string(file.non_finite) +
+                    " points with a non-finite coordinate (map_cloud.drop_non_finite)");
+        localization::MapCloudReport mc;
+        saved.emplace();
+        saved->descriptor = describer->signature();
+        saved->map = localization::segment_map_cloud(file.points, cfg.map_cloud, cfg.system.segmentation,
+                                                     cfg.system.localizer, *describer, cfg.system.map, &mc);
+        if (saved->map.size() == 0)
+          throw InputError(map_cloud + ": segmenting the cloud (" + std::to_string(mc.points) +
+                           " points) gave no segment; check the segmentation settings and the cloud's units");
+        saved->scan_poses = mc.virtual_poses;  // the tiles' virtual scans (--save-map stores them)
+        std::ostringstream cs;
+        cs << "map_cloud: " << map_cloud << "\nmap_cloud_format: " << file.format << "\nmap_cloud_points: " << mc.points
+           << "\nmap_cloud_non_finite_points: " << file.non_finite << "\nmap_cloud_tiles: " << mc.tiles_segmented
+           << "\nmap_cloud_segments_completed: " << mc.segments_completed
+           << "\nmap_cloud_segments_owned: " << mc.segments_owned << "\nmap_cloud_segments: " << saved->map.size()
+           << "\nmap_cloud_rejected_vehicles: " << mc.rejected_vehicles << "\nmap_cloud_s: " << ms_since(t0) / 1000.0
+           << "\nmap_cloud_revisits: every query (no map scans; the prior is taken to cover the drive)\n";
+        cloud_summary = cs.str();
+        if (!baseline.empty()) throw ConfigError("--baseline needs the map's scans; it does not run with --map-cloud");
+      } else if (!map_in.empty()) {
         saved = localization::load_map_file(map_in, cfg.system.map);
         localization::check_map_descriptor(map_in, saved->descriptor, describer->signature());
         if (saved->scan_poses.empty())
@@ -265,12 +305,16 @@ int main(int argc, char** argv) {
       PoseList map_poses = saved ? saved->scan_poses : PoseList{}, query_poses;
       for (std::size_t i = 0; i < frames.size(); ++i)
         (i < n_map ? map_poses : query_poses).push_back(gt_seq.pose_velo(frames[i]));
-      if (saved) summary << "map_file: " << map_in << "\nmap_file_scans: " << map_poses.size() << "\n";
+      // A prior cloud has no map scans: every query counts as a revisit (the prior is taken to
+      // cover the drive), so the revisit figures equal those over all queries.
+      const PoseList revisit_poses = map_cloud.empty() ? map_poses : query_poses;
+      if (!cloud_summary.empty()) summary << cloud_summary;
+      else if (saved) summary << "map_file: " << map_in << "\nmap_file_scans: " << map_poses.size() << "\n";
       if (!map_out.empty())
         localization::save_map_file(map_out, map, describer->signature(), map_poses, map_points,
                                     "segmap-localize map-query, " + root + " sequence " + sequence);
       const std::vector<localization::QueryRevisit> revisits =
-          localization::classify_revisits(map_poses, query_poses, cfg.evaluation);
+          localization::classify_revisits(revisit_poses, query_poses, cfg.evaluation);
 
       const bool with_sc_icp = with_sc && cfg.scan_context.icp.enabled;
       csv << "query_frame,method,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg,score,nearest_map_m,"

@@ -9,11 +9,14 @@ segmap_add_test(test_localization
   test_localizer_worker.cpp
   test_segmap_system.cpp
   test_map_file.cpp
+  test_map_cloud.cpp
   test_kitti_fixtures.cpp
   test_localize_app.cpp
   test_query_evaluation.cpp
   test_localization_script.cpp
-  synthetic_drive.cpp)
+  synthetic_drive.cpp
+  # test_map_cloud.cpp writes its clouds with PCL (pcl_io, pcl_common: not PCL_LIBRARIES).
+  LIBS segmap_pcl pcl_io pcl_common)
 add_dependencies(test_localization segmap-localize)
 
 # Benchmark (not a test): per-scan latency of the localization pipeline; part of 'bench'.
