@@ -7,6 +7,7 @@
 #include <fstream>
 #include <limits>
 #include <random>
+#include <regex>
 
 #include <catch2/catch.hpp>
 #include <pcl/io/pcd_io.h>
@@ -15,6 +16,7 @@
 #include <pcl/point_types.h>
 
 #include "segmap/common/error.hpp"
+#include "segmap/io/kitti.hpp"
 #include "segmap/io/point_cloud_file.hpp"
 #include "segmap/localization/map_cloud.hpp"
 #include "segmap/localization/segmap_system.hpp"
@@ -250,4 +252,57 @@ TEST_CASE("map cloud: bad files give one line naming the file", "[localization][
     CHECK_THAT(read_error(tmp / "allnan.pcd"),
                Catch::Contains((tmp / "allnan.pcd").string()) && Catch::Contains("no finite point"));
   }
+}
+
+TEST_CASE("segmap-localize --map-cloud: map-query against a PCD prior; misuse is one clear line",
+          "[localization][map_cloud][app]") {
+  test::TempDir tmp("segmap-map-cloud-app");
+  const DenseTown& t = dense_town();
+  REQUIRE(pcl::io::savePCDFileBinary((tmp / "prior.pcd").string(), to_pcl(t.cloud)) == 0);
+  {  // A drive of the same place: 100 m the other way round, 2 m to the side.
+    PoseList gt;
+    for (double s = 400; s > 300; s -= 2.5) gt.push_back(t.town.road_pose(s, 2.0, /*reverse=*/true));
+    io::KittiWriter w(tmp.path(), "00");
+    w.write_calibration({});
+    std::vector<double> times;
+    for (std::size_t i = 0; i < gt.size(); ++i) {
+      w.write_scan(i, t.town.scan(gt[i]));
+      times.push_back(0.4 * double(i));
+    }
+    w.write_times(times);
+    w.write_poses(gt);  // Tr = identity: cam0 = velodyne
+  }
+  const std::string common = test::app_path("segmap-localize") + " --kitti " + tmp.path().string() +
+                             " --sequence 00 --no-plots --set segmentation.ground_removal.enabled=false"
+                             " --set segmentation.local_map.radius_m=40 --set segmentation.local_map.voxel_size_m=0.2"
+                             " --set segmentation.euclidean.growing_radius_m=0.35"
+                             " --set segmentation.tracks.min_segment_points=40";
+  const std::string cloud = (tmp / "prior.pcd").string();
+  const auto r = test::run_command(common + " --mode map-query --map-cloud " + cloud + " --out " + (tmp / "mq").string());
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  std::ifstream f(tmp / "mq/summary.yaml");
+  const std::string sum{std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
+  INFO(sum);
+  CHECK(sum.find("\nmap_cloud_points: " + std::to_string(t.cloud.size()) + "\n") != std::string::npos);
+  CHECK(sum.find("\nmap_cloud_non_finite_points: 0\n") != std::string::npos);
+  CHECK(sum.find("\nmap_scans: 0\n") != std::string::npos);
+  std::smatch m;
+  REQUIRE(std::regex_search(sum, m, std::regex("\nmap_cloud_segments: ([0-9]+)\n")));
+  CHECK(std::stol(m[1]) > 90);
+  REQUIRE(std::regex_search(sum, m, std::regex("\nsegmap: \\{[^\n]*[{ ]queries: ([0-9]+),[^\n]* localized: ([0-9]+)")));
+  CHECK(std::stol(m[1]) == 40);
+  CHECK(std::stol(m[2]) >= 30);
+  CHECK(sum.find("\nrevisit_queries: 40\n") != std::string::npos);
+
+  const auto both = test::run_command(common + " --map-cloud " + cloud + " --map x.map --out " + (tmp / "x").string());
+  CHECK(both.exit_code != 0);
+  CHECK(both.output.find("--map-cloud and --map are mutually exclusive") != std::string::npos);
+  const auto online = test::run_command(common + " --mode online --map-cloud " + cloud + " --out " + (tmp / "x").string());
+  CHECK(online.exit_code != 0);
+  CHECK(online.output.find("--map-cloud works with --mode map-query only") != std::string::npos);
+  const std::string missing = (tmp / "missing.ply").string();
+  const auto nofile = test::run_command(common + " --map-cloud " + missing + " --out " + (tmp / "x").string());
+  CHECK(nofile.exit_code != 0);
+  CHECK(nofile.output.find(missing + ": no such file") != std::string::npos);
 }
