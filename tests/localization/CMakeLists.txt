@@ -8,6 +8,7 @@ segmap_add_test(test_localization
   test_end_to_end.cpp
   test_localizer_worker.cpp
   test_segmap_system.cpp
+  test_multi_robot.cpp
   test_map_file.cpp
   test_map_cloud.cpp
   test_kitti_fixtures.cpp

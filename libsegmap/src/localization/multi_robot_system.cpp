@@ -1,0 +1,322 @@
+#include "segmap/localization/multi_robot_system.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <unordered_map>
+
+#include "segmap/common/error.hpp"
+#include "segmap/config/fields.hpp"
+
+namespace segmap::localization {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double angle_deg(const Pose& a, const Pose& b) {
+  return Eigen::AngleAxisd((a.inverse() * b).rotation()).angle() * 180.0 / M_PI;
+}
+}  // namespace
+
+struct MultiRobotSystem::Robot {
+  std::unique_ptr<Localizer> localizer;
+  recognition::SegmentMap map;
+  PoseList odometry;
+  std::vector<double> path;          ///< odometry path length from the first scan to each scan
+  std::vector<std::size_t> nodes;    ///< joint node of each scan
+  std::vector<std::size_t> frames;   ///< frame of each scan
+  std::unordered_map<std::size_t, std::size_t> index_of_frame;
+  std::size_t last_closure = 0;  ///< chain index of its last closure (intra or inter, as the localized robot)
+  bool any_closure = false;
+  Robot(int dim, const recognition::SegmentMapConfig& mc) : map(dim, mc) {}
+};
+
+MultiRobotSystem::MultiRobotSystem(const SegMapSystemConfig& system, const InterRobotConfig& inter,
+                                   std::size_t robots, SegmentDescriber& describer)
+    : config_(system), inter_(inter), describer_(&describer), graph_(system.pose_graph) {
+  config::validate(config_);
+  config::validate(inter_);
+  if (config_.mode != "online")
+    throw ConfigError("multi-robot runs the online system: mode must be online, not '" + config_.mode + "'");
+  if (config_.correct_map)
+    throw ConfigError("multi-robot: correct_map true is not implemented (each robot's map stays in its odometry "
+                      "frame during the run)");
+  if (robots < 1 || robots > 0xffff) throw ConfigError("multi-robot: robots must be 1..65535, not " + std::to_string(robots));
+  for (std::size_t r = 0; r < robots; ++r) {
+    auto rb = std::make_unique<Robot>(describer.dim(), config_.map);
+    rb->localizer = std::make_unique<Localizer>(config_.localizer, config_.segmentation, describer,
+                                                static_cast<std::uint16_t>(r), config_.map.keep_points);
+    robots_.push_back(std::move(rb));
+    component_.push_back(r);
+  }
+  candidates_.resize(robots * robots);
+}
+
+MultiRobotSystem::~MultiRobotSystem() = default;
+
+MultiRobotSystem::Robot& MultiRobotSystem::robot(std::size_t r, const char* what) {
+  if (r >= robots_.size())
+    throw InputError(std::string("MultiRobotSystem::") + what + ": robot " + std::to_string(r) + " does not exist (" +
+                     std::to_string(robots_.size()) + " robots)");
+  return *robots_[r];
+}
+const MultiRobotSystem::Robot& MultiRobotSystem::robot(std::size_t r, const char* what) const {
+  return const_cast<MultiRobotSystem*>(this)->robot(r, what);
+}
+
+std::size_t MultiRobotSystem::component(std::size_t r) const { return component_.at(r); }
+bool MultiRobotSystem::linked(std::size_t r) const { return component(r) == component(0); }
+const PoseList& MultiRobotSystem::odometry(std::size_t r) const { return robot(r, "odometry").odometry; }
+const recognition::SegmentMap& MultiRobotSystem::map(std::size_t r) const { return robot(r, "map").map; }
+
+std::size_t MultiRobotSystem::map_segments() const {
+  std::size_t n = 0;
+  for (const auto& r : robots_) n += r->map.size();
+  return n;
+}
+
+std::size_t MultiRobotSystem::inter_candidates_pending() const {
+  std::size_t n = 0;
+  for (const auto& c : candidates_) n += c.size();
+  return n;
+}
+
+PoseList MultiRobotSystem::poses(std::size_t r) const {
+  PoseList out;
+  for (std::size_t node : robot(r, "poses").nodes) out.push_back(graph_.pose(node));
+  return out;
+}
+
+double MultiRobotSystem::path(std::size_t r, std::size_t node_a, std::size_t node_b) const {
+  const Robot& rb = *robots_[r];
+  return std::abs(rb.path[node_index_[node_b]] - rb.path[node_index_[node_a]]);
+}
+
+void MultiRobotSystem::add_closure(ClosureKind kind, std::size_t ra, std::size_t a, std::size_t rb, std::size_t b,
+                                   const Pose& T, std::size_t consistent) {
+  graph_.add_loop_closure(a, b, T);
+  RobotClosure c;
+  c.kind = kind;
+  c.robot_a = ra;
+  c.node_a = a;
+  c.frame_a = robots_[ra]->frames[node_index_[a]];
+  c.robot_b = rb;
+  c.node_b = b;
+  c.frame_b = robots_[rb]->frames[node_index_[b]];
+  c.T_ab = T;
+  c.consistent = consistent;
+  if (truth_[a] && truth_[b]) {
+    const Pose truth = truth_[a]->inverse() * *truth_[b];
+    c.has_error = true;
+    c.error_m = (truth.inverse() * T).translation().norm();
+    c.rotation_error_deg = angle_deg(truth, T);
+  }
+  closures_.push_back(c);
+  ++pending_closures_;
+}
+
+void MultiRobotSystem::link(std::size_t ra, std::size_t a, std::size_t rb, std::size_t b, const Pose& T_ab) {
+  const std::size_t ca = component(ra), cb = component(rb);
+  if (ca == cb) return;
+  // The higher-rooted component moves rigidly into the lower one's frame, placed by T_ab.
+  const bool move_b = ca < cb;
+  const Pose D = move_b ? graph_.pose(a) * T_ab * graph_.pose(b).inverse()
+                        : graph_.pose(b) * T_ab.inverse() * graph_.pose(a).inverse();
+  const std::size_t moved = move_b ? cb : ca, kept = move_b ? ca : cb;
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    if (component_[r] != moved) continue;
+    component_[r] = kept;
+    for (std::size_t node : robots_[r]->nodes) graph_.set_pose(node, D * graph_.pose(node));
+  }
+}
+
+bool MultiRobotSystem::optimize(RobotScanReport& rep) {
+  if (pending_closures_ < static_cast<std::size_t>(config_.loop_closure.optimize_every_n_closures)) return false;
+  // Gauge: the first node of each component's root robot is fixed, every other node is free.
+  for (std::size_t r = 0; r < robots_.size(); ++r)
+    if (!robots_[r]->nodes.empty()) graph_.set_fixed(robots_[r]->nodes.front(), component_[r] == r);
+  const auto t0 = Clock::now();
+  graph_.optimize();
+  rep.pose_graph_ms += ms_since(t0);
+  rep.optimized = true;
+  pending_closures_ = 0;
+  return true;
+}
+
+RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
+  if (finished_) throw InputError("MultiRobotSystem::process after finish()");
+  Robot& me = robot(r, "process");
+  if (!in.points) throw InputError("MultiRobotSystem::process: robot " + std::to_string(r) + ": no points");
+  if (!in.T_odom_sensor.matrix().allFinite() || !std::isfinite(in.time))
+    throw InputError("MultiRobotSystem::process: robot " + std::to_string(r) + " frame " + std::to_string(in.frame) +
+                     " has a non-finite pose or time");
+  if (me.index_of_frame.count(in.frame))
+    throw InputError("MultiRobotSystem::process: robot " + std::to_string(r) + " frame " + std::to_string(in.frame) +
+                     " was given twice");
+  static const std::vector<PointLabel> kNoLabels;
+  RobotScanReport rep;
+  rep.robot = r;
+  rep.frame = in.frame;
+  me.localizer->process(*in.points, in.labels ? *in.labels : kNoLabels, in.T_odom_sensor, in.time, in.frame);
+  rep.timings = me.localizer->timings();
+  rep.timings.retrieval_ms = rep.timings.verification_ms = rep.timings.icp_ms = 0;
+
+  // The node: the robot's first is placed at its odometry pose (its own frame), later ones by
+  // composing the odometry step onto the current estimate of the previous one.
+  const std::size_t k = me.odometry.size();
+  if (k == 0) {
+    rep.node = graph_.add_pose(in.T_odom_sensor);
+    me.path.push_back(0.0);
+  } else {
+    const Pose step = me.odometry.back().inverse() * in.T_odom_sensor;
+    rep.node = graph_.add_pose(graph_.pose(me.nodes.back()) * step);
+    graph_.add_odometry(me.nodes.back(), rep.node, step);
+    me.path.push_back(me.path.back() + step.translation().norm());
+  }
+  me.odometry.push_back(in.T_odom_sensor);
+  me.nodes.push_back(rep.node);
+  me.frames.push_back(in.frame);
+  me.index_of_frame[in.frame] = k;
+  node_robot_.push_back(r);
+  node_index_.push_back(k);
+  truth_.push_back(in.T_true);
+
+  for (auto& d : me.localizer->take_completed())
+    rep.segments_inserted += me.map.insert(std::move(d.segment), d.descriptor).inserted ? 1 : 0;
+
+  const bool gap_ok =
+      !me.any_closure || k >= me.last_closure + static_cast<std::size_t>(config_.loop_closure.min_scans_between_closures);
+  const auto gate_ok = [&](std::size_t a, const Pose& T_ab, double path_m) {
+    if (config_.loop_closure.max_correction_fraction <= 0) return true;
+    const Pose current = graph_.pose(a).inverse() * graph_.pose(rep.node);
+    return (current.translation() - T_ab.translation()).norm() <=
+           config_.loop_closure.max_correction_floor_m + config_.loop_closure.max_correction_fraction * path_m;
+  };
+  const auto sum_timings = [&] {
+    const ScanTimings& t = me.localizer->timings();
+    rep.timings.retrieval_ms += t.retrieval_ms;
+    rep.timings.verification_ms += t.verification_ms;
+    rep.timings.icp_ms += t.icp_ms;
+  };
+
+  // Intra-robot: the robot's own older segments, as the single-robot online system.
+  const LocalizationResult own = me.localizer->localize(me.map, in.time, /*time_filter=*/true);
+  sum_timings();
+  rep.intra_accepted = own.accepted;
+  std::size_t added_now = 0;
+  if (own.accepted && gap_ok) {
+    const auto it = me.index_of_frame.find(static_cast<std::size_t>(own.map_anchor_frame));
+    if (it != me.index_of_frame.end()) {
+      const std::size_t a = me.nodes[it->second];
+      const Pose T_ab = me.odometry[it->second].inverse() * own.T_map_local * in.T_odom_sensor;
+      if (gate_ok(a, T_ab, path(r, a, rep.node))) {
+        add_closure(ClosureKind::kIntra, r, a, r, rep.node, T_ab, own.clique_size);
+        rep.intra_added = true;
+        ++added_now;
+      } else {
+        rep.intra_gated = true;
+      }
+    }
+  }
+
+  // Inter-robot: every other robot's segments (no time filter).
+  for (std::size_t ra = 0; ra < robots_.size() && gap_ok && added_now == 0; ++ra) {
+    if (ra == r) continue;
+    Robot& other = *robots_[ra];
+    const LocalizationResult res = me.localizer->localize(other.map, in.time, /*time_filter=*/false);
+    sum_timings();
+    if (!res.accepted || res.clique_size < static_cast<std::size_t>(inter_.min_consistent)) continue;
+    ++rep.inter_accepted;
+    const auto it = other.index_of_frame.find(static_cast<std::size_t>(res.map_anchor_frame));
+    if (it == other.index_of_frame.end()) continue;
+    const std::size_t a = other.nodes[it->second];
+    const Pose T_ab = other.odometry[it->second].inverse() * res.T_map_local * in.T_odom_sensor;
+    // Canonical pair (lo, hi): nodes and the frame transform hi -> lo.
+    const bool a_lo = ra < r;
+    const std::size_t lo = a_lo ? ra : r, hi = a_lo ? r : ra;
+    Candidate cand{a_lo ? a : rep.node, a_lo ? rep.node : a, res.clique_size, a_lo ? T_ab : T_ab.inverse(),
+                   a_lo ? res.T_map_local : res.T_map_local.inverse()};
+    // A pair linked directly: gated from its nearest earlier constraint, like an intra closure.
+    double nearest = std::numeric_limits<double>::infinity();
+    for (const RobotClosure& c : closures_) {
+      if (c.kind != ClosureKind::kInter) continue;
+      const bool same = (c.robot_a == lo && c.robot_b == hi) || (c.robot_a == hi && c.robot_b == lo);
+      if (!same) continue;
+      const std::size_t c_lo = c.robot_a == lo ? c.node_a : c.node_b, c_hi = c.robot_a == lo ? c.node_b : c.node_a;
+      nearest = std::min(nearest, path(lo, c_lo, cand.node_a) + path(hi, c_hi, cand.node_b));
+    }
+    if (std::isfinite(nearest)) {
+      if (gate_ok(a, T_ab, nearest)) {
+        add_closure(ClosureKind::kInter, ra, a, r, rep.node, T_ab, res.clique_size);
+        ++rep.inter_added;
+        ++added_now;
+      } else {
+        ++rep.inter_gated;
+      }
+      continue;
+    }
+    // Not linked directly: a candidate until enough of them agree on the frame transform.
+    auto& pending = candidates_[lo * robots_.size() + hi];
+    const Robot& L = *robots_[lo];
+    const Robot& H = *robots_[hi];
+    std::vector<std::size_t> agreeing;
+    for (std::size_t i = 0; i < pending.size(); ++i) {
+      const Candidate& p = pending[i];
+      const double sep = path(lo, p.node_a, cand.node_a) + path(hi, p.node_b, cand.node_b);
+      if (sep < inter_.min_separation_m) continue;
+      const Pose& O_lo = L.odometry[node_index_[cand.node_a]];
+      const Pose& O_hi = H.odometry[node_index_[cand.node_b]];
+      const Pose predicted = O_lo.inverse() * p.T_frames * O_hi;
+      const double off = (predicted.inverse() * cand.T_ab).translation().norm();
+      if (off <= inter_.agree_floor_m + config_.loop_closure.max_correction_fraction * sep) agreeing.push_back(i);
+    }
+    if (agreeing.size() + 1 < static_cast<std::size_t>(inter_.confirmations)) {
+      pending.push_back(cand);
+      if (pending.size() > static_cast<std::size_t>(inter_.max_candidates)) pending.erase(pending.begin());
+      ++rep.inter_candidates;
+      continue;
+    }
+    // Confirmed: link the components by the newest association, then add every agreeing one.
+    if (component(lo) != component(hi)) {
+      link(lo, cand.node_a, hi, cand.node_b, cand.T_ab);
+      rep.linked = true;
+    }
+    for (std::size_t i : agreeing) {
+      const Candidate& p = pending[i];
+      add_closure(ClosureKind::kInter, lo, p.node_a, hi, p.node_b, p.T_ab, p.consistent);
+      ++rep.inter_added;
+    }
+    for (auto i = agreeing.rbegin(); i != agreeing.rend(); ++i)
+      pending.erase(pending.begin() + static_cast<std::ptrdiff_t>(*i));
+    add_closure(ClosureKind::kInter, ra, a, r, rep.node, T_ab, res.clique_size);
+    ++rep.inter_added;
+    ++added_now;
+  }
+  if (added_now > 0) {
+    me.any_closure = true;
+    me.last_closure = k;
+    optimize(rep);
+  }
+  rep.T_world_sensor = graph_.pose(rep.node);
+  return rep;
+}
+
+void MultiRobotSystem::finish() {
+  if (finished_) return;
+  finished_ = true;
+  if (pending_closures_ > 0) {
+    RobotScanReport dummy;
+    const int every = config_.loop_closure.optimize_every_n_closures;
+    config_.loop_closure.optimize_every_n_closures = 1;
+    optimize(dummy);
+    config_.loop_closure.optimize_every_n_closures = every;
+  }
+  for (auto& rb : robots_) {
+    rb->localizer->flush();
+    for (auto& d : rb->localizer->take_completed()) rb->map.insert(std::move(d.segment), d.descriptor);
+  }
+}
+
+}  // namespace segmap::localization

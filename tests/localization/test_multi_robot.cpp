@@ -1,0 +1,161 @@
+// MultiRobotSystem on the synthetic town: two robots on the same road loop, robot 1 starting half
+// a lap further on in an odometry frame of its own (its odometry starts at the identity, where
+// robot 0's frame has robot 0's start), each with its own drift. The joint pose graph links them
+// through inter-robot constraints and corrects both trajectories.
+#include <cmath>
+#include <numeric>
+#include <optional>
+
+#include <catch2/catch.hpp>
+
+#include "segmap/common/error.hpp"
+#include "segmap/localization/multi_robot_system.hpp"
+#include "synthetic_drive.hpp"
+
+using namespace segmap;
+using namespace segmap::localization;
+
+namespace {
+
+struct TwoRobots {
+  test::SyntheticTown town{5, 0.2};
+  PoseList gt[2], od[2];
+  /// `exact`: odometry equal to the truth (robot 1's still in its own frame).
+  explicit TwoRobots(bool exact, double laps = 1.1) {
+    for (int r = 0; r < 2; ++r) {
+      const double s0 = r == 0 ? 0.0 : 0.5 * town.perimeter();
+      for (double s = 0; s < laps * town.perimeter(); s += 2.0) gt[r].push_back(town.road_pose(s0 + s));
+    }
+    od[0] = exact ? gt[0] : test::drifting_odometry(gt[0], 0.01, 0.001, 17);
+    od[1] = exact ? gt[1] : test::drifting_odometry(gt[1], -0.008, -0.0012, 29);
+    const Pose rebase = od[1].front().inverse();  // robot 1's frame: its start is the identity
+    for (Pose& p : od[1]) p = rebase * p;
+  }
+  static double time(std::size_t i) { return 0.2 * double(i); }
+};
+
+SegMapSystemConfig config() {
+  SegMapSystemConfig c;
+  c.mode = "online";
+  c.segmentation = test::synthetic_town_segmentation();
+  c.localizer.time_filter_s = 20.0;
+  c.map.duplicate_time_window_s = 20.0;
+  return c;
+}
+
+struct Run {
+  PoseList poses[2];
+  std::vector<RobotClosure> closures;
+  bool linked = false;
+  std::size_t candidates = 0;
+};
+
+Run run(const TwoRobots& d, SegmentDescriber& describer, const InterRobotConfig& inter = {}) {
+  MultiRobotSystem sys(config(), inter, 2, describer);
+  Run out;
+  const std::size_t n = std::max(d.gt[0].size(), d.gt[1].size());
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t r = 0; r < 2; ++r) {
+      if (i >= d.gt[r].size()) continue;
+      const PointCloud cloud = d.town.scan(d.gt[r][i]);
+      const RobotScanReport rep = sys.process(r, {&cloud, nullptr, d.od[r][i], TwoRobots::time(i), i, d.gt[r][i]});
+      out.candidates += rep.inter_candidates;
+    }
+  sys.finish();
+  for (std::size_t r = 0; r < 2; ++r) out.poses[r] = sys.poses(r);
+  out.closures = sys.closures();
+  out.linked = sys.linked(1);
+  return out;
+}
+
+double mean_error(const PoseList& truth, const PoseList& est, const Pose& align) {
+  double s = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) s += (truth[i].translation() - (align * est[i]).translation()).norm();
+  return s / double(truth.size());
+}
+
+}  // namespace
+
+TEST_CASE("multi-robot: two robots on the town, both corrected by the joint graph", "[localization][multi_robot]") {
+  const TwoRobots d(false);
+  auto describer = make_eigen_describer();
+  const Run a = run(d, *describer);
+
+  std::size_t intra = 0, inter = 0;
+  double worst = 0;
+  for (const RobotClosure& c : a.closures) {
+    (c.kind == ClosureKind::kInter ? inter : intra) += 1;
+    REQUIRE(c.has_error);
+    worst = std::max(worst, c.error_m);
+  }
+  INFO("closures: " << intra << " intra, " << inter << " inter, worst " << worst << " m; candidates " << a.candidates);
+  REQUIRE(a.linked);
+  CHECK(inter >= 1);
+  CHECK(worst < 3.0);  // no accepted constraint more than 3 m wrong
+
+  // Robot 0's frame aligned to the truth at its start; both robots' estimates in that frame. The
+  // odometry of each robot is aligned at its own true start (which the graph is not given for robot 1).
+  const Pose align = d.gt[0].front() * a.poses[0].front().inverse();
+  for (std::size_t r = 0; r < 2; ++r) {
+    const double e_od = mean_error(d.gt[r], d.od[r], d.gt[r].front() * d.od[r].front().inverse());
+    const double e_pg = mean_error(d.gt[r], a.poses[r], align);
+    const double end_od = (d.gt[r].back().translation() -
+                           (d.gt[r].front() * d.od[r].front().inverse() * d.od[r].back()).translation()).norm();
+    const double end_pg = (d.gt[r].back().translation() - (align * a.poses[r].back()).translation()).norm();
+    INFO("robot " << r << ": mean position error odometry " << e_od << " m, joint graph " << e_pg
+                  << " m; end point " << end_od << " -> " << end_pg << " m");
+    CHECK(e_pg < e_od);
+    WARN("multi-robot, robot " << r << ": mean position error " << e_od << " -> " << e_pg << " m, end point " << end_od
+                               << " -> " << end_pg << " m (" << intra << " intra, " << inter << " inter closures)");
+  }
+
+  // Same input, same output.
+  const Run b = run(d, *describer);
+  REQUIRE(b.closures.size() == a.closures.size());
+  for (std::size_t k = 0; k < a.closures.size(); ++k) {
+    CHECK(b.closures[k].node_a == a.closures[k].node_a);
+    CHECK(b.closures[k].node_b == a.closures[k].node_b);
+    CHECK((b.closures[k].T_ab.matrix() - a.closures[k].T_ab.matrix()).cwiseAbs().maxCoeff() == 0.0);
+  }
+  for (std::size_t r = 0; r < 2; ++r)
+    for (std::size_t i = 0; i < a.poses[r].size(); ++i)
+      CHECK((b.poses[r][i].matrix() - a.poses[r][i].matrix()).cwiseAbs().maxCoeff() == 0.0);
+}
+
+TEST_CASE("multi-robot: with exact odometry the joint solution is the truth", "[localization][multi_robot]") {
+  const TwoRobots d(true, 0.8);
+  auto describer = make_eigen_describer();
+  const Run a = run(d, *describer);
+  REQUIRE(a.linked);
+  const Pose align = d.gt[0].front() * a.poses[0].front().inverse();
+  double worst = 0;
+  for (std::size_t r = 0; r < 2; ++r)
+    for (std::size_t i = 0; i < d.gt[r].size(); ++i)
+      worst = std::max(worst, (d.gt[r][i].translation() - (align * a.poses[r][i]).translation()).norm());
+  INFO(a.closures.size() << " closures; worst position error of either robot " << worst << " m");
+  CHECK(worst < 0.2);  // measured 0.04 m: the closures' own centroid-alignment error
+}
+
+TEST_CASE("multi-robot: misuse is a clear error", "[localization][multi_robot]") {
+  auto describer = make_eigen_describer();
+  SegMapSystemConfig c = config();
+  c.mode = "map-query";
+  CHECK_THROWS_WITH(MultiRobotSystem(c, {}, 2, *describer), Catch::Contains("mode must be online"));
+  c = config();
+  c.correct_map = true;
+  CHECK_THROWS_WITH(MultiRobotSystem(c, {}, 2, *describer), Catch::Contains("correct_map"));
+  InterRobotConfig bad;
+  bad.confirmations = 0;
+  CHECK_THROWS_AS(MultiRobotSystem(config(), bad, 2, *describer), ConfigError);
+  MultiRobotSystem sys(config(), {}, 2, *describer);
+  const PointCloud cloud = test::SyntheticTown(5, 0.2).scan(Pose::Identity());
+  CHECK_THROWS_WITH(sys.process(2, {&cloud, nullptr, Pose::Identity(), 0.0, 0, std::nullopt}),
+                    Catch::Contains("robot 2 does not exist"));
+  Pose nan = Pose::Identity();
+  nan.translation().x() = std::nan("");
+  CHECK_THROWS_WITH(sys.process(1, {&cloud, nullptr, nan, 0.0, 4, std::nullopt}),
+                    Catch::Contains("robot 1 frame 4 has a non-finite pose"));
+  sys.process(1, {&cloud, nullptr, Pose::Identity(), 0.0, 4, std::nullopt});
+  CHECK_THROWS_WITH(sys.process(1, {&cloud, nullptr, Pose::Identity(), 0.2, 4, std::nullopt}),
+                    Catch::Contains("frame 4 was given twice"));
+}
