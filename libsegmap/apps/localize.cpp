@@ -57,6 +57,7 @@ struct LocalizeRunConfig {
   localization::ScanContextConfig scan_context;
   localization::QueryEvaluationConfig evaluation;
   localization::MapCloudConfig map_cloud;
+  localization::InterRobotConfig multi_robot;
 
   template <class V>
   void visit(V& v) {
@@ -88,6 +89,9 @@ struct LocalizeRunConfig {
     v.section("map_cloud", map_cloud,
               "--map-cloud: segmenting a dense prior map cloud into a segment map (docs/localization.md, \"Prior "
               "dense maps\").");
+    v.section("multi_robot", multi_robot,
+              "--robots N with mode online: inter-robot constraints of the joint pose graph (docs/localization.md, "
+              "\"Multi-robot\").");
   }
 };
 
@@ -156,8 +160,10 @@ int main(int argc, char** argv) {
   cli.add_option("--plot-script", plot_script, "Plotting script run with Debian's /usr/bin/python3")->capture_default_str();
   cli.add_flag("--no-plots", no_plots, "Write only the CSV and text outputs");
   cli.add_option("--robots", robots,
-                 "Split the sequence into N simultaneous drives, one thread each, localized against one central "
-                 "map (ground-truth poses; reports associations and the bandwidth table)")
+                 "Split the sequence into N simultaneous drives. map-query: one thread each, localized against one "
+                 "central map (ground-truth poses; reports associations and the bandwidth table); --mode online: "
+                 "the robots drive with their odometry, one joint pose graph corrects them (per-robot and joint "
+                 "errors)")
       ->check(CLI::Range(1, 64));
 
   return app::run(cli, argc, argv, [&] {
@@ -220,7 +226,13 @@ int main(int argc, char** argv) {
     std::ostringstream csv;
     const auto wall0 = Clock::now();
 
-    if (robots > 1) {
+    if (robots > 1 && cfg.system.mode == "online") {
+      if (!map_out.empty())
+        throw ConfigError("--save-map with --robots and --mode online is not implemented (the robots' maps are "
+                          "in their own odometry frames)");
+      summary << app::run_robots_online(robots, gt_seq, drive, frames, cfg.system, cfg.multi_robot,
+                                        cfg.evaluation.correct_within_m, *describer, outdir, csv, timings);
+    } else if (robots > 1) {
       if (!have_gt) throw InputError("--robots needs ground-truth poses (poses/" + sequence + ".txt)");
       summary << app::run_robots(robots, gt_seq, frames, cfg.system.localizer, cfg.system.segmentation,
                                  cfg.system.map, *describer, map_out, csv, timings);

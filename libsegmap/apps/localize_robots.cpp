@@ -1,17 +1,22 @@
-// segmap-localize --robots N: the sequence split into N simultaneous drives, one thread each,
-// localized against one central map (ground-truth poses), with the associations and the
-// bandwidth table. Not yet a configuration of SegMapSystem (issue 16: one pose graph per robot
-// and inter-robot constraints are still to come).
+// segmap-localize --robots N: the sequence split into N simultaneous drives. map-query (the
+// default): one thread each, localized against one central map (ground-truth poses), with the
+// associations and the bandwidth table. --mode online: the robots drive with their odometry
+// through MultiRobotSystem (one joint pose graph, inter-robot constraints), and the summary has
+// per-robot and joint trajectory errors.
 #include "localize_robots.hpp"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <memory>
+#include <numeric>
+#include <optional>
 #include <thread>
 
 #include "segmap/app/progress.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/localization/map_file.hpp"
+#include "segmap/localization/trajectory_errors.hpp"
 #include "localize_csv.hpp"
 
 namespace segmap::app {
@@ -104,6 +109,140 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
   if (!map_out.empty())
     localization::save_map_file(map_out, map, describer.signature(), {}, false, "segmap-localize --robots");
   return summary.str();
+}
+
+std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
+                              const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
+                              const localization::InterRobotConfig& inter, double wrong_beyond_m,
+                              localization::SegmentDescriber& describer, const std::filesystem::path& outdir,
+                              std::ostringstream& csv, std::vector<Timing>& timings) {
+  using localization::ClosureKind;
+  const std::size_t n_r = static_cast<std::size_t>(robots);
+  const std::size_t per = frames.size() / n_r;
+  if (per < 10) throw ConfigError("--robots " + std::to_string(robots) + " leaves fewer than 10 scans per robot");
+  const bool have_gt = gt_seq.has_poses();
+  localization::MultiRobotSystem sys(system, inter, n_r, describer);
+  // Each robot's odometry in its own frame: robot r > 0 starts at the identity, so that no robot
+  // knows where another's frame is (the odometry file's frame is the first robot's).
+  std::vector<Pose> rebase(n_r, Pose::Identity());
+  for (std::size_t r = 1; r < n_r; ++r) rebase[r] = drive.pose_velo(frames[r * per]).inverse();
+  std::vector<PoseList> truth(n_r);
+  std::size_t intra_gated = 0, inter_gated = 0, linked_scans = 0;
+  app::Progress prog("robots", per, "steps");
+  for (std::size_t step = 0; step < per; ++step) {
+    for (std::size_t r = 0; r < n_r; ++r) {
+      const std::size_t f = frames[r * per + step];
+      Timing tm;
+      tm.frame = f;
+      const auto t0 = Clock::now();
+      const io::Scan scan = gt_seq.read_scan(f);
+      tm.io_ms = ms_since(t0);
+      std::optional<Pose> T_true;
+      if (have_gt) {
+        T_true = gt_seq.pose_velo(f);
+        truth[r].push_back(*T_true);
+      }
+      const auto rep =
+          sys.process(r, {&scan.points, &scan.labels, rebase[r] * drive.pose_velo(f), gt_seq.time(f), f, T_true});
+      intra_gated += rep.intra_gated ? 1 : 0;
+      inter_gated += rep.inter_gated;
+      linked_scans += rep.linked ? 1 : 0;
+      tm.t = rep.timings;
+      tm.pose_graph_ms = rep.pose_graph_ms;
+      timings.push_back(tm);
+    }
+    prog.add();
+  }
+  prog.finish();
+  sys.finish();
+
+  csv << "query_frame,robot,anchor_frame,anchor_robot,kind,inliers,x,y,z,qx,qy,qz,qw,error_m,rotation_error_deg\n";
+  std::size_t n_intra = 0, n_inter = 0, wrong_intra = 0, wrong_inter = 0;
+  double worst = 0;
+  std::vector<double> err_intra, err_inter;
+  for (const auto& c : sys.closures()) {
+    const bool is_inter = c.kind == ClosureKind::kInter;
+    (is_inter ? n_inter : n_intra) += 1;
+    csv << c.frame_b << "," << c.robot_b << "," << c.frame_a << "," << c.robot_a << "," << (is_inter ? "inter" : "intra")
+        << "," << c.consistent << ",";
+    pose_cols(csv, c.T_ab);
+    if (c.has_error) {
+      char b[64];
+      std::snprintf(b, sizeof(b), ",%.4f,%.3f\n", c.error_m, c.rotation_error_deg);
+      csv << b;
+      (is_inter ? err_inter : err_intra).push_back(c.error_m);
+      if (c.error_m > wrong_beyond_m) (is_inter ? wrong_inter : wrong_intra) += 1;
+      worst = std::max(worst, c.error_m);
+    } else {
+      csv << ",,\n";
+    }
+  }
+  const Pose Tr = gt_seq.calibration().Tr;
+  for (std::size_t r = 0; r < n_r; ++r) {
+    PoseList est_cam, od_cam;
+    for (const Pose& p : sys.poses(r)) est_cam.push_back(io::cam0_pose_from_velo(p, Tr));
+    for (const Pose& p : sys.odometry(r)) od_cam.push_back(io::cam0_pose_from_velo(p, Tr));
+    io::write_poses_file(outdir / ("poses_optimized_robot" + std::to_string(r) + ".txt"), est_cam);
+    io::write_poses_file(outdir / ("poses_odometry_robot" + std::to_string(r) + ".txt"), od_cam);
+  }
+
+  std::ostringstream s;
+  s << "robots: " << robots << "\nmulti_robot: joint_pose_graph\nsteps: " << per << "\nscans: " << per * n_r
+    << "\nloop_closures_intra: " << n_intra << "\nloop_closures_inter: " << n_inter
+    << "\nloop_closures_rejected: " << sys.graph().num_rejected_closures() << "\nloop_closures_gated: {intra: "
+    << intra_gated << ", inter: " << inter_gated << "}\ninter_robot_candidates_unconfirmed: "
+    << sys.inter_candidates_pending() << "\nrobot_links: " << linked_scans << "\nrobots_linked_to_robot_0: [";
+  for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << (sys.linked(r) ? 1 : 0);
+  s << "]\nmap_segments: " << sys.map_segments() << "\nmap_segments_per_robot: [";
+  for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << sys.map(r).size();
+  s << "]\n";
+  if (!have_gt) return s.str();
+  char buf[512];
+  std::snprintf(buf, sizeof(buf),
+                "closure_median_error_m: {intra: %.3f, inter: %.3f}\n"
+                "closures_wrong: {beyond_m: %g, intra: %zu, inter: %zu, max_error_m: %.3f}\n",
+                median(err_intra), median(err_inter), wrong_beyond_m, wrong_intra, wrong_inter, worst);
+  s << buf;
+  // Errors: the graph's estimates in robot 0's frame, aligned to the truth at robot 0's start
+  // (a robot not linked to robot 0 is aligned at its own start, and says so); each robot's
+  // odometry aligned at its own true start (the odometry is given every start for free).
+  const Pose align0 = truth[0].front() * sys.poses(0).front().inverse();
+  double sum_od = 0, sum_pg = 0;
+  std::size_t n_all = 0;
+  s << "trajectory_errors_per_robot:\n";
+  for (std::size_t r = 0; r < n_r; ++r) {
+    const PoseList est = sys.poses(r), od = sys.odometry(r);
+    const Pose align = sys.linked(r) ? align0 : truth[r].front() * est.front().inverse();
+    const Pose align_od = truth[r].front() * od.front().inverse();
+    PoseList est_w, od_w;
+    for (const Pose& p : est) est_w.push_back(align * p);
+    for (const Pose& p : od) od_w.push_back(align_od * p);
+    const auto e_pg = localization::position_errors(truth[r], est_w);
+    const auto e_od = localization::position_errors(truth[r], od_w);
+    // The graph's shape alone: its estimate aligned at the robot's own true start, as the odometry.
+    PoseList own_w;
+    for (const Pose& p : est) own_w.push_back(truth[r].front() * est.front().inverse() * p);
+    const auto e_own = localization::position_errors(truth[r], own_w);
+    const double m_own = std::accumulate(e_own.begin(), e_own.end(), 0.0) / double(e_own.size());
+    const double m_pg = std::accumulate(e_pg.begin(), e_pg.end(), 0.0) / double(e_pg.size());
+    const double m_od = std::accumulate(e_od.begin(), e_od.end(), 0.0) / double(e_od.size());
+    sum_pg += std::accumulate(e_pg.begin(), e_pg.end(), 0.0);
+    sum_od += std::accumulate(e_od.begin(), e_od.end(), 0.0);
+    n_all += e_pg.size();
+    std::snprintf(buf, sizeof(buf),
+                  "  - {robot: %zu, linked: %d, end_point_drift_m: {odometry: %.3f, joint_graph: %.3f}, "
+                  "mean_position_error_m: {odometry: %.3f, joint_graph: %.3f, joint_graph_at_own_start: %.3f}}\n",
+                  r, sys.linked(r) ? 1 : 0, e_od.back(), e_pg.back(), m_od, m_pg, m_own);
+    s << buf;
+  }
+  std::snprintf(buf, sizeof(buf),
+                "mean_position_error_m_joint: {odometry: %.3f, joint_graph: %.3f, frame: robot 0 aligned at its "
+                "start, odometry at each robot's own start}\n",
+                sum_od / double(n_all), sum_pg / double(n_all));
+  s << buf;
+  if (!std::isfinite(sum_pg) || !std::isfinite(sum_od))
+    throw InputError("multi-robot: a trajectory error is not finite (non-finite poses in the odometry or the truth)");
+  return s.str();
 }
 
 }  // namespace segmap::app

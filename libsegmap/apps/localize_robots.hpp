@@ -1,12 +1,17 @@
 #pragma once
-// segmap-localize --robots N (multi-robot localization against one central map).
+// segmap-localize --robots N: multi-robot localization against one central map (map-query:
+// ground-truth poses, associations and bandwidth) or, with --mode online, the multi-robot
+// online system (MultiRobotSystem: drifting odometry, one joint pose graph).
 
+#include <filesystem>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/localizer.hpp"
+#include "segmap/localization/multi_robot_system.hpp"
+#include "segmap/localization/segmap_system.hpp"
 #include "localize_timing.hpp"
 
 namespace segmap::app {
@@ -19,5 +24,18 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
                        const segmentation::SegmentationPipelineConfig& segmentation,
                        const recognition::SegmentMapConfig& map_config, localization::SegmentDescriber& describer,
                        const std::string& map_out, std::ostringstream& csv, std::vector<Timing>& timings);
+
+/// --mode online: the robots drive `frames` (split into `robots` contiguous drives) with the
+/// odometry of `drive`, each rebased to start at the identity (robot 0 keeps its own: its frame is
+/// the reference), through one MultiRobotSystem. Appends the closures to `csv` and the scans'
+/// timings to `timings`, writes poses_optimized_robot<r>.txt and poses_odometry_robot<r>.txt
+/// (cam0, robot 0's frame / own frames) into `outdir` and returns the summary.yaml lines (with
+/// `gt_seq`'s poses, when it has them, the per-robot and joint errors; constraints more than
+/// `wrong_beyond_m` off the truth count as wrong).
+std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
+                              const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
+                              const localization::InterRobotConfig& inter, double wrong_beyond_m,
+                              localization::SegmentDescriber& describer, const std::filesystem::path& outdir,
+                              std::ostringstream& csv, std::vector<Timing>& timings);
 
 }  // namespace segmap::app

@@ -237,6 +237,51 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     CHECK(sum.find("bandwidth_kB_per_s:") != std::string::npos);
     CHECK(sum.find("global_associations:") != std::string::npos);
   }
+  SECTION("two robots online: the joint pose graph's summary and closures") {
+    const fs::path dir = tmp / "robots_online";
+    const auto r = test::run_command(common + " --robots 2 --mode online --set localizer.time_filter_s=20"
+                                              " --set map.duplicate_time_window_s=20 --out " + dir.string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    const std::string sum = read(dir / "summary.yaml");
+    INFO(sum);
+    CHECK(sum.find("multi_robot: joint_pose_graph\n") != std::string::npos);
+    CHECK(sum.find("robots_linked_to_robot_0: [1, ") != std::string::npos);
+    CHECK(sum.find("  - {robot: 0, linked: 1, end_point_drift_m: {odometry: ") != std::string::npos);
+    CHECK(sum.find("  - {robot: 1, linked: ") != std::string::npos);
+    CHECK(sum.find("mean_position_error_m_joint: {odometry: ") != std::string::npos);
+    CHECK(sum.find("closures_wrong: {beyond_m: 3, ") != std::string::npos);
+    CHECK(sum.find("bandwidth_kB_per_s") == std::string::npos);  // not the map-query multi-robot run
+    // Every constraint is one row of localizations.csv, and the summary counts them by kind.
+    std::smatch m;
+    REQUIRE(std::regex_search(sum, m, std::regex("loop_closures_intra: ([0-9]+)\n")));
+    const long intra = std::stol(m[1]);
+    REQUIRE(std::regex_search(sum, m, std::regex("loop_closures_inter: ([0-9]+)\n")));
+    const long inter = std::stol(m[1]);
+    std::istringstream csv(read(dir / "localizations.csv"));
+    std::string line;
+    std::getline(csv, line);
+    CHECK(line.rfind("query_frame,robot,anchor_frame,anchor_robot,kind,", 0) == 0);
+    long rows_intra = 0, rows_inter = 0;
+    while (std::getline(csv, line)) {
+      rows_intra += line.find(",intra,") != std::string::npos;
+      rows_inter += line.find(",inter,") != std::string::npos;
+    }
+    CHECK(rows_intra == intra);
+    CHECK(rows_inter == inter);
+    for (int k = 0; k < 2; ++k) {
+      CHECK(fs::exists(dir / ("poses_optimized_robot" + std::to_string(k) + ".txt")));
+      CHECK(fs::exists(dir / ("poses_odometry_robot" + std::to_string(k) + ".txt")));
+    }
+    const auto bad = test::run_command(common + " --robots 2 --mode online --set multi_robot.confirmations=0 --out " +
+                                       (tmp / "x").string());
+    CHECK(bad.exit_code == 1);
+    CHECK(bad.output.find("confirmations") != std::string::npos);
+    const auto save = test::run_command(common + " --robots 2 --mode online --save-map " + (tmp / "r.map").string() +
+                                        " --out " + (tmp / "x").string());
+    CHECK(save.exit_code == 1);
+    CHECK(save.output.find("--save-map with --robots and --mode online is not implemented") != std::string::npos);
+  }
   SECTION("usage errors are one clear line") {
     const auto r = test::run_command(common + " --out " + (tmp / "x").string() + " --baseline locnet");
     CHECK(r.exit_code == 1);

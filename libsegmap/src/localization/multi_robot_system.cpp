@@ -227,7 +227,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     Robot& other = *robots_[ra];
     const LocalizationResult res = me.localizer->localize(other.map, in.time, /*time_filter=*/false);
     sum_timings();
-    if (!res.accepted || res.clique_size < static_cast<std::size_t>(inter_.min_consistent)) continue;
+    if (!res.accepted) continue;
     ++rep.inter_accepted;
     const auto it = other.index_of_frame.find(static_cast<std::size_t>(res.map_anchor_frame));
     if (it == other.index_of_frame.end()) continue;
@@ -257,15 +257,18 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
       }
       continue;
     }
-    // Not linked directly: a candidate until enough of them agree on the frame transform.
+    // Not linked directly: a candidate (with the stricter threshold) until enough of them agree on
+    // the frame transform.
+    if (res.clique_size < static_cast<std::size_t>(inter_.min_consistent)) continue;
     auto& pending = candidates_[lo * robots_.size() + hi];
     const Robot& L = *robots_[lo];
     const Robot& H = *robots_[hi];
     std::vector<std::size_t> agreeing;
     for (std::size_t i = 0; i < pending.size(); ++i) {
       const Candidate& p = pending[i];
-      const double sep = path(lo, p.node_a, cand.node_a) + path(hi, p.node_b, cand.node_b);
-      if (sep < inter_.min_separation_m) continue;
+      const double sep_lo = path(lo, p.node_a, cand.node_a), sep_hi = path(hi, p.node_b, cand.node_b);
+      if (std::min(sep_lo, sep_hi) < inter_.min_separation_m) continue;
+      const double sep = sep_lo + sep_hi;
       const Pose& O_lo = L.odometry[node_index_[cand.node_a]];
       const Pose& O_hi = H.odometry[node_index_[cand.node_b]];
       const Pose predicted = O_lo.inverse() * p.T_frames * O_hi;

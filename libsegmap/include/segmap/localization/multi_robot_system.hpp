@@ -27,8 +27,8 @@
 //
 // Inter-robot acceptance: between robots not yet linked there is no prior to gate against, and a
 // wrong link would pull a whole trajectory away, so an association is only a candidate until
-// `confirmations` associations of the same pair (min_consistent or more correspondences each)
-// agree on the frame transform: the second's relative pose predicted with the first's transform,
+// `confirmations` associations of the same pair (min_consistent or more correspondences each,
+// at least min_separation_m apart on both robots' paths) agree on the frame transform: the second's relative pose predicted with the first's transform,
 // O_a2^-1 T_1 O_b2, lies within agree_floor_m + loop_closure.max_correction_fraction x (odometry
 // path between a1 and a2 plus between b1 and b2) of its measured one. Then all agreeing candidates
 // are added. A wrong association implies an unrelated transform, so two wrong ones agree only by
@@ -51,7 +51,7 @@
 namespace segmap::localization {
 
 struct InterRobotConfig {
-  int min_consistent = 7;
+  int min_consistent = 10;
   int confirmations = 2;
   double agree_floor_m = 2.0;
   double min_separation_m = 30.0;
@@ -60,8 +60,10 @@ struct InterRobotConfig {
   template <class V>
   void visit(V& v) {
     v.field("min_consistent", min_consistent,
-            "An association with another robot's segments needs at least this many consistent correspondences "
-            "(the localizer's own threshold, localizer.verification.min_consistent, applies too).",
+            "An association of two robots not yet linked directly is a candidate only with at least this many "
+            "consistent correspondences (stricter than localizer.verification.min_consistent, which applies to "
+            "every association; on the tiny simulated town two wrong inter-robot associations had 7 and 8, the "
+            "true ones of one direction 16-19).",
             {1, 100000});
     v.field("confirmations", confirmations,
             "Associations of a robot pair not yet linked that must agree on the frame transform before the "
@@ -73,9 +75,9 @@ struct InterRobotConfig {
             "them (both robots) of its measurement.",
             {0.0, 1e6});
     v.field("min_separation_m", min_separation_m,
-            "Agreeing associations must be this far apart [m] (odometry path between them, both robots): scans "
-            "a few metres apart share most of their local segments, so their associations are not independent "
-            "and a wrong one would confirm itself.",
+            "Agreeing associations must be this far apart [m] on each robot's path: associations of the same two "
+            "places share their segments, so they are not independent and a wrong one would confirm itself (on the "
+            "tiny simulated town two wrong associations of the same place pair, seen once from each robot, agreed).",
             {0.0, 1e6});
     v.field("max_candidates", max_candidates,
             "Unconfirmed associations kept per robot pair (the oldest is dropped).", {1, 100000});
