@@ -197,11 +197,17 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << sys.map(r).size();
   s << "]\n";
   if (!have_gt) return s.str();
+  // The median of no closures is null, not NaN.
+  const auto med = [](const std::vector<double>& v) {
+    if (v.empty()) return std::string("null");
+    char b[32];
+    std::snprintf(b, sizeof(b), "%.3f", median(v));
+    return std::string(b);
+  };
   char buf[512];
-  std::snprintf(buf, sizeof(buf),
-                "closure_median_error_m: {intra: %.3f, inter: %.3f}\n"
-                "closures_wrong: {beyond_m: %g, intra: %zu, inter: %zu, max_error_m: %.3f}\n",
-                median(err_intra), median(err_inter), wrong_beyond_m, wrong_intra, wrong_inter, worst);
+  s << "closure_median_error_m: {intra: " << med(err_intra) << ", inter: " << med(err_inter) << "}\n";
+  std::snprintf(buf, sizeof(buf), "closures_wrong: {beyond_m: %g, intra: %zu, inter: %zu, max_error_m: %.3f}\n",
+                wrong_beyond_m, wrong_intra, wrong_inter, worst);
   s << buf;
   // Errors: the graph's estimates in robot 0's frame, aligned to the truth at robot 0's start
   // (a robot not linked to robot 0 is aligned at its own start, and says so); each robot's

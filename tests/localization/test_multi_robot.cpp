@@ -136,6 +136,51 @@ TEST_CASE("multi-robot: with exact odometry the joint solution is the truth", "[
   CHECK(worst < 0.2);  // measured 0.04 m: the closures' own centroid-alignment error
 }
 
+TEST_CASE("multi-robot gauge: a robot not linked yet keeps its own frame while the other's closures are solved",
+          "[localization][multi_robot]") {
+  // Robot 0 drives a street and comes back on it the other way (intra-robot closures, solved);
+  // robot 1 drives a stretch far away (no association between them can be true). Robot 1 stays
+  // unlinked and anchored at its first odometry pose: its estimate is its odometry.
+  const test::SyntheticTown town(5, 0.2);
+  PoseList gt0, gt1;
+  for (double s = 0; s <= 80; s += 2.0) gt0.push_back(town.road_pose(s));
+  for (double s = 80; s >= 0; s -= 2.0) gt0.push_back(town.road_pose(s, 2.0, /*reverse=*/true));
+  for (double s = 265; s < 305; s += 2.0) gt1.push_back(town.road_pose(s));
+  const PoseList od0 = test::drifting_odometry(gt0, 0.01, 0.001, 5);
+  PoseList od1 = test::drifting_odometry(gt1, 0.01, -0.001, 6);
+  const Pose rebase = od1.front().inverse();
+  for (Pose& p : od1) p = rebase * p;
+  SegMapSystemConfig c = config();
+  c.localizer.time_filter_s = 4.0;
+  c.map.duplicate_time_window_s = 4.0;
+  auto describer = make_eigen_describer();
+  MultiRobotSystem sys(c, {}, 2, *describer);
+  std::size_t optimized = 0;
+  for (std::size_t i = 0; i < gt0.size(); ++i) {
+    const PointCloud cloud = town.scan(gt0[i]);
+    optimized += sys.process(0, {&cloud, nullptr, od0[i], 0.2 * double(i), i, gt0[i]}).optimized ? 1 : 0;
+    if (i < gt1.size()) {
+      const PointCloud c1 = town.scan(gt1[i]);
+      optimized += sys.process(1, {&c1, nullptr, od1[i], 0.2 * double(i), i, gt1[i]}).optimized ? 1 : 0;
+    }
+  }
+  sys.finish();
+  std::size_t intra = 0, inter = 0;
+  for (const RobotClosure& cl : sys.closures()) (cl.kind == ClosureKind::kInter ? inter : intra) += 1;
+  INFO(intra << " intra, " << inter << " inter closures, " << optimized << " optimisations");
+  REQUIRE(intra >= 1);
+  CHECK(inter == 0);
+  CHECK(!sys.linked(1));
+  const PoseList p1 = sys.poses(1);
+  double worst = 0;
+  for (std::size_t i = 0; i < p1.size(); ++i) worst = std::max(worst, (p1[i].matrix() - od1[i].matrix()).cwiseAbs().maxCoeff());
+  CHECK(worst < 1e-9);
+  // ... while robot 0's own closures did correct it.
+  const PoseList p0 = sys.poses(0);
+  CHECK((p0.back().translation() - gt0.back().translation()).norm() <
+        (od0.back().translation() - gt0.back().translation()).norm());
+}
+
 TEST_CASE("multi-robot: misuse is a clear error", "[localization][multi_robot]") {
   auto describer = make_eigen_describer();
   SegMapSystemConfig c = config();

@@ -269,11 +269,18 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
       const double sep_lo = path(lo, p.node_a, cand.node_a), sep_hi = path(hi, p.node_b, cand.node_b);
       if (std::min(sep_lo, sep_hi) < inter_.min_separation_m) continue;
       const double sep = sep_lo + sep_hi;
-      const Pose& O_lo = L.odometry[node_index_[cand.node_a]];
-      const Pose& O_hi = H.odometry[node_index_[cand.node_b]];
-      const Pose predicted = O_lo.inverse() * p.T_frames * O_hi;
-      const double off = (predicted.inverse() * cand.T_ab).translation().norm();
-      if (off <= inter_.agree_floor_m + config_.loop_closure.max_correction_fraction * sep) agreeing.push_back(i);
+      // Each one's frame transform predicts the other's relative pose: both ways (a wrong transform
+      // can agree in position at one place, e.g. a half turn about a point near it) and in rotation.
+      const auto off = [&](const Candidate& x, const Candidate& y) {
+        const Pose predicted = L.odometry[node_index_[y.node_a]].inverse() * x.T_frames * H.odometry[node_index_[y.node_b]];
+        return predicted.inverse() * y.T_ab;
+      };
+      const Pose d1 = off(p, cand), d2 = off(cand, p);
+      const double off_m = std::max(d1.translation().norm(), d2.translation().norm());
+      const double off_deg = Eigen::AngleAxisd(d1.rotation()).angle() * 180.0 / M_PI;
+      if (off_m <= inter_.agree_floor_m + config_.loop_closure.max_correction_fraction * sep &&
+          off_deg <= inter_.agree_floor_deg + inter_.agree_deg_per_m * sep)
+        agreeing.push_back(i);
     }
     if (agreeing.size() + 1 < static_cast<std::size_t>(inter_.confirmations)) {
       pending.push_back(cand);

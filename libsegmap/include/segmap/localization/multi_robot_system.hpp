@@ -54,6 +54,8 @@ struct InterRobotConfig {
   int min_consistent = 10;
   int confirmations = 2;
   double agree_floor_m = 2.0;
+  double agree_floor_deg = 3.0;
+  double agree_deg_per_m = 0.05;
   double min_separation_m = 30.0;
   int max_candidates = 20;
 
@@ -74,6 +76,11 @@ struct InterRobotConfig {
             "transform, is within this [m] plus loop_closure.max_correction_fraction x the odometry path between "
             "them (both robots) of its measurement.",
             {0.0, 1e6});
+    v.field("agree_floor_deg", agree_floor_deg,
+            "... and their rotations within this [deg] plus agree_deg_per_m x the same path.", {0.0, 180.0});
+    v.field("agree_deg_per_m", agree_deg_per_m,
+            "Allowed rotation disagreement per metre of path [deg/m] (0.05: 5x a KITTI-class heading drift).",
+            {0.0, 10.0});
     v.field("min_separation_m", min_separation_m,
             "Agreeing associations must be this far apart [m] on each robot's path: associations of the same two "
             "places share their segments, so they are not independent and a wrong one would confirm itself (on the "
