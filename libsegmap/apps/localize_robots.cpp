@@ -242,8 +242,9 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
     s << buf;
   }
   std::snprintf(buf, sizeof(buf),
-                "mean_position_error_m_joint: {odometry: %.3f, joint_graph: %.3f, frame: robot 0 aligned at its "
-                "start, odometry at each robot's own start}\n",
+                "mean_position_error_m_joint: {odometry: %.3f, joint_graph: %.3f}\n"
+                "trajectory_error_frames: \"joint graph: robot 0's frame aligned to the truth at robot 0's start; "
+                "odometry: each robot aligned at its own true start\"\n",
                 sum_od / double(n_all), sum_pg / double(n_all));
   s << buf;
   if (!std::isfinite(sum_pg) || !std::isfinite(sum_od))

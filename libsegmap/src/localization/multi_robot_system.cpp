@@ -132,8 +132,10 @@ void MultiRobotSystem::link(std::size_t ra, std::size_t a, std::size_t rb, std::
   }
 }
 
-bool MultiRobotSystem::optimize(RobotScanReport& rep) {
-  if (pending_closures_ < static_cast<std::size_t>(config_.loop_closure.optimize_every_n_closures)) return false;
+bool MultiRobotSystem::optimize(RobotScanReport& rep, bool force) {
+  if (pending_closures_ == 0) return false;
+  if (!force && pending_closures_ < static_cast<std::size_t>(config_.loop_closure.optimize_every_n_closures))
+    return false;
   // Gauge: the first node of each component's root robot is fixed, every other node is free.
   for (std::size_t r = 0; r < robots_.size(); ++r)
     if (!robots_[r]->nodes.empty()) graph_.set_fixed(robots_[r]->nodes.front(), component_[r] == r);
@@ -316,13 +318,8 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
 void MultiRobotSystem::finish() {
   if (finished_) return;
   finished_ = true;
-  if (pending_closures_ > 0) {
-    RobotScanReport dummy;
-    const int every = config_.loop_closure.optimize_every_n_closures;
-    config_.loop_closure.optimize_every_n_closures = 1;
-    optimize(dummy);
-    config_.loop_closure.optimize_every_n_closures = every;
-  }
+  RobotScanReport unused;
+  optimize(unused, /*force=*/true);
   for (auto& rb : robots_) {
     rb->localizer->flush();
     for (auto& d : rb->localizer->take_completed()) rb->map.insert(std::move(d.segment), d.descriptor);

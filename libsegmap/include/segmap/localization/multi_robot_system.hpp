@@ -164,7 +164,8 @@ class MultiRobotSystem {
   void add_closure(ClosureKind kind, std::size_t ra, std::size_t a, std::size_t rb, std::size_t b, const Pose& T,
                    std::size_t consistent);
   void link(std::size_t ra, std::size_t a, std::size_t rb, std::size_t b, const Pose& T_ab);
-  bool optimize(RobotScanReport& rep);
+  /// Re-optimises after every optimize_every_n_closures constraints (`force`: any pending).
+  bool optimize(RobotScanReport& rep, bool force = false);
   double path(std::size_t r, std::size_t node_a, std::size_t node_b) const;
   std::size_t robot_of_node(std::size_t node) const { return node_robot_.at(node); }
 
