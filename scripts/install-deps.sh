@@ -13,7 +13,7 @@ PACKAGES=(
   libqhull-dev          # convex hulls and their intersection (ground-truth Jaccard index)
   libembree-dev         # ray casting in the LiDAR simulator
   libceres-dev          # pose-graph optimisation
-  libpcl-dev            # batch clustering oracle, ICP refinement
+  libpcl-dev            # PCD/PLY prior maps (--map-cloud, pcl::io); test oracles, ICP refinement
   # plots and interop checks
   python3-matplotlib python3-h5py hdf5-tools
 )
