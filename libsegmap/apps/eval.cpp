@@ -183,6 +183,24 @@ int main(int argc, char** argv) {
     std::string rec_csv = "descriptor,descriptor_size,reconstruction_ratio,observations\n";
     std::string sem_csv = "descriptor,observations,accuracy,true_class,predicted_class,count\n";
     std::ostringstream summary;
+    // Bin of each positive pair: the completeness of its less complete observation.
+    const std::size_t nbins = std::size_t(cfg.completeness_bins);
+    std::vector<std::size_t> pair_bin;
+    {
+      const auto completeness = evaluation::observation_completeness(data);
+      pair_bin.reserve(pairs.positives.size());
+      for (const auto& [a, b] : pairs.positives) {
+        const double c = std::clamp(std::min(completeness[a], completeness[b]), 0.0, 1.0);
+        pair_bin.push_back(std::min(nbins - 1, std::size_t(c * double(nbins))));
+      }
+    }
+    std::string auc_bin_csv = "descriptor,completeness_lo,completeness_hi,positives,auc\n";
+    std::ostringstream auc_summary;
+    auc_summary << "| descriptor";
+    for (std::size_t b = 0; b < nbins; ++b) auc_summary << " | " << 100 * b / nbins << "-" << 100 * (b + 1) / nbins << " %";
+    auc_summary << " |\n| ---";
+    for (std::size_t b = 0; b < nbins; ++b) auc_summary << " | ---";
+    auc_summary << " |\n";
     summary << "| descriptor | size | ROC AUC | median k, completeness 90-100 % | median k, 40-50 % | reconstruction | semantic accuracy |\n"
             << "| --- | --- | --- | --- | --- | --- | --- |\n";
     for (const auto& r : runs) {
@@ -200,8 +218,20 @@ int main(int argc, char** argv) {
         bytes.append(reinterpret_cast<const char*>(rows.data()), sizeof(float) * static_cast<std::size_t>(rows.size()));
         io::write_file_atomic(fs::path(out_dir) / ("descriptors-" + r.name + ".npy"), bytes);
       }
-      const auto curve = evaluation::roc_from_distances(evaluation::pair_distances(r.desc, pairs.positives),
-                                                        evaluation::pair_distances(r.desc, pairs.negatives));
+      const auto pos_dist = evaluation::pair_distances(r.desc, pairs.positives);
+      const auto neg_dist = evaluation::pair_distances(r.desc, pairs.negatives);
+      const auto curve = evaluation::roc_from_distances(pos_dist, neg_dist);
+      {  // AUC of the positives by the completeness of the pair's less complete observation
+        const auto by_bin = evaluation::auc_by_group(pos_dist, pair_bin, nbins, neg_dist);
+        auc_summary << "| " << r.name;
+        for (std::size_t b = 0; b < nbins; ++b) {
+          auc_bin_csv += r.name + "," + fmt("%.3f", double(b) / double(nbins)) + "," +
+                         fmt("%.3f", double(b + 1) / double(nbins)) + "," + std::to_string(by_bin[b].count) + "," +
+                         (by_bin[b].count ? fmt("%.6f", by_bin[b].auc) : std::string("nan")) + "\n";
+          auc_summary << " | " << (by_bin[b].count ? fmt("%.3f", by_bin[b].auc) : std::string("-"));
+        }
+        auc_summary << " |\n";
+      }
       for (const auto& p : curve.points)
         roc_csv += r.name + "," + fmt("%.6g", p.threshold) + "," + fmt("%.6f", p.true_positive_rate) + "," +
                    fmt("%.6f", p.false_positive_rate) + "\n";
@@ -253,6 +283,7 @@ int main(int argc, char** argv) {
     const fs::path out(out_dir);
     io::write_file_atomic(out / "roc.csv", roc_csv);
     io::write_file_atomic(out / "auc.csv", auc_csv);
+    io::write_file_atomic(out / "auc_by_completeness.csv", auc_bin_csv);
     io::write_file_atomic(out / "kneighbours.csv", kn_csv);
     io::write_file_atomic(out / "reconstruction.csv", rec_csv);
     io::write_file_atomic(out / "semantics.csv", sem_csv);
@@ -263,7 +294,10 @@ int main(int argc, char** argv) {
        << setup.database.size() << " complete segments.\n\n"
        << summary.str()
        << "\nmedian k: neighbours needed to retrieve the correct segment among the complete segments of the other "
-          "visits (1 is best), for observations of that completeness.\n";
+          "visits (1 is best), for observations of that completeness.\n\n"
+       << "ROC AUC of the positive pairs by the completeness of the pair's less complete observation, against all "
+          "negatives (auc_by_completeness.csv):\n\n"
+       << auc_summary.str();
     io::write_file_atomic(out / "summary.md", md.str());
     std::printf("%s", md.str().c_str());
 

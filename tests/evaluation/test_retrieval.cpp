@@ -110,3 +110,13 @@ TEST_CASE("GEMM squared distances equal a loop, box statistics and completeness 
   CHECK(bins[9].count == 2);
   CHECK(bins[9].median == 4);
 }
+
+TEST_CASE("observation completeness is the share of the track's last observation's points", "[evaluation]") {
+  const auto d = grid_dataset();
+  const auto c = observation_completeness(d);
+  REQUIRE(c.size() == d.observations.size());
+  for (std::size_t i = 0; i < c.size(); ++i) {  // 10, 20, 30 points per visit: 1/3, 2/3, 1
+    const int s = int(i % 3);
+    CHECK(c[i] == Approx(double(10 + 10 * s) / 30.0));
+  }
+}

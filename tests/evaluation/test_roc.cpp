@@ -1,3 +1,4 @@
+#include <cmath>
 #include <random>
 
 #include <catch2/catch.hpp>
@@ -63,4 +64,38 @@ TEST_CASE("the reconstruction ratio is 1 for a cloud against itself and falls wi
     hits += any;
   }
   CHECK(fraction_with_counterpart(a, b, 0.25) == Approx(double(hits) / 200.0));
+}
+
+TEST_CASE("AUC by group equals the AUC of each group's positives alone, by brute force", "[evaluation]") {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> g(0, 1);
+  std::uniform_int_distribution<std::size_t> pick(0, 3);
+  std::vector<double> pos(400), neg(500);
+  std::vector<std::size_t> group(pos.size());
+  for (std::size_t i = 0; i < pos.size(); ++i) {
+    group[i] = pick(rng) == 3 ? 2 : pick(rng) % 2;  // groups 0, 1, 2; group 3 stays empty
+    pos[i] = std::round((g(rng) + 0.5 * double(group[i])) * 4) / 4;  // ties, and a different AUC per group
+  }
+  for (auto& x : neg) x = std::round((g(rng) + 1.0) * 4) / 4;
+  const auto by = auc_by_group(pos, group, 4, neg);
+  REQUIRE(by.size() == 4);
+  std::size_t total = 0;
+  for (std::size_t k = 0; k < 3; ++k) {
+    double count = 0;
+    std::size_t n = 0;
+    for (std::size_t i = 0; i < pos.size(); ++i) {
+      if (group[i] != k) continue;
+      ++n;
+      for (double x : neg) count += pos[i] < x ? 1.0 : pos[i] == x ? 0.5 : 0.0;
+    }
+    CHECK(by[k].count == n);
+    CHECK(by[k].auc == Approx(count / (double(n) * double(neg.size()))).epsilon(1e-12));
+    total += n;
+  }
+  CHECK(total == pos.size());
+  CHECK(by[0].auc > by[2].auc);  // the shifted group is separated worse
+  CHECK(by[3].count == 0);
+  CHECK(std::isnan(by[3].auc));
+  CHECK_THROWS(auc_by_group(pos, std::vector<std::size_t>(pos.size(), 4), 4, neg));  // group out of range
+  CHECK_THROWS(auc_by_group(pos, group, 4, {}));
 }

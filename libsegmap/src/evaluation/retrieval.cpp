@@ -60,6 +60,17 @@ PairSet roc_pairs(const SegmentDataset& data, const RocPairConfig& cfg) {
   return out;
 }
 
+std::vector<double> observation_completeness(const SegmentDataset& data) {
+  std::map<TrackKey, std::size_t> final_size;
+  for (auto i : data.last_observation_of_each()) final_size[key_of(data.observations[i])] = data.observations[i].points.size();
+  std::vector<double> out(data.observations.size(), 0.0);
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const std::size_t fs = final_size.at(key_of(data.observations[i]));
+    out[i] = fs ? double(data.observations[i].points.size()) / double(fs) : 0.0;
+  }
+  return out;
+}
+
 std::vector<double> pair_distances(const DescriptorMatrix& desc,
                                    const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs) {
   std::vector<double> d(pairs.size());

@@ -1,6 +1,7 @@
 #include "segmap/evaluation/roc.hpp"
 
 #include <algorithm>
+#include <limits>
 
 #include "segmap/common/error.hpp"
 
@@ -18,6 +19,30 @@ double auc_from_distances(const std::vector<double>& positive, const std::vector
     sum += static_cast<long double>(neg.end() - hi) + 0.5L * static_cast<long double>(hi - lo);
   }
   return static_cast<double>(sum / (static_cast<long double>(positive.size()) * static_cast<long double>(neg.size())));
+}
+
+std::vector<GroupAuc> auc_by_group(const std::vector<double>& positive, const std::vector<std::size_t>& group,
+                                   std::size_t groups, const std::vector<double>& negative) {
+  if (group.size() != positive.size())
+    throw Error("auc_by_group: " + std::to_string(group.size()) + " groups for " + std::to_string(positive.size()) +
+                " positives");
+  if (negative.empty()) throw Error("ROC needs at least one negative pair");
+  std::vector<double> neg = negative;
+  std::sort(neg.begin(), neg.end());
+  std::vector<long double> sum(groups, 0.0L);
+  std::vector<GroupAuc> out(groups);
+  for (std::size_t i = 0; i < positive.size(); ++i) {
+    if (group[i] >= groups) throw Error("auc_by_group: group " + std::to_string(group[i]) + " out of range");
+    const auto lo = std::lower_bound(neg.begin(), neg.end(), positive[i]);
+    const auto hi = std::upper_bound(lo, neg.end(), positive[i]);
+    sum[group[i]] += static_cast<long double>(neg.end() - hi) + 0.5L * static_cast<long double>(hi - lo);
+    ++out[group[i]].count;
+  }
+  for (std::size_t g = 0; g < groups; ++g)
+    out[g].auc = out[g].count ? static_cast<double>(sum[g] / (static_cast<long double>(out[g].count) *
+                                                              static_cast<long double>(neg.size())))
+                              : std::numeric_limits<double>::quiet_NaN();
+  return out;
 }
 
 RocCurve roc_from_distances(const std::vector<double>& positive, const std::vector<double>& negative,

@@ -45,6 +45,9 @@ struct PairSet {
 /// negatives_per_positive per positive and at most max_negatives in all.
 PairSet roc_pairs(const dataset::SegmentDataset& data, const RocPairConfig& cfg);
 
+/// Completeness of every observation: its points / the points of its track's last observation.
+std::vector<double> observation_completeness(const dataset::SegmentDataset& data);
+
 /// L2 distance between the descriptors of each pair.
 std::vector<double> pair_distances(const DescriptorMatrix& desc,
                                    const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs);

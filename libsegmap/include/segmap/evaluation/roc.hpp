@@ -26,4 +26,13 @@ double auc_from_distances(const std::vector<double>& positive, const std::vector
 RocCurve roc_from_distances(const std::vector<double>& positive, const std::vector<double>& negative,
                             std::size_t max_points = 500);
 
+/// The AUC of each group of positives against all negatives (the negatives sorted once):
+/// positive i belongs to group[i] < groups. A group without positives has count 0 and AUC NaN.
+struct GroupAuc {
+  std::size_t count = 0;
+  double auc = 0.0;
+};
+std::vector<GroupAuc> auc_by_group(const std::vector<double>& positive, const std::vector<std::size_t>& group,
+                                   std::size_t groups, const std::vector<double>& negative);
+
 }  // namespace segmap::evaluation
