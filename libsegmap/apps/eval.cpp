@@ -2,6 +2,7 @@
 // reconstruction, semantics) for any set of exported models and the eigenvalue baseline,
 // through libsegmap's deployment code path, as CSV, PNG and a summary table.
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -219,7 +220,8 @@ int main(int argc, char** argv) {
         io::write_file_atomic(fs::path(out_dir) / ("descriptors-" + r.name + ".npy"), bytes);
       }
       const auto pos_dist = evaluation::pair_distances(r.desc, pairs.positives);
-      const auto neg_dist = evaluation::pair_distances(r.desc, pairs.negatives);
+      auto neg_dist = evaluation::pair_distances(r.desc, pairs.negatives);
+      std::sort(neg_dist.begin(), neg_dist.end());  // the ROC's order-free: sorted once, later sorts are cheap
       const auto curve = evaluation::roc_from_distances(pos_dist, neg_dist);
       {  // AUC of the positives by the completeness of the pair's less complete observation
         const auto by_bin = evaluation::auc_by_group(pos_dist, pair_bin, nbins, neg_dist);

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <optional>
 
+#include "segmap/common/timing.hpp"
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/io/atomic_file.hpp"
@@ -95,8 +96,6 @@ struct LocalizeRunConfig {
   }
 };
 
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 std::string errors_yaml(const char* name, const localization::KittiErrors& e) {
   char buf[256];

@@ -13,6 +13,7 @@
 #include <optional>
 #include <thread>
 
+#include "segmap/common/timing.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/localization/map_file.hpp"
@@ -22,8 +23,6 @@
 namespace segmap::app {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 }  // namespace
 
 std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::vector<std::size_t>& frames,

@@ -7,11 +7,10 @@
 
 namespace segmap::evaluation {
 
-double auc_from_distances(const std::vector<double>& positive, const std::vector<double>& negative) {
-  if (positive.empty() || negative.empty()) throw Error("ROC needs at least one positive and one negative pair");
-  std::vector<double> neg = negative;
-  std::sort(neg.begin(), neg.end());
-  // For each positive: negatives strictly farther count 1, equal ones 1/2.
+namespace {
+// AUC of the positives against negatives sorted ascending: for each positive, negatives strictly
+// farther count 1, equal ones 1/2.
+double auc_sorted_negatives(const std::vector<double>& positive, const std::vector<double>& neg) {
   long double sum = 0;
   for (double p : positive) {
     const auto lo = std::lower_bound(neg.begin(), neg.end(), p);
@@ -19,6 +18,14 @@ double auc_from_distances(const std::vector<double>& positive, const std::vector
     sum += static_cast<long double>(neg.end() - hi) + 0.5L * static_cast<long double>(hi - lo);
   }
   return static_cast<double>(sum / (static_cast<long double>(positive.size()) * static_cast<long double>(neg.size())));
+}
+}  // namespace
+
+double auc_from_distances(const std::vector<double>& positive, const std::vector<double>& negative) {
+  if (positive.empty() || negative.empty()) throw Error("ROC needs at least one positive and one negative pair");
+  std::vector<double> neg = negative;
+  std::sort(neg.begin(), neg.end());
+  return auc_sorted_negatives(positive, neg);
 }
 
 std::vector<GroupAuc> auc_by_group(const std::vector<double>& positive, const std::vector<std::size_t>& group,
@@ -47,16 +54,14 @@ std::vector<GroupAuc> auc_by_group(const std::vector<double>& positive, const st
 
 RocCurve roc_from_distances(const std::vector<double>& positive, const std::vector<double>& negative,
                             std::size_t max_points) {
+  if (positive.empty() || negative.empty()) throw Error("ROC needs at least one positive and one negative pair");
   RocCurve curve;
-  curve.auc = auc_from_distances(positive, negative);
   std::vector<double> pos = positive, neg = negative;
   std::sort(pos.begin(), pos.end());
-  std::sort(neg.begin(), neg.end());
-  std::vector<double> thresholds;
-  thresholds.reserve(pos.size() + neg.size());
-  thresholds.insert(thresholds.end(), pos.begin(), pos.end());
-  thresholds.insert(thresholds.end(), neg.begin(), neg.end());
-  std::sort(thresholds.begin(), thresholds.end());
+  std::sort(neg.begin(), neg.end());  // once: 50 million negatives take seconds to sort
+  curve.auc = auc_sorted_negatives(pos, neg);
+  std::vector<double> thresholds(pos.size() + neg.size());
+  std::merge(pos.begin(), pos.end(), neg.begin(), neg.end(), thresholds.begin());
   thresholds.erase(std::unique(thresholds.begin(), thresholds.end()), thresholds.end());
   const std::size_t step = std::max<std::size_t>(1, thresholds.size() / std::max<std::size_t>(1, max_points));
   curve.points.push_back({thresholds.front() - 1.0, 0.0, 0.0});

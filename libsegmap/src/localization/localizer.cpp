@@ -1,4 +1,5 @@
 #include "segmap/localization/localizer.hpp"
+#include "segmap/common/timing.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -8,13 +9,6 @@
 #include "segmap/config/fields.hpp"
 
 namespace segmap::localization {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-}  // namespace
 
 Localizer::Localizer(const LocalizerConfig& config, const segmentation::SegmentationPipelineConfig& segmentation,
                      SegmentDescriber& describer, std::uint16_t source, bool keep_points)

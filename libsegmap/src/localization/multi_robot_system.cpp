@@ -1,4 +1,6 @@
 #include "segmap/localization/multi_robot_system.hpp"
+#include "segmap/common/pose_math.hpp"
+#include "segmap/common/timing.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -11,14 +13,6 @@
 #include "segmap/config/fields.hpp"
 
 namespace segmap::localization {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-double angle_deg(const Pose& a, const Pose& b) {
-  return Eigen::AngleAxisd((a.inverse() * b).rotation()).angle() * 180.0 / M_PI;
-}
-}  // namespace
 
 struct MultiRobotSystem::Robot {
   std::unique_ptr<Localizer> localizer;
@@ -111,7 +105,7 @@ void MultiRobotSystem::add_closure(ClosureKind kind, std::size_t ra, std::size_t
     const Pose truth = truth_[a]->inverse() * *truth_[b];
     c.has_error = true;
     c.error_m = (truth.inverse() * T).translation().norm();
-    c.rotation_error_deg = angle_deg(truth, T);
+    c.rotation_error_deg = rotation_angle_deg(truth, T);
   }
   closures_.push_back(c);
   ++pending_closures_;

@@ -1,4 +1,6 @@
 #include "segmap/localization/segmap_system.hpp"
+#include "segmap/common/pose_math.hpp"
+#include "segmap/common/timing.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -10,13 +12,6 @@
 namespace segmap::localization {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-
-double angle_deg(const Pose& a, const Pose& b) {
-  return Eigen::AngleAxisd((a.inverse() * b).rotation()).angle() * 180.0 / M_PI;
-}
-
 constexpr std::uint16_t kDriveSource = 0;  // map-query map scans and online drives
 constexpr std::uint16_t kQuerySource = 1;  // map-query queries
 }  // namespace
@@ -153,7 +148,7 @@ ScanReport SegMapSystem::process(const ScanInput& in) {
     if (r.accepted && in.T_true) {
       rep.has_error = true;
       rep.error_m = (rep.T_world_sensor.translation() - in.T_true->translation()).norm();
-      rep.rotation_error_deg = angle_deg(rep.T_world_sensor, *in.T_true);
+      rep.rotation_error_deg = rotation_angle_deg(rep.T_world_sensor, *in.T_true);
     }
     return rep;
   }
@@ -184,7 +179,7 @@ ScanReport SegMapSystem::process(const ScanInput& in) {
     const Pose truth = truth_[rep.closure.anchor_node]->inverse() * *in.T_true;
     rep.has_error = true;
     rep.error_m = (truth.inverse() * rep.closure.T_anchor_node).translation().norm();
-    rep.rotation_error_deg = angle_deg(truth, rep.closure.T_anchor_node);
+    rep.rotation_error_deg = rotation_angle_deg(truth, rep.closure.T_anchor_node);
   }
   rep.T_world_sensor = closer_.graph().pose(rep.node);
   return rep;

@@ -1,4 +1,5 @@
 #include "segmap/recognition/geometric_verification.hpp"
+#include "segmap/common/timing.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -9,12 +10,6 @@
 #include "segmap/recognition/max_clique.hpp"
 
 namespace segmap::recognition {
-
-namespace {
-double ms_since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-}  // namespace
 
 Verification verify_candidates(const Point3List& local_centroids, const Point3List& map_centroids,
                                std::vector<Candidate> candidates, const GeometricVerificationConfig& config) {
@@ -33,7 +28,7 @@ Verification verify_candidates(const Point3List& local_centroids, const Point3Li
   out.candidates = candidates.size();
   if (candidates.size() < static_cast<std::size_t>(config.min_consistent)) return out;
 
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
   // Candidates grouped by local segment: within a pair of groups the local distance is one
   // number, so the test becomes (d_l - r)^2 <= |m_a - m_b|^2 <= (d_l + r)^2 on squared map
   // distances, a branch-light loop over structure-of-arrays floats that the compiler vectorises.
@@ -86,7 +81,7 @@ Verification verify_candidates(const Point3List& local_centroids, const Point3Li
   }
   out.graph_ms = ms_since(t0);
 
-  const auto t1 = std::chrono::steady_clock::now();
+  const auto t1 = Clock::now();
   const std::vector<std::uint32_t> clique = maximum_clique(graph);
   out.clique_ms = ms_since(t1);
   out.clique_size = clique.size();

@@ -1,4 +1,5 @@
 #include "segmap/segmentation/pipeline.hpp"
+#include "segmap/common/timing.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -9,13 +10,6 @@
 #include "segmap/config/fields.hpp"
 
 namespace segmap::segmentation {
-
-namespace {
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
-}  // namespace
 
 const char* track_end_name(TrackEnd e) {
   switch (e) {
