@@ -38,8 +38,9 @@ def read_poses(path):
 
 
 def read_ply_xy_rgb(path):
-    """x, y and colour of the binary PLY files segmap writes (x y z float, rgb uchar, segment uint)."""
-    import struct
+    """x, y and colour (N x 3 in [0, 1]) of the binary PLY files segmap writes (x y z float, rgb uchar,
+    segment uint), as numpy arrays: maps have millions of points."""
+    import numpy as np
     with open(path, "rb") as f:
         n = 0
         while True:
@@ -50,13 +51,23 @@ def read_ply_xy_rgb(path):
             if line == "end_header" or not raw:
                 break
         data = f.read(n * 19)
-    xs, ys, cs = [], [], []
-    for i in range(0, len(data) - 18, 19):
-        x, y, _z, r, g, b, _seg = struct.unpack_from("<fffBBBI", data, i)
-        xs.append(x)
-        ys.append(y)
-        cs.append((r / 255.0, g / 255.0, b / 255.0))
-    return xs, ys, cs
+    dt = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("r", "u1"), ("g", "u1"), ("b", "u1"), ("seg", "<u4")])
+    a = np.frombuffer(data, dtype=dt, count=len(data) // 19)
+    return a["x"], a["y"], np.stack([a["r"], a["g"], a["b"]], axis=1) / 255.0
+
+
+def raster_top_view(ax, xs, ys, cs, pixels=900):
+    """Top view as an image (each pixel takes the colour of one of its points, white where there is none):
+    a scatter of millions of points took 90 s to draw; this takes a second."""
+    import numpy as np
+    if len(xs) == 0:
+        return
+    x0, x1, y0, y1 = float(xs.min()), float(xs.max()), float(ys.min()), float(ys.max())
+    scale = pixels / max(x1 - x0, y1 - y0, 1e-6)
+    w, h = int((x1 - x0) * scale) + 1, int((y1 - y0) * scale) + 1
+    img = np.ones((h, w, 3))
+    img[((ys - y0) * scale).astype(int), ((xs - x0) * scale).astype(int)] = cs
+    ax.imshow(img, origin="lower", extent=(x0, x0 + w / scale, y0, y0 + h / scale), interpolation="nearest")
 
 
 def plot_online_error_cdf(out):
@@ -96,7 +107,7 @@ def plot_map(out):
     fig, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 6), squeeze=False)
     for ax, (name, title) in zip(axes[0], panels):
         xs, ys, cs = read_ply_xy_rgb(os.path.join(out, name))
-        ax.scatter(xs, ys, s=0.2, c=cs, linewidths=0)
+        raster_top_view(ax, xs, ys, cs)
         ax.set_aspect("equal")
         ax.set_title("%s: %s (%d points)" % (name, title, len(xs)), fontsize=9)
         ax.set_xlabel("x [m]")
