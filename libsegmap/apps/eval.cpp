@@ -175,6 +175,14 @@ int main(int argc, char** argv) {
       if (cfg.l2_normalized) runs.push_back({runs.back().name + "-l2", std::move(unit), nullptr});
     }
 
+    for (const auto& r : runs) {  // NaN descriptors would score as perfect retrieval: refuse them
+      Eigen::Index bad = 0;
+      for (Eigen::Index i = 0; i < r.desc.rows(); ++i) bad += !r.desc.row(i).allFinite();
+      if (bad)
+        throw InputError(data_file + ": descriptor '" + r.name + "' is NaN or infinite for " + std::to_string(bad) +
+                         " of " + std::to_string(r.desc.rows()) + " observations (non-finite points in the "
+                         "dataset, or a model that produces them)");
+    }
     const auto pairs = evaluation::roc_pairs(data, cfg.roc);
     const auto setup = evaluation::retrieval_setup(data);
     fs::create_directories(out_dir);

@@ -1,6 +1,7 @@
 // The retrieval protocol on a hand-built dataset, against brute force.
 
 #include <algorithm>
+#include <limits>
 #include <random>
 
 #include <catch2/catch.hpp>
@@ -90,6 +91,18 @@ TEST_CASE("retrieval ranks agree with a brute-force sort of the other visits' co
   DescriptorMatrix perfect(d.observations.size(), 1);
   for (Eigen::Index i = 0; i < perfect.rows(); ++i) perfect(i, 0) = float(d.observations[i].track % 100);
   for (auto r : retrieval_ranks(d, perfect, setup, 30.0)) CHECK(r == 1);
+  // A NaN descriptor ranks last, never first: the queries of that observation, and every query whose
+  // only target it is.
+  const std::uint32_t broken = setup.queries[0].targets[0];
+  perfect(broken, 0) = std::numeric_limits<float>::quiet_NaN();
+  const auto nan_ranks = retrieval_ranks(d, perfect, setup, 30.0);
+  std::size_t worst = 0;
+  for (std::size_t k = 0; k < setup.queries.size(); ++k) {
+    const bool hit = setup.queries[k].observation == broken || setup.queries[k].targets == std::vector<std::uint32_t>{broken};
+    CHECK(nan_ranks[k] == (hit ? setup.database.size() : 1));
+    worst += hit;
+  }
+  CHECK(worst >= 3);
 }
 
 TEST_CASE("GEMM squared distances equal a loop, box statistics and completeness bins", "[evaluation]") {

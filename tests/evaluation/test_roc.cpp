@@ -1,4 +1,5 @@
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <catch2/catch.hpp>
@@ -98,4 +99,12 @@ TEST_CASE("AUC by group equals the AUC of each group's positives alone, by brute
   CHECK(std::isnan(by[3].auc));
   CHECK_THROWS(auc_by_group(pos, std::vector<std::size_t>(pos.size(), 4), 4, neg));  // group out of range
   CHECK_THROWS(auc_by_group(pos, group, 4, {}));
+}
+
+TEST_CASE("a non-finite distance is an error, never a score", "[evaluation]") {
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  CHECK_THROWS_WITH(auc_from_distances({0.1, nan}, {1.0, 2.0}), Catch::Matchers::Contains("non-finite"));
+  CHECK_THROWS_WITH(auc_from_distances({0.1}, {inf, 2.0}), Catch::Matchers::Contains("non-finite"));
+  CHECK_THROWS(roc_from_distances({nan}, {1.0}));
+  CHECK_THROWS(auc_by_group({0.1, nan}, {0, 0}, 1, {1.0}));
 }

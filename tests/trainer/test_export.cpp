@@ -4,6 +4,7 @@
 #include "torch_catch.hpp"  // first: see there
 
 #include <fstream>
+#include <limits>
 
 
 #include "segmap/common/error.hpp"
@@ -122,6 +123,18 @@ TEST_CASE("corrupt, foreign and mismatched model files are clear errors", "[trai
   edited.setattr("grid_x", int64_t{16});
   edited.save((dir / "edited.pt").string());
   CHECK_THROWS_WITH(description::CnnDescriber(dir / "edited.pt"), Catch::Contains("do not fit"));
+
+  // A model whose weights went NaN (a diverged training, a damaged file) is refused on load.
+  auto diverged = build_model(cfg, 3);
+  {
+    at::NoGradGuard ng;
+    diverged.attr("fc1_w").toTensor()[0][0].fill_(std::numeric_limits<float>::quiet_NaN());  // one encoder weight
+  }
+  diverged.train(false);
+  save_module(diverged, dir / "diverged.pt");
+  CHECK_THROWS_AS(description::CnnDescriber(dir / "diverged.pt"), InputError);
+  CHECK_THROWS_WITH(description::CnnDescriber(dir / "diverged.pt"), Catch::Contains("NaN or infinite"));
+  CHECK_THROWS_WITH(description::CnnDescriber(dir / "diverged.pt"), Catch::Contains("diverged.pt"));
 
   const description::CnnDescriber good(dir / "good.pt");
   description::PreprocessingConfig other;  // 32 x 32 x 16

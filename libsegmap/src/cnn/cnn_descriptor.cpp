@@ -102,6 +102,14 @@ CnnDescriber::CnnDescriber(const std::filesystem::path& model, const CnnDescribe
                        e.what_without_backtrace());
     }
   }
+  // A model with non-finite weights (a diverged training, a file damaged in the middle) describes every
+  // segment as NaN, and NaN distances would pass downstream as matches: refuse it on a probe segment.
+  std::vector<std::vector<Eigen::Vector3f>> probe(1);
+  for (int i = 0; i < 400; ++i)
+    probe[0].emplace_back(0.1f * float(i % 20), 0.05f * float((i / 20) % 10), 0.5f * float(i / 200));
+  if (!describe(probe).allFinite())
+    throw InputError(im.source + ": the model describes a probe segment with NaN or infinite values "
+                     "(non-finite weights: a diverged training or a damaged file)");
 }
 
 CnnDescriber::~CnnDescriber() = default;

@@ -136,7 +136,8 @@ std::vector<std::size_t> retrieval_ranks(const SegmentDataset& data, const Descr
         if (std::binary_search(query.targets.begin(), query.targets.end(), setup.database[j])) continue;
         closer += d(Eigen::Index(k), Eigen::Index(j)) < best_target;
       }
-      ranks[b0 + k] = closer + 1;
+      // A non-finite distance to the target ranks last, never first (NaN compares as "not closer").
+      ranks[b0 + k] = std::isfinite(best_target) ? closer + 1 : setup.database.size();
     }
   }
   return ranks;

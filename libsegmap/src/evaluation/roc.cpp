@@ -1,6 +1,8 @@
 #include "segmap/evaluation/roc.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <string>
 #include <limits>
 
 #include "segmap/common/error.hpp"
@@ -8,6 +10,14 @@
 namespace segmap::evaluation {
 
 namespace {
+// A non-finite distance would compare as neither closer nor farther and score as chance or better.
+void require_finite(const std::vector<double>& d, const char* what) {
+  for (double x : d)
+    if (!std::isfinite(x))
+      throw Error(std::string("ROC: a ") + what + " pair has a non-finite descriptor distance (NaN or infinite "
+                  "descriptors)");
+}
+
 // AUC of the positives against negatives sorted ascending: for each positive, negatives strictly
 // farther count 1, equal ones 1/2.
 double auc_sorted_negatives(const std::vector<double>& positive, const std::vector<double>& neg) {
@@ -23,6 +33,8 @@ double auc_sorted_negatives(const std::vector<double>& positive, const std::vect
 
 double auc_from_distances(const std::vector<double>& positive, const std::vector<double>& negative) {
   if (positive.empty() || negative.empty()) throw Error("ROC needs at least one positive and one negative pair");
+  require_finite(positive, "positive");
+  require_finite(negative, "negative");
   std::vector<double> neg = negative;
   std::sort(neg.begin(), neg.end());
   return auc_sorted_negatives(positive, neg);
@@ -34,6 +46,8 @@ std::vector<GroupAuc> auc_by_group(const std::vector<double>& positive, const st
     throw Error("auc_by_group: " + std::to_string(group.size()) + " groups for " + std::to_string(positive.size()) +
                 " positives");
   if (negative.empty()) throw Error("ROC needs at least one negative pair");
+  require_finite(positive, "positive");
+  require_finite(negative, "negative");
   std::vector<double> neg = negative;
   std::sort(neg.begin(), neg.end());
   std::vector<long double> sum(groups, 0.0L);
@@ -55,6 +69,8 @@ std::vector<GroupAuc> auc_by_group(const std::vector<double>& positive, const st
 RocCurve roc_from_distances(const std::vector<double>& positive, const std::vector<double>& negative,
                             std::size_t max_points) {
   if (positive.empty() || negative.empty()) throw Error("ROC needs at least one positive and one negative pair");
+  require_finite(positive, "positive");
+  require_finite(negative, "negative");
   RocCurve curve;
   std::vector<double> pos = positive, neg = negative;
   std::sort(pos.begin(), pos.end());

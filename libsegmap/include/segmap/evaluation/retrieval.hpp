@@ -69,7 +69,8 @@ RetrievalSetup retrieval_setup(const dataset::SegmentDataset& data);
 
 /// For each query: 1 + the number of database entries of other visits (complete observations
 /// more than `min_time_gap_s` from the query's own track) that are closer in descriptor space
-/// than the nearest correct target. Distances through one GEMM per batch of queries.
+/// than the nearest correct target; the database size when that distance is not finite.
+/// Distances through one GEMM per batch of queries.
 std::vector<std::size_t> retrieval_ranks(const dataset::SegmentDataset& data, const DescriptorMatrix& desc,
                                          const RetrievalSetup& setup, double min_time_gap_s);
 

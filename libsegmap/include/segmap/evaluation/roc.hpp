@@ -19,7 +19,8 @@ struct RocCurve {
   double auc = 0.0;
 };
 
-/// Exact AUC: P(d_pos < d_neg) + 0.5 P(d_pos == d_neg). Throws Error when either set is empty.
+/// Exact AUC: P(d_pos < d_neg) + 0.5 P(d_pos == d_neg). Throws Error when either set is empty or a
+/// distance is not finite (here and in the functions below).
 double auc_from_distances(const std::vector<double>& positive, const std::vector<double>& negative);
 
 /// The ROC curve, subsampled to at most `max_points` thresholds (plus both ends).
