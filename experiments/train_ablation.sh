@@ -41,6 +41,11 @@ VARIANTS=(
   "y-recipe-class0.3|configs/train/segmap.yaml|loss.classification_weight=0.3"
   "y-recipe-noclass|configs/train/segmap.yaml|loss.classification_weight=0"
   "z-recipe|configs/train/segmap.yaml|"
+  "u-recipe-margin1|configs/train/segmap.yaml|loss.triplet_margin=1.0"
+  "u-recipe-k8|configs/train/segmap.yaml|samples_per_class=8"
+  "u-recipe-lr2e-3|configs/train/segmap.yaml|learning_rate=2e-3"
+  "u-recipe-rec50|configs/train/segmap.yaml|loss.reconstruction_fraction=0.5"
+  "u-recipe-x2|configs/train/segmap.yaml|steps_x=2"
   "z-recipe-x3.3|configs/train/segmap.yaml|steps_x=3.333333"
 )
 

@@ -1,10 +1,11 @@
 # SegMap descriptor (Dube et al., IJRR 2019): 0.3 x classification + 200 x weighted BCE reconstruction, plus a
-# batch-hard triplet loss on P x K batches (16 segments x 4 observations), with the CPU recipe of
+# batch-hard triplet loss on P x K batches (32 segments x 2 observations), with the CPU recipe of
 # docs/trainer.md ("Training recipe"): Adam with a warm-up and a cosine decay from 1e-3, the decoder trained
 # on a quarter of each batch (a step costs 0.54 s instead of 1.39 s on 2 cores), and random 180-degree
 # flips of the aligned segment. The classification weight is 0.3, not the paper's 1: on the demo's data the
 # cross entropy over single tracks of one town pulls against retrieval in another (median k 34 -> 17 at
-# 240 steps; docs/trainer.md, "Ablation"). The paper's exact recipe: segmap-paper.yaml.
+# 240 steps; docs/trainer.md, "Ablation"). Two observations of 32 segments per batch rather than four of 16:
+# ROC AUC 0.821 -> 0.844 on the demo's generator-1.9 data (third ablation). The paper's recipe: segmap-paper.yaml.
 # Train: segmap-train --config configs/train/segmap.yaml --data train.h5 --out runs/segmap
 preprocessing:
   grid_x: 32
@@ -45,7 +46,7 @@ lr_schedule:
   warmup_steps: 50
   final_fraction: 0.01
 sampler: classes
-samples_per_class: 4
+samples_per_class: 2
 threads: 2
 loader_threads: 1
 prefetch_batches: 4
