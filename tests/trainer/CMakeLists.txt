@@ -3,3 +3,7 @@ if(TARGET segmap_trainer)  # off with -DSEGMAP_BUILD_...=OFF
     LIBS segmap_trainer)
   add_dependencies(test_trainer segmap-train)
 endif()
+if(TARGET segmap_trainer)
+  segmap_add_test(test_trainer_distributed test_distributed.cpp LIBS segmap_trainer segmap_app)
+  add_dependencies(test_trainer_distributed segmap-train)
+endif()

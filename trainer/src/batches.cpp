@@ -12,7 +12,7 @@ namespace segmap::trainer {
 
 void build_batch(const dataset::SegmentDataset& data, const std::vector<std::uint32_t>& observations,
                  const description::PreprocessingConfig& pre, const AugmentationConfig* augment,
-                 std::uint64_t sample_seed, Batch& out) {
+                 std::uint64_t sample_seed, Batch& out, std::size_t first_index) {
   const std::size_t n = observations.size(), cells = pre.cells();
   out.size = n;
   out.voxels.resize(n * cells);
@@ -24,9 +24,10 @@ void build_batch(const dataset::SegmentDataset& data, const std::vector<std::uin
     const auto& obs = data.observations.at(observations[i]);
     Eigen::Vector3f s;
     if (augment && augment->enabled) {
-      std::mt19937_64 rng(mix_seed(sample_seed, i));
+      const std::size_t g = first_index + i;
+      std::mt19937_64 rng(mix_seed(sample_seed, g));
       s = description::voxelize_segment(augment_points(obs.points, *augment, rng), pre, &out.voxels[i * cells]);
-      if (draw_flip(*augment, mix_seed(sample_seed, i, 0xf11b))) rotate_grid_180(&out.voxels[i * cells], pre);
+      if (draw_flip(*augment, mix_seed(sample_seed, g, 0xf11b))) rotate_grid_180(&out.voxels[i * cells], pre);
     } else {
       s = description::voxelize_segment(obs.points, pre, &out.voxels[i * cells]);
     }
@@ -103,9 +104,10 @@ std::vector<std::vector<std::uint32_t>> plan_epoch(const dataset::SegmentDataset
 
 BatchLoader::BatchLoader(const dataset::SegmentDataset& data, std::vector<std::vector<std::uint32_t>> plan,
                          const description::PreprocessingConfig& pre, const AugmentationConfig* augment,
-                         std::uint64_t seed, int threads, int prefetch)
+                         std::uint64_t seed, int threads, int prefetch, std::vector<std::size_t> first_index)
     : data_(data),
       plan_(std::move(plan)),
+      first_index_(std::move(first_index)),
       pre_(pre),
       augment_(augment ? *augment : AugmentationConfig{}),
       do_augment_(augment != nullptr),
@@ -133,7 +135,8 @@ void BatchLoader::work(std::size_t first, std::size_t stride) {
         if (stop_) return;
       }
       Batch batch;
-      build_batch(data_, plan_[b], pre_, do_augment_ ? &augment_ : nullptr, mix_seed(seed_, b), batch);
+      build_batch(data_, plan_[b], pre_, do_augment_ ? &augment_ : nullptr, mix_seed(seed_, b), batch,
+                  b < first_index_.size() ? first_index_[b] : 0);
       {
         std::lock_guard<std::mutex> lock(mutex_);
         ready_.emplace(b, std::move(batch));

@@ -22,6 +22,7 @@
 #include "segmap/trainer/losses.hpp"
 #include "segmap/trainer/model.hpp"
 #include "segmap/trainer/schedule.hpp"
+#include "cluster.hpp"
 
 namespace fs = std::filesystem;
 
@@ -174,8 +175,52 @@ std::string epoch_dir_name(int epoch) {
   return buf;
 }
 
+// --- distributed runs (the single-process path never calls these) ---
+
+// Sums over the ranks of the metrics' numerators and counts.
+void reduce(Cluster& c, Sums& s) {
+  std::vector<double> v{s.loss, s.cls, s.rec, s.tri, static_cast<double>(s.samples), static_cast<double>(s.correct),
+                        static_cast<double>(s.labelled)};
+  c.allreduce_sum(v);
+  s.loss = v[0], s.cls = v[1], s.rec = v[2], s.tri = v[3];
+  s.samples = static_cast<std::size_t>(v[4]), s.correct = static_cast<std::size_t>(v[5]);
+  s.labelled = static_cast<std::size_t>(v[6]);
+}
+
+// FNV-1a over the bytes of every parameter and buffer: ranks that hold the same weights agree.
+std::int64_t weights_hash(const torch::jit::Module& m) {
+  std::uint64_t h = 1469598103934665603ull;
+  auto add = [&](const at::Tensor& t) {
+    const at::Tensor c = t.detach().contiguous();
+    const auto* p = static_cast<const unsigned char*>(c.data_ptr());
+    for (std::size_t i = 0, n = static_cast<std::size_t>(c.numel()) * c.element_size(); i < n; ++i)
+      h = (h ^ p[i]) * 1099511628211ull;
+  };
+  for (const auto& p : m.named_parameters(false)) add(p.value);
+  for (const auto& b : m.named_buffers(false)) add(b.value);
+  return static_cast<std::int64_t>(h);
+}
+
+// A last global batch too small to give every rank 2 samples (batch norm needs them) joins the one before.
+void fold_small_last_batch(std::vector<std::vector<std::uint32_t>>& plan, int world) {
+  const std::size_t min = 2 * static_cast<std::size_t>(world);
+  if (plan.size() > 1 && plan.back().size() < min) {
+    auto& prev = plan[plan.size() - 2];
+    prev.insert(prev.end(), plan.back().begin(), plan.back().end());
+    plan.pop_back();
+  }
+  if (!plan.empty() && plan.back().size() < min)
+    throw InputError("an epoch has " + std::to_string(plan.back().size()) + " training samples: " +
+                     std::to_string(world) + " ranks need at least " + std::to_string(min));
+}
+
+// The checkpoint's record of the batch it was trained with: a resumed run must keep the global batch.
+std::string world_record(int world, int global_batch) {
+  return "world_size " + std::to_string(world) + "\nglobal_batch_size " + std::to_string(global_batch) + "\n";
+}
+
 void write_checkpoint(const fs::path& out_dir, int epoch, torch::jit::Module& m, torch::optim::Adam& opt,
-                      const std::vector<EpochMetrics>& rows) {
+                      const std::vector<EpochMetrics>& rows, const std::string& world) {
   const fs::path root = out_dir / "checkpoints";
   const fs::path final_dir = root / epoch_dir_name(epoch);
   const fs::path tmp = io::temporary_path_for(final_dir);
@@ -190,6 +235,7 @@ void write_checkpoint(const fs::path& out_dir, int epoch, torch::jit::Module& m,
     throw OutputError(tmp.string() + ": cannot write the checkpoint: " + e.what_without_backtrace());
   }
   io::write_file_atomic(tmp / "metrics.csv", metrics_csv(rows));
+  io::write_file_atomic(tmp / "world.txt", world);
   fs::remove_all(final_dir, ec);
   fs::rename(tmp, final_dir, ec);
   if (ec) throw OutputError(final_dir.string() + ": cannot rename the checkpoint: " + ec.message());
@@ -394,15 +440,25 @@ std::string semantic_metrics_csv(const std::vector<SemanticMetrics>& rows) {
 }
 
 TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, const dataset::SegmentDataset* val,
-                   const fs::path& out_dir, bool resume, const TrainCallbacks& cb, const std::string& config_yaml) {
+                   const fs::path& out_dir, bool resume, const TrainCallbacks& cb, const std::string& config_yaml,
+                   Cluster* cluster) {
   check_train_config(cfg);
   tune_allocator_for_tensors();
   torch::jit::GraphOptimizerEnabledGuard plain_interpreter(false);
   at::set_num_threads(cfg.threads);
+  // A distributed run: every rank trains on its share of each global batch of world x batch_size; rank 0
+  // (the writer) alone writes files. cl == nullptr is the single-process run, unchanged.
+  Cluster* const cl = cluster && cluster->size() > 1 ? cluster : nullptr;
+  const int world = cl ? cl->size() : 1, rank = cl ? cl->rank() : 0;
+  const bool writer = rank == 0;
+  TrainConfig global_cfg = cfg;
+  global_cfg.batch_size = cfg.batch_size * world;
   std::error_code ec;
-  fs::create_directories(out_dir, ec);
-  if (ec) throw OutputError(out_dir.string() + ": cannot create the output folder: " + ec.message());
-  if (!config_yaml.empty()) io::write_file_atomic(out_dir / "config.yaml", config_yaml);
+  if (writer) {
+    fs::create_directories(out_dir, ec);
+    if (ec) throw OutputError(out_dir.string() + ": cannot create the output folder: " + ec.message());
+    if (!config_yaml.empty()) io::write_file_atomic(out_dir / "config.yaml", config_yaml);
+  }
 
   TrainSummary summary;
   const int num_classes = data.num_classes;
@@ -429,7 +485,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
 
   int start_epoch = 1;
   const fs::path last_file = out_dir / "checkpoints" / "last";
-  if (resume) {
+  if (resume && writer) {
     if (!fs::exists(last_file))
       throw InputError(last_file.string() + " not found: nothing to resume in " + out_dir.string());
     std::string name = io::read_file(last_file);
@@ -445,39 +501,109 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
     summary.epochs = parse_metrics_csv(io::read_file(dir / "metrics.csv"));
     start_epoch = summary.epochs.empty() ? 1 : summary.epochs.back().epoch + 1;
     summary.resumed_after_epoch = start_epoch - 1;
+    if (fs::exists(dir / "world.txt")) {
+      std::istringstream is(io::read_file(dir / "world.txt"));
+      std::string k1, k2;
+      int w0 = 0, g0 = 0;
+      is >> k1 >> w0 >> k2 >> g0;
+      if (g0 != global_cfg.batch_size)
+        throw ConfigError(dir.string() + " was trained with a global batch of " + std::to_string(g0) + " (" +
+                          std::to_string(w0) + " rank(s) x " + std::to_string(w0 > 0 ? g0 / w0 : 0) +
+                          "); this run's is " + std::to_string(global_cfg.batch_size) + " (" + std::to_string(world) +
+                          " x " + std::to_string(cfg.batch_size) + "): resume with the same global batch" +
+                          (g0 % world == 0 ? " (--batch-size " + std::to_string(g0 / world) + ")" : ""));
+      if (w0 != world && cb.message)
+        cb.message("resuming a " + std::to_string(w0) + "-rank run on " + std::to_string(world) +
+                   " rank(s) with the same global batch of " + std::to_string(g0) +
+                   " (batch-norm statistics are per rank, so the steps are not bit-identical to the original's)");
+    }
   }
+  if (cl) {
+    // Rank 0's state everywhere: epoch to start at, weights and buffers, Adam's moments (after --resume).
+    std::string head = std::to_string(start_epoch), adam;
+    if (writer && start_epoch > 1) {
+      std::ostringstream os;
+      torch::save(opt, os);
+      adam = os.str();
+    }
+    cl->broadcast_bytes(head);
+    cl->broadcast_bytes(adam);
+    start_epoch = std::stoi(head);
+    if (!writer && !adam.empty()) {
+      std::istringstream is(adam);
+      torch::load(opt, is);
+    }
+    std::vector<at::Tensor> state;
+    for (const auto& p : m.named_parameters(false)) state.push_back(p.value);
+    for (const auto& b : m.named_buffers(false)) state.push_back(b.value);
+    cl->broadcast(state);
+  }
+  std::vector<at::Tensor> buffers;  // batch-norm statistics: averaged over the ranks with the gradients
+  for (const auto& b : m.named_buffers(false)) buffers.push_back(b.value);
+  const std::string world_txt = world_record(world, global_cfg.batch_size);
+  // The epoch's global batches: the single-process plan at batch world x batch_size.
+  auto plan_for = [&](std::uint64_t e) {
+    if (!cl) return plan_epoch(data, train_obs, cfg, e);
+    auto p = plan_epoch(data, train_obs, global_cfg, e);
+    fold_small_last_batch(p, world);
+    return p;
+  };
 
   const AugmentationConfig* aug = cfg.augmentation.enabled ? &cfg.augmentation : nullptr;
   // Every epoch plans the same number of batches: the schedule's horizon is known up front and the
   // global step of a resumed run follows from the epoch it resumes at.
   const auto steps_per_epoch =
-      cfg.epochs > 0 ? static_cast<std::int64_t>(plan_epoch(data, train_obs, cfg, 1).size()) : std::int64_t{0};
+      cfg.epochs > 0 ? static_cast<std::int64_t>(plan_for(1).size()) : std::int64_t{0};
   const std::int64_t total_steps = steps_per_epoch * cfg.epochs;
   std::int64_t global_step = steps_per_epoch * (start_epoch - 1);
   double lr_now = learning_rate_at(cfg, global_step, total_steps);
   for (int epoch = start_epoch; epoch <= cfg.epochs; ++epoch) {
     const auto e64 = static_cast<std::uint64_t>(epoch);
     const auto t0 = std::chrono::steady_clock::now();
-    at::manual_seed(mix_seed(cfg.seed, e64, 0xd50));  // dropout
-    auto plan = plan_epoch(data, train_obs, cfg, e64);
+    // dropout (each rank its own masks)
+    at::manual_seed(cl ? mix_seed(cfg.seed, e64, 0xd50, static_cast<std::uint64_t>(rank) + 1)
+                       : mix_seed(cfg.seed, e64, 0xd50));
+    auto plan = plan_for(e64);
     std::size_t total = 0;
     for (const auto& b : plan) total += b.size();
     if (cb.epoch_begin) cb.epoch_begin(epoch, total);
+    // A rank's share of global batch i: the contiguous positions [n r / W, n (r + 1) / W), which keep the
+    // classes sampler's groups of K together; augmentation is seeded by the position in the global batch.
+    std::vector<std::size_t> first, global_size;
+    if (cl) {
+      for (auto& gb : plan) {
+        const std::size_t n = gb.size(), lo = n * static_cast<std::size_t>(rank) / static_cast<std::size_t>(world),
+                          hi = n * static_cast<std::size_t>(rank + 1) / static_cast<std::size_t>(world);
+        first.push_back(lo);
+        global_size.push_back(n);
+        gb = std::vector<std::uint32_t>(gb.begin() + static_cast<std::ptrdiff_t>(lo),
+                                        gb.begin() + static_cast<std::ptrdiff_t>(hi));
+      }
+    }
     BatchLoader loader(data, std::move(plan), cfg.preprocessing, aug, mix_seed(cfg.seed, e64, 0xa06),
-                       cfg.loader_threads, cfg.prefetch_batches);
+                       cfg.loader_threads, cfg.prefetch_batches, std::move(first));
     m.train(true);
     Sums tr;
     Batch b;
+    std::size_t step_in_epoch = 0, global_done = 0;
     while (loader.next(b)) {
       lr_now = learning_rate_at(cfg, global_step++, total_steps);
       set_learning_rate(opt, lr_now);
       const at::Tensor loss = batch_loss(m, b, cfg, num_classes, tr, true);
       opt.zero_grad();
       loss.backward();
+      if (cl) {
+        // The global loss is the mean over the global batch: each rank's mean weighs by its share.
+        const std::size_t n = global_size[step_in_epoch];
+        cl->average_gradients(params, buffers, static_cast<double>(b.size) / static_cast<double>(n));
+        global_done += n;
+      }
+      ++step_in_epoch;
       if (cfg.grad_clip_norm > 0) torch::nn::utils::clip_grad_norm_(params, cfg.grad_clip_norm);
       opt.step();
-      if (cb.step) cb.step(tr.samples);
+      if (cb.step) cb.step(cl ? global_done : tr.samples);
     }
+    if (cl) reduce(*cl, tr);
     const double train_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     EpochMetrics r;
     r.epoch = epoch;
@@ -491,17 +617,48 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
     Sums va;
     {
       at::NoGradGuard no_grad;
-      BatchLoader vl(val_data, chunk(val_obs, static_cast<std::size_t>(cfg.eval_batch_size)), cfg.preprocessing, nullptr, 0,
-                     cfg.loader_threads, cfg.prefetch_batches);
+      auto chunks = chunk(val_obs, static_cast<std::size_t>(cfg.eval_batch_size));
+      if (cl) {  // rank r validates chunks r, r + W, ...; the sums are reduced below
+        std::vector<std::vector<std::uint32_t>> mine;
+        for (std::size_t i = static_cast<std::size_t>(rank); i < chunks.size(); i += static_cast<std::size_t>(world))
+          mine.push_back(std::move(chunks[i]));
+        chunks = std::move(mine);
+      }
+      BatchLoader vl(val_data, std::move(chunks), cfg.preprocessing, nullptr, 0, cfg.loader_threads,
+                     cfg.prefetch_batches);
       const int val_classes = val && val->num_classes != num_classes ? 0 : num_classes;
       while (vl.next(b)) batch_loss(m, b, cfg, val_classes, va, false);
+    }
+    if (cl) {
+      reduce(*cl, va);
+      // Same gradients, same Adam: the weights must agree bit for bit on every rank.
+      const auto hashes = cl->allgather(weights_hash(m));
+      for (int k = 1; k < world; ++k)
+        if (hashes[static_cast<std::size_t>(k)] != hashes[0])
+          throw DistributedError("the weights of rank " + std::to_string(k) + " differ from rank 0's after epoch " +
+                                 std::to_string(epoch) + " (different LibTorch builds on the machines?)");
+      const CommStats cs = cl->take_stats();
+      if (cb.message && writer) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf, "all-reduce: %.1f ms per step, %.2f MB of gradients per step, %d ranks",
+                      1e3 * cs.allreduce_seconds_per_step, cs.bytes_per_step / 1e6, world);
+        cb.message(buf);
+      }
     }
     finish(va, r.val_loss, r.val_classification, r.val_reconstruction, r.val_triplet, r.val_accuracy);
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     summary.epochs.push_back(r);
-    io::write_file_atomic(out_dir / "metrics.csv", metrics_csv(summary.epochs));
-    write_checkpoint(out_dir, epoch, m, opt, summary.epochs);
+    if (writer) {
+      io::write_file_atomic(out_dir / "metrics.csv", metrics_csv(summary.epochs));
+      write_checkpoint(out_dir, epoch, m, opt, summary.epochs, world_txt);
+    }
     if (cb.epoch_end) cb.epoch_end(r);
+  }
+  if (cl) {
+    // Every rank has finished its epochs; the semantic head (small, on the frozen descriptor) and the
+    // export are rank 0's alone.
+    cl->barrier();
+    if (!writer) return summary;
   }
   io::write_file_atomic(out_dir / "metrics.csv", metrics_csv(summary.epochs));
 

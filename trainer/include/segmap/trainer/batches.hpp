@@ -28,9 +28,11 @@ struct Batch {
 
 /// Voxelizes (and, when `augment` is given, first augments with a generator seeded by `sample_seed`)
 /// the observations into `out`. The one batch builder of training, validation and description.
+/// `first_index`: position of observations[0] in its global batch (a rank's share of a distributed
+/// batch), so that each sample's augmentation depends on its place in the global batch only.
 void build_batch(const dataset::SegmentDataset& data, const std::vector<std::uint32_t>& observations,
                  const description::PreprocessingConfig& pre, const AugmentationConfig* augment,
-                 std::uint64_t sample_seed, Batch& out);
+                 std::uint64_t sample_seed, Batch& out, std::size_t first_index = 0);
 
 /// Observations usable for descriptor training: class_id >= 0 and the given split.
 std::vector<std::uint32_t> labelled_observations(const dataset::SegmentDataset& data, dataset::Split split);
@@ -52,12 +54,13 @@ void shuffle(std::vector<T>& v, std::mt19937_64& rng) {
 std::vector<std::vector<std::uint32_t>> chunk(const std::vector<std::uint32_t>& observations, std::size_t size);
 
 /// Prepares the planned batches in background threads, in order, at most `prefetch` ahead.
-/// Batch i's content depends only on (seed, epoch, i), never on thread timing.
+/// Batch i's content depends only on (seed, epoch, i), never on thread timing. `first_index[i]`
+/// (empty: all 0) is batch i's offset in its global batch (see build_batch).
 class BatchLoader {
  public:
   BatchLoader(const dataset::SegmentDataset& data, std::vector<std::vector<std::uint32_t>> plan,
               const description::PreprocessingConfig& pre, const AugmentationConfig* augment,
-              std::uint64_t seed, int threads, int prefetch);
+              std::uint64_t seed, int threads, int prefetch, std::vector<std::size_t> first_index = {});
   ~BatchLoader();
   BatchLoader(const BatchLoader&) = delete;
   BatchLoader& operator=(const BatchLoader&) = delete;
@@ -73,6 +76,7 @@ class BatchLoader {
 
   const dataset::SegmentDataset& data_;
   std::vector<std::vector<std::uint32_t>> plan_;
+  std::vector<std::size_t> first_index_;
   description::PreprocessingConfig pre_;
   AugmentationConfig augment_;
   bool do_augment_;

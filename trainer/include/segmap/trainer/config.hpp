@@ -136,6 +136,24 @@ struct SemanticConfig {
   }
 };
 
+/// Data-parallel training over several processes (docs/trainer.md, "Distributed training"). Which rank a
+/// process is and where the others are is not configuration but launch state (trainer/distributed.hpp).
+struct DistributedConfig {
+  double timeout_s = 120.0;  ///< a collective or the rendezvous that takes longer fails, naming the rank
+  double bucket_mb = 25.0;   ///< gradients are averaged in all-reduces of about this size (PyTorch DDP's default)
+
+  template <class V>
+  void visit(V& v) {
+    v.field("timeout_s", timeout_s,
+            "Seconds a rank waits for the others (rendezvous, each all-reduce) before it stops with an error naming "
+            "the rank that is missing or gone. Long enough for the slowest step and for validation.",
+            {1.0, 86400.0});
+    v.field("bucket_mb", bucket_mb,
+            "Megabytes of gradients per all-reduce: larger buckets mean fewer, more efficient messages.",
+            {0.01, 4096.0});
+  }
+};
+
 struct TrainConfig {
   description::PreprocessingConfig preprocessing;
   ModelConfig model;
@@ -143,6 +161,7 @@ struct TrainConfig {
   AugmentationConfig augmentation;
   SemanticConfig semantic;
   LrScheduleConfig lr_schedule;
+  DistributedConfig distributed;
   int epochs = 30;
   int batch_size = 64;
   double learning_rate = 1e-4;
@@ -168,8 +187,11 @@ struct TrainConfig {
     v.section("augmentation", augmentation, "Training-time augmentation.");
     v.section("semantic", semantic, "Semantic head on the frozen descriptor.");
     v.section("lr_schedule", lr_schedule, "Learning-rate schedule over the global step (peak: learning_rate).");
+    v.section("distributed", distributed, "Data-parallel training over several processes or machines.");
     v.field("epochs", epochs, "Descriptor training epochs (0 with init_model: semantic head only).", {0, 100000});
-    v.field("batch_size", batch_size, "Samples per step.", {2, 65536});
+    v.field("batch_size", batch_size,
+            "Samples per step; in a distributed run per rank (the global batch is world size x batch_size).",
+            {2, 65536});
     v.field("learning_rate", learning_rate, "Adam learning rate (the peak of lr_schedule).", {1e-8, 1.0});
     v.field("grad_clip_norm", grad_clip_norm,
             "Clip the global L2 norm of the descriptor gradients to this before each step (0: no clipping).",

@@ -10,6 +10,7 @@
 
 #include "segmap/dataset/segment_dataset.hpp"
 #include "segmap/trainer/config.hpp"
+#include "segmap/trainer/distributed.hpp"
 
 namespace segmap::trainer {
 
@@ -50,9 +51,12 @@ struct TrainSummary {
 /// and model.pt (the exported TorchScript model). With `resume`, continues after the last checkpoint
 /// in out_dir; the result equals an uninterrupted run with the same config (and threads = 1).
 /// `config_yaml` is stored next to the outputs for provenance.
+/// With a `cluster` of several ranks (join_cluster), trains data-parallel: cfg.batch_size is per rank, every
+/// rank takes its share of each global batch, gradients are averaged, and rank 0 alone writes `out_dir`
+/// (the other ranks return after the descriptor epochs, without semantic head or model).
 TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, const dataset::SegmentDataset* val,
                    const std::filesystem::path& out_dir, bool resume, const TrainCallbacks& callbacks = {},
-                   const std::string& config_yaml = {});
+                   const std::string& config_yaml = {}, Cluster* cluster = nullptr);
 
 /// Median seconds of one training step (forward, loss of cfg.loss, backward, Adam) on random input of
 /// `batch` samples, after one warm-up step; optionally also the process CPU seconds per step. For benchmarks.

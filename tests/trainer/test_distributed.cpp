@@ -1,0 +1,216 @@
+// Data-parallel segmap-train (c10d + Gloo): the oracle (2 ranks of batch 32 against an in-process twin
+// that averages the gradients of the two halves of each batch of 64), faults, resume, launch conventions.
+
+#include "torch_catch.hpp"  // first: see there
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <sstream>
+#include <thread>
+
+#include <torch/csrc/jit/runtime/graph_executor.h>
+#include <torch/torch.h>
+
+#include "segmap/app/yaml_config.hpp"
+#include "segmap/io/atomic_file.hpp"
+#include "segmap/trainer/augmentation.hpp"
+#include "segmap/trainer/batches.hpp"
+#include "segmap/trainer/distributed.hpp"
+#include "segmap/trainer/local_launcher.hpp"
+#include "segmap/trainer/losses.hpp"
+#include "segmap/trainer/model.hpp"
+#include "segmap/trainer/training.hpp"
+#include "synthetic.hpp"
+#include "test_support.hpp"
+#include "tiny_config.hpp"
+
+using namespace segmap;
+namespace fs = std::filesystem;
+
+namespace {
+
+// Classification + reconstruction, every sample decoded, dropout off (the ranks draw their own masks),
+// augmentation on (seeded by the position in the global batch, so the twin sees the same samples).
+trainer::TrainConfig oracle_config() {
+  auto c = test::tiny_config();
+  c.model.dropout = 0.0;
+  c.model.classifier_dropout = 0.0;
+  c.batch_size = 64;  // global
+  c.epochs = 2;
+  c.threads = 1;
+  c.loader_threads = 1;
+  c.eval_batch_size = 4;  // several validation chunks, so that both ranks validate some
+  c.seed = 5;
+  return c;
+}
+
+double max_relative_difference(const torch::jit::Module& a, const torch::jit::Module& b) {
+  double worst = 0;
+  std::map<std::string, at::Tensor> tb;
+  for (const auto& p : b.named_parameters(false)) tb[p.name] = p.value;
+  for (const auto& p : b.named_buffers(false)) tb[p.name] = p.value;
+  auto cmp = [&](const std::string& name, const at::Tensor& x) {
+    REQUIRE(tb.count(name) == 1);
+    const at::Tensor y = tb[name];
+    const double scale = std::max(y.abs().max().item<double>(), 1e-12);
+    worst = std::max(worst, (x - y).abs().max().item<double>() / scale);
+  };
+  for (const auto& p : a.named_parameters(false)) cmp(p.name, p.value);
+  for (const auto& p : a.named_buffers(false)) cmp(p.name, p.value);
+  return worst;
+}
+
+struct Twin {
+  torch::jit::Module model;
+  double val_loss = 0, val_accuracy = 0;
+};
+
+// The slow, obvious twin of `parts` ranks: each step's global batch (the single-process plan and
+// augmentation at the global batch size) is cut into `parts` equal slices; each slice runs forward
+// and backward from the same weights and batch-norm statistics (batch norm per slice, as per rank);
+// the gradients and the slices' running statistics are averaged; one Adam step. parts = 1 is plain
+// single-process training.
+Twin train_twin(const trainer::TrainConfig& cfg, const dataset::SegmentDataset& data, int parts) {
+  torch::jit::GraphOptimizerEnabledGuard plain_interpreter(false);
+  at::set_num_threads(1);
+  Twin t;
+  t.model = trainer::build_model(cfg, data.num_classes);
+  auto& m = t.model;
+  auto params = trainer::descriptor_parameters(m);
+  torch::optim::Adam opt(params, torch::optim::AdamOptions(cfg.learning_rate));
+  std::vector<at::Tensor> buffers;
+  for (const auto& b : m.named_buffers(false)) buffers.push_back(b.value);
+  const auto train_obs = trainer::labelled_observations(data, dataset::Split::kTrain);
+  const auto& pre = cfg.preprocessing;
+  const double w = 1.0 / parts;
+  auto loss_of = [&](const at::Tensor& x, const at::Tensor& sc, const at::Tensor& labels) {
+    const at::Tensor d = trainer::encode(m, x, sc);
+    at::Tensor loss = at::zeros({}, at::kFloat);
+    loss = loss + cfg.loss.classification_weight *
+                      trainer::classification_loss(trainer::call(m, "class_logits", d), labels, 0.0);
+    const double n = static_cast<double>(x.size(0));
+    const at::Tensor lr =
+        (at::zeros({}, at::kFloat) + trainer::weighted_bce_with_logits(trainer::call(m, "decode_logits", d), x,
+                                                                       cfg.loss.bce_gamma) * n) / n;
+    return loss + cfg.loss.reconstruction_weight * lr;
+  };
+  for (int e = 1; e <= cfg.epochs; ++e) {
+    const auto e64 = static_cast<std::uint64_t>(e);
+    const auto plan = trainer::plan_epoch(data, train_obs, cfg, e64);
+    m.train(true);
+    for (std::size_t bi = 0; bi < plan.size(); ++bi) {
+      trainer::Batch full;
+      trainer::build_batch(data, plan[bi], pre, &cfg.augmentation,
+                           trainer::mix_seed(trainer::mix_seed(cfg.seed, e64, 0xa06), bi), full);
+      const auto n = static_cast<int64_t>(full.size);
+      REQUIRE(n % parts == 0);
+      const at::Tensor x = trainer::voxels_tensor(full, pre), sc = trainer::scales_tensor(full);
+      const at::Tensor labels = at::from_blob(full.labels.data(), {n}, at::kLong);
+      std::vector<at::Tensor> snapshot;
+      for (const auto& b : buffers) snapshot.push_back(b.clone());
+      std::vector<at::Tensor> grad_sum(params.size()), buf_sum(buffers.size());
+      for (int p = 0; p < parts; ++p) {
+        {
+          at::NoGradGuard ng;
+          for (std::size_t i = 0; i < buffers.size(); ++i) buffers[i].copy_(snapshot[i]);
+        }
+        const int64_t lo = n / parts * p, len = n / parts;
+        const at::Tensor loss = loss_of(x.narrow(0, lo, len), sc.narrow(0, lo, len), labels.narrow(0, lo, len));
+        opt.zero_grad();
+        loss.backward();
+        for (std::size_t i = 0; i < params.size(); ++i) {
+          const at::Tensor g = params[i].grad().detach() * w;
+          grad_sum[i] = p == 0 ? g : grad_sum[i] + g;
+        }
+        for (std::size_t i = 0; i < buffers.size(); ++i) {
+          const at::Tensor v = buffers[i].detach() * w;
+          buf_sum[i] = p == 0 ? v : buf_sum[i] + v;
+        }
+      }
+      {
+        at::NoGradGuard ng;
+        for (std::size_t i = 0; i < params.size(); ++i) params[i].mutable_grad().copy_(grad_sum[i]);
+        for (std::size_t i = 0; i < buffers.size(); ++i) buffers[i].copy_(buf_sum[i]);
+      }
+      opt.step();
+    }
+  }
+  // Validation of the final model, as the trainer does: eval mode, chunks, mean over the samples.
+  m.train(false);
+  at::NoGradGuard ng;
+  const auto val_obs = trainer::labelled_observations(data, dataset::Split::kValidation);
+  double loss_sum = 0;
+  std::size_t correct = 0;
+  for (const auto& c : trainer::chunk(val_obs, static_cast<std::size_t>(cfg.eval_batch_size))) {
+    trainer::Batch b;
+    trainer::build_batch(data, c, pre, nullptr, 0, b);
+    const auto n = static_cast<int64_t>(b.size);
+    const at::Tensor x = trainer::voxels_tensor(b, pre), sc = trainer::scales_tensor(b);
+    const at::Tensor labels = at::from_blob(b.labels.data(), {n}, at::kLong);
+    loss_sum += loss_of(x, sc, labels).item<double>() * static_cast<double>(n);
+    const at::Tensor d = trainer::encode(m, x, sc);
+    correct += static_cast<std::size_t>(
+        (trainer::call(m, "class_logits", d).argmax(1) == labels).sum().item<int64_t>());
+  }
+  t.val_loss = loss_sum / static_cast<double>(val_obs.size());
+  t.val_accuracy = static_cast<double>(correct) / static_cast<double>(val_obs.size());
+  return t;
+}
+
+std::string train_cmd(const test::TempDir& dir, const std::string& out, const std::string& extra) {
+  return test::app_path("segmap-train") + " --config " + (dir / "cfg.yaml").string() + " --data " +
+         (dir / "train.h5").string() + " --out " + (dir / out).string() + " --no-plot --quiet " + extra;
+}
+
+trainer::EpochMetrics last_row(const fs::path& run) {
+  const auto rows = trainer::parse_metrics_csv(io::read_file(run / "metrics.csv"));
+  REQUIRE(!rows.empty());
+  return rows.back();
+}
+
+}  // namespace
+
+TEST_CASE("distributed oracle: 2 ranks of batch 32 train the weights of one batch of 64 with per-half gradients averaged",
+          "[trainer][distributed]") {
+  test::TempDir dir("segmap-dist-oracle");
+  const auto cfg = oracle_config();
+  dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(8, 16, 2));  // 128 training samples: 2 steps
+  const auto data = dataset::read_hdf5(dir / "train.h5");
+  auto cfg32 = cfg;
+  cfg32.batch_size = 32;
+  test::write_text(dir / "cfg.yaml", app::to_yaml(cfg32));
+
+  // The twin is faithful to the trainer: with one part it is the single-process run, bit for bit.
+  const Twin one = train_twin(cfg, data, 1);
+  trainer::train(cfg, data, nullptr, dir / "single", false);
+  const auto single = trainer::load_module(dir / "single" / "model.pt");
+  const double d_single = max_relative_difference(single, one.model);
+  std::printf("oracle: single process vs twin with 1 part: largest relative difference %.3g\n", d_single);
+  CHECK(d_single == 0.0);
+
+  const auto r = test::run_command(train_cmd(dir, "run2", "--nproc 2"));
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.output, Catch::Contains("global batch 64 = 2 x 32"));
+  const Twin two = train_twin(cfg, data, 2);
+  const auto dist = trainer::load_module(dir / "run2" / "model.pt");
+  const double d = max_relative_difference(dist, two.model);
+  std::printf("oracle: 2 ranks x 32 vs twin (64 in 2 halves), %d steps: largest relative difference %.3g\n",
+              2 * cfg.epochs, d);
+  CHECK(d <= 1e-5);
+  // Per-rank batch norm is the one difference to the single batch of 64 (as in PyTorch's DDP without
+  // SyncBatchNorm). Adam's normalised steps make it large relative to tensors that start at zero.
+  const double d_bn = max_relative_difference(dist, single);
+  std::printf("oracle: 2 ranks x 32 vs single process x 64 (batch norm over 32 vs 64): %.3g\n", d_bn);
+  CHECK(d_bn > 0.0);
+
+  // Validation is sharded over the ranks and reduced: the same figures as validating the model in one process.
+  const auto row = last_row(dir / "run2");
+  CHECK(row.val_loss == Approx(two.val_loss).epsilon(1e-5));
+  CHECK(row.val_accuracy == Approx(two.val_accuracy).margin(1e-12));
+  // Rank 0 alone wrote the run folder; rank 1 wrote nothing.
+  CHECK(fs::exists(dir / "run2" / "checkpoints" / "epoch-0002" / "world.txt"));
+  CHECK_THAT(io::read_file(dir / "run2" / "checkpoints" / "epoch-0002" / "world.txt"),
+             Catch::Contains("world_size 2") && Catch::Contains("global_batch_size 64"));
+}
