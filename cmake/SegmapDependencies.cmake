@@ -19,6 +19,11 @@ if(SEGMAP_BUILD_DATASET_TOOLS)
 endif()
 # LibTorch (CPU): the trainer, and libsegmap's TorchScript descriptor.
 find_package(Torch REQUIRED)        # ${TORCH_LIBRARIES}, ${TORCH_INCLUDE_DIRS}
+# Distributed segmap-train: ProcessGroupGloo is compiled into libtorch_cpu, but its header includes Gloo's.
+find_path(SEGMAP_GLOO_INCLUDE_DIR gloo/rendezvous/store.h)
+if(NOT SEGMAP_GLOO_INCLUDE_DIR)
+  message(FATAL_ERROR "gloo/rendezvous/store.h not found: apt-get install libgloo-dev (scripts/install-deps.sh)")
+endif()
 # PCL: its I/O for segmap_pcl (PCD/PLY prior maps, --map-cloud); the tests also use it as an oracle
 # and for ICP. Its find is slow and lists many VTK targets: link only the components needed.
 set(_segmap_pcl_components common io)

@@ -9,6 +9,7 @@ PACKAGES=(
   # libsegmap, trainer, dataset_tools
   libtorch-dev
   libopenblas0-openmp   # only a Recommends of libtorch: without it LibTorch trains ~4x slower
+  libgloo-dev           # headers of Gloo, which c10d's ProcessGroupGloo.hpp includes (distributed segmap-train)
   libeigen3-dev libnanoflann-dev libhdf5-dev libyaml-cpp-dev libcli11-dev catch2
   libqhull-dev          # convex hulls and their intersection (ground-truth Jaccard index)
   libembree-dev         # ray casting in the LiDAR simulator

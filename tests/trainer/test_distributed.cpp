@@ -158,9 +158,10 @@ Twin train_twin(const trainer::TrainConfig& cfg, const dataset::SegmentDataset& 
   return t;
 }
 
-std::string train_cmd(const test::TempDir& dir, const std::string& out, const std::string& extra) {
+std::string train_cmd(const test::TempDir& dir, const std::string& out, const std::string& extra,
+                      const std::string& data = "train.h5") {
   return test::app_path("segmap-train") + " --config " + (dir / "cfg.yaml").string() + " --data " +
-         (dir / "train.h5").string() + " --out " + (dir / out).string() + " --no-plot --quiet " + extra;
+         (dir / data).string() + " --out " + (dir / out).string() + " --no-plot --quiet " + extra;
 }
 
 trainer::EpochMetrics last_row(const fs::path& run) {
@@ -213,4 +214,145 @@ TEST_CASE("distributed oracle: 2 ranks of batch 32 train the weights of one batc
   CHECK(fs::exists(dir / "run2" / "checkpoints" / "epoch-0002" / "world.txt"));
   CHECK_THAT(io::read_file(dir / "run2" / "checkpoints" / "epoch-0002" / "world.txt"),
              Catch::Contains("world_size 2") && Catch::Contains("global_batch_size 64"));
+}
+
+namespace {
+
+// Two ranks started by hand (torchrun's variables) on a long run; `action` runs once rank 0 has written
+// its first checkpoint, with $p0 and $p1 their pids; then the script waits for `survivor` and prints its
+// exit code, the milliseconds since the action, and its log.
+test::CommandResult two_ranks(const test::TempDir& dir, const std::string& action, int survivor,
+                              const std::string& extra0 = "", const std::string& extra1 = "") {
+  const std::string port = std::to_string(trainer::free_local_port());
+  const std::string cmd = train_cmd(dir, "run", "--epochs 1000");
+  const std::string script =
+      "cd " + dir.path().string() + " && export WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + port +
+      "\nRANK=0 " + cmd + " " + extra0 + " > r0.log 2>&1 & p0=$!\nRANK=1 " + cmd + " " + extra1 +
+      " > r1.log 2>&1 & p1=$!\n"
+      "for i in $(seq 1 1200); do [ -e run/checkpoints/last ] && break; sleep 0.05; done\n"
+      "t0=$(date +%s%N)\n" + action + "\nwait $p" + std::to_string(survivor) +
+      "; rc=$?\nt1=$(date +%s%N)\necho \"rc=$rc ms=$(( (t1 - t0) / 1000000 ))\"\n"
+      "kill -9 $p0 $p1 2>/dev/null; wait 2>/dev/null\ncat r" + std::to_string(survivor) + ".log\n";
+  test::write_text(dir / "two.sh", script);
+  return test::run_command("bash " + (dir / "two.sh").string());
+}
+
+int field(const std::string& out, const std::string& name) {
+  const auto p = out.find(name + "=");
+  REQUIRE(p != std::string::npos);
+  return std::stoi(out.substr(p + name.size() + 1));
+}
+
+void write_fault_config(const test::TempDir& dir, double timeout_s) {
+  auto c = oracle_config();
+  c.batch_size = 16;
+  c.distributed.timeout_s = timeout_s;
+  test::write_text(dir / "cfg.yaml", app::to_yaml(c));
+  dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(8, 8, 1));
+}
+
+}  // namespace
+
+TEST_CASE("distributed faults: a killed or frozen rank stops the other within the timeout, naming it",
+          "[trainer][distributed]") {
+  test::TempDir dir("segmap-dist-fault");
+  const double timeout_s = 4;
+  write_fault_config(dir, timeout_s);
+  SECTION("rank 1 killed") {
+    const auto r = two_ranks(dir, "kill -9 $p1", 0);
+    INFO(r.output);
+    CHECK(field(r.output, "rc") == 1);
+    CHECK(field(r.output, "ms") < 1000 * (timeout_s + 6));
+    CHECK_THAT(r.output, Catch::Contains("rank 1 stopped responding"));
+  }
+  SECTION("rank 0 killed") {
+    const auto r = two_ranks(dir, "kill -9 $p0", 1);
+    INFO(r.output);
+    CHECK(field(r.output, "rc") == 1);
+    CHECK(field(r.output, "ms") < 1000 * (timeout_s + 6));
+    CHECK_THAT(r.output, Catch::Contains("rank 0 is gone"));
+  }
+  SECTION("rank 1 frozen (SIGSTOP): the collective times out") {
+    const auto r = two_ranks(dir, "kill -STOP $p1", 0);
+    INFO(r.output);
+    CHECK(field(r.output, "rc") == 1);
+    CHECK(field(r.output, "ms") < 1000 * (timeout_s + 6));
+    CHECK_THAT(r.output, Catch::Contains("rank 1 stopped responding"));
+  }
+}
+
+TEST_CASE("distributed rendezvous: a rank that cannot connect or is missing fails within the timeout",
+          "[trainer][distributed]") {
+  test::TempDir dir("segmap-dist-join");
+  write_fault_config(dir, 2);
+  const std::string port = std::to_string(trainer::free_local_port());
+  const auto t0 = std::chrono::steady_clock::now();
+  auto r = test::run_command("RANK=1 WORLD_SIZE=2 MASTER_PORT=" + port + " " + train_cmd(dir, "run", ""));
+  INFO(r.output);
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Catch::Contains("rank 1 of 2 cannot reach rank 0's rendezvous store at 127.0.0.1:" + port));
+  r = test::run_command(train_cmd(dir, "run", "--rank 0 --world-size 3 --master 127.0.0.1:" + port));
+  INFO(r.output);
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Catch::Contains("ranks 1, 2 did not join within 2 s"));
+  CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 15);
+}
+
+TEST_CASE("distributed data check: ranks must read identical files, and a rank's own error reaches the others",
+          "[trainer][distributed]") {
+  test::TempDir dir("segmap-dist-hash");
+  write_fault_config(dir, 10);
+  dataset::write_hdf5(dir / "other.h5", test::synthetic_dataset(8, 8, 1, 2));
+  const std::string port = std::to_string(trainer::free_local_port());
+  const std::string env = "WORLD_SIZE=2 MASTER_PORT=" + port;
+  auto both = [&](const std::string& extra1, const std::string& data1) {
+    const std::string script = "cd " + dir.path().string() + "\nRANK=0 " + env + " " + train_cmd(dir, "run", "") +
+                               " > r0.log 2>&1 & p0=$!\nRANK=1 " + env + " " + train_cmd(dir, "run", extra1, data1) +
+                               " > r1.log 2>&1\necho rc1=$?\nwait $p0\necho rc0=$?\ncat r0.log r1.log\n";
+    test::write_text(dir / "both.sh", script);
+    return test::run_command("bash " + (dir / "both.sh").string());
+  };
+  auto r = both("", "other.h5");
+  INFO(r.output);
+  CHECK(field(r.output, "rc0") == 1);
+  CHECK(field(r.output, "rc1") == 1);
+  CHECK_THAT(r.output, Catch::Contains("the --data file of rank 1 differs from rank 0's"));
+  r = both("--val " + (dir / "missing.h5").string(), "train.h5");
+  INFO(r.output);
+  CHECK(field(r.output, "rc0") == 1);
+  CHECK(field(r.output, "rc1") == 1);
+  CHECK_THAT(r.output, Catch::Contains("rank 1 failed: ") && Catch::Contains("missing.h5"));
+}
+
+TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variables", "[trainer][distributed]") {
+  auto env_of = [](std::map<std::string, std::string> m) {
+    return [m](const char* k) -> const char* {
+      auto it = m.find(k);
+      return it == m.end() ? nullptr : it->second.c_str();
+    };
+  };
+  trainer::LaunchFlags none;
+  auto l = trainer::resolve_launch(none, env_of({}));
+  CHECK(l.world_size == 1);
+  l = trainer::resolve_launch(none, env_of({{"RANK", "1"}, {"WORLD_SIZE", "4"}, {"LOCAL_RANK", "1"},
+                                            {"MASTER_ADDR", "10.0.0.1"}, {"MASTER_PORT", "1234"}}));
+  CHECK((l.rank == 1 && l.world_size == 4 && l.local_rank == 1 && l.master_addr == "10.0.0.1" && l.master_port == 1234));
+  l = trainer::resolve_launch(none, env_of({{"SLURM_PROCID", "3"}, {"SLURM_NTASKS", "8"}, {"SLURM_LOCALID", "1"},
+                                            {"MASTER_ADDR", "node01"}}));
+  CHECK((l.rank == 3 && l.world_size == 8 && l.local_rank == 1 && l.master_addr == "node01" && l.master_port == 29500));
+  CHECK_THROWS_WITH(trainer::resolve_launch(none, env_of({{"SLURM_PROCID", "3"}, {"SLURM_NTASKS", "8"}})),
+                    Catch::Contains("MASTER_ADDR"));
+  trainer::LaunchFlags flags;
+  flags.rank = 2;
+  flags.world_size = 3;
+  flags.master = "host:4321";
+  l = trainer::resolve_launch(flags, env_of({{"RANK", "0"}, {"WORLD_SIZE", "2"}}));
+  CHECK((l.rank == 2 && l.world_size == 3 && l.master_addr == "host" && l.master_port == 4321));
+  CHECK_THROWS_WITH(trainer::resolve_launch(none, env_of({{"RANK", "2"}, {"WORLD_SIZE", "2"}})),
+                    Catch::Contains("rank 2 is outside 0..1"));
+  CHECK_THROWS_WITH(trainer::resolve_launch(none, env_of({{"RANK", "x"}, {"WORLD_SIZE", "2"}})),
+                    Catch::Contains("RANK is 'x'"));
+  CHECK_THROWS_WITH(trainer::resolve_launch(none, env_of({{"RANK", "0"}})), Catch::Contains("WORLD_SIZE"));
+  flags.master = "nohostport";
+  CHECK_THROWS_WITH(trainer::resolve_launch(flags, env_of({})), Catch::Contains("not HOST:PORT"));
 }
