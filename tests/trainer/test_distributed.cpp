@@ -356,3 +356,54 @@ TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variabl
   flags.master = "nohostport";
   CHECK_THROWS_WITH(trainer::resolve_launch(flags, env_of({})), Catch::Contains("not HOST:PORT"));
 }
+
+TEST_CASE("distributed resume: a run stopped by SIGTERM (forwarded by --nproc) and resumed equals an uninterrupted one",
+          "[trainer][distributed]") {
+  test::TempDir dir("segmap-dist-resume");
+  auto c = oracle_config();
+  c.batch_size = 16;  // per rank: 4 global steps per epoch
+  c.epochs = 4;
+  c.model.dropout = 0.2;  // dropout on: each rank's masks must be reproduced too
+  test::write_text(dir / "cfg.yaml", app::to_yaml(c));
+  dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(8, 16, 2));
+
+  auto r = test::run_command(train_cmd(dir, "full", "--nproc 2"));
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+
+  const std::string script = "cd " + dir.path().string() + "\n" + train_cmd(dir, "part", "--nproc 2") +
+                             " > part.log 2>&1 & p=$!\n"
+                             "for i in $(seq 1 1200); do [ -e part/checkpoints/last ] && break; sleep 0.02; done\n"
+                             "kill -TERM $p\nwait $p\necho rc=$?\ncat part.log\n";
+  test::write_text(dir / "stop.sh", script);
+  r = test::run_command("bash " + (dir / "stop.sh").string());
+  INFO(r.output);
+  CHECK(field(r.output, "rc") == 1);
+  CHECK_THAT(r.output, Catch::Contains("rank 0 was killed by signal 15") || Catch::Contains("resumed"));
+  const int stopped_after = last_row(dir / "part").epoch;
+  std::printf("distributed resume: stopped after epoch %d of %d\n", stopped_after, c.epochs);
+
+  // A different global batch is refused (and leaves the run as it was); the same one resumes.
+  r = test::run_command(train_cmd(dir, "part", "--nproc 2 --resume --batch-size 8"));
+  INFO(r.output);
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Catch::Contains("global batch of 32 (2 rank(s) x 16); this run's is 16 (2 x 8)") &&
+                           Catch::Contains("--batch-size 16"));
+  r = test::run_command(train_cmd(dir, "part", "--nproc 2 --resume"));
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  CHECK_THAT(r.output, Catch::Contains("resumed after epoch " + std::to_string(stopped_after)));
+
+  const double d = max_relative_difference(trainer::load_module(dir / "part" / "model.pt"),
+                                           trainer::load_module(dir / "full" / "model.pt"));
+  std::printf("distributed resume: largest relative difference to the uninterrupted run %.3g\n", d);
+  CHECK(d == 0.0);
+  const auto a = trainer::parse_metrics_csv(io::read_file(dir / "part" / "metrics.csv"));
+  const auto b = trainer::parse_metrics_csv(io::read_file(dir / "full" / "metrics.csv"));
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(a[i].train_loss == b[i].train_loss);
+    CHECK(a[i].val_loss == b[i].val_loss);
+    CHECK(a[i].learning_rate == b[i].learning_rate);
+  }
+}
