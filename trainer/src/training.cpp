@@ -538,8 +538,11 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
     for (const auto& b : m.named_buffers(false)) state.push_back(b.value);
     cl->broadcast(state);
   }
-  std::vector<at::Tensor> buffers;  // batch-norm statistics: averaged over the ranks with the gradients
-  for (const auto& b : m.named_buffers(false)) buffers.push_back(b.value);
+  // Batch-norm statistics, averaged over the ranks with the gradients. Only then held: an extra reference
+  // changes how torch::jit's pickler memoises the buffers, and single-process files stay byte-identical.
+  std::vector<at::Tensor> buffers;
+  if (cl)
+    for (const auto& b : m.named_buffers(false)) buffers.push_back(b.value);
   const std::string world_txt = world_record(world, global_cfg.batch_size);
   // The epoch's global batches: the single-process plan at batch world x batch_size.
   auto plan_for = [&](std::uint64_t e) {
