@@ -355,6 +355,24 @@ TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variabl
   CHECK_THROWS_WITH(trainer::resolve_launch(none, env_of({{"RANK", "0"}})), Catch::Contains("WORLD_SIZE"));
   flags.master = "nohostport";
   CHECK_THROWS_WITH(trainer::resolve_launch(flags, env_of({})), Catch::Contains("not HOST:PORT"));
+  trainer::LaunchFlags half;
+  half.rank = 0;
+  CHECK_THROWS_WITH(trainer::resolve_launch(half, env_of({})), Catch::Contains("--rank and --world-size"));
+
+  // The app's flags: errors name the problem, exit 1 (CLI11's range checks: 2).
+  const std::string base = test::app_path("segmap-train") + " --data none.h5 --out none ";
+  auto r = test::run_command(base + "--nproc 2 --rank 0 --world-size 2");
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Catch::Contains("--nproc starts its own ranks"));
+  r = test::run_command(base + "--nproc 0");
+  CHECK(r.exit_code != 0);
+  CHECK_THAT(r.output, Catch::Contains("--nproc"));
+  r = test::run_command(base + "--rank 3 --world-size 2");
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Catch::Contains("rank 3 is outside 0..1"));
+  r = test::run_command(base + "--set distributed.timeout=3 --print-config");
+  CHECK(r.exit_code == 1);
+  CHECK_THAT(r.output, Catch::Contains("timeout_s"));
 }
 
 TEST_CASE("distributed resume: a run stopped by SIGTERM (forwarded by --nproc) and resumed equals an uninterrupted one",

@@ -178,7 +178,10 @@ struct Cluster::Impl {
         }
       if (!stale.empty())
         return rank_list(stale) + " stopped responding (killed, crashed, frozen, or its machine is unreachable)";
-      return "a collective failed while every rank still answers";
+      return "a collective failed or did not finish within distributed.timeout_s (" +
+             std::to_string(timeout.count() / 1000) +
+             " s) while every rank still answers: a rank is slower than that allows (raise distributed.timeout_s) or "
+             "the network between them drops the connection";
     } catch (const std::exception&) {
       if (self != 0)
         return "rank 0 is gone (it served the rendezvous store at " + where() + ", which no longer answers)";
