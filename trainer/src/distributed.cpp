@@ -120,6 +120,7 @@ struct Cluster::Impl {
   c10::intrusive_ptr<c10d::TCPStore> hb_store;   // the heartbeat thread's own client
   c10::intrusive_ptr<c10d::ProcessGroupGloo> pg;
   std::size_t bucket_bytes = 0;
+  std::vector<at::Tensor> bucket_buffers;
   std::thread heartbeat;
   std::mutex mutex;
   std::condition_variable cv;
@@ -348,10 +349,22 @@ void Cluster::average_gradients(const std::vector<at::Tensor>& params, const std
     bytes += nb;
     total += nb;
   }
-  for (auto& b : buckets) {
-    std::vector<at::Tensor> parts;
-    for (std::size_t i = b.first; i <= b.last; ++i) parts.push_back(tensors[i].reshape({-1}) * weight);
-    b.flat = {at::cat(parts)};
+  // The flat buffers are kept from step to step (a fresh 37 MB tensor per step costs page faults).
+  auto& keep = impl_->bucket_buffers;
+  keep.resize(std::max(keep.size(), buckets.size()));
+  for (std::size_t k = 0; k < buckets.size(); ++k) {
+    auto& b = buckets[k];
+    std::int64_t n = 0;
+    for (std::size_t i = b.first; i <= b.last; ++i) n += tensors[i].numel();
+    if (!keep[k].defined() || keep[k].numel() != n || keep[k].scalar_type() != tensors[b.first].scalar_type())
+      keep[k] = at::empty({n}, tensors[b.first].options());
+    std::int64_t at = 0;
+    for (std::size_t i = b.first; i <= b.last; ++i) {
+      keep[k].narrow(0, at, tensors[i].numel()).copy_(tensors[i].reshape({-1}));
+      at += tensors[i].numel();
+    }
+    keep[k].mul_(weight);
+    b.flat = {keep[k]};
     SEGMAP_COLLECTIVE("gradient all-reduce", b.work = impl_->pg->allreduce(b.flat));
   }
   for (auto& b : buckets) {
