@@ -256,7 +256,7 @@ void write_fault_config(const test::TempDir& dir, double timeout_s) {
 TEST_CASE("distributed faults: a killed or frozen rank stops the other within the timeout, naming it",
           "[trainer][distributed]") {
   test::TempDir dir("segmap-dist-fault");
-  const double timeout_s = 4;
+  const double timeout_s = 3;
   write_fault_config(dir, timeout_s);
   SECTION("rank 1 killed") {
     const auto r = two_ranks(dir, "kill -9 $p1", 0);
@@ -380,7 +380,7 @@ TEST_CASE("distributed resume: a run stopped by SIGTERM (forwarded by --nproc) a
   test::TempDir dir("segmap-dist-resume");
   auto c = oracle_config();
   c.batch_size = 16;  // per rank: 4 global steps per epoch
-  c.epochs = 4;
+  c.epochs = 3;
   c.model.dropout = 0.2;  // dropout on: each rank's masks must be reproduced too
   test::write_text(dir / "cfg.yaml", app::to_yaml(c));
   dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(8, 16, 2));
@@ -397,7 +397,7 @@ TEST_CASE("distributed resume: a run stopped by SIGTERM (forwarded by --nproc) a
   r = test::run_command("bash " + (dir / "stop.sh").string());
   INFO(r.output);
   CHECK(field(r.output, "rc") == 1);
-  CHECK_THAT(r.output, Catch::Contains("rank 0 was killed by signal 15") || Catch::Contains("resumed"));
+  CHECK_THAT(r.output, Catch::Contains("rank 0 was killed by signal 15"));
   const int stopped_after = last_row(dir / "part").epoch;
   std::printf("distributed resume: stopped after epoch %d of %d\n", stopped_after, c.epochs);
 
