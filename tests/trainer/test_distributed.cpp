@@ -272,6 +272,13 @@ TEST_CASE("distributed faults: a killed or frozen rank stops the other within th
     CHECK(field(r.output, "ms") < 1000 * (timeout_s + 6));
     CHECK_THAT(r.output, Catch::Contains("rank 0 is gone"));
   }
+  SECTION("rank 0 frozen (SIGSTOP): its store never answers, and rank 1 still exits") {
+    const auto r = two_ranks(dir, "kill -STOP $p0", 1);
+    INFO(r.output);
+    CHECK(field(r.output, "rc") == 1);
+    CHECK(field(r.output, "ms") < 1000 * (timeout_s + 10));
+    CHECK_THAT(r.output, Catch::Contains("rank 0 is gone"));
+  }
   SECTION("rank 1 frozen (SIGSTOP): the collective times out") {
     const auto r = two_ranks(dir, "kill -STOP $p1", 0);
     INFO(r.output);

@@ -113,50 +113,61 @@ Launch resolve_launch(const LaunchFlags& flags, const std::function<const char*(
   return l;
 }
 
-struct Cluster::Impl {
-  Launch launch;
-  milliseconds timeout{};
-  c10::intrusive_ptr<c10d::TCPStore> store;      // the main thread's client (rank 0: also the server)
-  c10::intrusive_ptr<c10d::TCPStore> hb_store;   // the heartbeat thread's own client
-  c10::intrusive_ptr<c10d::ProcessGroupGloo> pg;
-  std::size_t bucket_bytes = 0;
-  std::vector<at::Tensor> bucket_buffers;
-  std::thread heartbeat;
+// The heartbeat thread's state, shared with the thread: when rank 0 is frozen its store never answers and
+// the thread stays blocked in a read, so it is detached instead of joined and must not outlive its state.
+struct Heartbeat {
+  c10::intrusive_ptr<c10d::TCPStore> store;  // the thread's own client
   std::mutex mutex;
   std::condition_variable cv;
-  bool stop = false;
-  bool published = false;
+  bool stop = false, done = false;
 
-  std::string where() const { return launch.master_addr + ":" + std::to_string(launch.master_port); }
-
-  void beat(int rank) {
+  void run(int rank) {
     try {
       std::unique_lock<std::mutex> lock(mutex);
       while (!stop) {
         lock.unlock();
-        hb_store->add(key("hb", rank), 1);
+        store->add(key("hb", rank), 1);
         lock.lock();
         cv.wait_for(lock, kHeartbeat, [&] { return stop; });
       }
     } catch (...) {
       // The store is gone (rank 0 stopped): the main thread finds out at its next collective.
     }
+    std::lock_guard<std::mutex> lock(mutex);
+    done = true;
+    cv.notify_all();
   }
+};
+
+struct Cluster::Impl {
+  Launch launch;
+  milliseconds timeout{};
+  c10::intrusive_ptr<c10d::TCPStore> store;  // the main thread's client (rank 0: also the server)
+  c10::intrusive_ptr<c10d::ProcessGroupGloo> pg;
+  std::size_t bucket_bytes = 0;
+  std::vector<at::Tensor> bucket_buffers;
+  std::shared_ptr<Heartbeat> hb = std::make_shared<Heartbeat>();
+  std::thread heartbeat;
+  bool published = false;
+
+  std::string where() const { return launch.master_addr + ":" + std::to_string(launch.master_port); }
 
   void stop_heartbeat() {
-    {
-      std::lock_guard<std::mutex> lock(mutex);
-      stop = true;
-    }
-    cv.notify_all();
-    if (heartbeat.joinable()) heartbeat.join();
+    if (!heartbeat.joinable()) return;
+    std::unique_lock<std::mutex> lock(hb->mutex);
+    hb->stop = true;
+    hb->cv.notify_all();
+    const bool done = hb->cv.wait_for(lock, milliseconds(1000), [&] { return hb->done; });
+    lock.unlock();
+    if (done) heartbeat.join();
+    else heartbeat.detach();  // blocked on a frozen store; it holds its own state
   }
 
   // Why a collective failed, from the store: a rank's own error message, else the ranks whose heartbeat
   // stopped, else rank 0 when its store no longer answers.
   std::string diagnose(int self, int size) {
     try {
-      store->setTimeout(milliseconds(5000));
+      store->setTimeout(milliseconds(2000));  // a frozen rank 0 never answers
       for (int k = 0; k < size; ++k) {
         if (k == self || !store->check({key("error", k)})) continue;
         const std::string msg = string_of(store->get(key("error", k)));
@@ -207,7 +218,7 @@ Cluster::Cluster(const Launch& launch, const DistributedConfig& cfg)
     I.store = c10::make_intrusive<c10d::TCPStore>(launch.master_addr, so);
     c10d::TCPStoreOptions ho = so;
     ho.isServer = false;
-    I.hb_store = c10::make_intrusive<c10d::TCPStore>(launch.master_addr, ho);
+    I.hb->store = c10::make_intrusive<c10d::TCPStore>(launch.master_addr, ho);
   } catch (const std::exception& e) {
     throw DistributedError(me + (rank_ == 0 ? " cannot serve the rendezvous store on " : " cannot reach rank 0's rendezvous store at ") +
                            I.where() + " within " + std::to_string(static_cast<int>(cfg.timeout_s)) +
@@ -238,7 +249,7 @@ Cluster::Cluster(const Launch& launch, const DistributedConfig& cfg)
   if (world0 != std::to_string(size_))
     throw DistributedError(me + ": rank 0 runs with world size " + world0 + ", this rank with " +
                            std::to_string(size_) + " (set the same WORLD_SIZE / --world-size everywhere)");
-  I.heartbeat = std::thread([this] { impl_->beat(rank_); });
+  I.heartbeat = std::thread([hb = I.hb, rank = rank_] { hb->run(rank); });
 
   auto opts = c10d::ProcessGroupGloo::Options::create(I.timeout);
   try {
