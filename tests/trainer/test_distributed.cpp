@@ -423,9 +423,16 @@ TEST_CASE("distributed resume: a run stopped by SIGTERM (forwarded by --nproc) a
                                            trainer::load_module(dir / "full" / "model.pt"));
   std::printf("distributed resume: largest relative difference to the uninterrupted run %.3g\n", d);
   CHECK(d == 0.0);
+  // Another world size at the same global batch continues: here one process at 32 after 2 ranks x 16.
+  r = test::run_command(train_cmd(dir, "full", "--resume --batch-size 32 --epochs " + std::to_string(c.epochs + 1)));
+  INFO(r.output);
+  CHECK(r.exit_code == 0);
+  CHECK_THAT(r.output, Catch::Contains("resuming a 2-rank run on 1 rank(s) with the same global batch of 32"));
+  CHECK(last_row(dir / "full").epoch == c.epochs + 1);
+
   const auto a = trainer::parse_metrics_csv(io::read_file(dir / "part" / "metrics.csv"));
   const auto b = trainer::parse_metrics_csv(io::read_file(dir / "full" / "metrics.csv"));
-  REQUIRE(a.size() == b.size());
+  REQUIRE(a.size() + 1 == b.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
     CHECK(a[i].train_loss == b[i].train_loss);
     CHECK(a[i].val_loss == b[i].val_loss);

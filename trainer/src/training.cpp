@@ -479,7 +479,8 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
                      " labelled observations (class_id >= 0, split train); at least 2 are needed");
 
   torch::jit::Module m = build_model(cfg, num_classes);
-  if (!cfg.init_model.empty()) copy_weights(load_module(cfg.init_model), m, cfg.init_model);
+  // In a distributed run only rank 0 reads init_model: its weights are broadcast below.
+  if (!cfg.init_model.empty() && writer) copy_weights(load_module(cfg.init_model), m, cfg.init_model);
   auto params = descriptor_parameters(m);
   torch::optim::Adam opt(params, torch::optim::AdamOptions(cfg.learning_rate));
 
