@@ -47,7 +47,7 @@ run() {  # run NAME ARGS...: one configuration; prints "samples/s allreduce_ms m
     { echo "bench_distributed: $name failed, see $OUT/$name.log" >&2; tail -3 "$OUT/$name.log" >&2; exit 1; }
   local sps ar
   sps=$(awk -F, 'NR == 2 { print $13 }' "$OUT/$name/metrics.csv")
-  ar=$(sed -n 's/.*all-reduce: \([0-9.]*\) ms per step, \([0-9.]*\) MB.*/\1 \2/p' "$OUT/$name.log" | tail -1)
+  ar=$(sed -n 's/.*all-reduce: \([0-9.]*\) ms per step[^,]*, \([0-9.]*\) MB.*/\1 \2/p' "$OUT/$name.log" | tail -1)
   echo "$sps ${ar:--  -}"
 }
 

@@ -190,16 +190,22 @@ TEST_CASE("distributed oracle: 2 ranks of batch 32 train the weights of one batc
   std::printf("oracle: single process vs twin with 1 part: largest relative difference %.3g\n", d_single);
   CHECK(d_single == 0.0);
 
-  const auto r = test::run_command(train_cmd(dir, "run2", "--nproc 2"));
+  // Overlapped all-reduces in buckets of 10 kB (several per step), and all at once after the backward pass.
+  const auto r = test::run_command(train_cmd(dir, "run2", "--nproc 2 --set distributed.bucket_mb=0.01"));
   INFO(r.output);
   REQUIRE(r.exit_code == 0);
   CHECK_THAT(r.output, Catch::Contains("global batch 64 = 2 x 32"));
+  const auto r_flat = test::run_command(train_cmd(dir, "run2-flat", "--nproc 2 --set distributed.overlap=false"));
+  INFO(r_flat.output);
+  REQUIRE(r_flat.exit_code == 0);
   const Twin two = train_twin(cfg, data, 2);
   const auto dist = trainer::load_module(dir / "run2" / "model.pt");
   const double d = max_relative_difference(dist, two.model);
-  std::printf("oracle: 2 ranks x 32 vs twin (64 in 2 halves), %d steps: largest relative difference %.3g\n",
-              2 * cfg.epochs, d);
+  const double d_flat = max_relative_difference(trainer::load_module(dir / "run2-flat" / "model.pt"), two.model);
+  std::printf("oracle: 2 ranks x 32 vs twin (64 in 2 halves), %d steps: largest relative difference %.3g "
+              "(overlapped buckets), %.3g (after the backward pass)\n", 2 * cfg.epochs, d, d_flat);
   CHECK(d <= 1e-5);
+  CHECK(d_flat <= 1e-5);
   // Per-rank batch norm is the one difference to the single batch of 64 (as in PyTorch's DDP without
   // SyncBatchNorm). Adam's normalised steps make it large relative to tensors that start at zero.
   const double d_bn = max_relative_difference(dist, single);

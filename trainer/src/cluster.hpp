@@ -37,6 +37,15 @@ class Cluster {
   /// bucket_mb; all buckets are in flight together.
   void average_gradients(const std::vector<at::Tensor>& params, const std::vector<at::Tensor>& buffers,
                          double weight);
+
+  /// The same with the all-reduces overlapping the backward pass (distributed.overlap): watch_gradients
+  /// once registers a hook on every parameter; between begin_step and end_step each bucket (parameters in
+  /// reverse order, the order backward produces them) is all-reduced as soon as its last gradient arrives;
+  /// end_step reduces what is left (parameters without a gradient count as zeros) and `buffers`, waits, and
+  /// writes the sums into the gradients. Same values as average_gradients.
+  void watch_gradients(const std::vector<at::Tensor>& params);
+  void begin_step(double weight);
+  void end_step(const std::vector<at::Tensor>& params, const std::vector<at::Tensor>& buffers);
   void barrier();
 
   /// See report_failure() in distributed.hpp.

@@ -147,6 +147,21 @@ struct Cluster::Impl {
   std::size_t bucket_bytes = 0;
   std::vector<at::Tensor> bucket_buffers;
   std::shared_ptr<Heartbeat> hb = std::make_shared<Heartbeat>();
+  // Overlapped gradient buckets (watch_gradients): slot[i] = (bucket, offset) of parameter i.
+  struct Slot {
+    std::size_t bucket = 0;
+    std::int64_t offset = 0, numel = 0;
+  };
+  std::vector<Slot> slots;
+  std::vector<std::size_t> bucket_members, bucket_ready;
+  std::vector<std::vector<bool>> bucket_seen;  // per bucket: which of its parameters arrived (by param index)
+  std::vector<at::Tensor> overlap_flat;
+  std::vector<std::vector<at::Tensor>> overlap_vec;  // the all-reduces' argument, alive until they finish
+  std::vector<c10::intrusive_ptr<c10d::Work>> overlap_work;
+  std::vector<bool> seen;
+  bool armed = false;
+  double weight = 1;
+  std::exception_ptr hook_error;
   std::thread heartbeat;
   bool published = false;
 
@@ -389,6 +404,101 @@ void Cluster::average_gradients(const std::vector<at::Tensor>& params, const std
   }
   allreduce_s_ += std::chrono::duration<double>(Clock::now() - t0).count();
   allreduce_bytes_ += static_cast<double>(total);
+  ++steps_;
+}
+
+void Cluster::watch_gradients(const std::vector<at::Tensor>& params) {
+  auto& I = *impl_;
+  I.slots.assign(params.size(), {});
+  I.seen.assign(params.size(), false);
+  std::size_t bytes = 0;
+  for (std::size_t r = params.size(); r-- > 0;) {  // reverse: the order backward produces the gradients
+    const auto& p = params[r];
+    const std::size_t nb = static_cast<std::size_t>(p.numel()) * p.element_size();
+    if (I.bucket_members.empty() || bytes + nb > I.bucket_bytes ||
+        I.overlap_flat.back().scalar_type() != p.scalar_type()) {
+      I.bucket_members.push_back(0);
+      I.overlap_flat.push_back(at::empty({0}, p.options().requires_grad(false)));
+      bytes = 0;
+    }
+    const std::size_t k = I.bucket_members.size() - 1;
+    I.slots[r] = {k, I.overlap_flat[k].numel(), p.numel()};
+    I.overlap_flat[k] = at::empty({I.overlap_flat[k].numel() + p.numel()}, I.overlap_flat[k].options());
+    ++I.bucket_members[k];
+    bytes += nb;
+  }
+  I.bucket_ready.assign(I.bucket_members.size(), 0);
+  I.overlap_work.assign(I.bucket_members.size(), {});
+  I.overlap_vec.assign(I.bucket_members.size(), {});
+  Impl* impl = impl_.get();
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    params[i].register_hook([impl, i](const at::Tensor& grad) {
+      auto& J = *impl;
+      if (!J.armed || J.hook_error) return;
+      try {
+        at::NoGradGuard no_grad;
+        if (J.seen[i]) throw std::logic_error("a gradient arrived twice in one backward pass (set distributed.overlap: false)");
+        J.seen[i] = true;
+        const auto& s = J.slots[i];
+        J.overlap_flat[s.bucket].narrow(0, s.offset, s.numel).copy_(grad.reshape({-1}));
+        if (++J.bucket_ready[s.bucket] == J.bucket_members[s.bucket]) {
+          J.overlap_flat[s.bucket].mul_(J.weight);
+          J.overlap_vec[s.bucket] = {J.overlap_flat[s.bucket]};
+          J.overlap_work[s.bucket] = J.pg->allreduce(J.overlap_vec[s.bucket]);
+        }
+      } catch (...) {
+        J.hook_error = std::current_exception();
+      }
+    });
+  }
+}
+
+void Cluster::begin_step(double weight) {
+  auto& I = *impl_;
+  I.weight = weight;
+  std::fill(I.seen.begin(), I.seen.end(), false);
+  std::fill(I.bucket_ready.begin(), I.bucket_ready.end(), 0);
+  for (auto& w : I.overlap_work) w.reset();
+  I.hook_error = nullptr;
+  I.armed = true;
+}
+
+void Cluster::end_step(const std::vector<at::Tensor>& params, const std::vector<at::Tensor>& buffers) {
+  auto& I = *impl_;
+  at::NoGradGuard no_grad;
+  const auto t0 = Clock::now();
+  I.armed = false;
+  if (I.hook_error) {
+    try {
+      std::rethrow_exception(I.hook_error);
+    } catch (const std::exception& e) {
+      fail(I, rank_, size_, "gradient all-reduce", e);
+    }
+  }
+  // Buckets whose gradients did not all arrive (parameters without a gradient this step): zeros for those.
+  for (std::size_t k = 0; k < I.bucket_members.size(); ++k) {
+    if (I.overlap_work[k]) continue;
+    for (std::size_t i = 0; i < params.size(); ++i)
+      if (I.slots[i].bucket == k && !I.seen[i]) I.overlap_flat[k].narrow(0, I.slots[i].offset, I.slots[i].numel).zero_();
+    I.overlap_flat[k].mul_(I.weight);
+    I.overlap_vec[k] = {I.overlap_flat[k]};
+    SEGMAP_COLLECTIVE("gradient all-reduce", I.overlap_work[k] = I.pg->allreduce(I.overlap_vec[k]));
+  }
+  const double s_before = allreduce_s_, b_before = allreduce_bytes_;
+  std::vector<at::Tensor> no_params;
+  if (!buffers.empty()) average_gradients(no_params, buffers, I.weight);  // the batch-norm statistics
+  allreduce_s_ = s_before;  // counted below, with the rest of this step
+  const double buffer_bytes = allreduce_bytes_ - b_before;
+  allreduce_bytes_ = b_before + buffer_bytes;
+  for (auto& w : I.overlap_work) SEGMAP_COLLECTIVE("gradient all-reduce", w->wait(I.timeout));
+  for (std::size_t i = 0; i < params.size(); ++i) {
+    if (!params[i].grad().defined()) continue;
+    const auto& s = I.slots[i];
+    params[i].mutable_grad().copy_(I.overlap_flat[s.bucket].narrow(0, s.offset, s.numel).view_as(params[i]));
+  }
+  if (!buffers.empty()) --steps_;  // average_gradients counted the buffers as a step of their own
+  for (const auto& f : I.overlap_flat) allreduce_bytes_ += static_cast<double>(f.numel()) * f.element_size();
+  allreduce_s_ += std::chrono::duration<double>(Clock::now() - t0).count();
   ++steps_;
 }
 

@@ -544,6 +544,8 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
   std::vector<at::Tensor> buffers;
   if (cl)
     for (const auto& b : m.named_buffers(false)) buffers.push_back(b.value);
+  const bool overlap = cl && cfg.distributed.overlap;
+  if (overlap) cl->watch_gradients(params);
   const std::string world_txt = world_record(world, global_cfg.batch_size);
   // The epoch's global batches: the single-process plan at batch world x batch_size.
   auto plan_for = [&](std::uint64_t e) {
@@ -595,11 +597,14 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
       set_learning_rate(opt, lr_now);
       const at::Tensor loss = batch_loss(m, b, cfg, num_classes, tr, true);
       opt.zero_grad();
+      // The global loss is the mean over the global batch: each rank's mean weighs by its share.
+      const std::size_t n = cl ? global_size[step_in_epoch] : b.size;
+      const double share = static_cast<double>(b.size) / static_cast<double>(n);
+      if (overlap) cl->begin_step(share);
       loss.backward();
       if (cl) {
-        // The global loss is the mean over the global batch: each rank's mean weighs by its share.
-        const std::size_t n = global_size[step_in_epoch];
-        cl->average_gradients(params, buffers, static_cast<double>(b.size) / static_cast<double>(n));
+        if (overlap) cl->end_step(params, buffers);
+        else cl->average_gradients(params, buffers, share);
         global_done += n;
       }
       ++step_in_epoch;
@@ -644,8 +649,9 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
       const CommStats cs = cl->take_stats();
       if (cb.message && writer) {
         char buf[160];
-        std::snprintf(buf, sizeof buf, "all-reduce: %.1f ms per step, %.2f MB of gradients per step, %d ranks",
-                      1e3 * cs.allreduce_seconds_per_step, cs.bytes_per_step / 1e6, world);
+        std::snprintf(buf, sizeof buf, "all-reduce: %.1f ms per step%s, %.2f MB of gradients per step, %d ranks",
+                      1e3 * cs.allreduce_seconds_per_step, overlap ? " after the backward pass" : "",
+                      cs.bytes_per_step / 1e6, world);
         cb.message(buf);
       }
     }

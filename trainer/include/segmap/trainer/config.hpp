@@ -141,6 +141,7 @@ struct SemanticConfig {
 struct DistributedConfig {
   double timeout_s = 120.0;  ///< a collective or the rendezvous that takes longer fails, naming the rank
   double bucket_mb = 25.0;   ///< gradients are averaged in all-reduces of about this size (PyTorch DDP's default)
+  bool overlap = true;       ///< all-reduce each bucket as soon as backward has produced it
 
   template <class V>
   void visit(V& v) {
@@ -151,6 +152,10 @@ struct DistributedConfig {
     v.field("bucket_mb", bucket_mb,
             "Megabytes of gradients per all-reduce: larger buckets mean fewer, more efficient messages.",
             {0.01, 4096.0});
+    v.field("overlap", overlap,
+            "All-reduce each bucket as soon as the backward pass has produced its gradients (buckets in reverse "
+            "parameter order), overlapping communication with the rest of the backward pass; false: all at once "
+            "after it. The same values either way.");
   }
 };
 
