@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Benchmark of data-parallel segmap-train (issue #15) on this machine: global samples/s of
-# 1 rank x 2 threads, 2 ranks x 1 thread and 2 ranks x 2 threads at the same global batch, side by
-# side in one run, with each distributed row's all-reduce time and gradient bytes per step, and a
+# 1 rank x 2 threads, 2 ranks x 1 thread (with and without distributed.overlap) and 2 ranks x 2
+# threads at the same global batch, side by side in one run, with each distributed row's all-reduce time and gradient bytes per step, and a
 # scaling estimate for 2, 8 and 32 machines on 1 and 10 GbE (ring all-reduce, no overlap).
 #
 #   experiments/bench_distributed.sh DATA.h5 [--out DIR] [--config FILE] [--steps N] [--batch N]
@@ -54,14 +54,18 @@ run() {  # run NAME ARGS...: one configuration; prints "samples/s allreduce_ms m
 echo "bench_distributed: $STEPS steps of a global batch of $BATCH, $CONFIG, $DATA ($(date -u +%FT%TZ), load $(cut -d' ' -f1-3 /proc/loadavg))"
 read -r s12 _ _ <<< "$(run 1x2 --threads 2 --batch-size "$BATCH")"
 read -r s21 a21 b21 <<< "$(run 2x1 --nproc 2 --threads 1 --batch-size $((BATCH / 2)))"
+read -r s21f a21f b21f <<< "$(run 2x1-flat --nproc 2 --threads 1 --batch-size $((BATCH / 2)) --set distributed.overlap=false)"
 read -r s22 a22 b22 <<< "$(run 2x2 --nproc 2 --threads 2 --batch-size $((BATCH / 2)))"
 
 echo
+echo "(all-reduce ms: wall time in the all-reduce calls, with overlap only what is left after the backward pass)"
 echo "| ranks x LibTorch threads | global samples/s | vs 1 x 2 | all-reduce ms per step | gradient MB per step |"
 echo "| --- | --- | --- | --- | --- |"
-awk -v s12="$s12" -v s21="$s21" -v a21="$a21" -v b21="$b21" -v s22="$s22" -v a22="$a22" -v b22="$b22" 'BEGIN {
+awk -v s12="$s12" -v s21="$s21" -v a21="$a21" -v b21="$b21" -v s22="$s22" -v a22="$a22" -v b22="$b22" \
+    -v s21f="$s21f" -v a21f="$a21f" -v b21f="$b21f" 'BEGIN {
   printf "| 1 x 2 | %.1f | 100 %% | - | - |\n", s12
   printf "| 2 x 1 | %.1f | %.0f %% | %s | %s |\n", s21, 100 * s21 / s12, a21, b21
+  printf "| 2 x 1, overlap off | %.1f | %.0f %% | %s | %s |\n", s21f, 100 * s21f / s12, a21f, b21f
   printf "| 2 x 2 | %.1f | %.0f %% | %s | %s |\n", s22, 100 * s22 / s12, a22, b22
 }'
 
