@@ -91,8 +91,9 @@ Twin train_twin(const trainer::TrainConfig& cfg, const dataset::SegmentDataset& 
                       trainer::classification_loss(trainer::call(m, "class_logits", d), labels, 0.0);
     const double n = static_cast<double>(x.size(0));
     const at::Tensor lr =
-        (at::zeros({}, at::kFloat) + trainer::weighted_bce_with_logits(trainer::call(m, "decode_logits", d), x,
-                                                                       cfg.loss.bce_gamma) * n) / n;
+        (at::zeros({}, at::kFloat) +
+         trainer::weighted_bce_with_logits(trainer::call(m, "decode_logits", d), x, cfg.loss.bce_gamma) * n) /
+        n;
     return loss + cfg.loss.reconstruction_weight * lr;
   };
   for (int e = 1; e <= cfg.epochs; ++e) {
@@ -116,7 +117,8 @@ Twin train_twin(const trainer::TrainConfig& cfg, const dataset::SegmentDataset& 
           for (std::size_t i = 0; i < buffers.size(); ++i) buffers[i].copy_(snapshot[i]);
         }
         const int64_t lo = n / parts * p, len = n / parts;
-        const at::Tensor loss = loss_of(x.narrow(0, lo, len), sc.narrow(0, lo, len), labels.narrow(0, lo, len));
+        const at::Tensor loss =
+            loss_of(x.narrow(0, lo, len), sc.narrow(0, lo, len), labels.narrow(0, lo, len));
         opt.zero_grad();
         loss.backward();
         for (std::size_t i = 0; i < params.size(); ++i) {
@@ -172,8 +174,10 @@ trainer::EpochMetrics last_row(const fs::path& run) {
 
 }  // namespace
 
-TEST_CASE("distributed oracle: 2 ranks of batch 32 train the weights of one batch of 64 with per-half gradients averaged",
-          "[trainer][distributed]") {
+TEST_CASE(
+    "distributed oracle: 2 ranks of batch 32 train the weights of one batch of 64 with per-half gradients "
+    "averaged",
+    "[trainer][distributed]") {
   test::TempDir dir("segmap-dist-oracle");
   const auto cfg = oracle_config();
   dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(8, 16, 2));  // 128 training samples: 2 steps
@@ -195,15 +199,19 @@ TEST_CASE("distributed oracle: 2 ranks of batch 32 train the weights of one batc
   INFO(r.output);
   REQUIRE(r.exit_code == 0);
   CHECK_THAT(r.output, Catch::Contains("global batch 64 = 2 x 32"));
-  const auto r_flat = test::run_command(train_cmd(dir, "run2-flat", "--nproc 2 --set distributed.overlap=false"));
+  const auto r_flat =
+      test::run_command(train_cmd(dir, "run2-flat", "--nproc 2 --set distributed.overlap=false"));
   INFO(r_flat.output);
   REQUIRE(r_flat.exit_code == 0);
   const Twin two = train_twin(cfg, data, 2);
   const auto dist = trainer::load_module(dir / "run2" / "model.pt");
   const double d = max_relative_difference(dist, two.model);
-  const double d_flat = max_relative_difference(trainer::load_module(dir / "run2-flat" / "model.pt"), two.model);
-  std::printf("oracle: 2 ranks x 32 vs twin (64 in 2 halves), %d steps: largest relative difference %.3g "
-              "(overlapped buckets), %.3g (after the backward pass)\n", 2 * cfg.epochs, d, d_flat);
+  const double d_flat =
+      max_relative_difference(trainer::load_module(dir / "run2-flat" / "model.pt"), two.model);
+  std::printf(
+      "oracle: 2 ranks x 32 vs twin (64 in 2 halves), %d steps: largest relative difference %.3g "
+      "(overlapped buckets), %.3g (after the backward pass)\n",
+      2 * cfg.epochs, d, d_flat);
   CHECK(d <= 1e-5);
   CHECK(d_flat <= 1e-5);
   // Per-rank batch norm is the one difference to the single batch of 64 (as in PyTorch's DDP without
@@ -212,7 +220,8 @@ TEST_CASE("distributed oracle: 2 ranks of batch 32 train the weights of one batc
   std::printf("oracle: 2 ranks x 32 vs single process x 64 (batch norm over 32 vs 64): %.3g\n", d_bn);
   CHECK(d_bn > 0.0);
 
-  // Validation is sharded over the ranks and reduced: the same figures as validating the model in one process.
+  // Validation is sharded over the ranks and reduced: the same figures as validating the model in one
+  // process.
   const auto row = last_row(dir / "run2");
   CHECK(row.val_loss == Approx(two.val_loss).epsilon(1e-5));
   CHECK(row.val_accuracy == Approx(two.val_accuracy).margin(1e-12));
@@ -236,9 +245,11 @@ test::CommandResult two_ranks(const test::TempDir& dir, const std::string& actio
       "\nRANK=0 " + cmd + " " + extra0 + " > r0.log 2>&1 & p0=$!\nRANK=1 " + cmd + " " + extra1 +
       " > r1.log 2>&1 & p1=$!\n"
       "for i in $(seq 1 1200); do [ -e run/checkpoints/last ] && break; sleep 0.05; done\n"
-      "t0=$(date +%s%N)\n" + action + "\nwait $p" + std::to_string(survivor) +
+      "t0=$(date +%s%N)\n" +
+      action + "\nwait $p" + std::to_string(survivor) +
       "; rc=$?\nt1=$(date +%s%N)\necho \"rc=$rc ms=$(( (t1 - t0) / 1000000 ))\"\n"
-      "kill -9 $p0 $p1 2>/dev/null; wait 2>/dev/null\ncat r" + std::to_string(survivor) + ".log\n";
+      "kill -9 $p0 $p1 2>/dev/null; wait 2>/dev/null\ncat r" +
+      std::to_string(survivor) + ".log\n";
   test::write_text(dir / "two.sh", script);
   return test::run_command("bash " + (dir / "two.sh").string());
 }
@@ -303,7 +314,8 @@ TEST_CASE("distributed rendezvous: a rank that cannot connect or is missing fail
   auto r = test::run_command("RANK=1 WORLD_SIZE=2 MASTER_PORT=" + port + " " + train_cmd(dir, "run", ""));
   INFO(r.output);
   CHECK(r.exit_code == 1);
-  CHECK_THAT(r.output, Catch::Contains("rank 1 of 2 cannot reach rank 0's rendezvous store at 127.0.0.1:" + port));
+  CHECK_THAT(r.output,
+             Catch::Contains("rank 1 of 2 cannot reach rank 0's rendezvous store at 127.0.0.1:" + port));
   r = test::run_command(train_cmd(dir, "run", "--rank 0 --world-size 3 --master 127.0.0.1:" + port));
   INFO(r.output);
   CHECK(r.exit_code == 1);
@@ -311,16 +323,18 @@ TEST_CASE("distributed rendezvous: a rank that cannot connect or is missing fail
   CHECK(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() < 15);
 }
 
-TEST_CASE("distributed data check: ranks must read identical files, and a rank's own error reaches the others",
-          "[trainer][distributed]") {
+TEST_CASE(
+    "distributed data check: ranks must read identical files, and a rank's own error reaches the others",
+    "[trainer][distributed]") {
   test::TempDir dir("segmap-dist-hash");
   write_fault_config(dir, 10);
   dataset::write_hdf5(dir / "other.h5", test::synthetic_dataset(8, 8, 1, 2));
   const std::string port = std::to_string(trainer::free_local_port());
   const std::string env = "WORLD_SIZE=2 MASTER_PORT=" + port;
   auto both = [&](const std::string& extra1, const std::string& data1) {
-    const std::string script = "cd " + dir.path().string() + "\nRANK=0 " + env + " " + train_cmd(dir, "run", "") +
-                               " > r0.log 2>&1 & p0=$!\nRANK=1 " + env + " " + train_cmd(dir, "run", extra1, data1) +
+    const std::string script = "cd " + dir.path().string() + "\nRANK=0 " + env + " " +
+                               train_cmd(dir, "run", "") + " > r0.log 2>&1 & p0=$!\nRANK=1 " + env + " " +
+                               train_cmd(dir, "run", extra1, data1) +
                                " > r1.log 2>&1\necho rc1=$?\nwait $p0\necho rc0=$?\ncat r0.log r1.log\n";
     test::write_text(dir / "both.sh", script);
     return test::run_command("bash " + (dir / "both.sh").string());
@@ -337,7 +351,8 @@ TEST_CASE("distributed data check: ranks must read identical files, and a rank's
   CHECK_THAT(r.output, Catch::Contains("rank 1 failed: ") && Catch::Contains("missing.h5"));
 }
 
-TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variables", "[trainer][distributed]") {
+TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variables",
+          "[trainer][distributed]") {
   auto env_of = [](std::map<std::string, std::string> m) {
     return [m](const char* k) -> const char* {
       auto it = m.find(k);
@@ -347,12 +362,19 @@ TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variabl
   trainer::LaunchFlags none;
   auto l = trainer::resolve_launch(none, env_of({}));
   CHECK(l.world_size == 1);
-  l = trainer::resolve_launch(none, env_of({{"RANK", "1"}, {"WORLD_SIZE", "4"}, {"LOCAL_RANK", "1"},
-                                            {"MASTER_ADDR", "10.0.0.1"}, {"MASTER_PORT", "1234"}}));
-  CHECK((l.rank == 1 && l.world_size == 4 && l.local_rank == 1 && l.master_addr == "10.0.0.1" && l.master_port == 1234));
-  l = trainer::resolve_launch(none, env_of({{"SLURM_PROCID", "3"}, {"SLURM_NTASKS", "8"}, {"SLURM_LOCALID", "1"},
-                                            {"MASTER_ADDR", "node01"}}));
-  CHECK((l.rank == 3 && l.world_size == 8 && l.local_rank == 1 && l.master_addr == "node01" && l.master_port == 29500));
+  l = trainer::resolve_launch(none, env_of({{"RANK", "1"},
+                                            {"WORLD_SIZE", "4"},
+                                            {"LOCAL_RANK", "1"},
+                                            {"MASTER_ADDR", "10.0.0.1"},
+                                            {"MASTER_PORT", "1234"}}));
+  CHECK((l.rank == 1 && l.world_size == 4 && l.local_rank == 1 && l.master_addr == "10.0.0.1" &&
+         l.master_port == 1234));
+  l = trainer::resolve_launch(
+      none,
+      env_of(
+          {{"SLURM_PROCID", "3"}, {"SLURM_NTASKS", "8"}, {"SLURM_LOCALID", "1"}, {"MASTER_ADDR", "node01"}}));
+  CHECK((l.rank == 3 && l.world_size == 8 && l.local_rank == 1 && l.master_addr == "node01" &&
+         l.master_port == 29500));
   CHECK_THROWS_WITH(trainer::resolve_launch(none, env_of({{"SLURM_PROCID", "3"}, {"SLURM_NTASKS", "8"}})),
                     Catch::Contains("MASTER_ADDR"));
   trainer::LaunchFlags flags;
@@ -388,8 +410,10 @@ TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variabl
   CHECK_THAT(r.output, Catch::Contains("timeout_s"));
 }
 
-TEST_CASE("distributed resume: a run stopped by SIGTERM (forwarded by --nproc) and resumed equals an uninterrupted one",
-          "[trainer][distributed]") {
+TEST_CASE(
+    "distributed resume: a run stopped by SIGTERM (forwarded by --nproc) and resumed equals an uninterrupted "
+    "one",
+    "[trainer][distributed]") {
   test::TempDir dir("segmap-dist-resume");
   auto c = oracle_config();
   c.batch_size = 16;  // per rank: 4 global steps per epoch
@@ -402,10 +426,11 @@ TEST_CASE("distributed resume: a run stopped by SIGTERM (forwarded by --nproc) a
   INFO(r.output);
   REQUIRE(r.exit_code == 0);
 
-  const std::string script = "cd " + dir.path().string() + "\n" + train_cmd(dir, "part", "--nproc 2") +
-                             " > part.log 2>&1 & p=$!\n"
-                             "for i in $(seq 1 1200); do [ -e part/checkpoints/last ] && break; sleep 0.02; done\n"
-                             "kill -TERM $p\nwait $p\necho rc=$?\ncat part.log\n";
+  const std::string script =
+      "cd " + dir.path().string() + "\n" + train_cmd(dir, "part", "--nproc 2") +
+      " > part.log 2>&1 & p=$!\n"
+      "for i in $(seq 1 1200); do [ -e part/checkpoints/last ] && break; sleep 0.02; done\n"
+      "kill -TERM $p\nwait $p\necho rc=$?\ncat part.log\n";
   test::write_text(dir / "stop.sh", script);
   r = test::run_command("bash " + (dir / "stop.sh").string());
   INFO(r.output);
@@ -430,10 +455,12 @@ TEST_CASE("distributed resume: a run stopped by SIGTERM (forwarded by --nproc) a
   std::printf("distributed resume: largest relative difference to the uninterrupted run %.3g\n", d);
   CHECK(d == 0.0);
   // Another world size at the same global batch continues: here one process at 32 after 2 ranks x 16.
-  r = test::run_command(train_cmd(dir, "full", "--resume --batch-size 32 --epochs " + std::to_string(c.epochs + 1)));
+  r = test::run_command(
+      train_cmd(dir, "full", "--resume --batch-size 32 --epochs " + std::to_string(c.epochs + 1)));
   INFO(r.output);
   CHECK(r.exit_code == 0);
-  CHECK_THAT(r.output, Catch::Contains("resuming a 2-rank run on 1 rank(s) with the same global batch of 32"));
+  CHECK_THAT(r.output,
+             Catch::Contains("resuming a 2-rank run on 1 rank(s) with the same global batch of 32"));
   CHECK(last_row(dir / "full").epoch == c.epochs + 1);
 
   const auto a = trainer::parse_metrics_csv(io::read_file(dir / "part" / "metrics.csv"));

@@ -46,10 +46,16 @@ std::string first_line(const std::string& s) {
   return p == std::string::npos ? s : s.substr(0, p);
 }
 
-std::vector<std::uint8_t> bytes_of(const std::string& s) { return {s.begin(), s.end()}; }
-std::string string_of(const std::vector<std::uint8_t>& v) { return {v.begin(), v.end()}; }
+std::vector<std::uint8_t> bytes_of(const std::string& s) {
+  return {s.begin(), s.end()};
+}
+std::string string_of(const std::vector<std::uint8_t>& v) {
+  return {v.begin(), v.end()};
+}
 
-std::string key(const char* what, int rank) { return std::string(what) + "/" + std::to_string(rank); }
+std::string key(const char* what, int rank) {
+  return std::string(what) + "/" + std::to_string(rank);
+}
 
 std::string rank_list(const std::vector<int>& ranks) {
   std::string s = ranks.size() == 1 ? "rank " : "ranks ";
@@ -92,7 +98,8 @@ Launch resolve_launch(const LaunchFlags& flags, const std::function<const char*(
   if (flags.world_size) l.world_size = *flags.world_size;
   if (flags.rank.has_value() != flags.world_size.has_value())
     throw ConfigError("--rank and --world-size must be given together");
-  if (l.world_size < 1) throw ConfigError(source + ": the world size is " + std::to_string(l.world_size) + ", not >= 1");
+  if (l.world_size < 1)
+    throw ConfigError(source + ": the world size is " + std::to_string(l.world_size) + ", not >= 1");
   if (l.rank < 0 || l.rank >= l.world_size)
     throw ConfigError(source + ": rank " + std::to_string(l.rank) + " is outside 0.." +
                       std::to_string(l.world_size - 1));
@@ -107,9 +114,11 @@ Launch resolve_launch(const LaunchFlags& flags, const std::function<const char*(
   }
   if (l.master_port < 1 || l.master_port > 65535)
     throw ConfigError("the master port " + std::to_string(l.master_port) + " is outside 1..65535");
-  if (l.world_size > 1 && source == "SLURM_PROCID/SLURM_NTASKS" && flags.master.empty() && !env("MASTER_ADDR"))
-    throw ConfigError("SLURM gives no master address: set MASTER_ADDR (e.g. the first host of "
-                      "$(scontrol show hostnames $SLURM_JOB_NODELIST)) or --master HOST:PORT");
+  if (l.world_size > 1 && source == "SLURM_PROCID/SLURM_NTASKS" && flags.master.empty() &&
+      !env("MASTER_ADDR"))
+    throw ConfigError(
+        "SLURM gives no master address: set MASTER_ADDR (e.g. the first host of "
+        "$(scontrol show hostnames $SLURM_JOB_NODELIST)) or --master HOST:PORT");
   return l;
 }
 
@@ -174,8 +183,10 @@ struct Cluster::Impl {
     hb->cv.notify_all();
     const bool done = hb->cv.wait_for(lock, milliseconds(1000), [&] { return hb->done; });
     lock.unlock();
-    if (done) heartbeat.join();
-    else heartbeat.detach();  // blocked on a frozen store; it holds its own state
+    if (done)
+      heartbeat.join();
+    else
+      heartbeat.detach();  // blocked on a frozen store; it holds its own state
   }
 
   // Why a collective failed, from the store: a rank's own error message, else the ranks whose heartbeat
@@ -195,7 +206,8 @@ struct Cluster::Impl {
       std::vector<int> stale;
       for (int k = 0; k < size; ++k) {
         if (k == self) continue;
-        if (store->add(key("hb", k), 0) == before[static_cast<std::size_t>(k)] && !store->check({key("peer", k)}))
+        if (store->add(key("hb", k), 0) == before[static_cast<std::size_t>(k)] &&
+            !store->check({key("peer", k)}))
           stale.push_back(k);
       }
       for (int k = 0; k < size; ++k)  // an error published while we watched
@@ -204,10 +216,12 @@ struct Cluster::Impl {
           return "rank " + std::to_string(k) + " failed: " + string_of(store->get(key("error", k)));
         }
       if (!stale.empty())
-        return rank_list(stale) + " stopped responding (killed, crashed, frozen, or its machine is unreachable)";
+        return rank_list(stale) +
+               " stopped responding (killed, crashed, frozen, or its machine is unreachable)";
       return "a collective failed or did not finish within distributed.timeout_s (" +
              std::to_string(timeout.count() / 1000) +
-             " s) while every rank still answers: a rank is slower than that allows (raise distributed.timeout_s) or "
+             " s) while every rank still answers: a rank is slower than that allows (raise "
+             "distributed.timeout_s) or "
              "the network between them drops the connection";
     } catch (const std::exception&) {
       if (self != 0)
@@ -235,13 +249,15 @@ Cluster::Cluster(const Launch& launch, const DistributedConfig& cfg)
     ho.isServer = false;
     I.hb->store = c10::make_intrusive<c10d::TCPStore>(launch.master_addr, ho);
   } catch (const std::exception& e) {
-    throw DistributedError(me + (rank_ == 0 ? " cannot serve the rendezvous store on " : " cannot reach rank 0's rendezvous store at ") +
+    throw DistributedError(me +
+                           (rank_ == 0 ? " cannot serve the rendezvous store on "
+                                       : " cannot reach rank 0's rendezvous store at ") +
                            I.where() + " within " + std::to_string(static_cast<int>(cfg.timeout_s)) +
                            " s: " + first_line(e.what()));
   }
   if (I.store->add(key("claim", rank_), 1) != 1)
-    throw DistributedError(me + ": another process already joined as rank " + std::to_string(rank_) +
-                           " at " + I.where() + " (two launches share one master port?)");
+    throw DistributedError(me + ": another process already joined as rank " + std::to_string(rank_) + " at " +
+                           I.where() + " (two launches share one master port?)");
   if (rank_ == 0) I.store->set("world_size", bytes_of(std::to_string(size_)));
   I.store->set(key("joined", rank_), bytes_of("1"));
   // Everyone joins within the timeout, or the missing ranks are named.
@@ -255,8 +271,8 @@ Cluster::Cluster(const Launch& launch, const DistributedConfig& cfg)
       for (int k = 0; k < size_; ++k)
         if (!I.store->check({key("joined", k)})) missing.push_back(k);
       throw DistributedError(me + ": " + rank_list(missing) + " did not join within " +
-                             std::to_string(static_cast<int>(cfg.timeout_s)) + " s (rendezvous at " + I.where() +
-                             "; distributed.timeout_s sets the wait)");
+                             std::to_string(static_cast<int>(cfg.timeout_s)) + " s (rendezvous at " +
+                             I.where() + "; distributed.timeout_s sets the wait)");
     }
     std::this_thread::sleep_for(milliseconds(20));
   }
@@ -275,8 +291,8 @@ Cluster::Cluster(const Launch& launch, const DistributedConfig& cfg)
     else
       opts->devices.push_back(c10d::ProcessGroupGloo::createDefaultDevice());
     opts->threads = 2;
-    I.pg = c10::make_intrusive<c10d::ProcessGroupGloo>(c10::make_intrusive<c10d::PrefixStore>("gloo", I.store), rank_,
-                                                       size_, opts);
+    I.pg = c10::make_intrusive<c10d::ProcessGroupGloo>(
+        c10::make_intrusive<c10d::PrefixStore>("gloo", I.store), rank_, size_, opts);
   } catch (const std::exception& e) {
     I.stop_heartbeat();
     throw DistributedError(me + ": the Gloo process group did not connect: " + first_line(e.what()) +
@@ -297,16 +313,17 @@ namespace {
     I.store->set(key("peer", self), bytes_of(why));  // so that others do not blame this rank in turn
   } catch (...) {
   }
-  throw DistributedError("rank " + std::to_string(self) + ": " + why + " [" + op + ": " + first_line(e.what()) + "]");
+  throw DistributedError("rank " + std::to_string(self) + ": " + why + " [" + op + ": " +
+                         first_line(e.what()) + "]");
 }
 
 }  // namespace
 
-#define SEGMAP_COLLECTIVE(op, expr)                  \
-  try {                                              \
-    expr;                                            \
-  } catch (const std::exception& e) {                \
-    fail(*impl_, rank_, size_, op, e);               \
+#define SEGMAP_COLLECTIVE(op, expr)    \
+  try {                                \
+    expr;                              \
+  } catch (const std::exception& e) {  \
+    fail(*impl_, rank_, size_, op, e); \
   }
 
 void Cluster::broadcast(std::vector<at::Tensor>& tensors) {
@@ -346,7 +363,9 @@ std::vector<std::int64_t> Cluster::allgather(std::int64_t value) {
   return r;
 }
 
-void Cluster::barrier() { SEGMAP_COLLECTIVE("barrier", impl_->pg->barrier()->wait(impl_->timeout)); }
+void Cluster::barrier() {
+  SEGMAP_COLLECTIVE("barrier", impl_->pg->barrier()->wait(impl_->timeout));
+}
 
 void Cluster::average_gradients(const std::vector<at::Tensor>& params, const std::vector<at::Tensor>& buffers,
                                 double weight) {
@@ -437,7 +456,9 @@ void Cluster::watch_gradients(const std::vector<at::Tensor>& params) {
       if (!J.armed || J.hook_error) return;
       try {
         at::NoGradGuard no_grad;
-        if (J.seen[i]) throw std::logic_error("a gradient arrived twice in one backward pass (set distributed.overlap: false)");
+        if (J.seen[i])
+          throw std::logic_error(
+              "a gradient arrived twice in one backward pass (set distributed.overlap: false)");
         J.seen[i] = true;
         const auto& s = J.slots[i];
         J.overlap_flat[s.bucket].narrow(0, s.offset, s.numel).copy_(grad.reshape({-1}));
@@ -479,7 +500,8 @@ void Cluster::end_step(const std::vector<at::Tensor>& params, const std::vector<
   for (std::size_t k = 0; k < I.bucket_members.size(); ++k) {
     if (I.overlap_work[k]) continue;
     for (std::size_t i = 0; i < params.size(); ++i)
-      if (I.slots[i].bucket == k && !I.seen[i]) I.overlap_flat[k].narrow(0, I.slots[i].offset, I.slots[i].numel).zero_();
+      if (I.slots[i].bucket == k && !I.seen[i])
+        I.overlap_flat[k].narrow(0, I.slots[i].offset, I.slots[i].numel).zero_();
     I.overlap_flat[k].mul_(I.weight);
     I.overlap_vec[k] = {I.overlap_flat[k]};
     SEGMAP_COLLECTIVE("gradient all-reduce", I.overlap_work[k] = I.pg->allreduce(I.overlap_vec[k]));
@@ -543,8 +565,12 @@ std::shared_ptr<Cluster> join_cluster(const Launch& launch, const DistributedCon
   return std::make_shared<Cluster>(launch, cfg);
 }
 
-int cluster_rank(const Cluster& c) { return c.rank(); }
-int cluster_size(const Cluster& c) { return c.size(); }
+int cluster_rank(const Cluster& c) {
+  return c.rank();
+}
+int cluster_size(const Cluster& c) {
+  return c.size();
+}
 
 std::uint64_t file_content_hash(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
@@ -573,13 +599,17 @@ void check_same_file_on_all_ranks(Cluster& c, const std::filesystem::path& path,
   if (differ.empty()) return;
   char h0[32];
   std::snprintf(h0, sizeof h0, "%016llx", static_cast<unsigned long long>(all[0]));
-  throw DistributedError("the " + what + " file of " + rank_list(differ) + " differs from rank 0's (content hash " +
-                         h0 + " on rank 0; this rank reads " + path.string() +
-                         "): every rank must train on an identical copy");
+  throw DistributedError("the " + what + " file of " + rank_list(differ) +
+                         " differs from rank 0's (content hash " + h0 + " on rank 0; this rank reads " +
+                         path.string() + "): every rank must train on an identical copy");
 }
 
-void report_failure(Cluster& c, const std::string& message) noexcept { c.publish_error(message); }
+void report_failure(Cluster& c, const std::string& message) noexcept {
+  c.publish_error(message);
+}
 
-CommStats take_comm_stats(Cluster& c) { return c.take_stats(); }
+CommStats take_comm_stats(Cluster& c) {
+  return c.take_stats();
+}
 
 }  // namespace segmap::trainer

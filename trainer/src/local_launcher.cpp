@@ -20,12 +20,15 @@ namespace segmap::trainer {
 namespace {
 
 volatile std::sig_atomic_t g_signal = 0;
-extern "C" void remember_signal(int s) { g_signal = s; }
+extern "C" void remember_signal(int s) {
+  g_signal = s;
+}
 
 std::string describe_status(int rank, int status) {
   if (WIFSIGNALED(status)) {
     const int s = WTERMSIG(status);
-    return "rank " + std::to_string(rank) + " was killed by signal " + std::to_string(s) + " (" + strsignal(s) + ")";
+    return "rank " + std::to_string(rank) + " was killed by signal " + std::to_string(s) + " (" +
+           strsignal(s) + ")";
   }
   return "rank " + std::to_string(rank) + " exited with code " + std::to_string(WEXITSTATUS(status));
 }
@@ -61,7 +64,8 @@ int run_local_ranks(const LocalLaunch& l, const std::function<void(const std::st
   struct sigaction sa {};
   sa.sa_handler = remember_signal;
   sigemptyset(&sa.sa_mask);
-  struct sigaction old_int {}, old_term {};
+  struct sigaction old_int {
+  }, old_term{};
   sigaction(SIGINT, &sa, &old_int);
   sigaction(SIGTERM, &sa, &old_term);
 
@@ -70,7 +74,8 @@ int run_local_ranks(const LocalLaunch& l, const std::function<void(const std::st
   std::vector<bool> done(pids.size(), false);
   for (int r = 0; r < l.nproc; ++r) {
     const pid_t pid = ::fork();
-    if (pid < 0) throw Error(std::string("cannot start rank ") + std::to_string(r) + ": " + std::strerror(errno));
+    if (pid < 0)
+      throw Error(std::string("cannot start rank ") + std::to_string(r) + ": " + std::strerror(errno));
     if (pid == 0) {
       sigaction(SIGINT, &old_int, nullptr);
       sigaction(SIGTERM, &old_term, nullptr);
@@ -122,8 +127,9 @@ int run_local_ranks(const LocalLaunch& l, const std::function<void(const std::st
         escalation = want;
         for (std::size_t r = 0; r < pids.size(); ++r)
           if (!done[r]) {
-            if (want == 1) say("rank " + std::to_string(r) + " is still running " + std::to_string(static_cast<int>(since)) +
-                               " s after a failure: stopping it");
+            if (want == 1)
+              say("rank " + std::to_string(r) + " is still running " +
+                  std::to_string(static_cast<int>(since)) + " s after a failure: stopping it");
             ::kill(pids[r], want == 1 ? SIGTERM : SIGKILL);
           }
       }

@@ -24,9 +24,9 @@ class DistributedError : public Error {
 
 /// Where this process stands in a distributed run. world_size 1: a plain single-process run.
 struct Launch {
-  int rank = 0;        ///< 0 .. world_size - 1; rank 0 writes every output
-  int world_size = 1;  ///< 1: no process group at all (the single-process code path)
-  int local_rank = 0;  ///< index among the ranks on this machine (informational)
+  int rank = 0;                           ///< 0 .. world_size - 1; rank 0 writes every output
+  int world_size = 1;                     ///< 1: no process group at all (the single-process code path)
+  int local_rank = 0;                     ///< index among the ranks on this machine (informational)
   std::string master_addr = "127.0.0.1";  ///< host of rank 0, which serves the rendezvous store
   int master_port = 29500;                ///< torchrun's default
 };
@@ -40,10 +40,9 @@ struct LaunchFlags {
 /// Flags first, then torchrun's RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR, MASTER_PORT, then SLURM's
 /// SLURM_PROCID, SLURM_NTASKS, SLURM_LOCALID (its master address from MASTER_ADDR or --master).
 /// Throws ConfigError naming the variable or flag that is malformed or inconsistent.
-Launch resolve_launch(const LaunchFlags& flags,
-                      const std::function<const char*(const char*)>& getenv = [](const char* k) {
-                        return std::getenv(k);
-                      });
+Launch resolve_launch(
+    const LaunchFlags& flags,
+    const std::function<const char*(const char*)>& getenv = [](const char* k) { return std::getenv(k); });
 
 /// The process group of a distributed run (defined in trainer/src/cluster.hpp).
 class Cluster;

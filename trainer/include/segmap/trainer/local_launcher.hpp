@@ -19,7 +19,8 @@ struct LocalLaunch {
 /// Starts the ranks with RANK, WORLD_SIZE, LOCAL_RANK, MASTER_ADDR=127.0.0.1 and a free MASTER_PORT set,
 /// forwards SIGINT and SIGTERM to them, and waits. When a rank fails, the others get `grace_s` to stop on
 /// their own (they notice within distributed.timeout_s), then SIGTERM, then SIGKILL. Returns 0 when every
-/// rank succeeded, else 1; `say` receives one line per failed rank ("rank 1 was killed by signal 9 (Killed)").
+/// rank succeeded, else 1; `say` receives one line per failed rank ("rank 1 was killed by signal 9
+/// (Killed)").
 int run_local_ranks(const LocalLaunch& launch, const std::function<void(const std::string&)>& say);
 
 /// A TCP port on 127.0.0.1 that was free a moment ago (bound to port 0 and closed).
