@@ -114,7 +114,8 @@ int main(int argc, char** argv) {
   cli.add_option("--world-size", flag_world, "Ranks of the distributed run (overrides WORLD_SIZE, SLURM_NTASKS)")
       ->check(CLI::PositiveNumber);
   cli.add_option("--master", launch_flags.master,
-                 "HOST:PORT of rank 0's rendezvous store (overrides MASTER_ADDR, MASTER_PORT; default 127.0.0.1:29500)");
+                 "HOST:PORT of rank 0's rendezvous store (overrides MASTER_ADDR, MASTER_PORT; "
+                 "default 127.0.0.1:29500)");
 
   return app::run(cli, argc, argv, [&] {
     app::set_verbose(common.verbose);
@@ -137,7 +138,8 @@ int main(int argc, char** argv) {
       ll.args = args_without_nproc(argc, argv);
       if (threads < 0) ll.threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / nproc);
       ll.grace_s = cfg.distributed.timeout_s + 15;
-      return trainer::run_local_ranks(ll, [](const std::string& m) { std::fprintf(stderr, "segmap-train: %s\n", m.c_str()); });
+      return trainer::run_local_ranks(
+          ll, [](const std::string& m) { std::fprintf(stderr, "segmap-train: %s\n", m.c_str()); });
     }
     if (flag_rank >= 0) launch_flags.rank = flag_rank;
     if (flag_world >= 0) launch_flags.world_size = flag_world;
@@ -146,64 +148,64 @@ int main(int argc, char** argv) {
     if (launch.world_size > 1) cluster = trainer::join_cluster(launch, cfg.distributed);
     const bool writer = launch.rank == 0;
     try {
-    if (cluster) {
-      trainer::check_same_file_on_all_ranks(*cluster, data_path, "--data");
-      if (!val_path.empty()) trainer::check_same_file_on_all_ranks(*cluster, val_path, "--val");
-    }
-    const auto data = dataset::read_hdf5(data_path);
-    std::unique_ptr<dataset::SegmentDataset> val;
-    if (!val_path.empty()) val = std::make_unique<dataset::SegmentDataset>(dataset::read_hdf5(val_path));
-    if (cluster && writer)
-      std::fprintf(stderr, "segmap-train: %d ranks (rendezvous at %s:%d), global batch %d = %d x %d\n",
-                   launch.world_size, launch.master_addr.c_str(), launch.master_port, launch.world_size * cfg.batch_size,
-                   launch.world_size, cfg.batch_size);
+      if (cluster) {
+        trainer::check_same_file_on_all_ranks(*cluster, data_path, "--data");
+        if (!val_path.empty()) trainer::check_same_file_on_all_ranks(*cluster, val_path, "--val");
+      }
+      const auto data = dataset::read_hdf5(data_path);
+      std::unique_ptr<dataset::SegmentDataset> val;
+      if (!val_path.empty()) val = std::make_unique<dataset::SegmentDataset>(dataset::read_hdf5(val_path));
+      if (cluster && writer)
+        std::fprintf(stderr, "segmap-train: %d ranks (rendezvous at %s:%d), global batch %d = %d x %d\n",
+                     launch.world_size, launch.master_addr.c_str(), launch.master_port,
+                     launch.world_size * cfg.batch_size, launch.world_size, cfg.batch_size);
 
-    std::unique_ptr<app::Progress> bar;
-    trainer::TrainCallbacks cb;
-    if (writer) {
-    cb.epoch_begin = [&](int e, std::size_t total) {
-      bar = std::make_unique<app::Progress>("epoch " + std::to_string(e) + "/" + std::to_string(cfg.epochs), total,
-                                            "samples", !quiet);
-    };
-    cb.step = [&](std::size_t done) { bar->set(done); };
-    cb.epoch_end = [&](const trainer::EpochMetrics& r) {
-      bar->finish();
-      bar.reset();
-      std::fprintf(stderr,
-                   "epoch %d: train loss %s (cls %s, rec*alpha %s, triplet %s) acc %s | val loss %s acc %s | "
-                   "%.0f samples/s, waiting for data %.1f%%\n",
-                   r.epoch, num(r.train_loss).c_str(), num(r.train_classification).c_str(),
-                   num(r.train_reconstruction).c_str(), num(r.train_triplet).c_str(), pct(r.train_accuracy).c_str(),
-                   num(r.val_loss).c_str(), pct(r.val_accuracy).c_str(), r.samples_per_second,
-                   100.0 * r.data_wait_fraction);
-    };
-    cb.semantic_epoch_end = [&](const trainer::SemanticMetrics& r) {
-      if (r.epoch == cfg.semantic.epochs || common.verbose)
-        std::fprintf(stderr, "semantic head epoch %d: train acc %s, val acc %s\n", r.epoch,
-                     pct(r.train_accuracy).c_str(), pct(r.val_accuracy).c_str());
-    };
-    cb.message = [](const std::string& m) { std::fprintf(stderr, "segmap-train: %s\n", m.c_str()); };
-    }
+      std::unique_ptr<app::Progress> bar;
+      trainer::TrainCallbacks cb;
+      if (writer) {
+        cb.epoch_begin = [&](int e, std::size_t total) {
+          bar = std::make_unique<app::Progress>("epoch " + std::to_string(e) + "/" + std::to_string(cfg.epochs), total,
+                                                "samples", !quiet);
+        };
+        cb.step = [&](std::size_t done) { bar->set(done); };
+        cb.epoch_end = [&](const trainer::EpochMetrics& r) {
+          bar->finish();
+          bar.reset();
+          std::fprintf(stderr,
+                       "epoch %d: train loss %s (cls %s, rec*alpha %s, triplet %s) acc %s | val loss %s acc %s | "
+                       "%.0f samples/s, waiting for data %.1f%%\n",
+                       r.epoch, num(r.train_loss).c_str(), num(r.train_classification).c_str(),
+                       num(r.train_reconstruction).c_str(), num(r.train_triplet).c_str(), pct(r.train_accuracy).c_str(),
+                       num(r.val_loss).c_str(), pct(r.val_accuracy).c_str(), r.samples_per_second,
+                       100.0 * r.data_wait_fraction);
+        };
+        cb.semantic_epoch_end = [&](const trainer::SemanticMetrics& r) {
+          if (r.epoch == cfg.semantic.epochs || common.verbose)
+            std::fprintf(stderr, "semantic head epoch %d: train acc %s, val acc %s\n", r.epoch,
+                         pct(r.train_accuracy).c_str(), pct(r.val_accuracy).c_str());
+        };
+        cb.message = [](const std::string& m) { std::fprintf(stderr, "segmap-train: %s\n", m.c_str()); };
+      }
 
-    const auto summary = trainer::train(cfg, data, val.get(), out_dir, resume, cb, app::to_yaml(cfg), cluster.get());
-    if (!writer) return 0;
-    if (summary.resumed_after_epoch > 0)
-      std::printf("resumed after epoch %d\n", summary.resumed_after_epoch);
-    std::printf("training samples: %zu, validation samples: %zu, classes: %d\n", summary.train_samples,
-                summary.val_samples, data.num_classes);
-    if (!summary.epochs.empty()) {
-      const auto& l = summary.epochs.back();
-      std::printf("final epoch %d: train acc %s, val acc %s, val loss %s\n", l.epoch, pct(l.train_accuracy).c_str(),
-                  pct(l.val_accuracy).c_str(), num(l.val_loss).c_str());
-    }
-    if (!summary.semantic.empty()) {
-      const auto& s = summary.semantic.back();
-      std::printf("semantic head: train acc %s, val acc %s\n", pct(s.train_accuracy).c_str(),
-                  pct(s.val_accuracy).c_str());
-    }
-    std::printf("model: %s\n", summary.model_path.c_str());
-    if (!no_plot && !summary.epochs.empty()) plot(out_dir, argv[0]);
-    return 0;
+      const auto summary = trainer::train(cfg, data, val.get(), out_dir, resume, cb, app::to_yaml(cfg), cluster.get());
+      if (!writer) return 0;
+      if (summary.resumed_after_epoch > 0)
+        std::printf("resumed after epoch %d\n", summary.resumed_after_epoch);
+      std::printf("training samples: %zu, validation samples: %zu, classes: %d\n", summary.train_samples,
+                  summary.val_samples, data.num_classes);
+      if (!summary.epochs.empty()) {
+        const auto& l = summary.epochs.back();
+        std::printf("final epoch %d: train acc %s, val acc %s, val loss %s\n", l.epoch, pct(l.train_accuracy).c_str(),
+                    pct(l.val_accuracy).c_str(), num(l.val_loss).c_str());
+      }
+      if (!summary.semantic.empty()) {
+        const auto& s = summary.semantic.back();
+        std::printf("semantic head: train acc %s, val acc %s\n", pct(s.train_accuracy).c_str(),
+                    pct(s.val_accuracy).c_str());
+      }
+      std::printf("model: %s\n", summary.model_path.c_str());
+      if (!no_plot && !summary.epochs.empty()) plot(out_dir, argv[0]);
+      return 0;
     } catch (const trainer::DistributedError&) {
       throw;  // another rank's failure, already named
     } catch (const std::exception& e) {
