@@ -225,7 +225,7 @@ TEST_CASE(
   const auto row = last_row(dir / "run2");
   CHECK(row.val_loss == Approx(two.val_loss).epsilon(1e-5));
   CHECK(row.val_accuracy == Approx(two.val_accuracy).margin(1e-12));
-  // Rank 0 alone wrote the run folder; rank 1 wrote nothing.
+  // The checkpoint records the world size and the global batch (resume checks them).
   CHECK(fs::exists(dir / "run2" / "checkpoints" / "epoch-0002" / "world.txt"));
   CHECK_THAT(io::read_file(dir / "run2" / "checkpoints" / "epoch-0002" / "world.txt"),
              Catch::Contains("world_size 2") && Catch::Contains("global_batch_size 64"));
@@ -331,10 +331,10 @@ TEST_CASE(
   dataset::write_hdf5(dir / "other.h5", test::synthetic_dataset(8, 8, 1, 2));
   const std::string port = std::to_string(trainer::free_local_port());
   const std::string env = "WORLD_SIZE=2 MASTER_PORT=" + port;
-  auto both = [&](const std::string& extra1, const std::string& data1) {
+  auto both = [&](const std::string& extra1, const std::string& data1, const std::string& out1 = "run") {
     const std::string script = "cd " + dir.path().string() + "\nRANK=0 " + env + " " +
                                train_cmd(dir, "run", "") + " > r0.log 2>&1 & p0=$!\nRANK=1 " + env + " " +
-                               train_cmd(dir, "run", extra1, data1) +
+                               train_cmd(dir, out1, extra1, data1) +
                                " > r1.log 2>&1\necho rc1=$?\nwait $p0\necho rc0=$?\ncat r0.log r1.log\n";
     test::write_text(dir / "both.sh", script);
     return test::run_command("bash " + (dir / "both.sh").string());
@@ -349,6 +349,15 @@ TEST_CASE(
   CHECK(field(r.output, "rc0") == 1);
   CHECK(field(r.output, "rc1") == 1);
   CHECK_THAT(r.output, Catch::Contains("rank 1 failed: ") && Catch::Contains("missing.h5"));
+  // Identical files train; rank 0 alone writes (rank 1's --out stays empty) and prints.
+  r = both("", "train.h5", "run-rank1");
+  INFO(r.output);
+  CHECK(field(r.output, "rc0") == 0);
+  CHECK(field(r.output, "rc1") == 0);
+  CHECK(fs::exists(dir / "run" / "model.pt"));
+  CHECK(fs::exists(dir / "run" / "metrics.csv"));
+  CHECK(!fs::exists(dir / "run-rank1"));
+  CHECK(io::read_file(dir / "r1.log").empty());
 }
 
 TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variables",
