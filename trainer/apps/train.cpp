@@ -6,7 +6,6 @@
 #include <cstdlib>
 #include <memory>
 #include <thread>
-#include <unistd.h>
 
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
