@@ -46,6 +46,10 @@ VARIANTS=(
   "u-recipe-lr2e-3|configs/train/segmap.yaml|learning_rate=2e-3"
   "u-recipe-rec50|configs/train/segmap.yaml|loss.reconstruction_fraction=0.5"
   "u-recipe-x2|configs/train/segmap.yaml|steps_x=2"
+  "u-recipe-bf16|configs/train/segmap.yaml|bf16_autocast=true"
+  "u-recipe-k2|configs/train/segmap.yaml|samples_per_class=2"
+  "u-recipe-k8-margin1|configs/train/segmap.yaml|samples_per_class=8 loss.triplet_margin=1.0"
+  "u-recipe-k8-noclass|configs/train/segmap.yaml|samples_per_class=8 loss.classification_weight=0"
   "z-recipe-x3.3|configs/train/segmap.yaml|steps_x=3.333333"
 )
 
