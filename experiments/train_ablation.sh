@@ -21,7 +21,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; }
 
-# NAME | config file | --set overrides (space separated key=value), relative to the paper's recipe.
+# NAME | config file | --set overrides (space separated key=value). The segmap.yaml variants pin
+# samples_per_class=4, the batch composition of segmap.yaml before the third ablation (now 2).
 C="lr_schedule.type=cosine lr_schedule.warmup_steps=20"
 VARIANTS=(
   "a-paper|configs/train/segmap-paper.yaml|"
@@ -38,19 +39,19 @@ VARIANTS=(
   "l-rec25-two-towns|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 data=extra"
   "m-rec25-bf16|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 bf16_autocast=true"
   "n-rec25-flip|configs/train/segmap-paper.yaml|learning_rate=1e-3 $C loss.reconstruction_fraction=0.25 augmentation.flip_probability=0.5"
-  "y-recipe-class0.3|configs/train/segmap.yaml|loss.classification_weight=0.3"
-  "y-recipe-noclass|configs/train/segmap.yaml|loss.classification_weight=0"
-  "z-recipe|configs/train/segmap.yaml|"
-  "u-recipe-margin1|configs/train/segmap.yaml|loss.triplet_margin=1.0"
+  "y-recipe-class0.3|configs/train/segmap.yaml|loss.classification_weight=0.3 samples_per_class=4"
+  "y-recipe-noclass|configs/train/segmap.yaml|loss.classification_weight=0 samples_per_class=4"
+  "z-recipe|configs/train/segmap.yaml|samples_per_class=4"
+  "u-recipe-margin1|configs/train/segmap.yaml|loss.triplet_margin=1.0 samples_per_class=4"
   "u-recipe-k8|configs/train/segmap.yaml|samples_per_class=8"
-  "u-recipe-lr2e-3|configs/train/segmap.yaml|learning_rate=2e-3"
-  "u-recipe-rec50|configs/train/segmap.yaml|loss.reconstruction_fraction=0.5"
-  "u-recipe-x2|configs/train/segmap.yaml|steps_x=2"
-  "u-recipe-bf16|configs/train/segmap.yaml|bf16_autocast=true"
+  "u-recipe-lr2e-3|configs/train/segmap.yaml|learning_rate=2e-3 samples_per_class=4"
+  "u-recipe-rec50|configs/train/segmap.yaml|loss.reconstruction_fraction=0.5 samples_per_class=4"
+  "u-recipe-x2|configs/train/segmap.yaml|steps_x=2 samples_per_class=4"
+  "u-recipe-bf16|configs/train/segmap.yaml|bf16_autocast=true samples_per_class=4"
   "u-recipe-k2|configs/train/segmap.yaml|samples_per_class=2"
   "u-recipe-k8-margin1|configs/train/segmap.yaml|samples_per_class=8 loss.triplet_margin=1.0"
   "u-recipe-k8-noclass|configs/train/segmap.yaml|samples_per_class=8 loss.classification_weight=0"
-  "z-recipe-x3.3|configs/train/segmap.yaml|steps_x=3.333333"
+  "z-recipe-x3.3|configs/train/segmap.yaml|steps_x=3.333333 samples_per_class=4"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }
