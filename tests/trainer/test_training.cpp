@@ -3,6 +3,7 @@
 #include "torch_catch.hpp"  // first: see there
 
 #include <chrono>
+#include <limits>
 
 
 #include "segmap/common/error.hpp"
@@ -110,6 +111,32 @@ TEST_CASE("validation does not depend on the forward-pass size; max_val_samples 
   CHECK(c.val_samples == 3);
   CHECK(c.epochs[0].val_loss == c2.epochs[0].val_loss);  // the same subset from the same seed
   CHECK(c.epochs[0].val_loss != Approx(a.epochs[0].val_loss).epsilon(1e-6));
+}
+
+TEST_CASE("non-finite points and a non-finite loss stop the training with a clear error", "[trainer]") {
+  auto cfg = test::tiny_config();
+  cfg.epochs = 1;
+  test::TempDir dir("segmap-nan");
+  auto data = test::synthetic_dataset(2, 3, 0);
+  std::uint32_t victim = 0;
+  while (data.observations[victim].class_id < 0) ++victim;
+  auto broken = data;
+  broken.observations[victim].points[0].x() = std::numeric_limits<float>::quiet_NaN();
+  CHECK_THROWS_AS(train(cfg, broken, nullptr, dir / "points", false), InputError);
+  CHECK_THROWS_WITH(train(cfg, broken, nullptr, dir / "points", false),
+                    Catch::Contains("observation " + std::to_string(victim)) && Catch::Contains("NaN or infinite"));
+  CHECK_FALSE(std::filesystem::exists(dir / "points" / "model.pt"));
+  // A start from NaN weights: the first step's loss is NaN, the run stops before exporting anything.
+  auto m = build_model(cfg, data.num_classes);
+  {
+    at::NoGradGuard ng;
+    for (auto p : m.parameters()) p.fill_(std::numeric_limits<float>::quiet_NaN());
+  }
+  save_module(m, dir / "nan.pt");
+  cfg.init_model = (dir / "nan.pt").string();
+  CHECK_THROWS_WITH(train(cfg, data, nullptr, dir / "loss", false),
+                    Catch::Contains("epoch 1, step 1") && Catch::Contains("training loss is"));
+  CHECK_FALSE(std::filesystem::exists(dir / "loss" / "model.pt"));
 }
 
 TEST_CASE("resume without a checkpoint is a clear error", "[trainer]") {

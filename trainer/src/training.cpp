@@ -474,6 +474,20 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
   }
   summary.train_samples = train_obs.size();
   summary.val_samples = val_obs.size();
+  // Non-finite points would train a model with NaN weights that still exports: refuse them up front.
+  const auto require_finite = [](const dataset::SegmentDataset& d, const std::vector<std::uint32_t>& obs,
+                                 const char* split) {
+    for (const auto i : obs) {
+      const auto& o = d.observations[i];
+      for (const auto& p : o.points)
+        if (!p.allFinite())
+          throw InputError("observation " + std::to_string(i) + " (sequence " + std::to_string(o.sequence) +
+                           ", track " + std::to_string(o.track) + ", scan " + std::to_string(o.scan) + ") of the " +
+                           split + " set has a NaN or infinite point: the dataset is damaged");
+    }
+  };
+  require_finite(data, train_obs, "training");
+  require_finite(val_data, val_obs, "validation");
   if (cfg.epochs > 0 && train_obs.size() < 2)
     throw InputError("the training set has " + std::to_string(train_obs.size()) +
                      " labelled observations (class_id >= 0, split train); at least 2 are needed");
@@ -596,6 +610,10 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
       lr_now = learning_rate_at(cfg, global_step++, total_steps);
       set_learning_rate(opt, lr_now);
       const at::Tensor loss = batch_loss(m, b, cfg, num_classes, tr, true);
+      if (const double v = loss.item<double>(); !std::isfinite(v))
+        throw Error("epoch " + std::to_string(epoch) + ", step " + std::to_string(step_in_epoch + 1) +
+                    ": the training loss is " + std::to_string(v) + " (the weights diverged or init_model holds "
+                    "NaN; lower learning_rate or set grad_clip_norm); no model is exported, the last checkpoint is kept");
       opt.zero_grad();
       // The global loss is the mean over the global batch: each rank's mean weighs by its share.
       const std::size_t n = cl ? global_size[step_in_epoch] : b.size;
