@@ -10,6 +10,7 @@ add_library(segmap_trainer STATIC
   src/schedule.cpp
   src/training.cpp
   src/distributed.cpp
+  src/launch.cpp
   src/local_launcher.cpp)
 target_include_directories(segmap_trainer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(segmap_trainer PUBLIC segmap segmap_cnn ${TORCH_LIBRARIES} Threads::Threads PRIVATE segmap_warnings)

@@ -14,6 +14,15 @@
 
 namespace segmap::trainer {
 
+/// 64-bit FNV-1a over bytes, continuing from `h`: the ranks' checks that they hold the same file and the
+/// same weights.
+constexpr std::uint64_t kFnv1aBasis = 1469598103934665603ull;
+inline std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h = kFnv1aBasis) {
+  const auto* p = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  return h;
+}
+
 class Cluster {
  public:
   Cluster(const Launch& launch, const DistributedConfig& cfg);
@@ -55,6 +64,10 @@ class Cluster {
   struct Impl;
 
  private:
+  /// The sum over ranks of weight x each tensor, in place, in buckets of about bucket_mb of one dtype, all
+  /// in flight together (flat buffers kept from call to call). Returns the bytes all-reduced.
+  double allreduce_in_buckets(const std::vector<at::Tensor>& tensors, double weight);
+
   int rank_ = 0, size_ = 1;
   std::unique_ptr<Impl> impl_;
   double allreduce_s_ = 0, allreduce_bytes_ = 0;

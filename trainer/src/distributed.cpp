@@ -29,18 +29,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using std::chrono::milliseconds;
 
-int parse_int(const std::string& text, const std::string& what) {
-  std::size_t used = 0;
-  int v = 0;
-  try {
-    v = std::stoi(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used == 0 || used != text.size()) throw ConfigError(what + " is '" + text + "', not an integer");
-  return v;
-}
-
 std::string first_line(const std::string& s) {
   const auto p = s.find('\n');
   return p == std::string::npos ? s : s.substr(0, p);
@@ -70,57 +58,6 @@ bool is_loopback(const std::string& host) {
 constexpr milliseconds kHeartbeat{500};
 
 }  // namespace
-
-Launch resolve_launch(const LaunchFlags& flags, const std::function<const char*(const char*)>& getenv) {
-  auto env = [&](const char* k) -> std::optional<std::string> {
-    const char* v = getenv(k);
-    if (!v || !*v) return std::nullopt;
-    return std::string(v);
-  };
-  Launch l;
-  std::string source;  // for messages
-  if (auto r = env("RANK"), w = env("WORLD_SIZE"); r || w) {
-    if (!r || !w) throw ConfigError("RANK and WORLD_SIZE must be set together (torchrun's convention)");
-    l.rank = parse_int(*r, "RANK");
-    l.world_size = parse_int(*w, "WORLD_SIZE");
-    if (auto lr = env("LOCAL_RANK")) l.local_rank = parse_int(*lr, "LOCAL_RANK");
-    source = "RANK/WORLD_SIZE";
-  } else if (auto sr = env("SLURM_PROCID"), sn = env("SLURM_NTASKS"); sr && sn) {
-    l.rank = parse_int(*sr, "SLURM_PROCID");
-    l.world_size = parse_int(*sn, "SLURM_NTASKS");
-    if (auto lr = env("SLURM_LOCALID")) l.local_rank = parse_int(*lr, "SLURM_LOCALID");
-    source = "SLURM_PROCID/SLURM_NTASKS";
-  }
-  if (flags.rank) {
-    l.rank = *flags.rank;
-    source = "--rank/--world-size";
-  }
-  if (flags.world_size) l.world_size = *flags.world_size;
-  if (flags.rank.has_value() != flags.world_size.has_value())
-    throw ConfigError("--rank and --world-size must be given together");
-  if (l.world_size < 1)
-    throw ConfigError(source + ": the world size is " + std::to_string(l.world_size) + ", not >= 1");
-  if (l.rank < 0 || l.rank >= l.world_size)
-    throw ConfigError(source + ": rank " + std::to_string(l.rank) + " is outside 0.." +
-                      std::to_string(l.world_size - 1));
-  if (auto a = env("MASTER_ADDR")) l.master_addr = *a;
-  if (auto p = env("MASTER_PORT")) l.master_port = parse_int(*p, "MASTER_PORT");
-  if (!flags.master.empty()) {
-    const auto colon = flags.master.rfind(':');
-    if (colon == std::string::npos || colon == 0)
-      throw ConfigError("--master is '" + flags.master + "', not HOST:PORT");
-    l.master_addr = flags.master.substr(0, colon);
-    l.master_port = parse_int(flags.master.substr(colon + 1), "the port of --master");
-  }
-  if (l.master_port < 1 || l.master_port > 65535)
-    throw ConfigError("the master port " + std::to_string(l.master_port) + " is outside 1..65535");
-  if (l.world_size > 1 && source == "SLURM_PROCID/SLURM_NTASKS" && flags.master.empty() &&
-      !env("MASTER_ADDR"))
-    throw ConfigError(
-        "SLURM gives no master address: set MASTER_ADDR (e.g. the first host of "
-        "$(scontrol show hostnames $SLURM_JOB_NODELIST)) or --master HOST:PORT");
-  return l;
-}
 
 // The heartbeat thread's state, shared with the thread: when rank 0 is frozen its store never answers and
 // the thread stays blocked in a read, so it is detached instead of joined and must not outlive its state.
@@ -367,14 +304,7 @@ void Cluster::barrier() {
   SEGMAP_COLLECTIVE("barrier", impl_->pg->barrier()->wait(impl_->timeout));
 }
 
-void Cluster::average_gradients(const std::vector<at::Tensor>& params, const std::vector<at::Tensor>& buffers,
-                                double weight) {
-  at::NoGradGuard no_grad;
-  const auto t0 = Clock::now();
-  std::vector<at::Tensor> tensors;
-  for (const auto& p : params)
-    if (p.grad().defined()) tensors.push_back(p.grad());
-  for (const auto& b : buffers) tensors.push_back(b);
+double Cluster::allreduce_in_buckets(const std::vector<at::Tensor>& tensors, double weight) {
   // Buckets of consecutive tensors of one dtype, about bucket_bytes each, all in flight at once.
   struct Bucket {
     std::size_t first, last;
@@ -421,8 +351,19 @@ void Cluster::average_gradients(const std::vector<at::Tensor>& params, const std
       at += n;
     }
   }
+  return static_cast<double>(total);
+}
+
+void Cluster::average_gradients(const std::vector<at::Tensor>& params, const std::vector<at::Tensor>& buffers,
+                                double weight) {
+  at::NoGradGuard no_grad;
+  const auto t0 = Clock::now();
+  std::vector<at::Tensor> tensors;
+  for (const auto& p : params)
+    if (p.grad().defined()) tensors.push_back(p.grad());
+  for (const auto& b : buffers) tensors.push_back(b);
+  allreduce_bytes_ += allreduce_in_buckets(tensors, weight);
   allreduce_s_ += std::chrono::duration<double>(Clock::now() - t0).count();
-  allreduce_bytes_ += static_cast<double>(total);
   ++steps_;
 }
 
@@ -506,19 +447,13 @@ void Cluster::end_step(const std::vector<at::Tensor>& params, const std::vector<
     I.overlap_vec[k] = {I.overlap_flat[k]};
     SEGMAP_COLLECTIVE("gradient all-reduce", I.overlap_work[k] = I.pg->allreduce(I.overlap_vec[k]));
   }
-  const double s_before = allreduce_s_, b_before = allreduce_bytes_;
-  std::vector<at::Tensor> no_params;
-  if (!buffers.empty()) average_gradients(no_params, buffers, I.weight);  // the batch-norm statistics
-  allreduce_s_ = s_before;  // counted below, with the rest of this step
-  const double buffer_bytes = allreduce_bytes_ - b_before;
-  allreduce_bytes_ = b_before + buffer_bytes;
+  allreduce_bytes_ += allreduce_in_buckets(buffers, I.weight);  // the batch-norm statistics
   for (auto& w : I.overlap_work) SEGMAP_COLLECTIVE("gradient all-reduce", w->wait(I.timeout));
   for (std::size_t i = 0; i < params.size(); ++i) {
     if (!params[i].grad().defined()) continue;
     const auto& s = I.slots[i];
     params[i].mutable_grad().copy_(I.overlap_flat[s.bucket].narrow(0, s.offset, s.numel).view_as(params[i]));
   }
-  if (!buffers.empty()) --steps_;  // average_gradients counted the buffers as a step of their own
   for (const auto& f : I.overlap_flat) allreduce_bytes_ += static_cast<double>(f.numel()) * f.element_size();
   allreduce_s_ += std::chrono::duration<double>(Clock::now() - t0).count();
   ++steps_;
@@ -575,18 +510,11 @@ int cluster_size(const Cluster& c) {
 std::uint64_t file_content_hash(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string() + ": cannot open for hashing");
-  std::uint64_t h = 1469598103934665603ull;
+  std::uint64_t h = kFnv1aBasis;
   std::vector<char> buf(1 << 20);
   while (in) {
     in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    const auto n = static_cast<std::size_t>(in.gcount());
-    std::size_t i = 0;
-    for (; i + 8 <= n; i += 8) {
-      std::uint64_t w = 0;
-      std::memcpy(&w, buf.data() + i, 8);
-      h = (h ^ w) * 1099511628211ull;
-    }
-    for (; i < n; ++i) h = (h ^ static_cast<unsigned char>(buf[i])) * 1099511628211ull;
+    h = fnv1a(buf.data(), static_cast<std::size_t>(in.gcount()), h);
   }
   return h;
 }

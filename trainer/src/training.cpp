@@ -189,12 +189,10 @@ void reduce(Cluster& c, Sums& s) {
 
 // FNV-1a over the bytes of every parameter and buffer: ranks that hold the same weights agree.
 std::int64_t weights_hash(const torch::jit::Module& m) {
-  std::uint64_t h = 1469598103934665603ull;
+  std::uint64_t h = kFnv1aBasis;
   auto add = [&](const at::Tensor& t) {
     const at::Tensor c = t.detach().contiguous();
-    const auto* p = static_cast<const unsigned char*>(c.data_ptr());
-    for (std::size_t i = 0, n = static_cast<std::size_t>(c.numel()) * c.element_size(); i < n; ++i)
-      h = (h ^ p[i]) * 1099511628211ull;
+    h = fnv1a(c.data_ptr(), static_cast<std::size_t>(c.numel()) * c.element_size(), h);
   };
   for (const auto& p : m.named_parameters(false)) add(p.value);
   for (const auto& b : m.named_buffers(false)) add(b.value);

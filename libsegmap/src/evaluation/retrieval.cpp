@@ -81,17 +81,13 @@ std::vector<double> pair_distances(const DescriptorMatrix& desc,
 
 RetrievalSetup retrieval_setup(const SegmentDataset& data) {
   RetrievalSetup s;
-  const auto last = data.last_observation_of_each();
-  s.database = last;
-  std::map<TrackKey, std::size_t> final_size;
-  for (auto i : last) final_size[key_of(data.observations[i])] = data.observations[i].points.size();
+  s.database = data.last_observation_of_each();
+  const auto completeness = observation_completeness(data);
   const auto part = partners(data);
   for (std::uint32_t i = 0; i < data.observations.size(); ++i) {
-    const auto& o = data.observations[i];
-    const auto it = part.find(key_of(o));
+    const auto it = part.find(key_of(data.observations[i]));
     if (it == part.end()) continue;
-    const std::size_t fs = final_size.at(key_of(o));
-    s.queries.push_back({i, {it->second.begin(), it->second.end()}, fs ? double(o.points.size()) / double(fs) : 0.0});
+    s.queries.push_back({i, {it->second.begin(), it->second.end()}, completeness[i]});
   }
   return s;
 }
