@@ -1,5 +1,5 @@
 # SegMap, the long schedule on 2 CPU cores (issue #14): the recipe of segmap.yaml (0.3 x classification +
-# 200 x weighted BCE reconstruction of a quarter of each batch + batch-hard triplet on 16 x 4 batches,
+# 200 x weighted BCE reconstruction of a quarter of each batch + batch-hard triplet on 32 x 2 batches,
 # 180-degree flips, Adam 1e-3 with warm-up and cosine decay) over about two hours with one LibTorch thread
 # (6300 steps of 64 at about 1.2 s), on the merged train towns (never the test town), then the semantic head.
 #   experiments/long_run.sh OUT      (simulates and extracts the towns, trains, evaluates; see docs/trainer.md)
@@ -38,7 +38,7 @@ lr_schedule:
   warmup_steps: 200
   final_fraction: 0.01
 sampler: classes
-samples_per_class: 4
+samples_per_class: 2
 threads: 1
 loader_threads: 1
 prefetch_batches: 4

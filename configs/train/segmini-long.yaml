@@ -1,5 +1,5 @@
 # SegMini, the long schedule (issue #14): segmap-long.yaml's recipe and steps (0.3 x classification +
-# 200 x weighted BCE reconstruction of a quarter of each batch + batch-hard triplet on 16 x 4 batches,
+# 200 x weighted BCE reconstruction of a quarter of each batch + batch-hard triplet on 32 x 2 batches,
 # 180-degree flips, Adam 1e-3 with warm-up and cosine decay, 6300 steps of 64, one LibTorch thread) at
 # SegMini's sizes (segmini.yaml: half the filters and dense sizes, 64-d descriptor), about half of
 # SegMap's time per step. On the long run's merged train towns:
@@ -43,7 +43,7 @@ lr_schedule:
   warmup_steps: 200
   final_fraction: 0.01
 sampler: classes
-samples_per_class: 4
+samples_per_class: 2
 threads: 1
 loader_threads: 1
 prefetch_batches: 4
