@@ -52,6 +52,11 @@ VARIANTS=(
   "u-recipe-k8-margin1|configs/train/segmap.yaml|samples_per_class=8 loss.triplet_margin=1.0"
   "u-recipe-k8-noclass|configs/train/segmap.yaml|samples_per_class=8 loss.classification_weight=0"
   "z-recipe-x3.3|configs/train/segmap.yaml|steps_x=3.333333 samples_per_class=4"
+  "v-k2-x1.5|configs/train/segmap.yaml|steps_x=1.5"
+  "v-k2-x2|configs/train/segmap.yaml|steps_x=2"
+  "v-k2-b128|configs/train/segmap.yaml|batch_size=128"
+  "v-k2-bf16|configs/train/segmap.yaml|bf16_autocast=true"
+  "v-k2-bf16-x1.25|configs/train/segmap.yaml|bf16_autocast=true steps_x=1.25"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }

@@ -247,6 +247,9 @@ TEST_CASE("the semantic head trains on the frozen descriptor with a split by seg
   INFO("semantic train " << s.semantic.back().train_accuracy << " val " << s.semantic.back().val_accuracy);
   CHECK(s.semantic.back().train_accuracy > 0.6);
   CHECK(std::filesystem::exists(dir / "semantic_metrics.csv"));
+  const std::size_t all_val = s.semantic.back().val_observations;
+  CHECK(all_val > 5);
+  CHECK(s.semantic.back().train_observations + all_val == data.observations.size());
 
   // Semantic head only, from the exported model: the descriptor weights do not change.
   auto only = cfg;
@@ -257,6 +260,17 @@ TEST_CASE("the semantic head trains on the frozen descriptor with a split by seg
   const auto s2 = train(only, data, nullptr, dir2.path(), false);
   CHECK(s2.epochs.empty());
   CHECK(s2.semantic.size() == 2);
+
+  // A cap on the validation observations: a seeded sample of that many, the training ones unchanged.
+  only.semantic.max_validation_observations = 5;
+  test::TempDir dir3("segmap-semantic3");
+  const auto s3 = train(only, data, nullptr, dir3.path(), false);
+  CHECK(s3.semantic.back().val_observations == 5);
+  CHECK(s3.semantic.back().train_observations == s.semantic.back().train_observations);
+  test::TempDir dir4("segmap-semantic4");
+  const auto s4 = train(only, data, nullptr, dir4.path(), false);
+  CHECK(s4.semantic.back().val_accuracy == s3.semantic.back().val_accuracy);
+  CHECK(s4.semantic.back().val_loss == s3.semantic.back().val_loss);
 }
 
 TEST_CASE("the semantic head's observations: at most k per segment, evenly spaced, always the last", "[trainer]") {

@@ -264,7 +264,8 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
       1, std::min(keyed.size() - 1, static_cast<std::size_t>(std::lround(sc.train_fraction * keyed.size()))));
   for (std::size_t i = 0; i < n_train; ++i) train_segments.insert(keyed[i].second);
   // Training segments contribute at most max_observations_per_segment observations; validation
-  // segments all of theirs, so that the validation figure does not depend on the cap.
+  // segments all of theirs (or a seeded sample of max_validation_observations), so that the
+  // validation figure does not depend on the training cap.
   std::vector<std::uint32_t> obs;
   {
     const std::vector<std::uint32_t> capped = semantic_observations(data, sc.max_observations_per_segment);
@@ -273,8 +274,14 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
     };
     for (std::uint32_t i : capped)
       if (is_train(i)) obs.push_back(i);
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> val;
     for (std::uint32_t i : all_obs)
-      if (!is_train(i)) obs.push_back(i);
+      if (!is_train(i)) val.push_back({mix_seed(cfg.seed, 0x5e3d, i), i});
+    if (sc.max_validation_observations > 0 && val.size() > std::size_t(sc.max_validation_observations)) {
+      std::sort(val.begin(), val.end());
+      val.resize(std::size_t(sc.max_validation_observations));
+    }
+    for (const auto& v : val) obs.push_back(v.second);
     std::sort(obs.begin(), obs.end());
   }
 
@@ -356,6 +363,8 @@ std::vector<SemanticMetrics> train_semantic_head(torch::jit::Module& m, const Tr
     r.epoch = e;
     r.train_accuracy = accuracy(tr_idx, r.train_loss);
     r.val_accuracy = accuracy(va_idx, r.val_loss);
+    r.train_observations = tr.size();
+    r.val_observations = va.size();
     rows.push_back(r);
     if (cb.semantic_epoch_end) cb.semantic_epoch_end(r);
   }
@@ -430,10 +439,11 @@ std::vector<EpochMetrics> parse_metrics_csv(const std::string& text) {
 }
 
 std::string semantic_metrics_csv(const std::vector<SemanticMetrics>& rows) {
-  std::string s = "epoch,train_loss,train_accuracy,val_loss,val_accuracy\n";
+  std::string s = "epoch,train_loss,train_accuracy,val_loss,val_accuracy,train_observations,val_observations\n";
   for (const auto& r : rows)
     s += std::to_string(r.epoch) + "," + fmt(r.train_loss) + "," + fmt(r.train_accuracy) + "," + fmt(r.val_loss) +
-         "," + fmt(r.val_accuracy) + "\n";
+         "," + fmt(r.val_accuracy) + "," + std::to_string(r.train_observations) + "," +
+         std::to_string(r.val_observations) + "\n";
   return s;
 }
 

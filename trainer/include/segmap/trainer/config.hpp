@@ -121,6 +121,7 @@ struct SemanticConfig {
   double learning_rate = 1e-3;
   double train_fraction = 0.7;  ///< split by segment (track), not by observation
   int max_observations_per_segment = 0;  ///< 0: every observation
+  int max_validation_observations = 0;   ///< 0: every observation of the validation segments
 
   template <class V>
   void visit(V& v) {
@@ -133,6 +134,11 @@ struct SemanticConfig {
             "always with the last (most complete) one; validation uses every observation. The growing observations "
             "of a track are near-duplicates, and describing all of them is most of the head's cost (0: all).",
             {0, 1000000});
+    v.field("max_validation_observations", max_validation_observations,
+            "Validate on at most this many observations of the validation segments, a seeded sample (0: all). "
+            "The head's validation accuracy over 4000 observations has a binomial s.d. under 0.6 %, and describing "
+            "every validation observation costs as much as the head's training data.",
+            {0, 1000000000});
   }
 };
 

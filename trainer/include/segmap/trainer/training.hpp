@@ -27,6 +27,7 @@ struct EpochMetrics {
 struct SemanticMetrics {
   int epoch = 0;
   double train_loss = 0, train_accuracy = 0, val_loss = 0, val_accuracy = 0;
+  std::size_t train_observations = 0, val_observations = 0;  ///< what the accuracies are over
 };
 
 struct TrainCallbacks {
