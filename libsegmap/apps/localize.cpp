@@ -124,7 +124,7 @@ int main(int argc, char** argv) {
                "with a pose graph; optionally against the Scan Context baseline on the same queries.",
                "segmap-localize"};
   app::CommonOptions common;
-  std::string root, sequence = "00", model, descriptor, mode, out, baseline, odometry, map_out, map_in, map_cloud;
+  std::string root, sequence = "00", model, out, baseline, odometry, map_out, map_in, map_cloud;
   std::string plot_script =
 #ifdef SEGMAP_SOURCE_DIR
       std::string(SEGMAP_SOURCE_DIR) + "/experiments/localize_plots.py";
@@ -137,8 +137,8 @@ int main(int argc, char** argv) {
   cli.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
   cli.add_option("--sequence", sequence, "Sequence id")->capture_default_str();
   cli.add_option("--model", model, "TorchScript model from segmap-train (implies --descriptor cnn)");
-  cli.add_option("--descriptor", descriptor, "eigen or cnn (overrides the config's 'descriptor')");
-  cli.add_option("--mode", mode, "map-query or online (overrides the config's 'mode')");
+  app::add_shorthand(cli, common, "--descriptor", "descriptor", "eigen or cnn (overrides the config's 'descriptor')");
+  app::add_shorthand(cli, common, "--mode", "mode", "map-query or online (overrides the config's 'mode')");
   cli.add_option("--out", out, "Output folder; required");
   cli.add_option("--baseline", baseline, "Also run a scan-descriptor baseline on the same queries: scancontext");
   cli.add_option("--odometry", odometry,
@@ -169,8 +169,6 @@ int main(int argc, char** argv) {
     app::set_verbose(common.verbose);
     LocalizeRunConfig cfg;
     if (!model.empty()) common.overrides.insert(common.overrides.begin(), "descriptor=cnn");
-    if (!descriptor.empty()) common.overrides.push_back("descriptor=" + descriptor);
-    if (!mode.empty()) common.overrides.push_back("mode=" + mode);
     if (app::load_or_print(common, cfg)) return 0;
     if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
     if (out.empty()) throw ConfigError("--out DIR is required");

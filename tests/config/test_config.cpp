@@ -7,6 +7,7 @@
 
 using namespace segmap;
 using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
 using test::TempDir;
 using test::write_text;
 
@@ -121,6 +122,22 @@ TEST_CASE("overrides with --set apply after the file, with dotted keys, and are 
   CHECK_THROWS_WITH(app::load_config<Sample>("", {"voxel_size_m"}), Contains("expected KEY=VALUE"));
   CHECK_THROWS_WITH(app::load_config<Sample>("", {"voxel_size_m=99"}),
                     Contains("--set voxel_size_m=99") && Contains("out of range"));
+}
+
+TEST_CASE("a value out of range is blamed on what set it, not on the last override", "[config]") {
+  TempDir d;
+  write_text(d / "c.yaml", "method: euclidean\nlocal_map:\n  radius_m: 0.5\n");
+  const std::string file = (d / "c.yaml").string();
+  // The file's radius is out of range; the --set is innocent.
+  CHECK_THROWS_WITH(app::load_config<Sample>(file, {"voxel_size_m=0.5"}),
+                    StartsWith(file + ": line 3: config key 'local_map.radius_m' = 0.5 is out of range"));
+  // An override that fixes the file's value is accepted; one that breaks it is named.
+  CHECK(app::load_config<Sample>(file, {"local_map.radius_m=20"}).local_map.radius_m == 20);
+  CHECK_THROWS_WITH(app::load_config<Sample>(file, {"local_map.radius_m=20", "local_map.radius_m=0.2", "method=smoothness"}),
+                    StartsWith("--set local_map.radius_m=0.2: config key 'local_map.radius_m'"));
+  // Labelled overrides (the shorthand flags of the apps) carry their own name.
+  CHECK_THROWS_WITH(app::load_labelled_config<Sample>("", {{"voxel_size_m=-1", "--voxel -1"}}),
+                    StartsWith("--voxel -1: config key 'voxel_size_m' = -1 is out of range"));
 }
 
 TEST_CASE("closest_key suggests typos only", "[config]") {

@@ -62,6 +62,16 @@ TEST_CASE("segmap-train reports bad input in one line", "[trainer][app]") {
   r = test::run_command(test::app_path("segmap-train") + " --set model.fc_sise=3 --print-config");
   CHECK(r.exit_code == 1);
   CHECK_THAT(r.output, Catch::Contains("fc_size"));
+  // Shorthand flags go through the config's range checks: below range is an error naming the flag.
+  for (const std::string flag : {"--epochs -1", "--batch-size -4", "--threads -2", "--seed -1", "--batch-size 0"}) {
+    r = test::run_command(test::app_path("segmap-train") + " " + flag + " --print-config");
+    INFO(flag << ": " << r.output);
+    CHECK(r.exit_code == 1);
+    CHECK_THAT(r.output, Catch::Contains(flag + ": config key"));
+  }
+  r = test::run_command(test::app_path("segmap-train") + " --epochs 3 --print-config");
+  CHECK(r.exit_code == 0);
+  CHECK_THAT(r.output, Catch::Contains("\nepochs: 3\n"));
 }
 
 TEST_CASE("every config in configs/train loads", "[trainer][app]") {

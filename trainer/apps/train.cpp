@@ -88,8 +88,7 @@ int main(int argc, char** argv) {
   app::CommonOptions common;
   std::string data_path, val_path, out_dir;
   bool resume = false, no_plot = false, quiet = false;
-  int epochs = -1, batch = -1, threads = -1, nproc = 0;
-  long long seed = -1;
+  int nproc = 0;
   trainer::LaunchFlags launch_flags;
   int flag_rank = -1, flag_world = -1;
   app::add_common_options(cli, common);
@@ -98,10 +97,11 @@ int main(int argc, char** argv) {
                  "Validation dataset; default: the observations of --data whose split is validation");
   cli.add_option("--out", out_dir, "Run folder (metrics.csv, loss.png, checkpoints/, model.pt); required");
   cli.add_flag("--resume", resume, "Continue the run in --out from its last checkpoint");
-  cli.add_option("--epochs", epochs, "Shorthand for --set epochs=N");
-  cli.add_option("--batch-size", batch, "Shorthand for --set batch_size=N");
-  cli.add_option("--threads", threads, "Shorthand for --set threads=N");
-  cli.add_option("--seed", seed, "Shorthand for --set seed=N");
+  app::add_shorthand(cli, common, "--epochs", "epochs", "Shorthand for --set epochs=N");
+  app::add_shorthand(cli, common, "--batch-size", "batch_size", "Shorthand for --set batch_size=N");
+  const CLI::Option* threads_opt =
+      app::add_shorthand(cli, common, "--threads", "threads", "Shorthand for --set threads=N");
+  app::add_shorthand(cli, common, "--seed", "seed", "Shorthand for --set seed=N");
   cli.add_flag("--no-plot", no_plot, "Do not draw loss.png");
   cli.add_flag("--quiet,-q", quiet, "No progress bars");
   cli.add_option("--nproc", nproc,
@@ -118,10 +118,6 @@ int main(int argc, char** argv) {
 
   return app::run(cli, argc, argv, [&] {
     app::set_verbose(common.verbose);
-    if (epochs >= 0) common.overrides.push_back("epochs=" + std::to_string(epochs));
-    if (batch >= 0) common.overrides.push_back("batch_size=" + std::to_string(batch));
-    if (threads >= 0) common.overrides.push_back("threads=" + std::to_string(threads));
-    if (seed >= 0) common.overrides.push_back("seed=" + std::to_string(seed));
     trainer::TrainConfig cfg;
     if (app::load_or_print(common, cfg)) return 0;
     if (data_path.empty()) throw ConfigError("--data FILE.h5 is required");
@@ -135,7 +131,7 @@ int main(int argc, char** argv) {
       ll.nproc = nproc;
       ll.executable = own_executable(argv[0]);
       ll.args = args_without_nproc(argc, argv);
-      if (threads < 0) ll.threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / nproc);
+      if (threads_opt->count() == 0) ll.threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()) / nproc);
       ll.grace_s = cfg.distributed.timeout_s + 15;
       return trainer::run_local_ranks(
           ll, [](const std::string& m) { std::fprintf(stderr, "segmap-train: %s\n", m.c_str()); });

@@ -19,19 +19,17 @@ int main(int argc, char** argv) {
                "segmap-simulate"};
   app::CommonOptions common;
   std::string out, sequence = "00";
-  int seed = -1;
   bool force = false, quiet = false;
   app::add_common_options(app, common);
   app.add_option("--out", out, "Output folder (gets sequences/, poses/, odometry/); required");
   app.add_option("--sequence", sequence, "Sequence id; each id is another drive through the same town")->capture_default_str();
-  app.add_option("--seed", seed, "Seed of the town (overrides the config's seed)");
+  app::add_shorthand(app, common, "--seed", "seed", "Seed of the town (shorthand for --set seed=N)");
   app.add_flag("--force", force, "Regenerate every scan even when a finished or interrupted run of the same config is there");
   app.add_flag("--quiet", quiet, "No progress output");
 
   return app::run(app, argc, argv, [&] {
     app::set_verbose(common.verbose);
     sim::SimConfig cfg;
-    if (seed >= 0) common.overrides.push_back("seed=" + std::to_string(seed));
     if (app::load_or_print(common, cfg)) return 0;
     if (out.empty()) throw ConfigError("--out DIR is required");
     if (sequence.empty() || sequence.find('/') != std::string::npos) throw ConfigError("--sequence must be a plain name like 00");

@@ -25,6 +25,22 @@ void add_common_options(CLI::App& app, CommonOptions& opts) {
                "Print the effective configuration as YAML (usable as --config) and exit");
 }
 
+CLI::Option* add_shorthand(CLI::App& app, CommonOptions& opts, const std::string& flag, const std::string& key,
+                           const std::string& help) {
+  opts.shorthands.push_back({flag, key, {}, nullptr});
+  auto& sh = opts.shorthands.back();
+  sh.option = app.add_option(flag, sh.value, help);
+  return sh.option;
+}
+
+std::vector<Override> overrides_of(const CommonOptions& opts) {
+  std::vector<Override> out;
+  for (const std::string& o : opts.overrides) out.push_back({o, "--set " + o});
+  for (const auto& sh : opts.shorthands)
+    if (sh.option && sh.option->count() > 0) out.push_back({sh.key + "=" + sh.value, sh.flag + " " + sh.value});
+  return out;
+}
+
 int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) {
   g_app_name = app.get_name();
   try {

@@ -66,7 +66,7 @@ std::string quote_yaml(const std::string& s) {
 
 std::string yaml_where(const std::string& source, const YAML::Node& node) {
   const YAML::Mark m = node.Mark();
-  if (m.line >= 0 && source.rfind("--set", 0) != 0)
+  if (m.line >= 0 && source.rfind("--", 0) != 0)  // a file, not a command-line flag
     return source + ": line " + std::to_string(m.line + 1);
   return source;
 }
@@ -115,16 +115,17 @@ YAML::Node load_yaml_file(const std::filesystem::path& path) {
   }
 }
 
-YAML::Node override_node(const std::string& assignment) {
+YAML::Node override_node(const std::string& assignment, const std::string& label) {
+  const std::string name = label.empty() ? "--set " + assignment : label;
   const auto eq = assignment.find('=');
   if (eq == std::string::npos || eq == 0)
-    throw ConfigError("--set " + assignment + ": expected KEY=VALUE, e.g. --set local_map.radius_m=40");
+    throw ConfigError(name + ": expected KEY=VALUE, e.g. --set local_map.radius_m=40");
   const std::string key = assignment.substr(0, eq);
   YAML::Node value;
   try {
     value = YAML::Load(assignment.substr(eq + 1));
   } catch (const YAML::Exception& e) {
-    throw ConfigError("--set " + assignment + ": cannot parse the value: " + e.msg);
+    throw ConfigError(name + ": cannot parse the value: " + e.msg);
   }
   // Build {a: {b: {c: value}}} from the dotted key, innermost first.
   std::vector<std::string> parts;

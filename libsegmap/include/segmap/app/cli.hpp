@@ -4,6 +4,7 @@
 
 #include <functional>
 #include <iostream>
+#include <list>
 #include <string>
 #include <vector>
 
@@ -18,10 +19,25 @@ struct CommonOptions {
   std::vector<std::string> overrides;
   bool verbose = false;
   bool print_config = false;
+  /// Flags that stand for one config key (add_shorthand), applied after every --set.
+  struct Shorthand {
+    std::string flag, key, value;
+    CLI::Option* option = nullptr;
+  };
+  std::list<Shorthand> shorthands;  // a list: CLI11 keeps pointers to the values
 };
 
 /// Adds --config, --set, --verbose and --print-config.
 void add_common_options(CLI::App& app, CommonOptions& opts);
+
+/// `flag VALUE` as a shorthand for `--set key=VALUE`: the value is read and range-checked by the config
+/// system like any other (a negative --epochs is an error, never a silent default), and messages name
+/// the flag.
+CLI::Option* add_shorthand(CLI::App& app, CommonOptions& opts, const std::string& flag, const std::string& key,
+                           const std::string& help);
+
+/// The --set overrides, then the shorthand flags given, as labelled overrides.
+std::vector<Override> overrides_of(const CommonOptions& opts);
 
 /// Parses the command line and runs `body`. Usage errors print CLI11's message
 /// (exit 2 for bad usage, 0 for --help); any exception becomes one line
@@ -32,7 +48,7 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 /// prints it as YAML to stdout and returns true (the app should then exit 0).
 template <class S>
 bool load_or_print(const CommonOptions& opts, S& cfg) {
-  cfg = load_config<S>(opts.config_file, opts.overrides);
+  cfg = load_labelled_config<S>(opts.config_file, overrides_of(opts));
   if (opts.print_config) {
     std::cout << to_yaml(cfg);
     return true;

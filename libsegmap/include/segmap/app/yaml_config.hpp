@@ -31,8 +31,10 @@ std::string yaml_where(const std::string& source, const YAML::Node& node);
 /// Reads fields of a config struct from a YAML mapping.
 class YamlReader {
  public:
-  YamlReader(YAML::Node node, std::string source, std::string prefix = {})
-      : node_(std::move(node)), source_(std::move(source)), prefix_(std::move(prefix)) {
+  /// `assigned`, when given, collects (full key, "file: line N" or the --set) of every field read.
+  YamlReader(YAML::Node node, std::string source, std::string prefix = {},
+             std::vector<std::pair<std::string, std::string>>* assigned = nullptr)
+      : node_(std::move(node)), source_(std::move(source)), prefix_(std::move(prefix)), assigned_(assigned) {
     if (node_ && !node_.IsNull() && !node_.IsMap())
       throw ConfigError(yaml_where(source_, node_) + ": '" + (prefix_.empty() ? "top level" : prefix_.substr(0, prefix_.size() - 1)) +
                         "' must be a mapping of key: value");
@@ -44,6 +46,7 @@ class YamlReader {
     if (!has(key)) return;
     const YAML::Node n = node_[key];
     if (!n.IsScalar()) type_error(key, n, "a single value");
+    if (assigned_) assigned_->push_back({prefix_ + key, yaml_where(source_, n)});
     try {
       if constexpr (std::is_same_v<T, std::string>) {
         value = n.Scalar();
@@ -73,7 +76,7 @@ class YamlReader {
   void section(const char* key, S& sub, const char* /*doc*/) {
     known_.push_back(key);
     if (!has(key)) return;
-    YamlReader r(node_[key], source_, prefix_ + key + ".");
+    YamlReader r(node_[key], source_, prefix_ + key + ".", assigned_);
     sub.visit(r);
     r.finish();
   }
@@ -88,6 +91,7 @@ class YamlReader {
   YAML::Node node_;
   std::string source_, prefix_;
   std::vector<std::string> known_;
+  std::vector<std::pair<std::string, std::string>>* assigned_;
 };
 
 /// Prints a config struct as commented YAML.
@@ -133,8 +137,9 @@ class YamlWriter {
 
 /// Applies the YAML mapping `root` onto `cfg` (keys absent keep their value).
 template <class S>
-void apply_yaml(const YAML::Node& root, S& cfg, const std::string& source) {
-  YamlReader r(root, source);
+void apply_yaml(const YAML::Node& root, S& cfg, const std::string& source,
+                std::vector<std::pair<std::string, std::string>>* assigned = nullptr) {
+  YamlReader r(root, source, {}, assigned);
   cfg.visit(r);
   r.finish();
 }
@@ -149,30 +154,44 @@ std::string to_yaml(const S& cfg) {
 
 /// Parses a YAML file; throws ConfigError naming the file (and line) on any problem.
 YAML::Node load_yaml_file(const std::filesystem::path& path);
-/// Turns "a.b.c=value" into the mapping {a: {b: {c: value}}}; throws on a missing '='.
-YAML::Node override_node(const std::string& assignment);
+/// Turns "a.b.c=value" into the mapping {a: {b: {c: value}}}; throws on a missing '=', naming
+/// `label` (default "--set a.b.c=value").
+YAML::Node override_node(const std::string& assignment, const std::string& label = {});
 
-/// Defaults, then the file (if any), then each "key=value" override in order; validated.
+/// One "key=value" assignment and what to call it in messages ("--set key=value", "--epochs 3").
+struct Override {
+  std::string assignment, source;
+};
+
+/// Defaults, then the file (if any), then each override in order; validated. A value out of range is
+/// reported against whatever set it last (the file and line, or the override), not the last override.
 template <class S>
-S load_config(const std::string& file, const std::vector<std::string>& overrides = {}) {
+S load_labelled_config(const std::string& file, const std::vector<Override>& overrides) {
   S cfg;
-  std::string source = "defaults";
+  std::vector<std::pair<std::string, std::string>> assigned;  // (key, where), in order of assignment
+  if (!file.empty()) apply_yaml(load_yaml_file(file), cfg, file, &assigned);
+  for (const Override& o : overrides) apply_yaml(override_node(o.assignment, o.source), cfg, o.source, &assigned);
   try {
-    if (!file.empty()) {
-      source = file;
-      apply_yaml(load_yaml_file(file), cfg, file);
-    }
-    for (const std::string& o : overrides) {
-      source = "--set " + o;
-      apply_yaml(override_node(o), cfg, source);
-    }
     config::validate(cfg);
   } catch (const ConfigError& e) {
-    const std::string msg = e.what();
-    if (msg.rfind("config key", 0) == 0) throw ConfigError(source + ": " + msg);
-    throw;
+    const std::string msg = e.what(), lead = "config key '";
+    std::string where = "defaults";
+    if (msg.rfind(lead, 0) == 0) {
+      const std::string key = msg.substr(lead.size(), msg.find('\'', lead.size()) - lead.size());
+      for (const auto& [k, w] : assigned)
+        if (k == key) where = w;
+    }
+    throw ConfigError(where + ": " + msg);
   }
   return cfg;
+}
+
+/// The same with plain "key=value" strings, each called "--set key=value".
+template <class S>
+S load_config(const std::string& file, const std::vector<std::string>& overrides = {}) {
+  std::vector<Override> labelled;
+  for (const std::string& o : overrides) labelled.push_back({o, "--set " + o});
+  return load_labelled_config<S>(file, labelled);
 }
 
 }  // namespace segmap::app
