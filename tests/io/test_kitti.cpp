@@ -6,6 +6,8 @@
 #include <limits>
 #include <random>
 
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 
 #include "segmap/common/error.hpp"
@@ -251,4 +253,29 @@ TEST_CASE("atomic writes leave no temporary file and fail cleanly on an unwritab
   CHECK_FALSE(fs::exists(io::temporary_path_for(d / "a/b/c.txt")));
   write_text(d / "blocker", "x");  // a file where a folder is needed
   CHECK_THROWS_AS(io::write_file_atomic(d / "blocker/x.txt", std::string_view("y")), OutputError);
+  // An existing folder where the file should go: the real reason, and no temporary left behind.
+  fs::create_directories(d / "out.csv");
+  CHECK_THROWS_WITH(io::write_file_atomic(d / "out.csv", std::string_view("y")),
+                    Catch::Contains("out.csv: cannot rename the temporary file into place: it is an existing folder"));
+  CHECK_FALSE(fs::exists(io::temporary_path_for(d / "out.csv")));
+}
+
+TEST_CASE("the first write into a folder removes the temporaries of killed writers, and only those", "[io]") {
+  TempDir d;
+  fs::create_directories(d / "run");
+  // pid 999999999 is above any Linux pid_max (4194304): its writer cannot be running.
+  write_text(d / "run/model.pt.tmp-999999999", "half a model");
+  fs::create_directories(d / "run/epoch-0003.tmp-999999998");
+  write_text(d / "run/epoch-0003.tmp-999999998/model.pt", "half");
+  const std::string live = "run/metrics.csv.tmp-" + std::to_string(::getppid());  // a running process
+  write_text(d / live, "being written");
+  write_text(d / "run/notes.tmp-draft", "not ours");
+  write_text(d / "run/.tmp-5", "not ours either");
+  io::write_file_atomic(d / "run/summary.md", std::string_view("done"));
+  CHECK_FALSE(fs::exists(d / "run/model.pt.tmp-999999999"));
+  CHECK_FALSE(fs::exists(d / "run/epoch-0003.tmp-999999998"));
+  CHECK(fs::exists(d / live));
+  CHECK(fs::exists(d / "run/notes.tmp-draft"));
+  CHECK(fs::exists(d / "run/.tmp-5"));
+  CHECK(io::read_file(d / "run/summary.md") == "done");
 }

@@ -182,10 +182,11 @@ void save_module(torch::jit::Module& m, const std::filesystem::path& path) {
     m.save(tmp.string());
   } catch (const c10::Error& e) {
     std::filesystem::remove(tmp, ec);
-    throw OutputError(path.string() + ": cannot write the model: " + e.what_without_backtrace());
+    const std::string why = io::write_failure_hint(path);
+    throw OutputError(path.string() + ": cannot write the model: " + (why.empty() ? "" : why + ": ") +
+                      e.what_without_backtrace());
   }
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) throw OutputError(path.string() + ": cannot rename the temporary model file: " + ec.message());
+  io::rename_into_place(tmp, path, "temporary model file");
 }
 
 torch::jit::Module load_module(const std::filesystem::path& path) {

@@ -230,13 +230,15 @@ void write_checkpoint(const fs::path& out_dir, int epoch, torch::jit::Module& m,
     m.save((tmp / "model.pt").string());
     torch::save(opt, (tmp / "optimizer.pt").string());
   } catch (const c10::Error& e) {
-    throw OutputError(tmp.string() + ": cannot write the checkpoint: " + e.what_without_backtrace());
+    fs::remove_all(tmp, ec);
+    const std::string why = io::write_failure_hint(final_dir);
+    throw OutputError(final_dir.string() + ": cannot write the checkpoint: " + (why.empty() ? "" : why + ": ") +
+                      e.what_without_backtrace());
   }
   io::write_file_atomic(tmp / "metrics.csv", metrics_csv(rows));
   io::write_file_atomic(tmp / "world.txt", world);
   fs::remove_all(final_dir, ec);
-  fs::rename(tmp, final_dir, ec);
-  if (ec) throw OutputError(final_dir.string() + ": cannot rename the checkpoint: " + ec.message());
+  io::rename_into_place(tmp, final_dir, "checkpoint folder");
   io::write_file_atomic(root / "last", epoch_dir_name(epoch) + "\n");
   // Keep only the newest checkpoint: older ones are complete but redundant.
   for (const auto& e : fs::directory_iterator(root, ec))

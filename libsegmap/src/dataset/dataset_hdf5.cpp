@@ -1,6 +1,8 @@
 // HDF5 layout of a SegmentDataset, version 1 (docs/dataset-format.md).
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <cstdio>
 #include <type_traits>
 
@@ -310,17 +312,17 @@ void write_hdf5(const fs::path& path, const SegmentDataset& data) {
   try {
     write_file(tmp, data);
   } catch (const H5::Exception& e) {
+    const int err = errno;
     fs::remove(tmp, ec);
-    throw OutputError(path.string() + ": cannot write HDF5 (" + e.getDetailMsg() + "; disk full?)");
+    std::string why = io::write_failure_hint(path);
+    if (why.empty() && err != 0) why = std::strerror(err);
+    throw OutputError(path.string() + ": cannot write HDF5 (" + e.getDetailMsg() + (why.empty() ? "" : "; " + why) +
+                      ")");
   } catch (...) {
     fs::remove(tmp, ec);
     throw;
   }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw OutputError(path.string() + ": cannot rename temporary file into place: " + ec.message());
-  }
+  io::rename_into_place(tmp, path);
 }
 
 SegmentDataset read_hdf5(const fs::path& path) {

@@ -5,8 +5,12 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <mutex>
+#include <set>
 #include <system_error>
 
+#include <signal.h>
+#include <sys/statvfs.h>
 #include <unistd.h>
 
 #include "segmap/common/error.hpp"
@@ -15,8 +19,63 @@ namespace segmap::io {
 
 namespace fs = std::filesystem;
 
+namespace {
+// A temporary of our writers: "<name>.tmp-<digits>"; the pid, or 0 when `name` is not one.
+long temporary_owner(const std::string& name) {
+  const auto at = name.rfind(".tmp-");
+  if (at == std::string::npos || at == 0 || at + 5 >= name.size()) return 0;
+  long pid = 0;
+  for (std::size_t i = at + 5; i < name.size(); ++i) {
+    if (name[i] < '0' || name[i] > '9' || pid > 100000000) return 0;
+    pid = pid * 10 + (name[i] - '0');
+  }
+  return pid;
+}
+
+void remove_stale_temporaries_once(const fs::path& dir) {
+  static std::mutex mutex;
+  static std::set<fs::path> done;
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!done.insert(dir).second) return;
+  }
+  std::error_code ec;
+  for (fs::directory_iterator it(dir.empty() ? fs::path(".") : dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const long pid = temporary_owner(it->path().filename().string());
+    if (pid <= 0 || pid == ::getpid()) continue;
+    if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;  // its writer may still run
+    std::error_code rm;
+    fs::remove_all(it->path(), rm);
+  }
+}
+}  // namespace
+
 fs::path temporary_path_for(const fs::path& path) {
+  remove_stale_temporaries_once(path.parent_path());
   return path.string() + ".tmp-" + std::to_string(::getpid());
+}
+
+void rename_into_place(const fs::path& tmp, const fs::path& path, const std::string& what) {
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (!ec) return;
+  std::string reason = ec.message();  // before any other call can reset it
+  if (fs::is_directory(path) && !fs::is_directory(tmp)) reason = "it is an existing folder";
+  std::error_code rm;
+  fs::remove_all(tmp, rm);
+  throw OutputError(path.string() + ": cannot rename the " + what + " into place: " + reason);
+}
+
+std::string write_failure_hint(const fs::path& path) {
+  const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  if (::access(dir.c_str(), W_OK) != 0) return "no permission to write in " + dir.string() + " (" + std::strerror(errno) + ")";
+  struct statvfs st {};
+  if (::statvfs(dir.c_str(), &st) == 0) {
+    const unsigned long long free_bytes = static_cast<unsigned long long>(st.f_bavail) * st.f_frsize;
+    if (free_bytes < (64ull << 20))
+      return "no space left on the disk of " + dir.string() + " (" + std::to_string(free_bytes) + " bytes free)";
+  }
+  return {};
 }
 
 void write_file_atomic(const fs::path& path, const void* data, std::size_t size) {
@@ -37,11 +96,7 @@ void write_file_atomic(const fs::path& path, const void* data, std::size_t size)
     fs::remove(tmp, ec);
     throw OutputError(path.string() + ": write failed: " + std::strerror(err));
   }
-  fs::rename(tmp, path, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    throw OutputError(path.string() + ": cannot rename temporary file into place: " + ec.message());
-  }
+  rename_into_place(tmp, path);
 }
 
 std::string read_file(const fs::path& path) {
