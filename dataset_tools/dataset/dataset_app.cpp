@@ -86,6 +86,7 @@ int extract(const app::CommonOptions& common, const std::string& root, const std
       bar.set(done);
     });
     bar.finish();
+    for (const std::string& m : seq.scan_problems().messages()) app::warn("sequence " + s + ": " + m);
     d.config_yaml = config_yaml;
     dataset::write_hdf5(part, d);
     parts.push_back(std::move(d));

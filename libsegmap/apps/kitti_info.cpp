@@ -54,6 +54,8 @@ int main(int argc, char** argv) {
       app::warn(seq.scan_path(frames.front()).string() + ": dropped " +
                 std::to_string(first.dropped_nonfinite) + " non-finite points (first at byte offset " +
                 std::to_string(first.first_nonfinite_offset) + ")");
+    const auto problems = seq.scan_problems();  // the 0-byte files of the whole sequence, the first scan's NaNs
+    if (problems.empty_files) app::warn(problems.messages().front());
 
     std::printf("sequence:       %s (%s)\n", sequence.c_str(), seq.sequence_dir().c_str());
     std::printf("scan files:     %zu (frames %s)\n", frames.size(), frame_ranges(frames).c_str());

@@ -535,6 +535,9 @@ int main(int argc, char** argv) {
                                               static_cast<std::size_t>(cfg.mesh_max_triangles), outdir);
     }
 
+    const io::ScanProblems problems = gt_seq.scan_problems();
+    for (const std::string& m : problems.messages()) app::warn(m);
+    summary << problems.yaml();
     summary << timing_summary(timings);
     summary << "wall_s: " << std::chrono::duration<double>(Clock::now() - wall0).count() << "\n";
     io::write_file_atomic(outdir / "localizations.csv", csv.str());

@@ -123,6 +123,7 @@ int main(int argc, char** argv) {
       write_segments(out, exported);
       std::printf("wrote %zu segments to %s\n", exported.size(), out.c_str());
     }
+    for (const std::string& m : seq.scan_problems().messages()) app::warn(m);
     const auto runs = static_cast<std::size_t>(repeat);
     std::printf("scans: %zu x %d, tracks with observations: %zu, observations: %zu, merges: %zu\n",
                 frames.size(), repeat, tracks / runs, observations / runs, merges / runs);

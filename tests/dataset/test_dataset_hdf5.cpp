@@ -1,6 +1,7 @@
 // The HDF5 dataset: round trip, and clear errors on bad files.
 
 #include <fstream>
+#include <limits>
 #include <random>
 
 #include <unistd.h>
@@ -121,4 +122,25 @@ TEST_CASE("corrupt, truncated, foreign and wrong-version files give clear errors
   // Unwritable output.
   test::write_text(dir / "blocker", "x");
   CHECK_THROWS_AS(write_hdf5(dir / "blocker" / "d.h5", random_dataset(3)), OutputError);
+  // A folder where the file should go: the real reason, not a guess.
+  fs::create_directories(dir / "taken.h5");
+  CHECK_THROWS_WITH(write_hdf5(dir / "taken.h5", random_dataset(3)), Contains("taken.h5") && Contains("existing folder"));
+}
+
+TEST_CASE("poses that are not rigid transforms and non-finite centroids are refused, naming the observation", "[dataset]") {
+  test::TempDir dir;
+  auto d = random_dataset(4);
+  d.observations[6].robot_pose.linear() *= 1.5;  // a scaled rotation
+  write_hdf5(dir / "scaled.h5", d);
+  CHECK_THROWS_WITH(read_hdf5(dir / "scaled.h5"),
+                    Contains("scaled.h5") && Contains("observations/robot_pose of observation 6") &&
+                        Contains("not a rigid transform"));
+  d = random_dataset(4);
+  d.observations[2].T_world_local.matrix().setZero();
+  write_hdf5(dir / "zero.h5", d);
+  CHECK_THROWS_WITH(read_hdf5(dir / "zero.h5"), Contains("observations/T_world_local of observation 2"));
+  d = random_dataset(4);
+  d.observations[9].centroid.y() = std::numeric_limits<double>::quiet_NaN();
+  write_hdf5(dir / "nan.h5", d);
+  CHECK_THROWS_WITH(read_hdf5(dir / "nan.h5"), Contains("observations/centroid of observation 9 is not finite"));
 }

@@ -133,6 +133,11 @@ TEST_CASE("calib.txt with only Tr is accepted, without Tr it is an error naming 
   write_text(g.seq() / "calib.txt", "Tr: 1 0 0 0 0 1 0 0 0 0 1\n");
   CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
                     Contains("calib.txt:1") && Contains("12 numbers, found 11"));
+  write_text(g.seq() / "calib.txt", "Tr: 0 -1 0 0 0 0 -1 0 1 0 0 0\nP0: 1 0 0 0 0 1 0 0 0 0 1 0\n");
+  CHECK_NOTHROW(io::KittiSequence::open(g.dir.path(), "07"));
+  write_text(g.seq() / "calib.txt", "Tr: 0 -1000 0 0 0 0 -1000 0 1000 0 0 0\n");  // millimetres
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                    Contains("calib.txt:1: Tr is not a rigid transform") && Contains("is not a rotation"));
 }
 
 TEST_CASE("a scan whose size is not a multiple of 16 is an error naming the file", "[io]") {
@@ -184,6 +189,29 @@ TEST_CASE("poses: a malformed line names file and line, too few poses is an erro
   io::write_poses_file(poses, six);
   CHECK_NOTHROW(io::KittiSequence::open(g.dir.path(), "07"));
 
+  // A line that parses but is no rigid transform: scaled, all zeros, a reflection, an overflowed translation.
+  for (const auto& [row, why] : std::vector<std::pair<std::string, std::string>>{
+           {"2 0 0 0 0 2 0 0 0 0 2 0", "is not a rotation"},
+           {"0 0 0 0 0 0 0 0 0 0 0 0", "is not a rotation"},
+           {"-1 0 0 0 0 1 0 0 0 0 1 0", "reflection"},
+           {"1 0 0 1e30 0 1 0 0 0 0 1 0", "not plausible"}}) {
+    std::string wrong = text;
+    wrong.replace(third, wrong.find('\n', third) - third, row);
+    write_text(poses, wrong);
+    CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                      Contains("07.txt:3: the pose is not a rigid transform") && Contains(why));
+  }
+  // Printed with KITTI's 7 digits, a rotation passes.
+  {
+    std::string rounded = text;
+    rounded.replace(third, rounded.find('\n', third) - third,
+                    "9.999978e-01 5.272628e-04 -2.066935e-03 -4.690294e-02 -5.296506e-04 9.999992e-01 "
+                    "-1.154865e-03 -2.839928e-02 2.066324e-03 1.155958e-03 9.999971e-01 8.586941e-01");
+    write_text(poses, rounded);
+    CHECK_NOTHROW(io::KittiSequence::open(g.dir.path(), "07"));
+  }
+  io::write_poses_file(poses, six);
+
   write_text(g.seq() / "times.txt", "0.0\n0.1\n");
   CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"), Contains("times.txt") && Contains("000005"));
   write_text(g.seq() / "times.txt", "0.0\nnan\n");
@@ -223,6 +251,42 @@ TEST_CASE("non-finite points are dropped with their labels and counted with the 
   strict.drop_nonfinite = false;
   const auto strict_seq = io::KittiSequence::open(g.dir.path(), "07", strict);
   CHECK_THROWS_WITH(strict_seq.read_scan(0), Contains("000000.bin") && Contains("byte offset 48"));
+}
+
+TEST_CASE("0-byte and all-NaN scans are read as empty and counted per sequence, naming a file", "[io]") {
+  Generated g;
+  PointCloud nan_cloud = g.clouds[2];
+  for (auto& p : nan_cloud) p.y = std::numeric_limits<float>::quiet_NaN();
+  io::KittiWriter w(g.dir.path(), "07");
+  w.write_scan(2, nan_cloud);
+  PointCloud one_nan = g.clouds[3];  // frame 5
+  one_nan[0].z = std::numeric_limits<float>::quiet_NaN();
+  w.write_scan(5, one_nan);
+  write_text(g.seq() / "velodyne" / "000003.bin", "");
+  fs::remove_all(g.seq() / "labels");
+  const auto seq = io::KittiSequence::open(g.dir.path(), "07");
+  CHECK(seq.scan_problems().empty_files == 1);  // known at open, before any read
+  CHECK_FALSE(seq.scan_problems().all_nonfinite);
+  const auto copy = seq;  // copies share the counts (apps pass sequences around)
+  for (std::size_t f : seq.frames()) (void)copy.read_scan(f);
+  CHECK(seq.read_scan(3).points.empty());
+  const io::ScanProblems p = seq.scan_problems();
+  CHECK(p.empty_files == 1);
+  CHECK(p.all_nonfinite == 1);
+  CHECK(p.scans_with_nonfinite == 2);
+  CHECK(p.nonfinite_points == nan_cloud.size() + 1);
+  CHECK_THAT(p.first_empty, Contains("000003.bin"));
+  CHECK_THAT(p.first_all_nonfinite, Contains("000002.bin"));
+  REQUIRE(p.messages().size() == 3);
+  CHECK_THAT(p.messages()[0], Contains("1 scan file(s) are empty") && Contains("000003.bin"));
+  CHECK_THAT(p.messages()[1], Contains("no finite return") && Contains("000002.bin"));
+  CHECK_THAT(p.yaml(), Contains("empty_files: 1, all_nonfinite_scans: 1, scans_with_nonfinite: 2"));
+  // A clean sequence reports nothing.
+  Generated clean;
+  const auto c = io::KittiSequence::open(clean.dir.path(), "07");
+  for (std::size_t f : c.frames()) (void)c.read_scan(f);
+  CHECK_FALSE(c.scan_problems().any());
+  CHECK(c.scan_problems().messages().empty());
 }
 
 TEST_CASE("missing folders and empty sequences are clear errors", "[io]") {

@@ -165,6 +165,14 @@ TEST_CASE("map file: version, truncation, corruption and descriptor mismatches a
       CHECK(e.find('\n') == std::string::npos);
     }
   }
+  SECTION("a scan pose that is not a rigid transform (written by another tool, checksum intact)") {
+    Pose scaled = Pose::Identity();
+    scaled.linear() *= 2.0;
+    save_map_file(tmp / "scaled.map", map, describer->signature(), {Pose::Identity(), scaled});
+    const std::string e = error_of(tmp / "scaled.map");
+    CHECK(e.find("scaled.map") != std::string::npos);
+    CHECK(e.find("scan pose 1 is not a rigid transform") != std::string::npos);
+  }
   SECTION("a changed byte is caught by the checksum") {
     std::string s = bytes;
     s[s.size() - 20] ^= 0x10;  // inside the last descriptor

@@ -39,6 +39,12 @@ TEST_CASE("segmap-train trains from HDF5, writes metrics and a model, and resume
   CHECK_THAT(r1.output, Catch::Contains("semantic head: train acc"));
   CHECK(std::filesystem::exists(dir / "run" / "checkpoints" / "epoch-0001" / "model.pt"));
   CHECK(std::filesystem::exists(dir / "run" / "config.yaml"));
+  const std::string config1 = io::read_file(dir / "run" / "config.yaml");
+
+  // A --resume whose settings the checkpoint rejects (another architecture) leaves config.yaml alone.
+  const auto bad = test::run_command(base + " --resume --set model.descriptor_size=8");
+  CHECK(bad.exit_code != 0);
+  CHECK(io::read_file(dir / "run" / "config.yaml") == config1);
 
   const auto r2 = test::run_command(base + " --resume");
   INFO(r2.output);

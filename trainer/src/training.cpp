@@ -467,7 +467,9 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
   if (writer) {
     fs::create_directories(out_dir, ec);
     if (ec) throw OutputError(out_dir.string() + ": cannot create the output folder: " + ec.message());
-    if (!config_yaml.empty()) io::write_file_atomic(out_dir / "config.yaml", config_yaml);
+    // A resumed run writes its config only once its checkpoint has been accepted (below): a rejected
+    // --resume leaves the run's config.yaml as it was.
+    if (!config_yaml.empty() && !resume) io::write_file_atomic(out_dir / "config.yaml", config_yaml);
   }
 
   TrainSummary summary;
@@ -542,6 +544,7 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
                    " rank(s) with the same global batch of " + std::to_string(g0) +
                    " (batch-norm statistics are per rank, so the steps are not bit-identical to the original's)");
     }
+    if (!config_yaml.empty()) io::write_file_atomic(out_dir / "config.yaml", config_yaml);
   }
   if (cl) {
     // Rank 0's state everywhere: epoch to start at, weights and buffers, Adam's moments (after --resume).

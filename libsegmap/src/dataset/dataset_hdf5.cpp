@@ -9,6 +9,7 @@
 #include <H5Cpp.h>
 
 #include "segmap/common/error.hpp"
+#include "segmap/common/pose_math.hpp"
 #include "segmap/dataset/segment_dataset.hpp"
 #include "segmap/io/atomic_file.hpp"
 
@@ -262,7 +263,16 @@ SegmentDataset read_file(const fs::path& path) {
     o.sequence = sequence[i], o.track = track[i], o.scan = scan[i], o.time = time[i];
     o.robot_pose = pose_at(robot_pose, i);
     o.T_world_local = pose_at(T_world_local, i);
+    for (const auto& [name, pose] : {std::pair<const char*, const Pose*>{"robot_pose", &o.robot_pose},
+                                     {"T_world_local", &o.T_world_local}}) {
+      const std::string problem = rigid_transform_problem(pose->matrix().topRows<3>());
+      if (!problem.empty())
+        throw InputError(where + ": observations/" + name + " of observation " + std::to_string(i) +
+                         " is not a rigid transform: " + problem);
+    }
     o.centroid = Eigen::Vector3d(centroid[3 * i], centroid[3 * i + 1], centroid[3 * i + 2]);
+    if (!o.centroid.allFinite())
+      throw InputError(where + ": observations/centroid of observation " + std::to_string(i) + " is not finite");
     o.semantic = semantic[i], o.instance = instance[i];
     o.segment_class = static_cast<SegmentClass>(segment_class[i]);
     o.class_id = class_id[i];

@@ -7,9 +7,11 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 
 #include "segmap/common/error.hpp"
+#include "segmap/common/pose_math.hpp"
 #include "segmap/io/atomic_file.hpp"
 
 namespace segmap::io {
@@ -124,6 +126,8 @@ Calibration read_calibration(const fs::path& path) {
     if (!all_finite(v)) throw InputError(where(path, i + 1) + ": " + key + " has a non-finite value");
     if (key == "Tr") {
       calib.Tr = pose_from_12(v);
+      const std::string problem = rigid_transform_problem(calib.Tr.matrix().topRows<3>());
+      if (!problem.empty()) throw InputError(where(path, i + 1) + ": Tr is not a rigid transform: " + problem);
       have_tr = true;
     } else {
       P[key[1] - '0'] = pose_from_12(v).matrix().topRows<3>();
@@ -150,6 +154,8 @@ PoseList read_poses(const fs::path& path) {
                        std::to_string(v.size()));
     if (!all_finite(v)) throw InputError(where(path, i + 1) + ": pose has a non-finite value");
     poses.push_back(pose_from_12(v));
+    const std::string problem = rigid_transform_problem(poses.back().matrix().topRows<3>());
+    if (!problem.empty()) throw InputError(where(path, i + 1) + ": the pose is not a rigid transform: " + problem);
   }
   return poses;
 }
@@ -210,9 +216,42 @@ std::vector<PointLabel> read_labels(const fs::path& path) {
 Pose velo_pose_from_cam0(const Pose& P, const Pose& Tr) { return Tr.inverse() * P * Tr; }
 Pose cam0_pose_from_velo(const Pose& T, const Pose& Tr) { return Tr * T * Tr.inverse(); }
 
+struct KittiSequence::ProblemCounter {
+  std::mutex mutex;
+  ScanProblems p;
+};
+
+std::vector<std::string> ScanProblems::messages() const {
+  std::vector<std::string> out;
+  if (empty_files)
+    out.push_back(std::to_string(empty_files) + " scan file(s) are empty (0 bytes; first " + first_empty +
+                  "): read as scans without points");
+  if (all_nonfinite)
+    out.push_back(std::to_string(all_nonfinite) + " scan(s) have no finite return (first " + first_all_nonfinite +
+                  "): read as scans without points");
+  if (scans_with_nonfinite)
+    out.push_back(std::to_string(nonfinite_points) + " non-finite returns dropped from " +
+                  std::to_string(scans_with_nonfinite) + " scan(s) (first " + first_nonfinite + ")");
+  return out;
+}
+
+std::string ScanProblems::yaml() const {
+  return "scan_problems: {empty_files: " + std::to_string(empty_files) +
+         ", all_nonfinite_scans: " + std::to_string(all_nonfinite) +
+         ", scans_with_nonfinite: " + std::to_string(scans_with_nonfinite) +
+         ", nonfinite_points: " + std::to_string(nonfinite_points) + "}\n";
+}
+
+ScanProblems KittiSequence::scan_problems() const {
+  if (!problems_) return {};
+  std::lock_guard<std::mutex> lock(problems_->mutex);
+  return problems_->p;
+}
+
 KittiSequence KittiSequence::open(const fs::path& root, const std::string& sequence,
                                   const KittiReaderConfig& config) {
   KittiSequence s;
+  s.problems_ = std::make_shared<ProblemCounter>();
   s.sequence_ = sequence;
   s.config_ = config;
   s.dir_ = root / "sequences" / sequence;
@@ -234,6 +273,7 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
       throw InputError(entry.path().string() + ": size " + std::to_string(size) +
                        " bytes is not a multiple of 16 (truncated scan?)");
     s.frames_.push_back(*frame);
+    if (size == 0 && s.problems_->p.empty_files++ == 0) s.problems_->p.first_empty = entry.path().string();
   }
   std::sort(s.frames_.begin(), s.frames_.end());
   if (s.frames_.empty()) throw InputError(velo.string() + ": no NNNNNN.bin scans");
@@ -329,6 +369,13 @@ Scan KittiSequence::read_scan(std::size_t frame, bool with_labels) const {
   }
   scan.points.resize(out);
   if (!scan.labels.empty()) scan.labels.resize(out);
+  if (scan.dropped_nonfinite > 0 && problems_) {
+    std::lock_guard<std::mutex> lock(problems_->mutex);
+    ScanProblems& p = problems_->p;
+    if (p.scans_with_nonfinite++ == 0) p.first_nonfinite = bin.string();
+    p.nonfinite_points += scan.dropped_nonfinite;
+    if (out == 0 && p.all_nonfinite++ == 0) p.first_all_nonfinite = bin.string();
+  }
   return scan;
 }
 

@@ -4,6 +4,7 @@
 #include <cstring>
 
 #include "segmap/common/error.hpp"
+#include "segmap/common/pose_math.hpp"
 #include "segmap/io/atomic_file.hpp"
 
 namespace segmap::localization {
@@ -160,7 +161,9 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     Eigen::Matrix<double, 3, 4> m;
     for (int row = 0; row < 3; ++row)
       for (int c = 0; c < 4; ++c) m(row, c) = r.get<double>("the scan poses");
-    if (!m.allFinite()) throw InputError(where + "corrupt map file: scan pose " + std::to_string(i) + " is not finite");
+    const std::string problem = rigid_transform_problem(m);
+    if (!problem.empty())
+      throw InputError(where + "corrupt map file: scan pose " + std::to_string(i) + " is not a rigid transform: " + problem);
     Pose p = Pose::Identity();
     p.matrix().topRows<3>() = m;
     out.scan_poses.push_back(p);

@@ -13,6 +13,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -59,6 +60,23 @@ struct Scan {
   /// Non-finite returns dropped, and the byte offset of the first one.
   std::size_t dropped_nonfinite = 0;
   std::uint64_t first_nonfinite_offset = 0;
+};
+
+/// Degenerate scans met in a sequence. The reader's policy (docs/architecture.md, "Bad input"): a
+/// 0-byte scan and a scan without one finite return are read as empty scans, non-finite returns are
+/// dropped; each kind is counted here so that the programs warn and write it into their summaries,
+/// never pass it silently.
+struct ScanProblems {
+  std::size_t empty_files = 0;           ///< 0-byte .bin files in the sequence (counted at open)
+  std::size_t all_nonfinite = 0;         ///< scans read with records but not one finite return
+  std::size_t scans_with_nonfinite = 0;  ///< scans read with at least one non-finite return
+  std::size_t nonfinite_points = 0;      ///< non-finite returns dropped from the scans read
+  std::string first_empty, first_all_nonfinite, first_nonfinite;  ///< the first file of each kind
+  bool any() const { return empty_files + all_nonfinite + scans_with_nonfinite > 0; }
+  /// One warning line per kind that occurred, naming a file.
+  std::vector<std::string> messages() const;
+  /// "scan_problems: {empty_files: N, all_nonfinite_scans: N, scans_with_nonfinite: N, nonfinite_points: N}\n"
+  std::string yaml() const;
 };
 
 Calibration read_calibration(const fs::path& calib_txt);
@@ -113,8 +131,13 @@ class KittiSequence {
   /// non-finite returns (and their labels) as configured.
   Scan read_scan(std::size_t frame, bool with_labels = true) const;
 
+  /// What read_scan has met so far in this sequence (and its copies), and the 0-byte files.
+  ScanProblems scan_problems() const;
+
  private:
   KittiSequence() = default;
+  struct ProblemCounter;
+  std::shared_ptr<ProblemCounter> problems_;
   std::string sequence_;
   fs::path dir_;
   fs::path poses_path_;
