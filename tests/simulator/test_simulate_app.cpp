@@ -109,13 +109,27 @@ TEST_CASE("simulator: an interrupted run resumes, another config starts over", "
   test::TempDir dir("sim-resume");
   REQUIRE(simulate(dir.path()).exit_code == 0);
   const fs::path bin = dir / "sequences/00/velodyne/000007.bin";
+  const fs::path done = dir / "sequences/00" / io::kSimulateDoneFile;
+  CHECK(fs::exists(done));
   const std::string before = slurp(bin);
+  // What a killed run leaves: the stamp, poses and times of the whole drive, some scans, no marker.
   fs::remove(bin);
+  fs::remove(done);
+  CHECK_THROWS_WITH(io::KittiSequence::open(dir.path(), "00"),
+                    Catch::Contains("segmap-simulate did not finish writing this sequence (39 scans"));
+  io::KittiReaderConfig partial;
+  partial.accept_partial_simulation = true;
+  CHECK(io::KittiSequence::open(dir.path(), "00", partial).frames().size() == 39);
+  const auto info = test::run_command(test::app_path("segmap-kitti-info") + " --kitti " + dir.path().string());
+  CHECK(info.exit_code == 1);
+  CHECK_THAT(info.output, Catch::Contains("did not finish"));
   const auto r = simulate(dir.path());
   INFO(r.output);
   REQUIRE(r.exit_code == 0);
   CHECK(r.output.find("1 written, 39 kept") != std::string::npos);
   CHECK(slurp(bin) == before);
+  CHECK(fs::exists(done));
+  CHECK(io::KittiSequence::open(dir.path(), "00").frames().size() == 40);
   const auto r2 = simulate(dir.path(), "--set sensor.range_noise_m=0.05");
   CHECK(r2.output.find("40 written, 0 kept") != std::string::npos);
   CHECK(slurp(bin) != before);

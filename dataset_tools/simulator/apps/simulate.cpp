@@ -7,6 +7,7 @@
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/kitti.hpp"
 #include "segmap/sim/odometry.hpp"
 #include "segmap/sim/sequence_writer.hpp"
 #include "segmap/sim/traffic.hpp"
@@ -51,11 +52,15 @@ int main(int argc, char** argv) {
     // (less the thread count, which does not change the output).
     sim::SimConfig stamped = cfg;
     stamped.output.threads = 1;
-    const fs::path stamp = root / "sequences" / sequence / ".segmap-simulate.yaml";
+    const fs::path stamp = root / "sequences" / sequence / io::kSimulateStampFile;
+    const fs::path done_marker = root / "sequences" / sequence / io::kSimulateDoneFile;
     const std::string stamp_text = "# segmap-simulate run stamp\ngenerator: " + std::string(sim::kGeneratorVersion) +
                                    "\nsequence: " + app::quote_yaml(sequence) + "\n" + app::to_yaml(stamped);
     bool resume = false;
     if (!force && fs::exists(stamp)) resume = io::read_file(stamp) == stamp_text;
+    // Until this run has written every file, the sequence is partial (readers refuse it).
+    fs::remove(done_marker, ec);
+    if (ec) throw OutputError(done_marker.string() + ": cannot remove the completion marker: " + ec.message());
     if (!resume) {
       sim::remove_scans(root, sequence);
       io::write_file_atomic(stamp, stamp_text);
@@ -68,6 +73,7 @@ int main(int argc, char** argv) {
     opt.progress = [&](std::size_t done, std::size_t) { progress.set(done); };
     const auto st = sim::write_sequence(simulator, root, sequence, opt);
     progress.finish();
+    io::write_file_atomic(done_marker, stamp_text);
 
     const auto& d = simulator.drive();
     const double length = n ? d.distance[n - 1] : 0.0;

@@ -277,6 +277,12 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
   }
   std::sort(s.frames_.begin(), s.frames_.end());
   if (s.frames_.empty()) throw InputError(velo.string() + ": no NNNNNN.bin scans");
+  if (!config.accept_partial_simulation && fs::exists(s.dir_ / kSimulateStampFile) &&
+      !fs::exists(s.dir_ / kSimulateDoneFile))
+    throw InputError(s.dir_.string() + ": segmap-simulate did not finish writing this sequence (" +
+                     std::to_string(s.frames_.size()) + " scans; " + kSimulateStampFile + " without " +
+                     kSimulateDoneFile + "): run the same segmap-simulate command again to complete it, or set "
+                     "accept_partial_simulation");
 
   s.calib_ = read_calibration(s.dir_ / "calib.txt");
 

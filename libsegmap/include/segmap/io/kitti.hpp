@@ -24,6 +24,12 @@ namespace segmap::io {
 
 namespace fs = std::filesystem;
 
+/// segmap-simulate's files in a sequence folder: the run stamp (written first: generator version and
+/// config, what a resumed run must match) and the completion marker (written last, removed when a
+/// run starts). A stamp without the marker is a run that was killed or failed part way.
+inline constexpr const char* kSimulateStampFile = ".segmap-simulate.yaml";
+inline constexpr const char* kSimulateDoneFile = ".segmap-simulate.done";
+
 /// Options of the KITTI reader.
 struct KittiReaderConfig {
   /// Poses file to use instead of <root>/poses/<seq>.txt, e.g. a drifting odometry
@@ -31,6 +37,9 @@ struct KittiReaderConfig {
   std::string poses_file;
   /// Drop NaN/infinite returns (counted in Scan::dropped_nonfinite). When false they are an error.
   bool drop_nonfinite = true;
+  /// Open a sequence whose segmap-simulate run did not finish (its poses and times cover the whole
+  /// drive, its scans only a part). When false that is an error.
+  bool accept_partial_simulation = false;
 
   template <class V>
   void visit(V& v) {
@@ -38,6 +47,9 @@ struct KittiReaderConfig {
             "Poses file to use instead of <root>/poses/<seq>.txt (empty: that default).");
     v.field("drop_nonfinite", drop_nonfinite,
             "Drop NaN/infinite returns with a warning; when false they are an error.");
+    v.field("accept_partial_simulation", accept_partial_simulation,
+            "Open a sequence whose segmap-simulate run was killed or failed part way (a run stamp without its "
+            "completion marker); when false that is an error.");
   }
 };
 
