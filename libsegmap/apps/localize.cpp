@@ -32,10 +32,8 @@
 #include "localize_timing.hpp"
 
 using namespace segmap;
-using segmap::app::median;
 using segmap::app::pose_cols;
 using segmap::app::yaw_deg;
-using segmap::app::percentile;
 using segmap::app::Timing;
 using segmap::app::timing_summary;
 using segmap::app::timings_csv;

@@ -7,17 +7,6 @@
 
 namespace segmap::app {
 
-double median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
-}
 std::string timings_csv(const std::vector<Timing>& rows) {
   std::ostringstream os;
   os << "frame,segmentation_ms,description_ms,retrieval_ms,verification_ms,icp_ms,map_update_ms,pose_graph_ms,"
@@ -58,7 +47,7 @@ std::string timing_summary(const std::vector<Timing>& rows) {
                 "median_total_ms: %.2f\np95_total_ms: %.2f\nrate_hz: %.2f\n",
                 rows.size(), seg / n, desc / n, ret / n, ver / n, icp / n, mu / n, pg / n, sum / n, worker / n,
                 median(totals),
-                percentile(totals, 0.95), sum > 0 ? 1000.0 * n / sum : 0.0);
+                percentile_nearest_rank(totals, 0.95), sum > 0 ? 1000.0 * n / sum : 0.0);
   os << buf;
   return os.str();
 }

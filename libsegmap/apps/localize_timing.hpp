@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "segmap/common/statistics.hpp"
 #include "segmap/localization/localizer.hpp"
 
 namespace segmap::app {
@@ -15,11 +16,6 @@ struct Timing {
   localization::ScanTimings t;
   double map_update_ms = 0, pose_graph_ms = 0, baseline_ms = 0, io_ms = 0, baseline_icp_ms = 0;
 };
-
-/// NaN for an empty vector.
-double median(std::vector<double> v);
-/// Nearest-rank percentile, p in [0, 1]; NaN for an empty vector.
-double percentile(std::vector<double> v, double p);
 
 /// timings.csv: one row per scan.
 std::string timings_csv(const std::vector<Timing>& rows);

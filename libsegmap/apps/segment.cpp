@@ -9,6 +9,7 @@
 
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
+#include "segmap/common/statistics.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/segmentation/pipeline.hpp"
 #include "segmap/segmentation/segment_export.hpp"
@@ -18,14 +19,7 @@ using namespace segmap::segmentation;
 
 namespace {
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const auto i = static_cast<std::size_t>(pos);
-  const double f = pos - static_cast<double>(i);
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
+double percentile(const std::vector<double>& v, double q) { return percentile_interpolated(v, q); }
 
 void add_last_observations(const std::vector<Track>& tracks, std::vector<ExportSegment>& out) {
   for (const Track& t : tracks)

@@ -14,6 +14,7 @@ segmap_add_test(test_localization
   test_kitti_fixtures.cpp
   test_localize_app.cpp
   test_query_evaluation.cpp
+  test_statistics_and_gate.cpp
   test_localization_script.cpp
   synthetic_drive.cpp
   # test_map_cloud.cpp writes its clouds with PCL (pcl_io, pcl_common: not PCL_LIBRARIES).

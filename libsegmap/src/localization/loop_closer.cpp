@@ -31,6 +31,13 @@ bool LoopCloser::node_of_frame(std::size_t frame, std::size_t& node) const {
   return true;
 }
 
+bool closure_within_gate(const LoopCloserConfig& config, const Pose& current_relative, const Pose& T_closure,
+                         double path_m) {
+  if (config.max_correction_fraction <= 0) return true;
+  const double correction = (current_relative.translation() - T_closure.translation()).norm();
+  return correction <= config.max_correction_floor_m + config.max_correction_fraction * path_m;
+}
+
 ClosureOutcome LoopCloser::close(const LocalizationResult& loc, bool map_follows_graph) {
   ClosureOutcome out;
   if (odometry_.empty() || !loc.accepted) return out;
@@ -45,8 +52,7 @@ ClosureOutcome LoopCloser::close(const LocalizationResult& loc, bool map_follows
     for (std::size_t k = out.anchor_node + 1; k <= node; ++k)
       path += (odometry_[k].translation() - odometry_[k - 1].translation()).norm();
     const Pose current = graph_.pose(out.anchor_node).inverse() * graph_.pose(node);
-    const double correction = (current.translation() - out.T_anchor_node.translation()).norm();
-    if (correction > config_.max_correction_floor_m + config_.max_correction_fraction * path) {
+    if (!closure_within_gate(config_, current, out.T_anchor_node, path)) {
       out.gated = true;
       return out;
     }

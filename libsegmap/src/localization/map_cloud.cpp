@@ -6,6 +6,7 @@
 #include <string>
 
 #include "segmap/common/error.hpp"
+#include "segmap/common/statistics.hpp"
 #include "segmap/config/fields.hpp"
 
 namespace segmap::localization {
@@ -19,11 +20,6 @@ struct Grid {
   long iy(double y) const { return std::clamp(static_cast<long>(std::floor((y - y0) / size)), 0L, ny - 1); }
 };
 
-double quantile(std::vector<float> v, double q) {
-  const auto k = static_cast<std::size_t>(std::floor(q * double(v.size() - 1)));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
-}
 
 }  // namespace
 
@@ -108,7 +104,7 @@ recognition::SegmentMap segment_map_cloud(const std::vector<Eigen::Vector3f>& cl
             if (dx * dx + dy * dy <= r2) probe.push_back(p.z());
           }
         }
-      const double ground = quantile(probe.size() >= 10 ? probe : heights, config.ground_quantile);
+      const double ground = quantile_lower(probe.size() >= 10 ? probe : heights, config.ground_quantile);
       Pose T = Pose::Identity();
       T.translation() = Eigen::Vector3d(cx, cy, ground + segmentation.ground_removal.sensor_height_m);
       const Eigen::Vector3f t = T.translation().cast<float>();

@@ -184,11 +184,8 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
 
   const bool gap_ok =
       !me.any_closure || k >= me.last_closure + static_cast<std::size_t>(config_.loop_closure.min_scans_between_closures);
-  const auto gate_ok = [&](std::size_t a, const Pose& T_ab, double path_m) {
-    if (config_.loop_closure.max_correction_fraction <= 0) return true;
-    const Pose current = graph_.pose(a).inverse() * graph_.pose(rep.node);
-    return (current.translation() - T_ab.translation()).norm() <=
-           config_.loop_closure.max_correction_floor_m + config_.loop_closure.max_correction_fraction * path_m;
+  const auto gate_ok = [&](std::size_t a, const Pose& T_ab, double path_m) {  // LoopCloser's gate
+    return closure_within_gate(config_.loop_closure, graph_.pose(a).inverse() * graph_.pose(rep.node), T_ab, path_m);
   };
   const auto sum_timings = [&] {
     const ScanTimings& t = me.localizer->timings();

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "segmap/common/error.hpp"
+#include "segmap/common/statistics.hpp"
 #include "segmap/recognition/centroid_index.hpp"
 
 namespace segmap::localization {
@@ -13,18 +14,6 @@ namespace segmap::localization {
 namespace {
 double ratio(std::size_t a, std::size_t b) {
   return b ? double(a) / double(b) : std::numeric_limits<double>::quiet_NaN();
-}
-double median_of(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-// Nearest rank after rounding p * (n - 1), as segmap-localize has always reported p90.
-double percentile_of(std::vector<double> v, double p) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
 }
 std::string num(double x, const char* fmt, const char* nan) {
   if (!std::isfinite(x)) return nan;
@@ -157,9 +146,9 @@ QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double
   s.recall_all = ratio(s.correct, s.queries);
   s.precision_precise = ratio(s.within_precise, s.localized);
   s.precision_correct = ratio(s.correct, s.localized);
-  s.median_error_m = median_of(errors);
-  s.p90_error_m = percentile_of(errors, 0.9);
-  s.median_yaw_error_deg = median_of(yaws);
+  s.median_error_m = median(errors);
+  s.p90_error_m = percentile_nearest_rank(errors, 0.9);
+  s.median_yaw_error_deg = median(yaws);
   return s;
 }
 

@@ -45,6 +45,13 @@ struct LoopCloserConfig {
   }
 };
 
+/// The odometry-consistency gate of a loop closure: true when the closure's measurement T_closure
+/// differs from the graph's current estimate of the same relative pose by at most
+/// max_correction_floor_m + max_correction_fraction x path_m (the odometry path between the two
+/// poses); always true when the gate is off (max_correction_fraction <= 0).
+bool closure_within_gate(const LoopCloserConfig& config, const Pose& current_relative, const Pose& T_closure,
+                         double path_m);
+
 /// What one localization did to the pose graph.
 struct ClosureOutcome {
   bool added = false;
