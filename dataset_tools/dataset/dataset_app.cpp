@@ -16,6 +16,7 @@
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/common/error.hpp"
+#include "segmap/segmentation/segment_export.hpp"
 #include "segmap/io/atomic_file.hpp"
 
 using namespace segmap;
@@ -169,18 +170,15 @@ int export_ply(const std::string& file, std::int64_t track, const std::string& s
   if (obs.empty())
     throw InputError(file + ": sequence " + d.sequences[static_cast<std::size_t>(seq)].name + " has no segment " +
                      std::to_string(track));
+  // One "segment" per observation (its index along the track: 0 is the first, smallest one), through
+  // the one point-cloud writer of the project (binary PLY or PCD by extension).
   std::size_t n = 0;
-  for (auto* o : obs) n += o->points.size();
-  std::ostringstream ply;
-  ply << "ply\nformat ascii 1.0\ncomment segmap segment " << track << " of " << file << ", one colour per observation\n"
-      << "element vertex " << n << "\nproperty float x\nproperty float y\nproperty float z\n"
-      << "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty int observation\nend_header\n";
+  std::vector<segmentation::ExportSegment> parts;
   for (std::size_t k = 0; k < obs.size(); ++k) {
-    const int shade = obs.size() > 1 ? int(60 + 195 * k / (obs.size() - 1)) : 255;
-    for (const auto& p : obs[k]->world_points())
-      ply << p.x() << ' ' << p.y() << ' ' << p.z() << ' ' << shade << ' ' << 255 - shade << ' ' << 80 << ' ' << k << '\n';
+    parts.push_back({static_cast<std::uint32_t>(k), obs[k]->world_points()});
+    n += obs[k]->points.size();
   }
-  io::write_file_atomic(out, ply.str());
+  segmentation::write_segments(out, parts);
   std::printf("wrote %s: segment %lld, %zu observations, %zu points\n", out.c_str(), static_cast<long long>(track),
               obs.size(), n);
   return 0;
@@ -211,7 +209,7 @@ int main(int argc, char** argv) {
   mg->add_option("inputs", inputs, "Input HDF5 files")->required();
   mg->add_option("--out", out, "Output HDF5 file")->required();
 
-  auto* ep = app.add_subcommand("export-ply", "Write all observations of one segment track as a PLY point cloud");
+  auto* ep = app.add_subcommand("export-ply", "Write all observations of one segment track as a PLY or PCD point cloud, one colour per observation");
   ep->add_option("file", file, "HDF5 dataset")->required();
   ep->add_option("--segment", segment, "Track id")->required();
   ep->add_option("--sequence", seq_name, "Sequence name (default: the first)");

@@ -7,6 +7,7 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/dataset/segment_dataset.hpp"
+#include "segmap/io/atomic_file.hpp"
 #include "test_support.hpp"
 
 using namespace segmap;
@@ -43,6 +44,13 @@ TEST_CASE("segmap-dataset info, merge and export-ply on the tiny dataset", "[dat
   for (const auto& o : one.observations)
     if (o.track == track) n += o.points.size();
   CHECK_THAT(ply.output, Contains(std::to_string(n) + " points"));
+  std::string header, line;
+  while (std::getline(in, line) && line != "end_header") header += line + "\n";
+  CHECK_THAT(header, Contains("element vertex " + std::to_string(n) + "\n"));
+  const auto pcd = test::run_command(app + " export-ply " SEGMAP_DATASET_TINY " --segment " + std::to_string(track) +
+                                     " --out " + (t / "s.pcd").string());
+  REQUIRE(pcd.exit_code == 0);
+  CHECK(io::read_file(t / "s.pcd").find("POINTS " + std::to_string(n) + "\n") != std::string::npos);
   const auto missing = test::run_command(app + " export-ply " SEGMAP_DATASET_TINY " --segment 99999999 --out " +
                                          (t / "x.ply").string());
   CHECK(missing.exit_code == 1);
