@@ -56,7 +56,9 @@ VARIANTS=(
   "v-k2-x2|configs/train/segmap.yaml|steps_x=2"
   "v-k2-b128|configs/train/segmap.yaml|batch_size=128"
   "v-k2-bf16|configs/train/segmap.yaml|bf16_autocast=true"
-  "v-k2-bf16-x1.25|configs/train/segmap.yaml|bf16_autocast=true steps_x=1.25"
+  "v-k2-b128-x0.5|configs/train/segmap.yaml|batch_size=128 steps_x=0.5"
+  "v-k2-b128-x0.75|configs/train/segmap.yaml|batch_size=128 steps_x=0.75"
+  "v-k2-minc0|configs/train/segmap.yaml|data=extra"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }

@@ -7,8 +7,13 @@
 #include <unordered_set>
 
 #include "segmap/config/fields.hpp"
+#include "segmap/io/semantic_classes.hpp"
 
 namespace segmap::localization {
+
+namespace {
+constexpr int kVehicleClass = static_cast<int>(SegmentClass::kVehicle);  // what classify() returns for vehicles
+}  // namespace
 
 Localizer::Localizer(const LocalizerConfig& config, const segmentation::SegmentationPipelineConfig& segmentation,
                      SegmentDescriber& describer, std::uint16_t source, bool keep_points)
@@ -77,7 +82,7 @@ void Localizer::apply(DescriptionJob& job) {
   for (std::size_t i = 0; i < job.completed.size(); ++i) {
     DescribedSegment& out = job.completed[i];
     out.segment.semantic_class = static_cast<std::int16_t>(job.cls_final[i]);
-    if (config_.reject_vehicles && job.cls_final[i] == kVehicle) {
+    if (config_.reject_vehicles && job.cls_final[i] == kVehicleClass) {
       ++rejected_vehicles_;
       continue;
     }
@@ -162,7 +167,7 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
   std::vector<std::uint32_t> ids;
   ids.reserve(local_.size());
   for (const auto& kv : local_)  // not yet described (worker): not a query before its batch is in
-    if (kv.second.described_size > 0 && !(config_.reject_vehicles && kv.second.semantic_class == kVehicle))
+    if (kv.second.described_size > 0 && !(config_.reject_vehicles && kv.second.semantic_class == kVehicleClass))
       ids.push_back(kv.first);
   if (ids.size() < static_cast<std::size_t>(config_.min_local_segments)) {
     out.attempted = false;

@@ -61,14 +61,12 @@ class SegmentDescriber {
       std::vector<description::Mesh>* /*meshes*/ = nullptr) {
     return {};
   }
-  /// Semantic class of each descriptor column: 0 other, 1 vehicle, 2 building.
+  /// Semantic class of each descriptor column, the value of a SegmentClass (segmap/io/semantic_classes.hpp:
+  /// 0 other, 1 vehicle, 2 building), or -1 without a semantic head.
   virtual std::vector<int> classify(const recognition::DescriptorMatrix& descriptors) {
     return std::vector<int>(static_cast<std::size_t>(descriptors.cols()), -1);
   }
 };
-
-/// Semantic classes of the CNN's semantic head.
-enum SemanticHeadClass : int { kOther = 0, kVehicle = 1, kBuilding = 2 };
 
 struct EigenDescriberConfig {
   description::EigenvalueFeatureConfig features{true};
