@@ -13,7 +13,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/dataset/segment_dataset.hpp"
 #include "segmap/description/cnn_descriptor.hpp"
-#include "segmap/description/eigenvalue_features.hpp"
+#include "segmap/localization/segment_describer.hpp"
 #include "segmap/evaluation/reconstruction_quality.hpp"
 #include "segmap/evaluation/retrieval.hpp"
 #include "segmap/evaluation/roc.hpp"
@@ -35,7 +35,7 @@ struct EvalConfig {
   bool l2_normalized = false;
   bool write_descriptors = false;
   description::CnnDescriberConfig cnn;
-  description::EigenvalueFeatureConfig eigen;
+  localization::EigenDescriberConfig eigen;  // segmap-localize's eigen descriptor, the same defaults
 
   template <class V>
   void visit(V& v) {
@@ -61,7 +61,7 @@ struct EvalConfig {
             "Write every descriptor as OUT/descriptors-NAME.npy (float32, one row per observation of --data, "
             "in dataset order) for analysis with numpy.");
     v.section("cnn", cnn, "The TorchScript describer.");
-    v.section("eigen", eigen, "The eigenvalue baseline.");
+    v.section("eigen", eigen, "The eigenvalue baseline: the same descriptor as segmap-localize's 'eigen'.");
   }
 };
 
@@ -77,14 +77,19 @@ std::string fmt(const char* f, double x) {
   return b;
 }
 
-DescriptorMatrix describe_eigen(const dataset::SegmentDataset& d, const description::EigenvalueFeatureConfig& cfg) {
-  DescriptorMatrix m;
-  for (std::size_t i = 0; i < d.observations.size(); ++i) {
-    std::vector<float> v(cfg.vertical_extent ? 8 : 7, 0.0f);
-    if (d.observations[i].points.size() >= 3) v = description::eigenvalue_descriptor(d.observations[i].points, cfg);
-    if (m.rows() == 0) m.resize(Eigen::Index(d.observations.size()), Eigen::Index(v.size()));
-    for (std::size_t j = 0; j < v.size(); ++j) m(Eigen::Index(i), Eigen::Index(j)) = v[j];
-  }
+// The eigen describer of segmap-localize; observations under 3 points (no covariance) get zeros.
+DescriptorMatrix describe_eigen(const dataset::SegmentDataset& d, const localization::EigenDescriberConfig& cfg) {
+  const auto describer = localization::make_eigen_describer(cfg);
+  DescriptorMatrix m = DescriptorMatrix::Zero(Eigen::Index(d.observations.size()), describer->dim());
+  std::vector<const std::vector<Eigen::Vector3f>*> segments;
+  std::vector<Eigen::Index> rows;
+  for (std::size_t i = 0; i < d.observations.size(); ++i)
+    if (d.observations[i].points.size() >= 3) {
+      segments.push_back(&d.observations[i].points);
+      rows.push_back(Eigen::Index(i));
+    }
+  const auto cols = describer->describe(segments);
+  for (std::size_t k = 0; k < rows.size(); ++k) m.row(rows[k]) = cols.col(Eigen::Index(k)).transpose();
   return m;
 }
 

@@ -1,9 +1,12 @@
 // segmap-eval end to end on the tiny simulated dataset (the dataset_tiny CTest fixture).
 
+#include <cstring>
 #include <fstream>
 
 #include <catch2/catch.hpp>
 
+#include "segmap/dataset/segment_dataset.hpp"
+#include "segmap/localization/segment_describer.hpp"
 #include "test_support.hpp"
 
 using namespace segmap;
@@ -32,7 +35,7 @@ TEST_CASE("segmap-eval writes the CSVs, the summary and non-empty PNGs for the e
   WARN("eigenvalue baseline on the tiny drive: ROC AUC " << value);
   CHECK(value > 0.55);  // better than chance
   CHECK(value <= 1.0);
-  CHECK_THAT(slurp(out / "summary.md"), Contains("| eigen | 7 |"));
+  CHECK_THAT(slurp(out / "summary.md"), Contains("| eigen | 8 |"));
   const auto kn = slurp(out / "kneighbours.csv");
   CHECK(std::count(kn.begin(), kn.end(), '\n') == 11);  // header + 10 bins
   if (fs::exists("/usr/bin/python3") && test::run_command("/usr/bin/python3 -c 'import matplotlib'").exit_code == 0) {
@@ -43,6 +46,34 @@ TEST_CASE("segmap-eval writes the CSVs, the summary and non-empty PNGs for the e
   } else {
     WARN("python3-matplotlib not installed: PNGs not checked");
   }
+}
+
+TEST_CASE("segmap-eval's eigen baseline is segmap-localize's eigen descriptor, value for value", "[evaluation][app]") {
+  test::TempDir out;
+  const auto r = test::run_command(test::app_path("segmap-eval") + " --data " SEGMAP_DATASET_TINY
+                                   " --baseline eigen --set write_descriptors=true --set roc.negatives_per_positive=5 "
+                                   "--out " + out.path().string());
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  // descriptors-eigen.npy: numpy format 1.0 (magic, version, u16 header length, header), float32 rows.
+  const std::string npy = slurp(out / "descriptors-eigen.npy");
+  REQUIRE(npy.size() > 10);
+  const std::size_t header = std::uint8_t(npy[8]) | std::size_t(std::uint8_t(npy[9])) << 8;
+  const auto data = dataset::read_hdf5(SEGMAP_DATASET_TINY);
+  const auto describer = localization::make_eigen_describer();
+  REQUIRE(npy.size() == 10 + header + data.observations.size() * std::size_t(describer->dim()) * 4);
+  std::size_t compared = 0;
+  for (std::size_t i = 0; i < data.observations.size(); i += 7) {
+    if (data.observations[i].points.size() < 3) continue;
+    const auto col = describer->describe({&data.observations[i].points});
+    for (int k = 0; k < describer->dim(); ++k) {
+      float v;
+      std::memcpy(&v, npy.data() + 10 + header + (i * std::size_t(describer->dim()) + std::size_t(k)) * 4, 4);
+      CHECK(v == col(k, 0));
+    }
+    ++compared;
+  }
+  CHECK(compared > 10);
 }
 
 TEST_CASE("segmap-eval without a plotting library keeps the CSVs and says why", "[evaluation][app]") {
