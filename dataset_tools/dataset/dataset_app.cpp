@@ -3,6 +3,7 @@
 //   segmap-dataset extract --kitti DIR --sequences 00,05 --config configs/dataset/kitti.yaml --out data.h5
 //   segmap-dataset info data.h5
 //   segmap-dataset merge a.h5 b.h5 --out c.h5
+//   segmap-dataset seal data.h5            (give a trusted file without one its checksum block)
 //   segmap-dataset export-ply data.h5 --segment ID --out seg.ply
 
 #include <cstdio>
@@ -209,6 +210,10 @@ int main(int argc, char** argv) {
   mg->add_option("inputs", inputs, "Input HDF5 files")->required();
   mg->add_option("--out", out, "Output HDF5 file")->required();
 
+  auto* sl = app.add_subcommand("seal", "Give trusted dataset files the checksum block that readers require "
+                                        "(files of another writer or of segmap before the block; edited files)");
+  sl->add_option("inputs", inputs, "HDF5 dataset files, sealed in place")->required();
+
   auto* ep = app.add_subcommand("export-ply", "Write all observations of one segment track as a PLY or PCD point cloud, one colour per observation");
   ep->add_option("file", file, "HDF5 dataset")->required();
   ep->add_option("--segment", segment, "Track id")->required();
@@ -220,6 +225,13 @@ int main(int argc, char** argv) {
     if (ex->parsed()) return extract(common, root, sequences, out, report);
     if (in->parsed()) return info(file);
     if (mg->parsed()) return merge(inputs, out);
+    if (sl->parsed()) {
+      for (const auto& f : inputs) {
+        dataset::seal_hdf5(f);
+        std::printf("sealed %s\n", f.c_str());
+      }
+      return 0;
+    }
     return export_ply(file, segment, seq_name, out.empty() ? "segment_" + std::to_string(segment) + ".ply" : out);
   });
 }

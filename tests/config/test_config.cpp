@@ -140,6 +140,21 @@ TEST_CASE("a value out of range is blamed on what set it, not on the last overri
                     StartsWith("--voxel -1: config key 'voxel_size_m' = -1 is out of range"));
 }
 
+TEST_CASE("values and keys echoed from a config file stay on one line", "[config]") {
+  // Found by scripts/fuzz.sh yaml: a plain scalar that runs over lines was echoed as is.
+  TempDir d;
+  auto load = [&](const std::string& text) {
+    write_text(d / "x.yaml", text);
+    return app::load_config<Sample>((d / "x.yaml").string());
+  };
+  CHECK_THROWS_WITH(load("method: euclid\n\n  ean}\n"),
+                    Contains("'method' = 'euclid\\nean}' is not one of") && !Contains("\n"));
+  CHECK_THROWS_WITH(load("voxel_size_m: \"a\\nb\\tc\"\n"), Contains("got 'a\\nb\\tc'") && !Contains("\n"));
+  CHECK_THROWS_WITH(load("\"a\\nkey\": 1\n"), Contains("unknown config key 'a\\nkey'") && !Contains("\n"));
+  CHECK(app::printable(std::string(100, 'x'), 10) == "xxxxxxxxxx...");
+  CHECK(app::printable("tab\there\x7f") == "tab\\there\\x7f");
+}
+
 TEST_CASE("closest_key suggests typos only", "[config]") {
   CHECK(app::closest_key("voxel_sise", {"voxel_size", "radius"}) == "voxel_size");
   CHECK(app::closest_key("qqqqqqqq", {"voxel_size", "radius"}).empty());

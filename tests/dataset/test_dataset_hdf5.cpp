@@ -8,7 +8,10 @@
 
 #include <catch2/catch.hpp>
 
+#include <H5Cpp.h>
+
 #include "segmap/common/error.hpp"
+#include "segmap/io/atomic_file.hpp"
 #include "segmap/dataset/segment_dataset.hpp"
 #include "test_support.hpp"
 
@@ -117,7 +120,16 @@ TEST_CASE("corrupt, truncated, foreign and wrong-version files give clear errors
   CHECK_THROWS_WITH(read_hdf5(dir / "cut.h5"), Contains("cut.h5"));
   // Not HDF5 at all.
   test::write_text(dir / "text.h5", "hello\n");
-  CHECK_THROWS_WITH(read_hdf5(dir / "text.h5"), Contains("text.h5") && Contains("not a readable segmap HDF5"));
+  CHECK_THROWS_WITH(read_hdf5(dir / "text.h5"), Contains("text.h5: not a segmap dataset"));
+  // One byte changed in the middle: refused by the checksum before HDF5 sees it.
+  fs::copy_file(dir / "d.h5", dir / "flip.h5");
+  {
+    std::string bytes = io::read_file(dir / "flip.h5");
+    bytes[bytes.size() / 2] ^= 0x10;
+    io::write_file_atomic(dir / "flip.h5", bytes);
+  }
+  CHECK_THROWS_WITH(read_hdf5(dir / "flip.h5"), Contains("flip.h5: corrupt dataset: checksum mismatch"));
+  CHECK_THROWS_WITH(read_hdf5(dir / "cut.h5"), Contains("cut.h5: truncated or extended dataset"));
   CHECK_THROWS_WITH(read_hdf5(dir / "missing.h5"), Contains("missing.h5: dataset file not found"));
   // Unwritable output.
   test::write_text(dir / "blocker", "x");
@@ -125,6 +137,39 @@ TEST_CASE("corrupt, truncated, foreign and wrong-version files give clear errors
   // A folder where the file should go: the real reason, not a guess.
   fs::create_directories(dir / "taken.h5");
   CHECK_THROWS_WITH(write_hdf5(dir / "taken.h5", random_dataset(3)), Contains("taken.h5") && Contains("existing folder"));
+}
+
+TEST_CASE("a dataset without the checksum block is refused until sealed; sealing keeps its content", "[dataset]") {
+  test::TempDir dir;
+  const auto d = random_dataset(3);
+  write_hdf5(dir / "d.h5", d);
+  // The same HDF5 content without the block: what segmap wrote before it, or another program.
+  const std::string bytes = io::read_file(dir / "d.h5");
+  REQUIRE(bytes.compare(0, 23, "SEGMAP-DATASET-CHECKSUM") == 0);
+  REQUIRE(bytes.compare(512, 4, "\x89HDF") == 0);
+  // The same HDF5 content without its user block (h5unjam, from hdf5-tools): what segmap wrote before
+  // the block, or what another program writes.
+  REQUIRE(test::run_command("h5unjam -i " + (dir / "d.h5").string() + " -o " + (dir / "plain.h5").string() +
+                            " -u " + (dir / "block.txt").string()).exit_code == 0);
+  CHECK(io::read_file(dir / "plain.h5").compare(0, 4, "\x89HDF") == 0);
+  CHECK_THROWS_WITH(read_hdf5(dir / "plain.h5"),
+                    Contains("plain.h5: an HDF5 file without segmap's checksum block") && Contains("segmap-dataset seal"));
+  seal_hdf5(dir / "plain.h5");
+  CHECK(read_hdf5(dir / "plain.h5").observations.size() == d.observations.size());
+  // A file changed in place through HDF5 (here: the user block's hash no longer matches) is resealed.
+  fs::copy_file(dir / "d.h5", dir / "edited.h5");
+  {
+    H5::H5File f((dir / "edited.h5").string(), H5F_ACC_RDWR);
+    const int classes = d.num_classes + 1;
+    f.openAttribute("num_classes").write(H5::PredType::NATIVE_INT32, &classes);
+  }
+  CHECK_THROWS_WITH(read_hdf5(dir / "edited.h5"), Contains("edited.h5: corrupt dataset: checksum mismatch"));
+  seal_hdf5(dir / "edited.h5");
+  const auto back = read_hdf5(dir / "edited.h5");
+  CHECK(back.num_classes == d.num_classes + 1);
+  CHECK(back.observations.size() == d.observations.size());
+  CHECK(back.correspondences.size() == d.correspondences.size());
+  CHECK(fs::file_size(dir / "edited.h5") == fs::file_size(dir / "d.h5"));
 }
 
 TEST_CASE("poses that are not rigid transforms and non-finite centroids are refused, naming the observation", "[dataset]") {

@@ -66,6 +66,10 @@ TEST_CASE("a dataset with another schema version is refused with a clear error",
     const int v = 99;
     f.openAttribute("schema_version").write(H5::PredType::NATIVE_INT32, &v);
   }
+  CHECK_THROWS_WITH(dataset::read_hdf5(t / "v.h5"), Contains("checksum mismatch"));  // changed after writing
+  const auto sealed = test::run_command(test::app_path("segmap-dataset") + " seal " + (t / "v.h5").string());
+  INFO(sealed.output);
+  REQUIRE(sealed.exit_code == 0);  // the edit was ours: trust it
   CHECK_THROWS_AS(dataset::read_hdf5(t / "v.h5"), InputError);
   CHECK_THROWS_WITH(dataset::read_hdf5(t / "v.h5"), Contains("v.h5") && Contains("schema version 99") &&
                                                         Contains("reads version 1"));

@@ -64,6 +64,20 @@ std::string quote_yaml(const std::string& s) {
   return out + "\"";
 }
 
+std::string printable(const std::string& s, std::size_t max) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (const char ch : s) {
+    if (out.size() >= max) return out + "...";
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '\n') out += "\\n";
+    else if (c == '\t') out += "\\t";
+    else if (c < 0x20 || c == 0x7f) out += std::string("\\x") + hex[c >> 4] + hex[c & 15];
+    else out += ch;
+  }
+  return out;
+}
+
 std::string yaml_where(const std::string& source, const YAML::Node& node) {
   const YAML::Mark m = node.Mark();
   if (m.line >= 0 && source.rfind("--", 0) != 0)  // a file, not a command-line flag
@@ -76,7 +90,7 @@ void YamlReader::finish() const {
   for (const auto& kv : node_) {
     const std::string key = kv.first.Scalar();
     if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
-    std::string msg = yaml_where(source_, kv.first) + ": unknown config key '" + prefix_ + key + "'";
+    std::string msg = yaml_where(source_, kv.first) + ": unknown config key '" + prefix_ + printable(key) + "'";
     const std::string near = closest_key(key, known_);
     if (!near.empty()) msg += " (did you mean '" + prefix_ + near + "'?)";
     else {
@@ -88,7 +102,7 @@ void YamlReader::finish() const {
 }
 
 void YamlReader::type_error(const char* key, const YAML::Node& n, const char* expected) const {
-  const std::string got = n.IsScalar() ? "'" + n.Scalar() + "'" : n.IsSequence() ? "a list" : "a mapping";
+  const std::string got = n.IsScalar() ? "'" + printable(n.Scalar()) + "'" : n.IsSequence() ? "a list" : "a mapping";
   throw ConfigError(yaml_where(source_, n) + ": config key '" + prefix_ + key + "' must be " + expected +
                     ", got " + got);
 }
@@ -109,7 +123,7 @@ YAML::Node load_yaml_file(const std::filesystem::path& path) {
     return n;
   } catch (const YAML::ParserException& e) {
     throw ConfigError(path.string() + ": line " + std::to_string(e.mark.line + 1) +
-                      ": YAML syntax error: " + e.msg);
+                      ": YAML syntax error: " + printable(e.msg, 200));
   } catch (const YAML::BadFile&) {
     throw ConfigError(path.string() + ": cannot read config file");
   }

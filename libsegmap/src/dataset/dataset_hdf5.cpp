@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstring>
 #include <cstdio>
+#include <memory>
 #include <type_traits>
 
 #include <H5Cpp.h>
@@ -18,6 +19,112 @@ namespace segmap::dataset {
 namespace fs = std::filesystem;
 
 namespace {
+
+// The checksum block: HDF5's user block (bytes HDF5 itself skips), holding the size and a hash of
+// every byte after it. Checked before HDF5 parses anything, because HDF5 1.10 can hang or crash on a
+// corrupt file (found by scripts/fuzz.sh dataset: an endless loop in a string attribute's read).
+constexpr std::size_t kUserBlock = 512;
+constexpr char kBlockMagic[] = "SEGMAP-DATASET-CHECKSUM\n";
+constexpr unsigned char kHdf5Signature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
+
+// FNV-1a style hash, four 64-bit lanes over 32-byte groups (memory speed), the tail byte by byte,
+// folded with the length. For corruption, not for adversaries.
+class ContentHash {
+ public:
+  void add(const unsigned char* p, std::size_t n) {  // n is a multiple of 32 except in the last call
+    std::size_t i = 0;
+    for (; i + 32 <= n; i += 32)
+      for (int k = 0; k < 4; ++k) {
+        std::uint64_t w;
+        std::memcpy(&w, p + i + 8 * k, 8);
+        lane_[k] = (lane_[k] ^ w) * kPrime;
+      }
+    for (; i < n; ++i) lane_[0] = (lane_[0] ^ p[i]) * kPrime;
+    bytes_ += n;
+  }
+  std::uint64_t value() const {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    for (std::uint64_t x : {lane_[0], lane_[1], lane_[2], lane_[3], bytes_}) h = (h ^ x) * kPrime;
+    return h;
+  }
+
+ private:
+  static constexpr std::uint64_t kPrime = 0x100000001b3ull;
+  std::uint64_t lane_[4] = {0xcbf29ce484222325ull, 0x84222325cbf29ce4ull, 0x9ce484222325cbf2ull, 0x2325cbf29ce48422ull};
+  std::uint64_t bytes_ = 0;
+};
+
+struct FileCloser {
+  void operator()(std::FILE* f) const { std::fclose(f); }
+};
+using File = std::unique_ptr<std::FILE, FileCloser>;
+
+// Hash of the bytes after the user block; `bytes` receives their number.
+std::uint64_t hash_after_block(std::FILE* f, const std::string& where, std::uint64_t& bytes) {
+  if (std::fseek(f, static_cast<long>(kUserBlock), SEEK_SET) != 0)
+    throw InputError(where + ": cannot seek: " + std::strerror(errno));
+  std::vector<unsigned char> buf(1 << 20);
+  ContentHash h;
+  bytes = 0;
+  for (;;) {
+    const std::size_t got = std::fread(buf.data(), 1, buf.size(), f);
+    h.add(buf.data(), got);
+    bytes += got;
+    if (got < buf.size()) break;
+  }
+  if (std::ferror(f)) throw InputError(where + ": read error: " + std::strerror(errno));
+  return h.value();
+}
+
+std::string block_text(std::uint64_t bytes, std::uint64_t hash) {
+  char text[160];
+  std::snprintf(text, sizeof text, "%sversion: 1\nbytes: %llu\nhash: %016llx\n", kBlockMagic,
+                static_cast<unsigned long long>(bytes), static_cast<unsigned long long>(hash));
+  return text;
+}
+
+// Writes the checksum block into a just-written file (whose user block HDF5 left empty).
+void seal_block(const fs::path& path) {
+  const std::string where = path.string();
+  File f(std::fopen(path.c_str(), "r+b"));
+  if (!f) throw OutputError(where + ": cannot reopen to write its checksum: " + std::strerror(errno));
+  std::uint64_t bytes = 0;
+  const std::uint64_t hash = hash_after_block(f.get(), where, bytes);
+  std::string block = block_text(bytes, hash);
+  block.resize(kUserBlock, '\0');
+  std::rewind(f.get());
+  if (std::fwrite(block.data(), 1, block.size(), f.get()) != block.size() || std::fflush(f.get()) != 0) {
+    const int err = errno;
+    const std::string hint = io::write_failure_hint(path);
+    throw OutputError(where + ": cannot write its checksum: " + (hint.empty() ? std::strerror(err) : hint));
+  }
+}
+
+// Refuses a file whose checksum block is missing or does not match, before HDF5 reads it.
+void check_block(const fs::path& path) {
+  const std::string where = path.string();
+  File f(std::fopen(path.c_str(), "rb"));
+  if (!f) throw InputError(where + ": cannot open: " + std::strerror(errno));
+  char head[kUserBlock] = {};
+  const std::size_t got = std::fread(head, 1, kUserBlock, f.get());
+  const std::size_t magic = sizeof(kBlockMagic) - 1;
+  if (got < magic || std::memcmp(head, kBlockMagic, magic) != 0) {
+    if (got >= 8 && std::memcmp(head, kHdf5Signature, 8) == 0)
+      throw InputError(where + ": an HDF5 file without segmap's checksum block (written by another program, or by "
+                               "segmap before December 2026): re-extract it, or add the block with "
+                               "'segmap-dataset seal " + where + "' if you trust the file");
+    throw InputError(where + ": not a segmap dataset (no checksum block, no HDF5 signature)");
+  }
+  unsigned long long bytes = 0, hash = 0;
+  if (std::sscanf(head + magic, "version: 1\nbytes: %llu\nhash: %llx", &bytes, &hash) != 2)
+    throw InputError(where + ": corrupt dataset: its checksum block cannot be read");
+  std::uint64_t actual_bytes = 0;
+  const std::uint64_t actual = hash_after_block(f.get(), where, actual_bytes);
+  if (actual_bytes != bytes)
+    throw InputError(where + ": truncated or extended dataset: " + std::to_string(actual_bytes + kUserBlock) +
+                     " bytes, written as " + std::to_string(bytes + kUserBlock));
+  if (actual != hash) throw InputError(where + ": corrupt dataset: checksum mismatch (the file changed after it was written)");
+}
 
 template <class T>
 const H5::PredType& h5_type() {
@@ -108,7 +215,9 @@ Pose pose_at(const std::vector<double>& v, std::size_t i) {
 }
 
 void write_file(const fs::path& path, const SegmentDataset& d) {
-  H5::H5File file(path.string(), H5F_ACC_TRUNC);
+  H5::FileCreatPropList fcpl;
+  fcpl.setUserblock(kUserBlock);  // the checksum block, written by seal_block
+  H5::H5File file(path.string(), H5F_ACC_TRUNC, fcpl);
   write_scalar_attr<std::int32_t>(file, "schema_version", kSchemaVersion);
   write_string_attr(file, "format", "segmap segment dataset");
   write_scalar_attr<std::int32_t>(file, "num_classes", d.num_classes);
@@ -321,6 +430,7 @@ void write_hdf5(const fs::path& path, const SegmentDataset& data) {
   const fs::path tmp = io::temporary_path_for(path);
   try {
     write_file(tmp, data);
+    seal_block(tmp);
   } catch (const H5::Exception& e) {
     const int err = errno;
     fs::remove(tmp, ec);
@@ -338,12 +448,35 @@ void write_hdf5(const fs::path& path, const SegmentDataset& data) {
 SegmentDataset read_hdf5(const fs::path& path) {
   H5::Exception::dontPrint();
   if (!fs::exists(path)) throw InputError(path.string() + ": dataset file not found");
+  check_block(path);
   try {
     return read_file(path);
   } catch (const H5::Exception& e) {
     throw InputError(path.string() + ": not a readable segmap HDF5 dataset (corrupt or truncated?): " +
                      e.getDetailMsg());
   }
+}
+
+void seal_hdf5(const fs::path& path) {
+  H5::Exception::dontPrint();
+  if (!fs::exists(path)) throw InputError(path.string() + ": dataset file not found");
+  SegmentDataset d;
+  try {
+    hsize_t block = 0;
+    {
+      H5::H5File file(path.string(), H5F_ACC_RDONLY);
+      block = file.getCreatePlist().getUserblock();
+    }
+    if (block == kUserBlock) {  // written with room for the block: write (or rewrite) it in place
+      seal_block(path);
+      return;
+    }
+    d = read_file(path);
+  } catch (const H5::Exception& e) {
+    throw InputError(path.string() + ": not a readable segmap HDF5 dataset (corrupt or truncated?): " +
+                     e.getDetailMsg());
+  }
+  write_hdf5(path, d);
 }
 
 }  // namespace segmap::dataset

@@ -27,6 +27,9 @@ std::string format_double(double x);
 std::string quote_yaml(const std::string& s);
 /// "file: line N" for a node that has a position, else "file".
 std::string yaml_where(const std::string& source, const YAML::Node& node);
+/// `s` as it may appear inside a one-line message: control characters escaped (\n, \t, \xNN), cut
+/// to `max` bytes with "..." (keys and values echoed from a config file can be anything).
+std::string printable(const std::string& s, std::size_t max = 80);
 
 /// Reads fields of a config struct from a YAML mapping.
 class YamlReader {
@@ -181,7 +184,7 @@ S load_labelled_config(const std::string& file, const std::vector<Override>& ove
       for (const auto& [k, w] : assigned)
         if (k == key) where = w;
     }
-    throw ConfigError(where + ": " + msg);
+    throw ConfigError(where + ": " + printable(msg, 1000));
   }
   return cfg;
 }

@@ -72,6 +72,12 @@ struct SegmentDataset {
 /// Writes atomically (temporary file, then rename). Throws OutputError.
 void write_hdf5(const std::filesystem::path& path, const SegmentDataset& data);
 /// Throws InputError naming the file on a missing, corrupt or truncated file or a wrong schema version.
+/// The file's checksum block (its HDF5 user block, docs/dataset-format.md) is checked first: HDF5 itself
+/// is never handed a file that changed after it was written.
 SegmentDataset read_hdf5(const std::filesystem::path& path);
+/// Gives a dataset a checksum block that matches its bytes: a file without room for one (another writer,
+/// or segmap before the block) is rewritten atomically, a file with room gets its block (re)written in
+/// place. Trusts the file (HDF5 reads it unchecked): for files you know to be good.
+void seal_hdf5(const std::filesystem::path& path);
 
 }  // namespace segmap::dataset
