@@ -13,7 +13,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/dataset/segment_dataset.hpp"
 #include "segmap/description/cnn_descriptor.hpp"
-#include "segmap/localization/segment_describer.hpp"
+#include "segmap/description/segment_describer.hpp"
 #include "segmap/evaluation/reconstruction_quality.hpp"
 #include "segmap/evaluation/retrieval.hpp"
 #include "segmap/evaluation/roc.hpp"
@@ -35,7 +35,7 @@ struct EvalConfig {
   bool l2_normalized = false;
   bool write_descriptors = false;
   description::CnnDescriberConfig cnn;
-  localization::EigenDescriberConfig eigen;  // segmap-localize's eigen descriptor, the same defaults
+  description::EigenDescriberConfig eigen;  // segmap-localize's eigen descriptor, the same defaults
 
   template <class V>
   void visit(V& v) {
@@ -78,8 +78,8 @@ std::string fmt(const char* f, double x) {
 }
 
 // The eigen describer of segmap-localize; observations under 3 points (no covariance) get zeros.
-DescriptorMatrix describe_eigen(const dataset::SegmentDataset& d, const localization::EigenDescriberConfig& cfg) {
-  const auto describer = localization::make_eigen_describer(cfg);
+DescriptorMatrix describe_eigen(const dataset::SegmentDataset& d, const description::EigenDescriberConfig& cfg) {
+  const auto describer = description::make_eigen_describer(cfg);
   DescriptorMatrix m = DescriptorMatrix::Zero(Eigen::Index(d.observations.size()), describer->dim());
   std::vector<const std::vector<Eigen::Vector3f>*> segments;
   std::vector<Eigen::Index> rows;

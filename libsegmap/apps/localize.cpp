@@ -13,6 +13,7 @@
 #include <sstream>
 #include <optional>
 
+#include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/common/timing.hpp"
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
@@ -51,7 +52,7 @@ struct LocalizeRunConfig {
   double reconstruction_threshold = 0.0;
   int mesh_max_triangles = 3000000;
   std::string descriptor = "eigen";
-  localization::EigenDescriberConfig eigen;
+  description::EigenDescriberConfig eigen;
   description::CnnDescriberConfig cnn;
   localization::ScanContextConfig scan_context;
   localization::QueryEvaluationConfig evaluation;
@@ -184,9 +185,9 @@ int main(int argc, char** argv) {
     const fs::path outdir(out);
     fs::create_directories(outdir);
 
-    std::unique_ptr<localization::SegmentDescriber> describer =
-        cfg.descriptor == "cnn" ? localization::make_cnn_describer(model, cfg.cnn)
-                                : localization::make_eigen_describer(cfg.eigen);
+    std::unique_ptr<description::SegmentDescriber> describer =
+        cfg.descriptor == "cnn" ? description::make_cnn_describer(model, cfg.cnn)
+                                : description::make_eigen_describer(cfg.eigen);
 
     const auto gt_seq = io::KittiSequence::open(root, sequence);
     std::vector<std::size_t> frames;

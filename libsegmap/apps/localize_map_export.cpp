@@ -26,7 +26,7 @@ std::array<std::uint8_t, 3> semantic_colour(int cls) {
 }  // namespace
 
 std::string export_corrected_map(const localization::SegMapSystem& system, const std::vector<std::size_t>& used,
-                                 localization::SegmentDescriber& describer,
+                                 description::SegmentDescriber& describer,
                                  double threshold, std::size_t max_triangles, const std::filesystem::path& outdir) {
   std::unordered_map<std::size_t, std::size_t> node_of_frame;
   for (std::size_t i = 0; i < used.size(); ++i) node_of_frame[used[i]] = i;

@@ -16,7 +16,7 @@ namespace segmap::app {
 /// `max_triangles`, the largest segments first; 0: no mesh). `used[i]` is the frame of pose-graph
 /// node i. Returns the summary.yaml lines.
 std::string export_corrected_map(const localization::SegMapSystem& system, const std::vector<std::size_t>& used,
-                                 localization::SegmentDescriber& describer,
+                                 description::SegmentDescriber& describer,
                                  double threshold, std::size_t max_triangles, const std::filesystem::path& outdir);
 
 }  // namespace segmap::app

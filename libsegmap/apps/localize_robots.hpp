@@ -22,7 +22,7 @@ namespace segmap::app {
 std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::vector<std::size_t>& frames,
                        const localization::LocalizerConfig& localizer,
                        const segmentation::SegmentationPipelineConfig& segmentation,
-                       const recognition::SegmentMapConfig& map_config, localization::SegmentDescriber& describer,
+                       const recognition::SegmentMapConfig& map_config, description::SegmentDescriber& describer,
                        const std::string& map_out, std::ostringstream& csv, std::vector<Timing>& timings);
 
 /// --mode online: the robots drive `frames` (split into `robots` contiguous drives) with the
@@ -35,7 +35,7 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
 std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
                               const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
                               const localization::InterRobotConfig& inter, double wrong_beyond_m,
-                              localization::SegmentDescriber& describer, const std::filesystem::path& outdir,
+                              description::SegmentDescriber& describer, const std::filesystem::path& outdir,
                               std::ostringstream& csv, std::vector<Timing>& timings);
 
 }  // namespace segmap::app

@@ -6,7 +6,7 @@
 #include <catch2/catch.hpp>
 
 #include "segmap/dataset/segment_dataset.hpp"
-#include "segmap/localization/segment_describer.hpp"
+#include "segmap/description/segment_describer.hpp"
 #include "test_support.hpp"
 
 using namespace segmap;
@@ -60,7 +60,7 @@ TEST_CASE("segmap-eval's eigen baseline is segmap-localize's eigen descriptor, v
   REQUIRE(npy.size() > 10);
   const std::size_t header = std::uint8_t(npy[8]) | std::size_t(std::uint8_t(npy[9])) << 8;
   const auto data = dataset::read_hdf5(SEGMAP_DATASET_TINY);
-  const auto describer = localization::make_eigen_describer();
+  const auto describer = description::make_eigen_describer();
   REQUIRE(npy.size() == 10 + header + data.observations.size() * std::size_t(describer->dim()) * 4);
   std::size_t compared = 0;
   for (std::size_t i = 0; i < data.observations.size(); i += 7) {

@@ -331,7 +331,7 @@ std::size_t write_seeds(const fs::path& dir) {
       Eigen::VectorXf desc = Eigen::VectorXf::LinSpaced(8, float(i), float(i) + 1.f);
       map.insert(std::move(e), desc);
     }
-    localization::DescriptorSignature sig;
+    description::DescriptorSignature sig;
     sig.kind = "eigen";
     sig.dim = 8;
     sig.parameters = "seed";

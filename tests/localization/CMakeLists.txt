@@ -1,8 +1,5 @@
+# libsegmap/localization (recognition's own tests: tests/recognition).
 segmap_add_test(test_localization
-  test_descriptor_index.cpp
-  test_max_clique.cpp
-  test_geometry.cpp
-  test_segment_map.cpp
   test_pose_graph.cpp
   test_scan_context.cpp
   test_end_to_end.cpp
@@ -18,7 +15,8 @@ segmap_add_test(test_localization
   test_localization_script.cpp
   synthetic_drive.cpp
   # test_map_cloud.cpp writes its clouds with PCL (pcl_io, pcl_common: not PCL_LIBRARIES).
-  LIBS segmap_pcl pcl_io pcl_common)
+  # test_localize_app.cpp parses the summaries with yaml-cpp.
+  LIBS segmap_pcl pcl_io pcl_common yaml-cpp)
 add_dependencies(test_localization segmap-localize)
 
 # Benchmark (not a test): per-scan latency of the localization pipeline; part of 'bench'.

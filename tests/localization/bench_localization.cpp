@@ -16,6 +16,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/localizer.hpp"
 
@@ -94,7 +95,7 @@ int main(int argc, char** argv) {
       kernels();
       if (root.empty()) return 0;
     }
-    auto describer = model.empty() ? localization::make_eigen_describer() : localization::make_cnn_describer(model);
+    auto describer = model.empty() ? description::make_eigen_describer() : description::make_cnn_describer(model);
     const auto seq = io::KittiSequence::open(root, sequence);
     const auto& frames = seq.frames();
     const std::size_t nm = map_scans > 0 ? std::min<std::size_t>(frames.size(), std::size_t(map_scans)) : frames.size();

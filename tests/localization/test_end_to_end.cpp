@@ -27,7 +27,7 @@ TEST_CASE("map-then-query: a reverse revisit 2 m apart is localized within 0.5 m
           "[localization][end_to_end]") {
   const auto t_start = std::chrono::steady_clock::now();
   const test::SyntheticTown town(3, 0.2);
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   LocalizerConfig lc;
 
   // Map: one lap with ground-truth poses.
@@ -74,7 +74,7 @@ TEST_CASE("map-then-query: a reverse revisit 2 m apart is localized within 0.5 m
 
 TEST_CASE("online loop closure: the pose graph reduces the end-point drift", "[localization][end_to_end]") {
   const test::SyntheticTown town(5, 0.2);
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   LocalizerConfig lc;
   lc.time_filter_s = 20.0;
   recognition::SegmentMapConfig mc;

@@ -29,7 +29,7 @@ TEST_CASE("KITTI 08 reverse revisit: scan 1500 is localized against scan 720", "
   const Pose truth = T720.inverse() * T1500;  // scan 1500 in the frame of scan 720
   REQUIRE(truth.translation().norm() > 2.0);
 
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   LocalizerConfig lc;
   segmentation::SegmentationPipelineConfig sc;
 

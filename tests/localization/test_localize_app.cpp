@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include <catch2/catch.hpp>
+#include <yaml-cpp/yaml.h>
 
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/segmap_system.hpp"
@@ -139,11 +140,21 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     CHECK(fs::exists(tmp / "on/poses_optimized.txt"));
     CHECK(io::read_poses(tmp / "on/poses_optimized.txt").size() == gt.size());
     CHECK(fs::exists(tmp / "map.bin"));
-    const std::string sum = read(tmp / "on/summary.yaml");
-    CHECK(sum.find("kitti_errors_with_loop_closures:") != std::string::npos);
-    CHECK(sum.find("loop_closures: 0\n") == std::string::npos);
-    CHECK(sum.find("revisit_scans: ") != std::string::npos);
-    CHECK(sum.find("closures_wrong: {beyond_m: 3, count: ") != std::string::npos);
+    // The summary's values, parsed: closures found, few of them wrong, and the loop-closed trajectory
+    // better than the odometry it started from.
+    INFO(read(tmp / "on/summary.yaml"));
+    const YAML::Node s = YAML::LoadFile((tmp / "on/summary.yaml").string());
+    const long closures = s["loop_closures"].as<long>();
+    CHECK(closures > 0);
+    CHECK(s["scans"].as<std::size_t>() == gt.size());
+    CHECK(s["revisit_scans"].as<long>() > 0);
+    CHECK(s["closures_wrong"]["beyond_m"].as<double>() == 3);
+    CHECK(s["closures_wrong"]["count"].as<long>() * 10 <= closures);
+    CHECK(s["closure_median_error_m"].as<double>() < 1.0);
+    CHECK(s["mean_position_error_m"]["with_loop_closures"].as<double>() <
+          s["mean_position_error_m"]["odometry"].as<double>());
+    CHECK(s["end_point_drift_m"]["with_loop_closures"].as<double>() < s["end_point_drift_m"]["odometry"].as<double>());
+    REQUIRE(s["kitti_errors_with_loop_closures"].IsMap());
   }
   SECTION("online: the app's closures and trajectory are the component's, fed the same scans") {
     const auto r = test::run_command(common + " --mode online --set localizer.time_filter_s=20"
@@ -164,7 +175,7 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     io::KittiReaderConfig rc;
     rc.poses_file = tmp / "odometry/00.txt";
     const auto seq = io::KittiSequence::open(tmp.path(), "00", rc);
-    auto describer = localization::make_eigen_describer();
+    auto describer = description::make_eigen_describer();
     localization::SegMapSystem system(c, *describer);
     std::vector<std::pair<std::size_t, std::size_t>> closures;
     for (std::size_t f : seq.frames()) {
@@ -245,7 +256,18 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     REQUIRE(r.exit_code == 0);
     const std::string sum = read(dir / "summary.yaml");
     INFO(sum);
-    CHECK(sum.find("multi_robot: joint_pose_graph\n") != std::string::npos);
+    // Parsed: both robots linked into robot 0's graph, each trajectory better than its odometry.
+    const YAML::Node y = YAML::Load(sum);
+    REQUIRE(y["trajectory_errors_per_robot"].size() == 2);
+    for (const YAML::Node& robot : y["trajectory_errors_per_robot"]) {
+      INFO("robot " << robot["robot"].as<int>());
+      CHECK(robot["linked"].as<int>() == 1);
+      CHECK(robot["mean_position_error_m"]["joint_graph"].as<double>() <
+            robot["mean_position_error_m"]["odometry"].as<double>());
+    }
+    CHECK(y["mean_position_error_m_joint"]["joint_graph"].as<double>() <
+          y["mean_position_error_m_joint"]["odometry"].as<double>());
+    CHECK(y["multi_robot"].as<std::string>() == "joint_pose_graph");
     CHECK(sum.find("robots_linked_to_robot_0: [1, ") != std::string::npos);
     CHECK(sum.find("  - {robot: 0, linked: 1, end_point_drift_m: {odometry: ") != std::string::npos);
     CHECK(sum.find("  - {robot: 1, linked: ") != std::string::npos);

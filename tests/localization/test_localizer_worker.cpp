@@ -32,7 +32,7 @@ struct Run {
 
 // Drives 70 scans along the town, localizing every scan against a map of the first lap's
 // complete segments (built by the run itself, no time filter: enough to exercise retrieval).
-Run drive(bool worker, SegmentDescriber& describer) {
+Run drive(bool worker, description::SegmentDescriber& describer) {
   const test::SyntheticTown town(3, 0.2);
   LocalizerConfig lc;
   lc.describe_on_worker = worker;
@@ -58,9 +58,9 @@ Run drive(bool worker, SegmentDescriber& describer) {
   return run;
 }
 
-class ThrowingDescriber : public SegmentDescriber {
+class ThrowingDescriber : public description::SegmentDescriber {
  public:
-  explicit ThrowingDescriber(int fail_at) : inner_(make_eigen_describer()), fail_at_(fail_at) {}
+  explicit ThrowingDescriber(int fail_at) : inner_(description::make_eigen_describer()), fail_at_(fail_at) {}
   int dim() const override { return inner_->dim(); }
   std::string name() const override { return "throwing"; }
   recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& s) override {
@@ -69,14 +69,14 @@ class ThrowingDescriber : public SegmentDescriber {
   }
 
  private:
-  std::unique_ptr<SegmentDescriber> inner_;
+  std::unique_ptr<description::SegmentDescriber> inner_;
   int fail_at_, calls_ = 0;
 };
 }  // namespace
 
 TEST_CASE("describing on the worker gives the same map segments, one scan later, and the same results every run",
           "[localization][worker]") {
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   const Run sync = drive(false, *describer);
   const Run a = drive(true, *describer);
   const Run b = drive(true, *describer);

@@ -80,7 +80,7 @@ std::vector<ScanReport> run_queries(const test::SyntheticTown& town, SegMapSyste
   return out;
 }
 
-recognition::SegmentMap cloud_map(const std::vector<Eigen::Vector3f>& pts, SegmentDescriber& d,
+recognition::SegmentMap cloud_map(const std::vector<Eigen::Vector3f>& pts, description::SegmentDescriber& d,
                                   MapCloudReport* rep = nullptr, MapCloudConfig mc = {}) {
   const SegMapSystemConfig c = query_config();
   return segment_map_cloud(pts, mc, c.segmentation, c.localizer, d, c.map, rep);
@@ -113,7 +113,7 @@ TEST_CASE("map cloud: a PCD written by PCL segments into a map that scans of the
   REQUIRE(file.points.size() == t.cloud.size());
   CHECK(file.points[12345] == t.cloud[12345]);
 
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   MapCloudReport rep;
   recognition::SegmentMap map = cloud_map(file.points, *describer, &rep);
   CHECK(rep.points == t.cloud.size());
@@ -154,7 +154,7 @@ TEST_CASE("map cloud: the PLY path gives the PCD path's map; same input, same ma
   const io::PointCloudFile ply = io::read_point_cloud_file(tmp / "prior.PLY");
   CHECK(ply.format == "ply");
   REQUIRE(ply.points == pcd.points);
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   const recognition::SegmentMap a = cloud_map(pcd.points, *describer), b = cloud_map(ply.points, *describer);
   REQUIRE(a.slots() == b.slots());
   REQUIRE(a.size() > 90);
@@ -169,7 +169,7 @@ TEST_CASE("map cloud: the PLY path gives the PCD path's map; same input, same ma
 TEST_CASE("map cloud: tiles keep an object once, whole", "[localization][map_cloud]") {
   // One tile over the whole town (no edges) against 20 m tiles (many edges that cut objects).
   const DenseTown& t = dense_town();
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   MapCloudConfig one, small;
   one.tile_size_m = 200;
   one.tile_margin_m = 0;

@@ -62,7 +62,7 @@ void build_map(const Town& t, SegMapSystem& system) {
   system.finish_map();
 }
 
-std::string error_of(const fs::path& p, const DescriptorSignature* model = nullptr) {
+std::string error_of(const fs::path& p, const description::DescriptorSignature* model = nullptr) {
   try {
     const MapFile m = load_map_file(p);
     if (model) check_map_descriptor(p, m.descriptor, *model);
@@ -79,7 +79,7 @@ void write_bytes(const fs::path& p, const std::string& s) { io::write_file_atomi
 TEST_CASE("map file: save, load, localize gives the in-memory map's localizations", "[localization][map_file]") {
   test::TempDir tmp("segmap-map-file");
   const Town t;
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   SegMapSystem built(query_config(int(t.map_poses.size())), *describer);
   build_map(t, built);
   REQUIRE(built.map().size() > 50);
@@ -133,7 +133,7 @@ TEST_CASE("map file: save, load, localize gives the in-memory map's localization
 TEST_CASE("map file: version, truncation, corruption and descriptor mismatches are clear errors",
           "[localization][map_file]") {
   test::TempDir tmp("segmap-map-file-errors");
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   recognition::SegmentMap map(describer->dim());
   for (int i = 0; i < 30; ++i) {
     recognition::MapSegment s;
@@ -186,9 +186,9 @@ TEST_CASE("map file: version, truncation, corruption and descriptor mismatches a
     CHECK(error_of(tmp / "old.bin").find("old format (SEGMAPM1") != std::string::npos);
   }
   SECTION("a descriptor of another size is refused, naming both") {
-    EigenDescriberConfig seven;
+    description::EigenDescriberConfig seven;
     seven.features.vertical_extent = false;
-    auto other = make_eigen_describer(seven);
+    auto other = description::make_eigen_describer(seven);
     const auto sig = other->signature();
     const std::string e = error_of(good, &sig);
     INFO(e);
@@ -198,26 +198,26 @@ TEST_CASE("map file: version, truncation, corruption and descriptor mismatches a
     CHECK(e.find("they differ in descriptor size (8 vs 7 values)") != std::string::npos);
   }
   SECTION("another kind or other weights are refused, naming both") {
-    DescriptorSignature cnn;
+    description::DescriptorSignature cnn;
     cnn.kind = "cnn";
     cnn.dim = 64;
     cnn.parameters = "architecture=segmap";
     cnn.has_preprocessing = true;
     cnn.model_hash = 0x1234;
     CHECK(error_of(good, &cnn).find("they differ in descriptor kind (eigen vs cnn)") != std::string::npos);
-    DescriptorSignature retrained = cnn;
+    description::DescriptorSignature retrained = cnn;
     retrained.model_hash = 0x5678;
     CHECK(retrained.difference(cnn) == "model weights (file fingerprints)");
     CHECK(cnn.describe().find("grid 32x32x16") != std::string::npos);
-    DescriptorSignature regridded = cnn;
+    description::DescriptorSignature regridded = cnn;
     regridded.preprocessing.grid_z = 8;
     CHECK(regridded.difference(cnn) == "CNN preprocessing");
     CHECK(cnn.difference(cnn).empty());
   }
   SECTION("an eigen map with another vertical-extent scale is refused") {
-    EigenDescriberConfig scaled;
+    description::EigenDescriberConfig scaled;
     scaled.vertical_extent_scale = 0.5;
-    const auto sig = make_eigen_describer(scaled)->signature();
+    const auto sig = description::make_eigen_describer(scaled)->signature();
     CHECK(error_of(good, &sig).find("they differ in descriptor parameters") != std::string::npos);
   }
   SECTION("a non-finite value is an error") {

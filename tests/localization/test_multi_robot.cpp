@@ -50,7 +50,7 @@ struct Run {
   std::size_t candidates = 0;
 };
 
-Run run(const TwoRobots& d, SegmentDescriber& describer, const InterRobotConfig& inter = {}) {
+Run run(const TwoRobots& d, description::SegmentDescriber& describer, const InterRobotConfig& inter = {}) {
   MultiRobotSystem sys(config(), inter, 2, describer);
   Run out;
   const std::size_t n = std::max(d.gt[0].size(), d.gt[1].size());
@@ -78,7 +78,7 @@ double mean_error(const PoseList& truth, const PoseList& est, const Pose& align)
 
 TEST_CASE("multi-robot: two robots on the town, both corrected by the joint graph", "[localization][multi_robot]") {
   const TwoRobots d(false);
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   const Run a = run(d, *describer);
 
   std::size_t intra = 0, inter = 0;
@@ -124,7 +124,7 @@ TEST_CASE("multi-robot: two robots on the town, both corrected by the joint grap
 
 TEST_CASE("multi-robot: with exact odometry the joint solution is the truth", "[localization][multi_robot]") {
   const TwoRobots d(true, 0.8);
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   const Run a = run(d, *describer);
   REQUIRE(a.linked);
   const Pose align = d.gt[0].front() * a.poses[0].front().inverse();
@@ -153,7 +153,7 @@ TEST_CASE("multi-robot gauge: a robot not linked yet keeps its own frame while t
   SegMapSystemConfig c = config();
   c.localizer.time_filter_s = 4.0;
   c.map.duplicate_time_window_s = 4.0;
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   MultiRobotSystem sys(c, {}, 2, *describer);
   std::size_t optimized = 0;
   for (std::size_t i = 0; i < gt0.size(); ++i) {
@@ -182,7 +182,7 @@ TEST_CASE("multi-robot gauge: a robot not linked yet keeps its own frame while t
 }
 
 TEST_CASE("multi-robot: misuse is a clear error", "[localization][multi_robot]") {
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   SegMapSystemConfig c = config();
   c.mode = "map-query";
   CHECK_THROWS_WITH(MultiRobotSystem(c, {}, 2, *describer), Catch::Contains("mode must be online"));

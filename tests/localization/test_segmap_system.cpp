@@ -51,7 +51,7 @@ struct ReferenceRun {
   PoseList poses;
   std::size_t map_segments = 0;
 };
-ReferenceRun reference_online(const SegMapSystemConfig& c, const Drive& d, SegmentDescriber& describer) {
+ReferenceRun reference_online(const SegMapSystemConfig& c, const Drive& d, description::SegmentDescriber& describer) {
   ReferenceRun out;
   Localizer localizer(c.localizer, c.segmentation, describer, 0, c.map.keep_points);
   recognition::SegmentMap map(describer.dim(), c.map);
@@ -106,7 +106,7 @@ double max_pose_difference(const Pose& a, const Pose& b) { return (a.matrix() - 
 TEST_CASE("SegMapSystem online without map correction gives the hand-written loop's closures and trajectory",
           "[localization][system]") {
   const Drive d(1.35, 2.0, 0.01, 0.001);
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   const SegMapSystemConfig c = online_config(false);
   const ReferenceRun ref = reference_online(c, d, *describer);
   REQUIRE(ref.closures.size() >= 3);
@@ -165,7 +165,7 @@ static void check_map_correction(bool during_run) {
   // A drive with a planted drift (1 % scale error and 0.001 rad of yaw per 2 m step: some 28 m at
   // the end, odometry edges of KITTI quality or worse), so that the closures correct by metres.
   const Drive d(1.35, 2.0, 0.01, 0.001);
-  auto describer = make_eigen_describer();
+  auto describer = description::make_eigen_describer();
   const SegMapSystemConfig c = online_config(during_run);
   SegMapSystem system(c, *describer);
   // The oracle's own bookkeeping: the same Localizer on the same scans hands out the same completed

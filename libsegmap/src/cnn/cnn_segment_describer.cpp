@@ -1,10 +1,12 @@
-// The TorchScript CNN as a SegmentDescriber (localization/segment_describer.hpp). Lives in
-// segmap_cnn with the CnnDescriber, so that only programs using the CNN load LibTorch.
+// The TorchScript CNN as a SegmentDescriber (description/segment_describer.hpp; make_cnn_describer is
+// declared in description/cnn_descriptor.hpp). Lives in segmap_cnn with the CnnDescriber, so that only
+// programs using the CNN load LibTorch.
 
 #include "segmap/io/atomic_file.hpp"
-#include "segmap/localization/segment_describer.hpp"
+#include "segmap/description/cnn_descriptor.hpp"
+#include "segmap/description/segment_describer.hpp"
 
-namespace segmap::localization {
+namespace segmap::description {
 
 namespace {
 class CnnSegmentDescriber final : public SegmentDescriber {
@@ -65,4 +67,4 @@ std::unique_ptr<SegmentDescriber> make_cnn_describer(const std::string& model_pa
   return std::make_unique<CnnSegmentDescriber>(model_path, config);
 }
 
-}  // namespace segmap::localization
+}  // namespace segmap::description

@@ -16,7 +16,7 @@ constexpr int kVehicleClass = static_cast<int>(SegmentClass::kVehicle);  // what
 }  // namespace
 
 Localizer::Localizer(const LocalizerConfig& config, const segmentation::SegmentationPipelineConfig& segmentation,
-                     SegmentDescriber& describer, std::uint16_t source, bool keep_points)
+                     description::SegmentDescriber& describer, std::uint16_t source, bool keep_points)
     : config_(config), pipeline_(segmentation), describer_(&describer), source_(source), keep_points_(keep_points) {
   config::validate(config_);
 }

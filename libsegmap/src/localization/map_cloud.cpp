@@ -25,7 +25,7 @@ struct Grid {
 
 recognition::SegmentMap segment_map_cloud(const std::vector<Eigen::Vector3f>& cloud, const MapCloudConfig& config,
                                           const segmentation::SegmentationPipelineConfig& segmentation,
-                                          const LocalizerConfig& localizer, SegmentDescriber& describer,
+                                          const LocalizerConfig& localizer, description::SegmentDescriber& describer,
                                           const recognition::SegmentMapConfig& map_config, MapCloudReport* report) {
   config::validate(config);
   if (cloud.empty()) throw InputError("map cloud: no points");

@@ -66,7 +66,7 @@ class Reader {
 }  // namespace
 
 void save_map_file(const std::filesystem::path& path, const recognition::SegmentMap& map,
-                   const DescriptorSignature& d, const PoseList& scan_poses, bool with_points,
+                   const description::DescriptorSignature& d, const PoseList& scan_poses, bool with_points,
                    const std::string& producer) {
   if (d.dim != map.descriptor_dim())
     throw OutputError(path.string() + ": the map's descriptors have " + std::to_string(map.descriptor_dim()) +
@@ -111,7 +111,7 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
     s.append(reinterpret_cast<const char*>(desc.data()), sizeof(float) * static_cast<std::size_t>(desc.size()));
     for (std::uint32_t k = 0; k < stored; ++k) s.append(reinterpret_cast<const char*>(e.points[k].data()), 12);
   }
-  put(s, fnv1a64(s.data(), s.size()));
+  put(s, description::fnv1a64(s.data(), s.size()));
   io::write_file_atomic(path, s);
 }
 
@@ -133,7 +133,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   r.need(header_bytes, "the header");
   const std::size_t body = r.offset() + header_bytes;
   MapFile out;
-  DescriptorSignature& d = out.descriptor;
+  description::DescriptorSignature& d = out.descriptor;
   d.dim = static_cast<int>(r.get<std::uint32_t>("the header"));
   const auto segments = r.get<std::uint64_t>("the header");
   const auto poses = r.get<std::uint64_t>("the header");
@@ -199,15 +199,15 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   if (r.left() > 8)
     throw InputError(where + "corrupt map file: " + std::to_string(r.left() - 8) + " bytes after the last segment");
   const auto stored_sum = r.get<std::uint64_t>("the checksum");
-  if (stored_sum != fnv1a64(s.data(), s.size() - 8))
+  if (stored_sum != description::fnv1a64(s.data(), s.size() - 8))
     throw InputError(where + "corrupt map file: checksum mismatch (the file was changed after it was written)");
   map.set_config(config);  // duplicate replacement applies again to segments inserted later
   out.map = std::move(map);
   return out;
 }
 
-void check_map_descriptor(const std::filesystem::path& path, const DescriptorSignature& map,
-                          const DescriptorSignature& model) {
+void check_map_descriptor(const std::filesystem::path& path, const description::DescriptorSignature& map,
+                          const description::DescriptorSignature& model) {
   const std::string diff = map.difference(model);
   if (diff.empty()) return;
   throw InputError(path.string() + ": the map was described by " + map.describe() + "; this run describes with " +

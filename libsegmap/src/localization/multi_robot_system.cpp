@@ -28,7 +28,7 @@ struct MultiRobotSystem::Robot {
 };
 
 MultiRobotSystem::MultiRobotSystem(const SegMapSystemConfig& system, const InterRobotConfig& inter,
-                                   std::size_t robots, SegmentDescriber& describer)
+                                   std::size_t robots, description::SegmentDescriber& describer)
     : config_(system), inter_(inter), describer_(&describer), graph_(system.pose_graph) {
   config::validate(config_);
   config::validate(inter_);

@@ -16,7 +16,7 @@ constexpr std::uint16_t kDriveSource = 0;  // map-query map scans and online dri
 constexpr std::uint16_t kQuerySource = 1;  // map-query queries
 }  // namespace
 
-SegMapSystem::SegMapSystem(const SegMapSystemConfig& config, SegmentDescriber& describer, int evaluate_down_to,
+SegMapSystem::SegMapSystem(const SegMapSystemConfig& config, description::SegmentDescriber& describer, int evaluate_down_to,
                            std::optional<recognition::SegmentMap> prior)
     : config_(config),
       describer_(&describer),

@@ -82,4 +82,11 @@ class CnnDescriber {
   std::unique_ptr<Impl> impl_;
 };
 
+class SegmentDescriber;  // segment_describer.hpp
+
+/// The CNN as the localization pipeline's SegmentDescriber (segment_describer.hpp). Defined in
+/// segmap_cnn (link segmap::cnn). Throws InputError naming the file when the model cannot be used.
+std::unique_ptr<SegmentDescriber> make_cnn_describer(const std::string& model_path,
+                                                     const CnnDescriberConfig& config = {});
+
 }  // namespace segmap::description

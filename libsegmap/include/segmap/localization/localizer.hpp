@@ -18,7 +18,7 @@
 #include <unordered_map>
 #include <vector>
 
-#include "segmap/localization/segment_describer.hpp"
+#include "segmap/description/segment_describer.hpp"
 #include "segmap/recognition/geometric_verification.hpp"
 #include "segmap/recognition/icp.hpp"
 #include "segmap/recognition/segment_map.hpp"
@@ -99,7 +99,7 @@ class Localizer {
   /// `describer` must outlive the localizer. `source` tags this drive's segments (ids become
   /// source << 32 | track id). Throws ConfigError on an invalid config.
   Localizer(const LocalizerConfig& config, const segmentation::SegmentationPipelineConfig& segmentation,
-            SegmentDescriber& describer, std::uint16_t source = 0, bool keep_points = false);
+            description::SegmentDescriber& describer, std::uint16_t source = 0, bool keep_points = false);
 
   /// Segments and describes one scan (sensor-frame points, odometry pose).
   const segmentation::ScanResult& process(const PointCloud& points, const std::vector<PointLabel>& labels,
@@ -160,7 +160,7 @@ class Localizer {
 
   LocalizerConfig config_;
   segmentation::SegmentationPipeline pipeline_;
-  SegmentDescriber* describer_;
+  description::SegmentDescriber* describer_;
   std::uint16_t source_;
   bool keep_points_;
   std::unordered_map<std::uint32_t, LocalSegment> local_;

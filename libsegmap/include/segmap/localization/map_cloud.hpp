@@ -7,7 +7,7 @@
 // tile is segmented on its own as one virtual scan: the points of the tile and of a margin of
 // `tile_margin_m` around it, seen from a virtual sensor above the tile's centre (no rotation: the
 // cloud's z axis is taken as up), go through the scans' pipeline (Localizer: SegmentationPipeline
-// -> ground removal, local map voxels, incremental segmentation, tracks -> SegmentDescriber; a
+// -> ground removal, local map voxels, incremental segmentation, tracks -> description::SegmentDescriber; a
 // describer that classifies rejects vehicles as for scans). The pipeline is then flushed, and a
 // completed segment is kept by the tile that holds its centroid (x-y), so that an object that
 // straddles a tile edge is kept once, whole, by one tile as long as it reaches at most
@@ -32,7 +32,7 @@
 
 #include "segmap/common/types.hpp"
 #include "segmap/localization/localizer.hpp"
-#include "segmap/localization/segment_describer.hpp"
+#include "segmap/description/segment_describer.hpp"
 #include "segmap/recognition/segment_map.hpp"
 #include "segmap/segmentation/pipeline.hpp"
 
@@ -88,7 +88,7 @@ struct MapCloudReport {
 /// cloud or a non-finite point.
 recognition::SegmentMap segment_map_cloud(const std::vector<Eigen::Vector3f>& cloud, const MapCloudConfig& config,
                                           const segmentation::SegmentationPipelineConfig& segmentation,
-                                          const LocalizerConfig& localizer, SegmentDescriber& describer,
+                                          const LocalizerConfig& localizer, description::SegmentDescriber& describer,
                                           const recognition::SegmentMapConfig& map_config,
                                           MapCloudReport* report = nullptr);
 

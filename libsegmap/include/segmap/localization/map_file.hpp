@@ -13,7 +13,7 @@
 #include <string>
 
 #include "segmap/common/types.hpp"
-#include "segmap/localization/segment_describer.hpp"
+#include "segmap/description/segment_describer.hpp"
 #include "segmap/recognition/segment_map.hpp"
 
 namespace segmap::localization {
@@ -21,7 +21,7 @@ namespace segmap::localization {
 constexpr std::uint32_t kMapFileVersion = 1;
 
 struct MapFile {
-  DescriptorSignature descriptor;
+  description::DescriptorSignature descriptor;
   recognition::SegmentMap map;
   /// Poses of the scans that built the map, in the map's frame (evaluation: revisits); may be empty.
   PoseList scan_poses;
@@ -32,7 +32,7 @@ struct MapFile {
 /// Writes `map`'s live segments atomically (temporary file + rename). With `with_points` the
 /// segments' points are stored too (the map must keep them). Throws OutputError naming the file.
 void save_map_file(const std::filesystem::path& path, const recognition::SegmentMap& map,
-                   const DescriptorSignature& descriptor, const PoseList& scan_poses = {}, bool with_points = false,
+                   const description::DescriptorSignature& descriptor, const PoseList& scan_poses = {}, bool with_points = false,
                    const std::string& producer = "");
 
 /// Reads a map file into a map with `config` (points are kept when stored and config.keep_points).
@@ -41,7 +41,7 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
 MapFile load_map_file(const std::filesystem::path& path, const recognition::SegmentMapConfig& config = {});
 
 /// Throws InputError when descriptors of `model` cannot be compared with the map's, naming both.
-void check_map_descriptor(const std::filesystem::path& path, const DescriptorSignature& map,
-                          const DescriptorSignature& model);
+void check_map_descriptor(const std::filesystem::path& path, const description::DescriptorSignature& map,
+                          const description::DescriptorSignature& model);
 
 }  // namespace segmap::localization

@@ -128,7 +128,7 @@ class MultiRobotSystem {
   /// `system` must be an online configuration (mode online, correct_map false); `describer` must
   /// outlive the system. Throws ConfigError on a bad config.
   MultiRobotSystem(const SegMapSystemConfig& system, const InterRobotConfig& inter, std::size_t robots,
-                   SegmentDescriber& describer);
+                   description::SegmentDescriber& describer);
   ~MultiRobotSystem();
   MultiRobotSystem(const MultiRobotSystem&) = delete;
   MultiRobotSystem& operator=(const MultiRobotSystem&) = delete;
@@ -171,7 +171,7 @@ class MultiRobotSystem {
 
   SegMapSystemConfig config_;
   InterRobotConfig inter_;
-  SegmentDescriber* describer_;
+  description::SegmentDescriber* describer_;
   std::vector<std::unique_ptr<Robot>> robots_;
   PoseGraph graph_;
   std::vector<std::size_t> node_robot_, node_index_;  ///< joint node -> robot, index in its chain

@@ -29,7 +29,7 @@
 #include "segmap/localization/localizer.hpp"
 #include "segmap/localization/loop_closer.hpp"
 #include "segmap/localization/pose_graph.hpp"
-#include "segmap/localization/segment_describer.hpp"
+#include "segmap/description/segment_describer.hpp"
 #include "segmap/recognition/segment_map.hpp"
 #include "segmap/segmentation/pipeline.hpp"
 
@@ -116,7 +116,7 @@ class SegMapSystem {
   /// estimates can be evaluated (precision-recall curve); `ScanReport::localized` stays at the
   /// threshold (0: verify at the threshold). `prior` (map-query): start from this map instead of
   /// an empty one (a saved map; then map_scans is usually 0). Throws ConfigError on a bad config.
-  SegMapSystem(const SegMapSystemConfig& config, SegmentDescriber& describer, int evaluate_down_to = 0,
+  SegMapSystem(const SegMapSystemConfig& config, description::SegmentDescriber& describer, int evaluate_down_to = 0,
                std::optional<recognition::SegmentMap> prior = std::nullopt);
   ~SegMapSystem();
   SegMapSystem(const SegMapSystem&) = delete;
@@ -148,7 +148,7 @@ class SegMapSystem {
   std::size_t apply_correction();
 
   SegMapSystemConfig config_;
-  SegmentDescriber* describer_;
+  description::SegmentDescriber* describer_;
   bool online_;
   recognition::SegmentMap map_;
   std::unique_ptr<Localizer> mapper_;  ///< map-query map scans; online: the drive

@@ -1,8 +1,8 @@
-#include "segmap/localization/segment_describer.hpp"
+#include "segmap/description/segment_describer.hpp"
 
 #include <cstdio>
 
-namespace segmap::localization {
+namespace segmap::description {
 
 std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t h) {
   const auto* p = static_cast<const unsigned char*>(data);
@@ -80,4 +80,4 @@ std::unique_ptr<SegmentDescriber> make_eigen_describer(const EigenDescriberConfi
   return std::make_unique<EigenDescriber>(config);
 }
 
-}  // namespace segmap::localization
+}  // namespace segmap::description

@@ -1,7 +1,9 @@
 #pragma once
 // What the localization pipeline needs from a descriptor: segment points in, one
 // descriptor column per segment out. Implementations wrap the eigenvalue features (the
-// paper's baseline, no model needed) and the TorchScript CNN.
+// paper's baseline, no model needed; make_eigen_describer, here, in libsegmap) and the
+// TorchScript CNN (make_cnn_describer, declared in cnn_descriptor.hpp and defined in
+// segmap_cnn: a program that does not link segmap_cnn cannot name it).
 
 #include <cstdint>
 #include <memory>
@@ -10,11 +12,12 @@
 
 #include <Eigen/Core>
 
-#include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/description/eigenvalue_features.hpp"
+#include "segmap/description/isosurface.hpp"
+#include "segmap/description/preprocessing.hpp"
 #include "segmap/recognition/descriptor_index.hpp"
 
-namespace segmap::localization {
+namespace segmap::description {
 
 /// What makes descriptors comparable: two describers whose signatures are equal give the same
 /// descriptor for the same segment. Stored in a map file (map_file.hpp) and checked on loading.
@@ -23,7 +26,7 @@ struct DescriptorSignature {
   int dim = 0;             ///< values per descriptor
   std::string parameters;  ///< canonical text of what changes the values (eigen: its config; cnn: architecture)
   bool has_preprocessing = false;  ///< cnn: the voxelization it was trained with
-  description::PreprocessingConfig preprocessing;
+  PreprocessingConfig preprocessing;
   std::uint64_t model_hash = 0;  ///< cnn: FNV-1a 64 of the model file's bytes (its weights)
   /// One line for messages, e.g. "cnn (architecture=segmap), 64 values, grid 32x32x16, min voxel 0.1 m, align 1,
   /// model 0x1234abcd...".
@@ -58,7 +61,7 @@ class SegmentDescriber {
   virtual std::vector<std::vector<Eigen::Vector3f>> reconstruct(
       const std::vector<const std::vector<Eigen::Vector3f>*>& /*segments*/,
       const recognition::DescriptorMatrix& /*descriptors*/, float /*threshold*/ = 0.5f,
-      std::vector<description::Mesh>* /*meshes*/ = nullptr) {
+      std::vector<Mesh>* /*meshes*/ = nullptr) {
     return {};
   }
   /// Semantic class of each descriptor column, the value of a SegmentClass (segmap/io/semantic_classes.hpp:
@@ -69,7 +72,7 @@ class SegmentDescriber {
 };
 
 struct EigenDescriberConfig {
-  description::EigenvalueFeatureConfig features{true};
+  EigenvalueFeatureConfig features{true};
   double vertical_extent_scale = 0.1;
 
   template <class V>
@@ -85,9 +88,4 @@ struct EigenDescriberConfig {
 /// The eigenvalue-feature baseline descriptor.
 std::unique_ptr<SegmentDescriber> make_eigen_describer(const EigenDescriberConfig& config = {});
 
-/// The TorchScript CNN exported by segmap-train (description/cnn_descriptor.hpp).
-/// Throws InputError naming the file when the model cannot be used.
-std::unique_ptr<SegmentDescriber> make_cnn_describer(const std::string& model_path,
-                                                     const description::CnnDescriberConfig& config = {});
-
-}  // namespace segmap::localization
+}  // namespace segmap::description
