@@ -223,11 +223,9 @@ int main(int argc, char** argv) {
     const auto wall0 = Clock::now();
 
     if (robots > 1 && cfg.system.mode == "online") {
-      if (!map_out.empty())
-        throw ConfigError("--save-map with --robots and --mode online is not implemented (the robots' maps are "
-                          "in their own odometry frames)");
       summary << app::run_robots_online(robots, gt_seq, drive, frames, cfg.system, cfg.multi_robot,
-                                        cfg.evaluation.correct_within_m, *describer, outdir, csv, timings);
+                                        cfg.evaluation.correct_within_m, *describer, outdir, csv, timings, map_out,
+                                        map_points);
     } else if (robots > 1) {
       if (!have_gt) throw InputError("--robots needs ground-truth poses (poses/" + sequence + ".txt)");
       summary << app::run_robots(robots, gt_seq, frames, cfg.system.localizer, cfg.system.segmentation,

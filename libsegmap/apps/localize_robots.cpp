@@ -114,7 +114,8 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
                               const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
                               const localization::InterRobotConfig& inter, double wrong_beyond_m,
                               description::SegmentDescriber& describer, const std::filesystem::path& outdir,
-                              std::ostringstream& csv, std::vector<Timing>& timings) {
+                              std::ostringstream& csv, std::vector<Timing>& timings, const std::string& map_out,
+                              bool map_points) {
   using localization::ClosureKind;
   const std::size_t n_r = static_cast<std::size_t>(robots);
   const std::size_t per = frames.size() / n_r;
@@ -195,6 +196,14 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   s << "]\nmap_segments: " << sys.map_segments() << "\nmap_segments_per_robot: [";
   for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << sys.map(r).size();
   s << "]\n";
+  if (!map_out.empty()) {
+    std::size_t left_out = 0;
+    const recognition::SegmentMap joint = sys.joint_map(system.map, &left_out);
+    localization::save_map_file(map_out, joint, describer.signature(), sys.joint_scan_poses(), map_points,
+                                "segmap-localize --robots " + std::to_string(robots) + " --mode online, sequence " +
+                                    gt_seq.sequence());
+    s << "map_file_saved: {segments: " << joint.size() << ", left_out_unlinked: " << left_out << "}\n";
+  }
   if (!have_gt) return s.str();
   // The median of no closures is null, not NaN.
   const auto med = [](const std::vector<double>& v) {

@@ -31,11 +31,14 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
 /// timings to `timings`, writes poses_optimized_robot<r>.txt and poses_odometry_robot<r>.txt
 /// (cam0, robot 0's frame / own frames) into `outdir` and returns the summary.yaml lines (with
 /// `gt_seq`'s poses, when it has them, the per-robot and joint errors; constraints more than
-/// `wrong_beyond_m` off the truth count as wrong).
+/// `wrong_beyond_m` off the truth count as wrong). With `map_out`, saves the joint map (the segments of
+/// the robots linked to robot 0, corrected into robot 0's frame: MultiRobotSystem::joint_map), with
+/// their points when `map_points`.
 std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
                               const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
                               const localization::InterRobotConfig& inter, double wrong_beyond_m,
                               description::SegmentDescriber& describer, const std::filesystem::path& outdir,
-                              std::ostringstream& csv, std::vector<Timing>& timings);
+                              std::ostringstream& csv, std::vector<Timing>& timings, const std::string& map_out = "",
+                              bool map_points = false);
 
 }  // namespace segmap::app

@@ -250,8 +250,10 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
   }
   SECTION("two robots online: the joint pose graph's summary and closures") {
     const fs::path dir = tmp / "robots_online";
+    const std::string joint_map = (tmp / "joint.map").string();
     const auto r = test::run_command(common + " --robots 2 --mode online --set localizer.time_filter_s=20"
-                                              " --set map.duplicate_time_window_s=20 --out " + dir.string());
+                                              " --set map.duplicate_time_window_s=20 --save-map " + joint_map +
+                                     " --out " + dir.string());
     INFO(r.output);
     REQUIRE(r.exit_code == 0);
     const std::string sum = read(dir / "summary.yaml");
@@ -299,10 +301,25 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
                                        (tmp / "x").string());
     CHECK(bad.exit_code == 1);
     CHECK(bad.output.find("confirmations") != std::string::npos);
-    const auto save = test::run_command(common + " --robots 2 --mode online --save-map " + (tmp / "r.map").string() +
-                                        " --out " + (tmp / "x").string());
-    CHECK(save.exit_code == 1);
-    CHECK(save.output.find("--save-map with --robots and --mode online is not implemented") != std::string::npos);
+    // The joint map: both robots' segments, corrected into robot 0's frame; the whole drive localizes
+    // against it (map-query, every scan a query).
+    long per_robot = 0;
+    for (const YAML::Node& n : y["map_segments_per_robot"]) per_robot += n.as<long>();
+    CHECK(y["map_file_saved"]["segments"].as<long>() == per_robot);
+    CHECK(y["map_file_saved"]["left_out_unlinked"].as<long>() == 0);
+    const auto q = test::run_command(common + " --mode map-query --map " + joint_map + " --out " +
+                                     (tmp / "joint_query").string());
+    INFO(q.output);
+    REQUIRE(q.exit_code == 0);
+    const std::string qs = read(tmp / "joint_query/summary.yaml");
+    CHECK(summary_count(qs, "segmap", "queries") == long(gt.size()));
+    // The map is as good as the joint graph made it: about half the queries within 3 m, and the median
+    // error of the localizations below the mean error of the odometry the map was built from.
+    const YAML::Node qy = YAML::Load(qs);
+    INFO(qs);
+    CHECK(summary_count(qs, "segmap", "correct") * 5 > long(gt.size()) * 2);
+    CHECK(qy["segmap"]["median_error_m"].as<double>() < y["mean_position_error_m_joint"]["odometry"].as<double>());
+    CHECK(qy["segmap"]["median_error_m"].as<double>() < 2 * y["mean_position_error_m_joint"]["joint_graph"].as<double>() + 2);
   }
   SECTION("usage errors are one clear line") {
     const auto r = test::run_command(common + " --out " + (tmp / "x").string() + " --baseline locnet");

@@ -77,6 +77,48 @@ std::size_t MultiRobotSystem::inter_candidates_pending() const {
   return n;
 }
 
+recognition::SegmentMap MultiRobotSystem::joint_map(const recognition::SegmentMapConfig& config,
+                                                    std::size_t* left_out) const {
+  recognition::SegmentMapConfig keep_all = config;
+  keep_all.duplicate_distance_m = 0;  // each robot's map is deduplicated already; keep every robot's view
+  recognition::SegmentMap out(describer_->dim(), keep_all);
+  std::size_t skipped = 0;
+  for (std::size_t r = 0; r < robots_.size(); ++r) {
+    const Robot& rb = *robots_[r];
+    if (!linked(r)) {
+      skipped += rb.map.size();
+      continue;
+    }
+    for (std::uint32_t i = 0; i < rb.map.slots(); ++i) {
+      if (!rb.map.alive(i)) continue;
+      recognition::MapSegment e = rb.map.entry(i);
+      const auto it = rb.index_of_frame.find(static_cast<std::size_t>(e.frame));
+      if (it == rb.index_of_frame.end())
+        throw Error("multi-robot: map segment " + std::to_string(e.id) + " of robot " + std::to_string(r) +
+                    " names frame " + std::to_string(e.frame) + ", which the robot never processed");
+      const Pose delta = graph_.pose(rb.nodes[it->second]) * rb.odometry[it->second].inverse();
+      e.centroid = delta * e.centroid;
+      const Eigen::Matrix3f R = delta.linear().cast<float>();
+      const Eigen::Vector3f t = delta.translation().cast<float>();
+      for (auto& p : e.points) p = R * p + t;
+      e.id = (static_cast<std::uint64_t>(r) << 48) | (e.id & ((std::uint64_t{1} << 48) - 1));
+      e.source = static_cast<std::uint16_t>(r);
+      out.insert(std::move(e), rb.map.descriptor(i));
+    }
+  }
+  out.set_config(config);
+  if (left_out) *left_out = skipped;
+  return out;
+}
+
+PoseList MultiRobotSystem::joint_scan_poses() const {
+  PoseList out;
+  for (std::size_t r = 0; r < robots_.size(); ++r)
+    if (linked(r))
+      for (std::size_t node : robots_[r]->nodes) out.push_back(graph_.pose(node));
+  return out;
+}
+
 PoseList MultiRobotSystem::poses(std::size_t r) const {
   PoseList out;
   for (std::size_t node : robot(r, "poses").nodes) out.push_back(graph_.pose(node));

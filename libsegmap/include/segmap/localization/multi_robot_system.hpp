@@ -152,6 +152,16 @@ class MultiRobotSystem {
   std::size_t map_segments() const;
   std::size_t inter_candidates_pending() const;
 
+  /// One map of the robots linked to robot 0, in robot 0's frame, for saving (map_file.hpp): every
+  /// segment moved with the joint graph's correction of the scan that described it (its estimate
+  /// times the inverse of its odometry pose), ids made unique (robot << 48 | id), `source` its robot.
+  /// Segments of robots not linked to robot 0 have no place in that frame: left out, counted in
+  /// `left_out`. Nearby segments of different robots are all kept (no duplicate replacement across
+  /// robots); the returned map has `config`. Call after finish().
+  recognition::SegmentMap joint_map(const recognition::SegmentMapConfig& config, std::size_t* left_out = nullptr) const;
+  /// The estimates of every scan of the robots linked to robot 0 (robot 0's frame), robot by robot.
+  PoseList joint_scan_poses() const;
+
  private:
   struct Robot;
   struct Candidate {
