@@ -48,6 +48,8 @@ done
 if [ ${#missing[@]} -gt 0 ]; then
   SUDO=""; [ "$(id -u)" = 0 ] || SUDO=sudo
   echo "fuzz: installing ${missing[*]}" >&2
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -q >/dev/null
   $SUDO apt-get install -y -q --no-install-recommends "${missing[@]}" >/tmp/segmap-fuzz-install.log 2>&1 || {
     tail -n 20 /tmp/segmap-fuzz-install.log >&2; echo "fuzz: apt-get install failed" >&2; exit 1; }
 fi
