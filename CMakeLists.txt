@@ -16,6 +16,12 @@ option(SEGMAP_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(SEGMAP_BUILD_BENCH "Build the benchmarks (target 'bench')" ON)
 option(SEGMAP_BUILD_TRAINER "Build trainer/ (needs LibTorch)" ON)
 option(SEGMAP_BUILD_DATASET_TOOLS "Build dataset_tools/ (simulator needs Embree)" ON)
+option(SEGMAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/test.sh --sanitize)" OFF)
+if(SEGMAP_SANITIZE)
+  # Every target of this project; the Debian libraries it links stay uninstrumented.
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Two cores: recompiles matter. Use ccache when the machine has it.
 find_program(SEGMAP_CCACHE ccache)

@@ -165,10 +165,12 @@ TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_in
   // A truncated dataset: training and evaluation refuse it, naming it; no run folder gets a model.
   fs::copy_file(SEGMAP_DATASET_TINY, t / "cut.h5");
   fs::resize_file(t / "cut.h5", fs::file_size(t / "cut.h5") / 3);
+#ifdef SEGMAP_HAVE_TRAIN
   check_refused(run("segmap-train", "--data " + (t / "cut.h5").string() + " --out " + (t / "run").string() +
                                         " --epochs 1 --quiet --no-plot"),
                 "cut.h5");
   CHECK_FALSE(fs::exists(t / "run/model.pt"));
+#endif
   check_refused(run("segmap-eval", "--data " + (t / "cut.h5").string() + " --baseline eigen --out " + (t / "ev").string()),
                 "cut.h5");
   CHECK_FALSE(fs::exists(t / "ev/summary.md"));
@@ -187,6 +189,7 @@ TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_in
                                            " --out " + (t / "loc").string()),
                 "junk.map");
   // A typo in a YAML file is named with its line; a value out of range with its source.
+#ifdef SEGMAP_HAVE_TRAIN
   test::write_text(t / "typo.yaml", "epochs: 2\nlerning_rate: 0.001\n");
   check_refused(run("segmap-train", "--config " + (t / "typo.yaml").string() + " --print-config"),
                 "typo.yaml: line 2: unknown config key 'lerning_rate' (did you mean 'learning_rate'?)");
@@ -194,6 +197,7 @@ TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_in
   check_refused(run("segmap-train", "--config " + (t / "range.yaml").string() + " --set seed=3 --print-config"),
                 "range.yaml: line 2: config key 'batch_size' = -8 is out of range");
   check_refused(run("segmap-train", "--epochs -1 --print-config"), "--epochs -1: config key 'epochs' = -1 is out of range");
+#endif
   check_refused(run("segmap-simulate", "--set sensor.beams=0 --out " + (t / "sim").string()), "--set sensor.beams=0");
   CHECK_FALSE(fs::exists(t / "sim/poses"));
   check_refused(run("segmap-localize", "--kitti " SEGMAP_SIM_TINY " --mode sideways --out " + (t / "loc").string()),
