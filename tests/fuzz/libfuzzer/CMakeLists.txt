@@ -36,7 +36,7 @@ add_library(segmap_fuzz_readers STATIC
   ${ROOT}/libsegmap/src/dataset/dataset_hdf5.cpp
   ${ROOT}/libsegmap/src/dataset/segment_dataset.cpp
   ${ROOT}/libsegmap/src/localization/map_file.cpp
-  ${ROOT}/libsegmap/src/localization/segment_describer.cpp
+  ${ROOT}/libsegmap/src/description/segment_describer.cpp
   ${ROOT}/libsegmap/src/description/eigenvalue_features.cpp
   ${ROOT}/libsegmap/src/recognition/segment_map.cpp
   ${ROOT}/libsegmap/src/recognition/descriptor_index.cpp
