@@ -29,6 +29,7 @@
 #include "segmap/localization/trajectory_errors.hpp"
 #include "localize_csv.hpp"
 #include "localize_map_export.hpp"
+#include "localize_online.hpp"
 #include "localize_robots.hpp"
 #include "localize_timing.hpp"
 
@@ -95,13 +96,6 @@ struct LocalizeRunConfig {
   }
 };
 
-
-std::string errors_yaml(const char* name, const localization::KittiErrors& e) {
-  char buf[256];
-  std::snprintf(buf, sizeof(buf), "%s: {translation_percent: %.3f, rotation_deg_per_m: %.5f, segments: %zu}\n", name,
-                e.translation_percent, e.rotation_deg_per_m, e.segments);
-  return buf;
-}
 
 void run_plots(const std::string& script, const fs::path& out) {
   if (script.empty()) return;
@@ -214,7 +208,6 @@ int main(int argc, char** argv) {
     if (!drive.has_poses())
       throw InputError(gt_seq.sequence_dir().string() + ": no poses (poses/" + sequence +
                        ".txt) and no --odometry: segmap-localize needs a pose per scan");
-    const Pose Tr = gt_seq.calibration().Tr;
 
     std::vector<Timing> timings;
     std::ostringstream summary;
@@ -435,101 +428,16 @@ int main(int argc, char** argv) {
                   "summary.yaml, not as localized");
       io::write_file_atomic(outdir / "pr_curve.csv", pr);
     } else {  // online loop closure
-      if (cfg.export_map) cfg.system.map.keep_points = true;
-      localization::SegMapSystem system(cfg.system, *describer);
-      csv << "query_frame,anchor_frame,inliers,x,y,z,qx,qy,qz,qw,error_m,rotation_error_deg\n";
-      std::vector<double> closure_err;
-      std::vector<std::size_t> used;
-      std::size_t gated = 0;
-      app::Progress prog("drive", frames.size(), "scans");
-      for (std::size_t f : frames) {
-        Timing tm;
-        tm.frame = f;
-        const auto t0 = Clock::now();
-        const io::Scan scan = gt_seq.read_scan(f);
-        tm.io_ms = ms_since(t0);
-        const std::optional<Pose> truth = have_gt ? std::optional<Pose>(gt_seq.pose_velo(f)) : std::nullopt;
-        const localization::ScanReport rep =
-            system.process({&scan.points, &scan.labels, drive.pose_velo(f), gt_seq.time(f), f, truth});
-        used.push_back(f);
-        tm.t = rep.timings;
-        tm.map_update_ms = rep.map_update_ms;
-        tm.pose_graph_ms = rep.pose_graph_ms;
-        gated += rep.closure.gated ? 1 : 0;
-        if (rep.closure.added) {
-          csv << f << "," << rep.anchor_frame << "," << rep.localization.inliers << ",";
-          pose_cols(csv, rep.closure.T_anchor_node);
-          if (rep.has_error) {
-            closure_err.push_back(rep.error_m);
-            csv << "," << rep.error_m << "," << rep.rotation_error_deg << "\n";
-          } else {
-            csv << ",,\n";
-          }
-        }
-        timings.push_back(tm);
-        prog.add();
-      }
-      prog.finish();
-      system.finish();
-      const PoseList est = system.poses();
-      PoseList est_cam, od_cam, gt_list;
-      for (std::size_t i = 0; i < used.size(); ++i) {
-        est_cam.push_back(io::cam0_pose_from_velo(est[i], Tr));
-        od_cam.push_back(io::cam0_pose_from_velo(system.odometry()[i], Tr));
-      }
-      io::write_poses_file(outdir / "poses_optimized.txt", est_cam);
-      io::write_poses_file(outdir / "poses_odometry.txt", od_cam);
-      summary << "scans: " << used.size() << "\nloop_closures: " << system.loop_closer().graph().num_loop_closures()
-              << "\nloop_closures_rejected: " << system.loop_closer().graph().num_rejected_closures()
-              << "\nloop_closures_gated: " << gated
-              << "\nclosure_median_error_m: " << median(closure_err) << "\nmap_segments: " << system.map().size()
-              << "\n";
-      if (have_gt) {
-        PoseList gt_cam;
-        for (std::size_t f : used) {
-          gt_list.push_back(gt_seq.pose_velo(f));
-          gt_cam.push_back(gt_seq.pose_cam0(f));
-        }
-        io::write_poses_file(outdir / "poses_ground_truth.txt", gt_cam);
-        {  // How much the drive revisits, and how wrong the accepted closures are.
-          std::vector<Eigen::Vector3d> pos;
-          std::vector<double> times;
-          for (std::size_t i = 0; i < used.size(); ++i) {
-            pos.push_back(gt_list[i].translation());
-            times.push_back(gt_seq.time(used[i]));
-          }
-          const auto rv = localization::online_revisits(pos, times, cfg.evaluation.revisit_radius_m,
-                                                        cfg.system.localizer.time_filter_s);
-          std::size_t wrong = 0;
-          double worst = 0;
-          for (double e : closure_err) wrong += e > cfg.evaluation.correct_within_m, worst = std::max(worst, e);
-          char rb[384];
-          std::snprintf(rb, sizeof(rb),
-                        "revisit_scans: %zu\nrevisit_definition: {radius_m: %g, older_than_s: %g}\n"
-                        "closures_wrong: {beyond_m: %g, count: %zu, max_error_m: %.3f}\n",
-                        std::size_t(std::count(rv.begin(), rv.end(), std::uint8_t{1})), cfg.evaluation.revisit_radius_m,
-                        cfg.system.localizer.time_filter_s, cfg.evaluation.correct_within_m, wrong, worst);
-          summary << rb;
-        }
-        const double d_od = (system.odometry().back().translation() - gt_list.back().translation()).norm();
-        const double d_pg = (est.back().translation() - gt_list.back().translation()).norm();
-        const auto pe_od = localization::position_errors(gt_list, system.odometry());
-        const auto pe_pg = localization::position_errors(gt_list, est);
-        char buf[512];
-        std::snprintf(buf, sizeof(buf),
-                      "end_point_drift_m: {odometry: %.3f, with_loop_closures: %.3f}\n"
-                      "mean_position_error_m: {odometry: %.3f, with_loop_closures: %.3f}\n",
-                      d_od, d_pg, std::accumulate(pe_od.begin(), pe_od.end(), 0.0) / double(pe_od.size()),
-                      std::accumulate(pe_pg.begin(), pe_pg.end(), 0.0) / double(pe_pg.size()));
-        summary << buf;
-        summary << errors_yaml("kitti_errors_odometry", localization::kitti_errors(gt_list, system.odometry()));
-        summary << errors_yaml("kitti_errors_with_loop_closures", localization::kitti_errors(gt_list, est));
-      }
-      if (!map_out.empty())
-        localization::save_map_file(map_out, system.map(), describer->signature(), est, map_points,
-                                    "segmap-localize online, " + root + " sequence " + sequence);
-      if (cfg.export_map) summary << app::export_corrected_map(system, used, *describer, cfg.reconstruction_threshold,
-                                              static_cast<std::size_t>(cfg.mesh_max_triangles), outdir);
+      app::OnlineRunOptions opt;
+      opt.correct_within_m = cfg.evaluation.correct_within_m;
+      opt.revisit_radius_m = cfg.evaluation.revisit_radius_m;
+      opt.export_map = cfg.export_map;
+      opt.reconstruction_threshold = cfg.reconstruction_threshold;
+      opt.mesh_max_triangles = static_cast<std::size_t>(cfg.mesh_max_triangles);
+      opt.map_out = map_out;
+      opt.map_points = map_points;
+      opt.producer = "segmap-localize online, " + root + " sequence " + sequence;
+      summary << app::run_online(gt_seq, drive, frames, cfg.system, *describer, opt, outdir, csv, timings);
     }
 
     const io::ScanProblems problems = gt_seq.scan_problems();
