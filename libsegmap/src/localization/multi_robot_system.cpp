@@ -92,20 +92,21 @@ recognition::SegmentMap MultiRobotSystem::joint_map(const recognition::SegmentMa
     for (std::uint32_t i = 0; i < rb.map.slots(); ++i) {
       if (!rb.map.alive(i)) continue;
       recognition::MapSegment e = rb.map.entry(i);
-      const auto it = rb.index_of_frame.find(static_cast<std::size_t>(e.frame));
-      if (it == rb.index_of_frame.end())
+      if (rb.index_of_frame.count(static_cast<std::size_t>(e.frame)) == 0)
         throw Error("multi-robot: map segment " + std::to_string(e.id) + " of robot " + std::to_string(r) +
                     " names frame " + std::to_string(e.frame) + ", which the robot never processed");
-      const Pose delta = graph_.pose(rb.nodes[it->second]) * rb.odometry[it->second].inverse();
-      e.centroid = delta * e.centroid;
-      const Eigen::Matrix3f R = delta.linear().cast<float>();
-      const Eigen::Vector3f t = delta.translation().cast<float>();
-      for (auto& p : e.points) p = R * p + t;
       e.id = (static_cast<std::uint64_t>(r) << 48) | (e.id & ((std::uint64_t{1} << 48) - 1));
       e.source = static_cast<std::uint16_t>(r);
       out.insert(std::move(e), rb.map.descriptor(i));
     }
   }
+  // Each segment moves with the correction of the scan that described it (the map's one mechanism).
+  out.transform_entries([&](const recognition::MapSegment& e, Pose& delta) {
+    const Robot& rb = *robots_[e.source];
+    const std::size_t k = rb.index_of_frame.at(static_cast<std::size_t>(e.frame));
+    delta = graph_.pose(rb.nodes[k]) * rb.odometry[k].inverse();
+    return true;
+  });
   out.set_config(config);
   if (left_out) *left_out = skipped;
   return out;
