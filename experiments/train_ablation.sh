@@ -59,6 +59,8 @@ VARIANTS=(
   "v-k2-b128-x0.5|configs/train/segmap.yaml|batch_size=128 steps_x=0.5"
   "v-k2-b128-x0.75|configs/train/segmap.yaml|batch_size=128 steps_x=0.75"
   "v-k2-minc0|configs/train/segmap.yaml|data=extra"
+  "w-k2-across|configs/train/segmap.yaml|class_pairing=across_tracks"
+  "w-k2-across-minc0|configs/train/segmap.yaml|class_pairing=across_tracks data=extra"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }

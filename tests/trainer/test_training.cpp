@@ -4,6 +4,8 @@
 
 #include <chrono>
 #include <limits>
+#include <map>
+#include <set>
 
 
 #include "segmap/common/error.hpp"
@@ -177,6 +179,57 @@ TEST_CASE("the classes sampler builds P x K batches", "[trainer]") {
     CHECK(per_class.size() == 3);
     for (const auto& kv : per_class) CHECK(kv.second == 4);
   }
+}
+
+TEST_CASE("class_pairing across_tracks takes a class's observations from different visits", "[trainer]") {
+  // 6 classes of 6 observations; class c's observations lie on tracks 10c, 10c+1, 10c+2 except class 0,
+  // which keeps one track (pairs then come from that track, as with random pairing).
+  auto data = test::synthetic_dataset(6, 6, 0);
+  for (std::size_t i = 0; i < data.observations.size(); ++i) {
+    auto& o = data.observations[i];
+    if (o.class_id != 0) o.track = static_cast<std::uint32_t>(10 * o.class_id + int(o.scan % 3));
+  }
+  auto cfg = test::tiny_config();
+  cfg.sampler = "classes";
+  cfg.batch_size = 12;
+  const auto obs = labelled_observations(data, dataset::Split::kTrain);
+  // The oracle: for each class in a batch, how many of its distinct tracks the batch covers.
+  auto worst_coverage = [&](const std::vector<std::vector<std::uint32_t>>& plan, int k) {
+    std::size_t worst = 99;
+    int same_track_pairs = 0;
+    for (const auto& b : plan) {
+      std::map<int, std::vector<std::uint32_t>> per_class;
+      for (auto i : b) per_class[data.observations[i].class_id].push_back(i);
+      for (const auto& [c, members] : per_class) {
+        REQUIRE(int(members.size()) == k);
+        std::set<std::uint32_t> tracks;
+        for (auto i : members) tracks.insert(data.observations[i].track);
+        if (c != 0) worst = std::min(worst, tracks.size());
+        if (c != 0) same_track_pairs += int(members.size() - tracks.size());
+      }
+    }
+    return std::make_pair(worst, same_track_pairs);
+  };
+  for (int k : {2, 3, 6}) {
+    cfg.samples_per_class = k;
+    cfg.batch_size = 2 * k;
+    cfg.class_pairing = "across_tracks";
+    const auto plan = plan_epoch(data, obs, cfg, 1);
+    REQUIRE(!plan.empty());
+    CHECK(plan == plan_epoch(data, obs, cfg, 1));  // seeded
+    const auto [worst, same] = worst_coverage(plan, k);
+    CHECK(worst == std::size_t(std::min(k, 3)));  // every class spans min(k, its 3 tracks)
+    if (k <= 3) CHECK(same == 0);
+    // Every observation of a batch is distinct (6 observations, 2 per track: k = 6 takes them all).
+    for (const auto& b : plan) CHECK(std::set<std::uint32_t>(b.begin(), b.end()).size() == b.size());
+  }
+  // Random pairing over many epochs puts two observations of one track together sometimes.
+  cfg.samples_per_class = 2;
+  cfg.batch_size = 4;
+  cfg.class_pairing = "random";
+  int same = 0;
+  for (std::uint64_t e = 1; e <= 5; ++e) same += worst_coverage(plan_epoch(data, obs, cfg, e), 2).second;
+  CHECK(same > 0);
 }
 
 TEST_CASE("augmentation is seeded and never removes more than half plus a tenth", "[trainer]") {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <map>
 #include <numeric>
 #include <random>
 
@@ -77,6 +78,15 @@ std::vector<std::vector<std::uint32_t>> plan_epoch(const dataset::SegmentDataset
       if (kv.second.size() >= 2) classes.push_back(kv.second);
     if (classes.size() < 2)
       throw InputError("sampler 'classes' needs at least 2 training classes with 2 or more observations");
+    const bool across_tracks = cfg.class_pairing == "across_tracks";
+    std::vector<std::vector<std::vector<std::uint32_t>>> tracks_of_class;  // its observations by (sequence, track)
+    if (across_tracks)
+      for (const auto& members : classes) {
+        std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::uint32_t>> by_track;
+        for (std::uint32_t i : members) by_track[{data.observations[i].sequence, data.observations[i].track}].push_back(i);
+        auto& out = tracks_of_class.emplace_back();
+        for (auto& kv : by_track) out.push_back(std::move(kv.second));
+      }
     const std::size_t k = static_cast<std::size_t>(cfg.samples_per_class);
     const std::size_t p = std::max<std::size_t>(2, bs / k);
     const std::size_t num_batches = std::max<std::size_t>(1, (observations.size() + bs - 1) / bs);
@@ -89,8 +99,20 @@ std::vector<std::vector<std::uint32_t>> plan_epoch(const dataset::SegmentDataset
           std::iota(class_order.begin(), class_order.end(), 0);
           shuffle(class_order, rng);
         }
-        auto members = classes[class_order.back()];
+        const std::size_t c = class_order.back();
         class_order.pop_back();
+        if (across_tracks) {
+          // One observation from each track in turn (tracks and their observations in random order).
+          auto tracks = tracks_of_class[c];
+          shuffle(tracks, rng);
+          for (auto& t : tracks) shuffle(t, rng);
+          for (std::size_t m = 0; m < k; ++m) {
+            const auto& t = tracks[m % tracks.size()];
+            batch.push_back(t[(m / tracks.size()) % t.size()]);
+          }
+          continue;
+        }
+        auto members = classes[c];
         shuffle(members, rng);
         for (std::size_t m = 0; m < k; ++m) batch.push_back(members[m % members.size()]);
       }

@@ -180,6 +180,7 @@ struct TrainConfig {
   bool bf16_autocast = false;   ///< training forward passes in bfloat16 where LibTorch's CPU autocast allows
   std::string sampler = "shuffle";
   int samples_per_class = 4;  ///< K of the P x K batches of the "classes" sampler
+  std::string class_pairing = "random";  ///< which K observations of a class the "classes" sampler takes
   int max_batches_per_epoch = 0;
   int max_val_samples = 0;  ///< validate on a fixed seeded subset of this size (0: all)
   int decoder_batch = 0;     ///< samples per decoder pass in training (0: the whole decoded part at once)
@@ -214,6 +215,10 @@ struct TrainConfig {
              "shuffle: every training observation once per epoch; classes: batches of "
              "batch_size/samples_per_class classes with samples_per_class observations each (triplet loss).");
     v.field("samples_per_class", samples_per_class, "K of the classes sampler.", {2, 1024});
+    v.choice("class_pairing", class_pairing, {"random", "across_tracks"},
+             "Which samples_per_class observations of a class the classes sampler takes: random: any of its "
+             "observations; across_tracks: from as many different tracks (visits) of the class as it has, so "
+             "that the triplet term pairs a segment with its other visit rather than with its own growth.");
     v.field("max_batches_per_epoch", max_batches_per_epoch, "Cap on steps per epoch (0: no cap).", {0, 100000000});
     v.field("max_val_samples", max_val_samples,
             "Validate on a fixed subset of this many observations, drawn once from the seed (0: all).",
