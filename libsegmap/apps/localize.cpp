@@ -143,8 +143,10 @@ int main(int argc, char** argv) {
   cli.add_flag("--map-points", map_points,
                "With --save-map: store the segments' points too (12 bytes a point; sets map.keep_points)");
   cli.add_option("--map", map_in,
-                 "map-query against this saved map (--save-map) instead of one built from the first map_scans scans: "
-                 "every scan is a query. The descriptor (and model) must be the map's");
+                 "A saved map (--save-map) to localize against. map-query: instead of one built from the first "
+                 "map_scans scans, every scan is a query. online: the drive's prior, beside its own map (constraints "
+                 "against it in the joint pose graph; estimates in the map's frame once linked). The descriptor "
+                 "(and model) must be the map's");
   cli.add_option("--map-cloud", map_cloud,
                  "map-query against a segment map segmented from this dense point cloud (.pcd or .ply, e.g. another "
                  "SLAM system's accumulated map; its frame is the world frame of the ground-truth poses) with the "
@@ -168,8 +170,8 @@ int main(int argc, char** argv) {
     if (!baseline.empty() && baseline != "scancontext")
       throw ConfigError("--baseline '" + baseline + "' is unknown; the one available is: scancontext");
     if (cfg.descriptor == "cnn" && model.empty()) throw ConfigError("descriptor cnn needs --model model.pt");
-    if (!map_in.empty() && (robots > 1 || cfg.system.mode != "map-query"))
-      throw ConfigError("--map works with --mode map-query (online with a saved map as its prior is not implemented)");
+    if (!map_in.empty() && robots > 1 && cfg.system.mode != "online")
+      throw ConfigError("--map with --robots works with --mode online (map-query with several robots builds its own map)");
     if (!map_cloud.empty() && !map_in.empty())
       throw ConfigError("--map-cloud and --map are mutually exclusive: give one prior map");
     if (!map_cloud.empty() && (robots > 1 || cfg.system.mode != "map-query"))
@@ -215,10 +217,17 @@ int main(int argc, char** argv) {
     std::ostringstream csv;
     const auto wall0 = Clock::now();
 
-    if (robots > 1 && cfg.system.mode == "online") {
+    if ((robots > 1 || !map_in.empty()) && cfg.system.mode == "online") {
+      // Several robots, or a saved map as the prior of the drive(s): MultiRobotSystem.
+      std::optional<localization::MapFile> prior;
+      if (!map_in.empty()) {
+        prior = localization::load_map_file(map_in, cfg.system.map);
+        localization::check_map_descriptor(map_in, prior->descriptor, describer->signature());
+        summary << "map_file: " << map_in << "\nmap_file_scans: " << prior->scan_poses.size() << "\n";
+      }
       summary << app::run_robots_online(robots, gt_seq, drive, frames, cfg.system, cfg.multi_robot,
                                         cfg.evaluation.correct_within_m, *describer, outdir, csv, timings, map_out,
-                                        map_points);
+                                        map_points, std::move(prior));
     } else if (robots > 1) {
       if (!have_gt) throw InputError("--robots needs ground-truth poses (poses/" + sequence + ".txt)");
       summary << app::run_robots(robots, gt_seq, frames, cfg.system.localizer, cfg.system.segmentation,

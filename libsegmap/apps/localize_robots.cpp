@@ -115,13 +115,21 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
                               const localization::InterRobotConfig& inter, double wrong_beyond_m,
                               description::SegmentDescriber& describer, const std::filesystem::path& outdir,
                               std::ostringstream& csv, std::vector<Timing>& timings, const std::string& map_out,
-                              bool map_points) {
+                              bool map_points, std::optional<localization::MapFile> prior) {
   using localization::ClosureKind;
   const std::size_t n_r = static_cast<std::size_t>(robots);
+  const std::size_t off = prior ? 1 : 0;  // the system's robot 0 is the prior map
+  PoseList prior_scan_poses;
+  std::size_t prior_segments = 0;
+  if (prior) {
+    prior_scan_poses = prior->scan_poses;
+    prior_segments = prior->map.size();
+  }
   const std::size_t per = frames.size() / n_r;
   if (per < 10) throw ConfigError("--robots " + std::to_string(robots) + " leaves fewer than 10 scans per robot");
   const bool have_gt = gt_seq.has_poses();
-  localization::MultiRobotSystem sys(system, inter, n_r, describer);
+  localization::MultiRobotSystem sys(system, inter, n_r, describer,
+                                     prior ? std::optional<recognition::SegmentMap>(std::move(prior->map)) : std::nullopt);
   // Each robot's odometry in its own frame: robot r > 0 starts at the identity, so that no robot
   // knows where another's frame is (the odometry file's frame is the first robot's).
   std::vector<Pose> rebase(n_r, Pose::Identity());
@@ -143,7 +151,7 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
         truth[r].push_back(*T_true);
       }
       const auto rep =
-          sys.process(r, {&scan.points, &scan.labels, rebase[r] * drive.pose_velo(f), gt_seq.time(f), f, T_true});
+          sys.process(r + off, {&scan.points, &scan.labels, rebase[r] * drive.pose_velo(f), gt_seq.time(f), f, T_true});
       intra_gated += rep.intra_gated ? 1 : 0;
       inter_gated += rep.inter_gated;
       linked_scans += rep.linked ? 1 : 0;
@@ -157,21 +165,25 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   sys.finish();
 
   csv << "query_frame,robot,anchor_frame,anchor_robot,kind,inliers,x,y,z,qx,qy,qz,qw,error_m,rotation_error_deg\n";
-  std::size_t n_intra = 0, n_inter = 0, wrong_intra = 0, wrong_inter = 0;
+  std::size_t n_intra = 0, n_inter = 0, n_prior = 0, wrong_intra = 0, wrong_inter = 0, wrong_prior = 0;
   double worst = 0;
-  std::vector<double> err_intra, err_inter;
+  std::vector<double> err_intra, err_inter, err_prior;
   for (const auto& c : sys.closures()) {
     const bool is_inter = c.kind == ClosureKind::kInter;
-    (is_inter ? n_inter : n_intra) += 1;
-    csv << c.frame_b << "," << c.robot_b << "," << c.frame_a << "," << c.robot_a << "," << (is_inter ? "inter" : "intra")
-        << "," << c.consistent << ",";
+    const bool is_prior = is_inter && off == 1 && c.robot_a == 0;
+    (is_prior ? n_prior : is_inter ? n_inter : n_intra) += 1;
+    // Drives are numbered 0.. in the CSV; the prior map's anchor is "map".
+    csv << c.frame_b << "," << c.robot_b - off << ",";
+    if (is_prior) csv << ",map,prior,";
+    else csv << c.frame_a << "," << c.robot_a - off << "," << (is_inter ? "inter" : "intra") << ",";
+    csv << c.consistent << ",";
     pose_cols(csv, c.T_ab);
     if (c.has_error) {
       char b[64];
       std::snprintf(b, sizeof(b), ",%.4f,%.3f\n", c.error_m, c.rotation_error_deg);
       csv << b;
-      (is_inter ? err_inter : err_intra).push_back(c.error_m);
-      if (c.error_m > wrong_beyond_m) (is_inter ? wrong_inter : wrong_intra) += 1;
+      (is_prior ? err_prior : is_inter ? err_inter : err_intra).push_back(c.error_m);
+      if (c.error_m > wrong_beyond_m) (is_prior ? wrong_prior : is_inter ? wrong_inter : wrong_intra) += 1;
       worst = std::max(worst, c.error_m);
     } else {
       csv << ",,\n";
@@ -180,26 +192,29 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   const Pose Tr = gt_seq.calibration().Tr;
   for (std::size_t r = 0; r < n_r; ++r) {
     PoseList est_cam, od_cam;
-    for (const Pose& p : sys.poses(r)) est_cam.push_back(io::cam0_pose_from_velo(p, Tr));
-    for (const Pose& p : sys.odometry(r)) od_cam.push_back(io::cam0_pose_from_velo(p, Tr));
+    for (const Pose& p : sys.poses(r + off)) est_cam.push_back(io::cam0_pose_from_velo(p, Tr));
+    for (const Pose& p : sys.odometry(r + off)) od_cam.push_back(io::cam0_pose_from_velo(p, Tr));
     io::write_poses_file(outdir / ("poses_optimized_robot" + std::to_string(r) + ".txt"), est_cam);
     io::write_poses_file(outdir / ("poses_odometry_robot" + std::to_string(r) + ".txt"), od_cam);
   }
 
   std::ostringstream s;
   s << "robots: " << robots << "\nmulti_robot: joint_pose_graph\nsteps: " << per << "\nscans: " << per * n_r
-    << "\nloop_closures_intra: " << n_intra << "\nloop_closures_inter: " << n_inter
-    << "\nloop_closures_rejected: " << sys.graph().num_rejected_closures() << "\nloop_closures_gated: {intra: "
+    << "\nloop_closures_intra: " << n_intra << "\nloop_closures_inter: " << n_inter;
+  if (prior) s << "\nprior_map_segments: " << prior_segments << "\nconstraints_against_map: " << n_prior;
+  s << "\nloop_closures_rejected: " << sys.graph().num_rejected_closures() << "\nloop_closures_gated: {intra: "
     << intra_gated << ", inter: " << inter_gated << "}\ninter_robot_candidates_unconfirmed: "
-    << sys.inter_candidates_pending() << "\nrobot_links: " << linked_scans << "\nrobots_linked_to_robot_0: [";
-  for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << (sys.linked(r) ? 1 : 0);
+    << sys.inter_candidates_pending() << "\nrobot_links: " << linked_scans << (prior ? "\nrobots_linked_to_map: [" : "\nrobots_linked_to_robot_0: [");
+  for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << (sys.linked(r + off) ? 1 : 0);
   s << "]\nmap_segments: " << sys.map_segments() << "\nmap_segments_per_robot: [";
-  for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << sys.map(r).size();
+  for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << sys.map(r + off).size();
   s << "]\n";
   if (!map_out.empty()) {
     std::size_t left_out = 0;
     const recognition::SegmentMap joint = sys.joint_map(system.map, &left_out);
-    localization::save_map_file(map_out, joint, describer.signature(), sys.joint_scan_poses(), map_points,
+    PoseList scan_poses = prior_scan_poses;
+    for (const Pose& p : sys.joint_scan_poses()) scan_poses.push_back(p);
+    localization::save_map_file(map_out, joint, describer.signature(), scan_poses, map_points,
                                 "segmap-localize --robots " + std::to_string(robots) + " --mode online, sequence " +
                                     gt_seq.sequence());
     s << "map_file_saved: {segments: " << joint.size() << ", left_out_unlinked: " << left_out << "}\n";
@@ -213,20 +228,26 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
     return std::string(b);
   };
   char buf[512];
-  s << "closure_median_error_m: {intra: " << med(err_intra) << ", inter: " << med(err_inter) << "}\n";
-  std::snprintf(buf, sizeof(buf), "closures_wrong: {beyond_m: %g, intra: %zu, inter: %zu, max_error_m: %.3f}\n",
-                wrong_beyond_m, wrong_intra, wrong_inter, worst);
+  s << "closure_median_error_m: {intra: " << med(err_intra) << ", inter: " << med(err_inter);
+  if (prior) s << ", map: " << med(err_prior);
+  s << "}\n";
+  std::snprintf(buf, sizeof(buf), "closures_wrong: {beyond_m: %g, intra: %zu, inter: %zu, ", wrong_beyond_m, wrong_intra,
+                wrong_inter);
+  s << buf;
+  if (prior) s << "map: " << wrong_prior << ", ";
+  std::snprintf(buf, sizeof(buf), "max_error_m: %.3f}\n", worst);
   s << buf;
   // Errors: the graph's estimates in robot 0's frame, aligned to the truth at robot 0's start
   // (a robot not linked to robot 0 is aligned at its own start, and says so); each robot's
   // odometry aligned at its own true start (the odometry is given every start for free).
-  const Pose align0 = truth[0].front() * sys.poses(0).front().inverse();
+  // With a prior map the reference frame is the map's, taken as the truth's (no alignment).
+  const Pose align0 = prior ? Pose::Identity() : Pose(truth[0].front() * sys.poses(0).front().inverse());
   double sum_od = 0, sum_pg = 0;
   std::size_t n_all = 0;
   s << "trajectory_errors_per_robot:\n";
   for (std::size_t r = 0; r < n_r; ++r) {
-    const PoseList est = sys.poses(r), od = sys.odometry(r);
-    const Pose align = sys.linked(r) ? align0 : truth[r].front() * est.front().inverse();
+    const PoseList est = sys.poses(r + off), od = sys.odometry(r + off);
+    const Pose align = sys.linked(r + off) ? align0 : Pose(truth[r].front() * est.front().inverse());
     const Pose align_od = truth[r].front() * od.front().inverse();
     PoseList est_w, od_w;
     for (const Pose& p : est) est_w.push_back(align * p);
@@ -246,14 +267,15 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
     std::snprintf(buf, sizeof(buf),
                   "  - {robot: %zu, linked: %d, end_point_drift_m: {odometry: %.3f, joint_graph: %.3f}, "
                   "mean_position_error_m: {odometry: %.3f, joint_graph: %.3f, joint_graph_at_own_start: %.3f}}\n",
-                  r, sys.linked(r) ? 1 : 0, e_od.back(), e_pg.back(), m_od, m_pg, m_own);
+                  r, sys.linked(r + off) ? 1 : 0, e_od.back(), e_pg.back(), m_od, m_pg, m_own);
     s << buf;
   }
   std::snprintf(buf, sizeof(buf),
                 "mean_position_error_m_joint: {odometry: %.3f, joint_graph: %.3f}\n"
-                "trajectory_error_frames: \"joint graph: robot 0's frame aligned to the truth at robot 0's start; "
-                "odometry: each robot aligned at its own true start\"\n",
-                sum_od / double(n_all), sum_pg / double(n_all));
+                "trajectory_error_frames: \"joint graph: %s; odometry: each robot aligned at its own true start\"\n",
+                sum_od / double(n_all), sum_pg / double(n_all),
+                prior ? "the prior map's frame, compared with the truth as it is"
+                      : "robot 0's frame aligned to the truth at robot 0's start");
   s << buf;
   if (!std::isfinite(sum_pg) || !std::isfinite(sum_od))
     throw InputError("multi-robot: a trajectory error is not finite (non-finite poses in the odometry or the truth)");

@@ -4,12 +4,14 @@
 // online system (MultiRobotSystem: drifting odometry, one joint pose graph).
 
 #include <filesystem>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/localizer.hpp"
+#include "segmap/localization/map_file.hpp"
 #include "segmap/localization/multi_robot_system.hpp"
 #include "segmap/localization/segmap_system.hpp"
 #include "localize_timing.hpp"
@@ -33,12 +35,15 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
 /// `gt_seq`'s poses, when it has them, the per-robot and joint errors; constraints more than
 /// `wrong_beyond_m` off the truth count as wrong). With `map_out`, saves the joint map (the segments of
 /// the robots linked to robot 0, corrected into robot 0's frame: MultiRobotSystem::joint_map), with
-/// their points when `map_points`.
+/// their points when `map_points`. With `prior` (--map FILE): the drives localize against that
+/// saved map too (MultiRobotSystem's robot 0, the map's frame; constraints of kind "prior"), their
+/// errors are against the truth in the map's frame, and the saved map is the prior plus the drives'
+/// new segments, with the prior's scan poses followed by the drives'.
 std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
                               const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
                               const localization::InterRobotConfig& inter, double wrong_beyond_m,
                               description::SegmentDescriber& describer, const std::filesystem::path& outdir,
                               std::ostringstream& csv, std::vector<Timing>& timings, const std::string& map_out = "",
-                              bool map_points = false);
+                              bool map_points = false, std::optional<localization::MapFile> prior = std::nullopt);
 
 }  // namespace segmap::app

@@ -8,6 +8,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "segmap/io/kitti.hpp"
+#include "segmap/localization/map_file.hpp"
 #include "segmap/localization/segmap_system.hpp"
 #include "synthetic_drive.hpp"
 #include "test_support.hpp"
@@ -235,9 +236,32 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
                                        (tmp / "cut").string());
     CHECK(cut.exit_code == 1);
     CHECK(cut.output.find("half.map: truncated map file") != std::string::npos);
-    const auto online = test::run_command(common + " --mode online --map " + map + " --out " + (tmp / "x").string());
-    CHECK(online.exit_code == 1);
-    CHECK(online.output.find("--map works with --mode map-query") != std::string::npos);
+    // Online with the saved map as the drive's prior: constraints against it, estimates in its frame.
+    const auto online = test::run_command(common + " --mode online --set localizer.time_filter_s=20 --map " + map +
+                                          " --save-map " + (tmp / "day2.map").string() + " --out " +
+                                          (tmp / "prior").string());
+    INFO(online.output);
+    REQUIRE(online.exit_code == 0);
+    const YAML::Node y = YAML::LoadFile((tmp / "prior/summary.yaml").string());
+    CHECK(y["map_file"].as<std::string>() == map);
+    CHECK(y["robots_linked_to_map"][0].as<int>() == 1);
+    CHECK(y["constraints_against_map"].as<int>() >= 2);
+    CHECK(y["closures_wrong"]["map"].as<int>() == 0);
+    const YAML::Node robot = y["trajectory_errors_per_robot"][0];
+    CHECK(robot["mean_position_error_m"]["joint_graph"].as<double>() <
+          robot["mean_position_error_m"]["odometry"].as<double>());
+    long prior_rows = 0;
+    std::istringstream rows(read(tmp / "prior/localizations.csv"));
+    for (std::string line; std::getline(rows, line);) prior_rows += line.find(",map,prior,") != std::string::npos;
+    CHECK(prior_rows == y["constraints_against_map"].as<long>());
+    // The saved map holds the prior's segments and the drive's new ones, and day 1's scans then day 2's.
+    const localization::MapFile day2 = localization::load_map_file(tmp / "day2.map");
+    CHECK(long(day2.map.size()) == y["map_file_saved"]["segments"].as<long>());
+    CHECK(day2.map.size() > localization::load_map_file(map).map.size());
+    CHECK(day2.scan_poses.size() == 116 + gt.size());
+    const auto robots_map_query = test::run_command(common + " --robots 2 --map " + map + " --out " + (tmp / "x").string());
+    CHECK(robots_map_query.exit_code == 1);
+    CHECK(robots_map_query.output.find("--map with --robots works with --mode online") != std::string::npos);
   }
   SECTION("two robots against one central map") {
     const auto r = test::run_command(common + " --robots 2 --set localizer.time_filter_s=20 --out " +

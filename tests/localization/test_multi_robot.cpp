@@ -5,12 +5,15 @@
 #include <cmath>
 #include <numeric>
 #include <optional>
+#include <tuple>
 
 #include <catch2/catch.hpp>
 
 #include "segmap/common/error.hpp"
+#include "segmap/localization/map_file.hpp"
 #include "segmap/localization/multi_robot_system.hpp"
 #include "synthetic_drive.hpp"
+#include "test_support.hpp"
 
 using namespace segmap;
 using namespace segmap::localization;
@@ -203,4 +206,77 @@ TEST_CASE("multi-robot: misuse is a clear error", "[localization][multi_robot]")
   sys.process(1, {&cloud, nullptr, Pose::Identity(), 0.0, 4, std::nullopt});
   CHECK_THROWS_WITH(sys.process(1, {&cloud, nullptr, Pose::Identity(), 0.2, 4, std::nullopt}),
                     Catch::Contains("frame 4 was given twice"));
+}
+
+TEST_CASE("multi-robot with a prior map: a drive localizes against yesterday's map, in the map's frame",
+          "[localization][multi_robot][map_file]") {
+  // Day 1: robot 0's lap with its true poses (map-query, every scan a map scan) gives the map.
+  // Day 2: robot 1's drive (half a lap further on, drifting odometry in its own frame) with that map
+  // as the prior: it links to the map and its estimates come out in the map's (the truth's) frame.
+  const TwoRobots d(false, 0.9);
+  auto describer = description::make_eigen_describer();
+  SegMapSystemConfig day1 = config();
+  day1.mode = "map-query";
+  day1.map_scans = 100000;
+  SegMapSystem mapper(day1, *describer);
+  for (std::size_t i = 0; i < d.gt[0].size(); ++i) {
+    const PointCloud cloud = d.town.scan(d.gt[0][i]);
+    mapper.process({&cloud, nullptr, d.gt[0][i], TwoRobots::time(i), i, d.gt[0][i]});
+  }
+  mapper.finish_map();
+  REQUIRE(mapper.map().size() > 20);
+  test::TempDir tmp("segmap-prior-map");
+  save_map_file(tmp / "day1.map", mapper.map(), describer->signature(), d.gt[0]);
+  const auto day1_map = [&] { return load_map_file(tmp / "day1.map").map; };
+
+  const auto day2 = [&](std::optional<recognition::SegmentMap> prior) {
+    MultiRobotSystem sys(config(), {}, 1, *describer, std::move(prior));
+    const std::size_t me = sys.has_prior() ? 1 : 0;
+    for (std::size_t i = 0; i < d.gt[1].size(); ++i) {
+      const PointCloud cloud = d.town.scan(d.gt[1][i]);
+      sys.process(me, {&cloud, nullptr, d.od[1][i], 1000.0 + TwoRobots::time(i), i, d.gt[1][i]});
+    }
+    sys.finish();
+    return std::make_tuple(sys.poses(me), sys.closures(), sys.linked(me), sys.joint_map({}).size(),
+                           sys.joint_scan_poses().size());
+  };
+  const auto [poses, closures, linked, joint_segments, joint_scans] = day2(day1_map());
+  std::size_t against_map = 0;
+  double worst = 0;
+  for (const RobotClosure& c : closures) {
+    if (c.kind == ClosureKind::kInter) {
+      CHECK(c.robot_a == 0);
+      CHECK(c.node_a == 0);  // the prior's one node
+      ++against_map;
+    }
+    REQUIRE(c.has_error);
+    worst = std::max(worst, c.error_m);
+  }
+  INFO(against_map << " constraints against the map of " << closures.size() << ", worst " << worst << " m");
+  REQUIRE(linked);
+  CHECK(against_map >= 2);
+  CHECK(worst < 3.0);
+  // No alignment: the map's frame is the truth's. The odometry is aligned at its own true start.
+  const double e_map = mean_error(d.gt[1], poses, Pose::Identity());
+  const double e_od = mean_error(d.gt[1], d.od[1], d.gt[1].front() * d.od[1].front().inverse());
+  INFO("mean position error: odometry (aligned at its true start) " << e_od << " m, against the map " << e_map << " m");
+  CHECK(e_map < e_od);
+  CHECK(e_map < 1.0);
+  WARN("prior map: mean position error " << e_od << " -> " << e_map << " m, " << against_map << " constraints");
+  // The saved map would be the prior plus the drive's new segments, its scans the drive's.
+  CHECK(joint_segments > mapper.map().size());
+  CHECK(joint_scans == d.gt[1].size());
+
+  // Without the prior the drive stays in its own odometry frame (far from the truth's).
+  const auto [alone, alone_closures, alone_linked, s2, n2] = day2(std::nullopt);
+  CHECK(mean_error(d.gt[1], alone, Pose::Identity()) > 5.0);
+
+  // Misuse: the prior is not a drive; a prior of another descriptor size is refused.
+  MultiRobotSystem sys(config(), {}, 1, *describer, day1_map());
+  CHECK(sys.robots() == 2);
+  const PointCloud cloud = d.town.scan(d.gt[1][0]);
+  CHECK_THROWS_WITH(sys.process(0, {&cloud, nullptr, Pose::Identity(), 0.0, 0, std::nullopt}),
+                    Catch::Contains("robot 0 is the prior map"));
+  CHECK_THROWS_WITH(MultiRobotSystem(config(), {}, 1, *describer, recognition::SegmentMap(3)),
+                    Catch::Contains("3-value descriptors"));
 }

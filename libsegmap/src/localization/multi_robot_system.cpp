@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <string>
 #include <unordered_map>
 
@@ -24,11 +25,20 @@ struct MultiRobotSystem::Robot {
   std::unordered_map<std::size_t, std::size_t> index_of_frame;
   std::size_t last_closure = 0;  ///< chain index of its last closure (intra or inter, as the localized robot)
   bool any_closure = false;
+  bool prior = false;  ///< the saved map of a prior run: one fixed node, never processed
   Robot(int dim, const recognition::SegmentMapConfig& mc) : map(dim, mc) {}
+  /// Chain index of the scan a map segment of this robot was described in (the prior's one node).
+  std::optional<std::size_t> index_of(std::uint64_t frame) const {
+    if (prior) return 0;
+    const auto it = index_of_frame.find(static_cast<std::size_t>(frame));
+    if (it == index_of_frame.end()) return std::nullopt;
+    return it->second;
+  }
 };
 
 MultiRobotSystem::MultiRobotSystem(const SegMapSystemConfig& system, const InterRobotConfig& inter,
-                                   std::size_t robots, description::SegmentDescriber& describer)
+                                   std::size_t robots, description::SegmentDescriber& describer,
+                                   std::optional<recognition::SegmentMap> prior)
     : config_(system), inter_(inter), describer_(&describer), graph_(system.pose_graph) {
   config::validate(config_);
   config::validate(inter_);
@@ -37,8 +47,31 @@ MultiRobotSystem::MultiRobotSystem(const SegMapSystemConfig& system, const Inter
   if (config_.correct_map)
     throw ConfigError("multi-robot: correct_map true is not implemented (each robot's map stays in its odometry "
                       "frame during the run)");
-  if (robots < 1 || robots > 0xffff) throw ConfigError("multi-robot: robots must be 1..65535, not " + std::to_string(robots));
-  for (std::size_t r = 0; r < robots; ++r) {
+  if (robots < 1 || robots > 0xfffe) throw ConfigError("multi-robot: robots must be 1..65534, not " + std::to_string(robots));
+  if (prior) {
+    if (prior->descriptor_dim() != describer.dim())
+      throw ConfigError("multi-robot: the prior map holds " + std::to_string(prior->descriptor_dim()) +
+                        "-value descriptors, the describer gives " + std::to_string(describer.dim()));
+    // Robot 0: the prior map, in its own frame, as one node held fixed at the identity; its frame
+    // is the reference of every robot that links to it.
+    auto rb = std::make_unique<Robot>(describer.dim(), config_.map);
+    rb->prior = true;
+    rb->map = std::move(*prior);
+    rb->map.set_config(config_.map);
+    rb->odometry.push_back(Pose::Identity());
+    rb->path.push_back(0.0);
+    rb->nodes.push_back(graph_.add_pose(Pose::Identity()));
+    rb->frames.push_back(0);
+    node_robot_.push_back(0);
+    node_index_.push_back(0);
+    truth_.push_back(Pose::Identity());
+    for (std::uint32_t i = 0; i < rb->map.slots(); ++i)
+      if (rb->map.alive(i)) max_prior_id_ = std::max(max_prior_id_, rb->map.entry(i).id);
+    robots_.push_back(std::move(rb));
+    component_.push_back(0);
+    ++robots;
+  }
+  for (std::size_t r = robots_.size(); r < robots; ++r) {
     auto rb = std::make_unique<Robot>(describer.dim(), config_.map);
     rb->localizer = std::make_unique<Localizer>(config_.localizer, config_.segmentation, describer,
                                                 static_cast<std::uint16_t>(r), config_.map.keep_points);
@@ -59,6 +92,8 @@ MultiRobotSystem::Robot& MultiRobotSystem::robot(std::size_t r, const char* what
 const MultiRobotSystem::Robot& MultiRobotSystem::robot(std::size_t r, const char* what) const {
   return const_cast<MultiRobotSystem*>(this)->robot(r, what);
 }
+
+bool MultiRobotSystem::has_prior() const { return !robots_.empty() && robots_[0]->prior; }
 
 std::size_t MultiRobotSystem::component(std::size_t r) const { return component_.at(r); }
 bool MultiRobotSystem::linked(std::size_t r) const { return component(r) == component(0); }
@@ -83,6 +118,8 @@ recognition::SegmentMap MultiRobotSystem::joint_map(const recognition::SegmentMa
   keep_all.duplicate_distance_m = 0;  // each robot's map is deduplicated already; keep every robot's view
   recognition::SegmentMap out(describer_->dim(), keep_all);
   std::size_t skipped = 0;
+  std::unordered_map<std::uint64_t, std::size_t> robot_of_id;
+  std::uint64_t next_id = max_prior_id_ + 1;
   for (std::size_t r = 0; r < robots_.size(); ++r) {
     const Robot& rb = *robots_[r];
     if (!linked(r)) {
@@ -92,18 +129,24 @@ recognition::SegmentMap MultiRobotSystem::joint_map(const recognition::SegmentMa
     for (std::uint32_t i = 0; i < rb.map.slots(); ++i) {
       if (!rb.map.alive(i)) continue;
       recognition::MapSegment e = rb.map.entry(i);
-      if (rb.index_of_frame.count(static_cast<std::size_t>(e.frame)) == 0)
+      if (!rb.index_of(e.frame))
         throw Error("multi-robot: map segment " + std::to_string(e.id) + " of robot " + std::to_string(r) +
                     " names frame " + std::to_string(e.frame) + ", which the robot never processed");
-      e.id = (static_cast<std::uint64_t>(r) << 48) | (e.id & ((std::uint64_t{1} << 48) - 1));
-      e.source = static_cast<std::uint16_t>(r);
+      // Unique ids: the prior's keep theirs, the drives' are numbered after them; without a prior,
+      // robot << 48 | id.
+      if (!rb.prior) {
+        e.id = has_prior() ? next_id++ : (static_cast<std::uint64_t>(r) << 48) | (e.id & ((std::uint64_t{1} << 48) - 1));
+        e.source = static_cast<std::uint16_t>(r);
+      }
+      if (!robot_of_id.emplace(e.id, r).second)
+        throw Error("multi-robot: two map segments have the id " + std::to_string(e.id));
       out.insert(std::move(e), rb.map.descriptor(i));
     }
   }
   // Each segment moves with the correction of the scan that described it (the map's one mechanism).
   out.transform_entries([&](const recognition::MapSegment& e, Pose& delta) {
-    const Robot& rb = *robots_[e.source];
-    const std::size_t k = rb.index_of_frame.at(static_cast<std::size_t>(e.frame));
+    const Robot& rb = *robots_[robot_of_id.at(e.id)];
+    const std::size_t k = *rb.index_of(e.frame);
     delta = graph_.pose(rb.nodes[k]) * rb.odometry[k].inverse();
     return true;
   });
@@ -115,7 +158,7 @@ recognition::SegmentMap MultiRobotSystem::joint_map(const recognition::SegmentMa
 PoseList MultiRobotSystem::joint_scan_poses() const {
   PoseList out;
   for (std::size_t r = 0; r < robots_.size(); ++r)
-    if (linked(r))
+    if (linked(r) && !robots_[r]->prior)
       for (std::size_t node : robots_[r]->nodes) out.push_back(graph_.pose(node));
   return out;
 }
@@ -187,6 +230,7 @@ bool MultiRobotSystem::optimize(RobotScanReport& rep, bool force) {
 RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
   if (finished_) throw InputError("MultiRobotSystem::process after finish()");
   Robot& me = robot(r, "process");
+  if (me.prior) throw InputError("MultiRobotSystem::process: robot 0 is the prior map; the drives are robots 1..");
   if (!in.points) throw InputError("MultiRobotSystem::process: robot " + std::to_string(r) + ": no points");
   if (!in.T_odom_sensor.matrix().allFinite() || !std::isfinite(in.time))
     throw InputError("MultiRobotSystem::process: robot " + std::to_string(r) + " frame " + std::to_string(in.frame) +
@@ -265,10 +309,10 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     sum_timings();
     if (!res.accepted) continue;
     ++rep.inter_accepted;
-    const auto it = other.index_of_frame.find(static_cast<std::size_t>(res.map_anchor_frame));
-    if (it == other.index_of_frame.end()) continue;
-    const std::size_t a = other.nodes[it->second];
-    const Pose T_ab = other.odometry[it->second].inverse() * res.T_map_local * in.T_odom_sensor;
+    const auto ka = other.index_of(res.map_anchor_frame);
+    if (!ka) continue;
+    const std::size_t a = other.nodes[*ka];
+    const Pose T_ab = other.odometry[*ka].inverse() * res.T_map_local * in.T_odom_sensor;
     // Canonical pair (lo, hi): nodes and the frame transform hi -> lo.
     const bool a_lo = ra < r;
     const std::size_t lo = a_lo ? ra : r, hi = a_lo ? r : ra;
@@ -302,7 +346,12 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     std::vector<std::size_t> agreeing;
     for (std::size_t i = 0; i < pending.size(); ++i) {
       const Candidate& p = pending[i];
-      const double sep_lo = path(lo, p.node_a, cand.node_a), sep_hi = path(hi, p.node_b, cand.node_b);
+      // A prior map has no path (one node): its separation is that of the two places in its frame.
+      const double sep_lo =
+          L.prior ? ((p.T_frames * H.odometry[node_index_[p.node_b]]).translation() -
+                     (cand.T_frames * H.odometry[node_index_[cand.node_b]]).translation()).norm()
+                  : path(lo, p.node_a, cand.node_a);
+      const double sep_hi = path(hi, p.node_b, cand.node_b);
       if (std::min(sep_lo, sep_hi) < inter_.min_separation_m) continue;
       const double sep = sep_lo + sep_hi;
       // Each one's frame transform predicts the other's relative pose: both ways (a wrong transform
@@ -355,6 +404,7 @@ void MultiRobotSystem::finish() {
   RobotScanReport unused;
   optimize(unused, /*force=*/true);
   for (auto& rb : robots_) {
+    if (rb->prior) continue;
     rb->localizer->flush();
     for (auto& d : rb->localizer->take_completed()) rb->map.insert(std::move(d.segment), d.descriptor);
   }

@@ -37,6 +37,13 @@
 // earlier constraint of the pair (along both robots' chains). Pairs linked only through a third
 // robot still need the agreement.
 
+//
+// A prior map (yesterday's saved map, map_file.hpp) is robot 0 of such a system: one node fixed at
+// the identity of the map's frame and every saved segment; an association of a drive's scan with it
+// is an inter-robot constraint from that node (an absolute pose of the scan in the map's frame),
+// confirmed and gated like any other (its separation in the map is that of the two places). A drive
+// linked to it is solved in the map's frame; joint_map() is then the prior plus the drives' segments.
+
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -127,8 +134,16 @@ class MultiRobotSystem {
  public:
   /// `system` must be an online configuration (mode online, correct_map false); `describer` must
   /// outlive the system. Throws ConfigError on a bad config.
+  ///
+  /// `prior`: a saved map (map_file.hpp) to localize against, e.g. yesterday's. It becomes robot 0:
+  /// one node held fixed at the identity of the map's frame, holding every segment, never processed;
+  /// the `robots` drives are robots 1..robots, and associations against the prior are inter-robot
+  /// constraints from that node (confirmed like any other before the first links a drive), so a
+  /// linked drive's estimates are in the map's frame. The prior's frame is taken as the truth's for
+  /// the errors (a map built from ground-truth poses, e.g. map-query's; approximately an online
+  /// map's corrected frame).
   MultiRobotSystem(const SegMapSystemConfig& system, const InterRobotConfig& inter, std::size_t robots,
-                   description::SegmentDescriber& describer);
+                   description::SegmentDescriber& describer, std::optional<recognition::SegmentMap> prior = std::nullopt);
   ~MultiRobotSystem();
   MultiRobotSystem(const MultiRobotSystem&) = delete;
   MultiRobotSystem& operator=(const MultiRobotSystem&) = delete;
@@ -138,7 +153,10 @@ class MultiRobotSystem {
   /// Optimises pending constraints and completes the remaining tracks into the map. Idempotent.
   void finish();
 
+  /// Robots in the system, the prior included.
   std::size_t robots() const { return robots_.size(); }
+  /// Robot 0 is a prior map (not a drive).
+  bool has_prior() const;
   /// Estimates of the robot's scans, in its component's root frame (robot 0's odometry frame
   /// when linked(robot)).
   PoseList poses(std::size_t robot) const;
@@ -159,7 +177,8 @@ class MultiRobotSystem {
   /// `left_out`. Nearby segments of different robots are all kept (no duplicate replacement across
   /// robots); the returned map has `config`. Call after finish().
   recognition::SegmentMap joint_map(const recognition::SegmentMapConfig& config, std::size_t* left_out = nullptr) const;
-  /// The estimates of every scan of the robots linked to robot 0 (robot 0's frame), robot by robot.
+  /// The estimates of every scan of the robots linked to robot 0 (robot 0's frame), robot by robot
+  /// (a prior map's node is not a scan: left out).
   PoseList joint_scan_poses() const;
 
  private:
@@ -191,6 +210,7 @@ class MultiRobotSystem {
   /// Unconfirmed associations per (a, b) robot pair, index a * robots + b.
   std::vector<std::vector<Candidate>> candidates_;
   std::size_t pending_closures_ = 0;
+  std::uint64_t max_prior_id_ = 0;
   bool finished_ = false;
 };
 
