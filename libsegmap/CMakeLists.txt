@@ -64,8 +64,8 @@ endfunction()
 
 segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
 segmap_add_app(segmap-segment apps/segment.cpp)
-segmap_add_app(segmap-localize apps/localize.cpp apps/localize_online.cpp apps/localize_map_export.cpp apps/localize_robots.cpp
-               apps/localize_timing.cpp)
+segmap_add_app(segmap-localize apps/localize.cpp apps/localize_online.cpp apps/localize_map_query.cpp
+               apps/localize_map_export.cpp apps/localize_robots.cpp apps/localize_timing.cpp)
 target_link_libraries(segmap-localize PRIVATE segmap_cnn segmap_pcl)
 # Where the plotting script lives (experiments/localize_plots.py); --plot-script overrides it.
 target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
