@@ -61,6 +61,9 @@ VARIANTS=(
   "v-k2-minc0|configs/train/segmap.yaml|data=extra"
   "w-k2-across|configs/train/segmap.yaml|class_pairing=across_tracks"
   "w-k2-across-minc0|configs/train/segmap.yaml|class_pairing=across_tracks data=extra"
+  "x-k2-mem512|configs/train/segmap.yaml|loss.triplet_memory=512"
+  "x-k2-mem2048|configs/train/segmap.yaml|loss.triplet_memory=2048"
+  "x-k2-across-mem512|configs/train/segmap.yaml|class_pairing=across_tracks loss.triplet_memory=512"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }

@@ -261,6 +261,35 @@ TEST_CASE("triplet, autoencoder and classification-only variants train", "[train
     CHECK(std::isnan(s.epochs.back().train_accuracy));
     CHECK(s.epochs.back().train_triplet < s.epochs.front().train_triplet);
   }
+  SECTION("triplet with a cross-batch memory: it changes the loss; same seed and a resumed run, same losses") {
+    auto cfg = test::tiny_config();
+    cfg.loss.classification_weight = 0;
+    cfg.loss.reconstruction_weight = 0;
+    cfg.loss.triplet_weight = 1;
+    cfg.sampler = "classes";
+    cfg.samples_per_class = 2;
+    cfg.batch_size = 6;
+    cfg.epochs = 4;
+    cfg.threads = 1;
+    auto with = cfg;
+    with.loss.triplet_memory = 12;
+    test::TempDir d0("segmap-xbm0"), d1("segmap-xbm1"), d2("segmap-xbm2"), d3("segmap-xbm3");
+    const auto plain = train(cfg, data, nullptr, d0.path(), false);
+    const auto a = train(with, data, nullptr, d1.path(), false);
+    CHECK(a.epochs.back().train_triplet < a.epochs.front().train_triplet);
+    CHECK(a.epochs.front().train_triplet != plain.epochs.front().train_triplet);
+    const auto b = train(with, data, nullptr, d2.path(), false);
+    auto half = with;
+    half.epochs = 2;
+    train(half, data, nullptr, d3.path(), false);
+    const auto c = train(with, data, nullptr, d3.path(), true);
+    REQUIRE(c.epochs.size() == 4);
+    for (int e = 0; e < 4; ++e) {
+      CHECK(b.epochs[e].train_loss == a.epochs[e].train_loss);
+      CHECK(c.epochs[e].train_loss == a.epochs[e].train_loss);
+      CHECK(c.epochs[e].val_loss == a.epochs[e].val_loss);
+    }
+  }
   SECTION("autoencoder") {
     auto cfg = test::tiny_config();
     cfg.loss.classification_weight = 0;

@@ -83,7 +83,7 @@ struct Sums {
 // Forward pass and loss of one batch; accumulates metrics. `training`: the training-only options
 // (label smoothing, decoding a part of the batch) apply.
 at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, int num_classes, Sums& s,
-                      bool training) {
+                      bool training, TripletMemory* memory = nullptr) {
   const auto& l = cfg.loss;
   const at::Tensor x = voxels_tensor(b, cfg.preprocessing), sc = scales_tensor(b);
   at::Tensor labels = at::from_blob(b.labels.data(), {static_cast<int64_t>(b.size)}, at::kLong);
@@ -132,7 +132,11 @@ at::Tensor batch_loss(torch::jit::Module& m, Batch& b, const TrainConfig& cfg, i
     s.has_rec = true;
   }
   if (l.triplet_weight > 0) {
-    const at::Tensor lt = batch_hard_triplet_loss(d.to(at::kFloat), labels, l.triplet_margin);
+    const at::Tensor df = d.to(at::kFloat);
+    const at::Tensor lt = memory && memory->size() > 0
+                              ? batch_hard_triplet_loss(df, labels, l.triplet_margin, memory->descriptors(), memory->labels())
+                              : batch_hard_triplet_loss(df, labels, l.triplet_margin);
+    if (memory) memory->push(df, labels);
     loss = loss + l.triplet_weight * lt;
     s.tri += lt.item<double>() * n;
     s.has_tri = true;
@@ -618,11 +622,12 @@ TrainSummary train(const TrainConfig& cfg, const dataset::SegmentDataset& data, 
     m.train(true);
     Sums tr;
     Batch b;
+    TripletMemory memory(cfg.loss.triplet_memory);  // per epoch: a resumed epoch starts as the original did
     std::size_t step_in_epoch = 0, global_done = 0;
     while (loader.next(b)) {
       lr_now = learning_rate_at(cfg, global_step++, total_steps);
       set_learning_rate(opt, lr_now);
-      const at::Tensor loss = batch_loss(m, b, cfg, num_classes, tr, true);
+      const at::Tensor loss = batch_loss(m, b, cfg, num_classes, tr, true, cfg.loss.triplet_memory > 0 ? &memory : nullptr);
       if (const double v = loss.item<double>(); !std::isfinite(v))
         throw Error("epoch " + std::to_string(epoch) + ", step " + std::to_string(step_in_epoch + 1) +
                     ": the training loss is " + std::to_string(v) + " (the weights diverged or init_model holds "

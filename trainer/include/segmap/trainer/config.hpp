@@ -48,6 +48,7 @@ struct LossConfig {
   double bce_gamma = 0.9;                ///< weight of occupied voxels in the weighted BCE
   double triplet_weight = 0.0;
   double triplet_margin = 0.5;
+  int triplet_memory = 0;                ///< cross-batch memory of the triplet term (0: the batch only)
   double label_smoothing = 0.0;          ///< 0: the paper's plain cross entropy
   double reconstruction_fraction = 1.0;  ///< share of each training batch that is decoded (spread over it)
 
@@ -59,6 +60,12 @@ struct LossConfig {
     v.field("bce_gamma", bce_gamma, "gamma: weight of occupied voxels in the reconstruction loss.", {0.0, 1.0});
     v.field("triplet_weight", triplet_weight, "Weight of the batch-hard triplet loss (Hermans et al. 2017).", {0.0, 1e6});
     v.field("triplet_margin", triplet_margin, "Margin of the triplet loss (descriptor units).", {0.0, 1e6});
+    v.field("triplet_memory", triplet_memory,
+            "Cross-batch memory (Wang et al. 2020): the descriptors (without gradient) and classes of up to this "
+            "many of the latest training samples are extra positives and negatives of the batch-hard triplet term, "
+            "more and harder negatives at almost no cost. Cleared at the start of each epoch (so --resume, which "
+            "resumes at an epoch, gives the same weights); per process in a distributed run. 0: the batch only.",
+            {0, 1000000});
     v.field("label_smoothing", label_smoothing,
             "Label smoothing of the cross entropy: the target puts this much probability uniformly on all classes.",
             {0.0, 0.99});
