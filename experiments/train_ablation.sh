@@ -64,6 +64,8 @@ VARIANTS=(
   "x-k2-mem512|configs/train/segmap.yaml|loss.triplet_memory=512"
   "x-k2-mem2048|configs/train/segmap.yaml|loss.triplet_memory=2048"
   "x-k2-across-mem512|configs/train/segmap.yaml|class_pairing=across_tracks loss.triplet_memory=512"
+  "x-k2-drop0.5|configs/train/segmap.yaml|augmentation.max_removed_fraction=0.5"
+  "x-k2-occl0.8|configs/train/segmap.yaml|augmentation.max_occluded_fraction=0.8"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }

@@ -10,6 +10,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/trainer/augmentation.hpp"
 #include "segmap/trainer/batches.hpp"
 #include "segmap/trainer/model.hpp"
 #include "synthetic.hpp"
@@ -84,6 +85,22 @@ TEST_CASE("exported model loaded by libsegmap gives the in-memory eval-mode outp
     CHECK(desc.classify(d) == to_matrix(sem_ref));
     // The same voxels as the trainer's batch, given directly.
     CHECK(desc.describe_voxels(b.voxels.data(), b.scales.data(), b.size) == d);
+  }
+  SECTION("flip_average: the mean of the descriptors of the grid and of its 180-degree rotation") {
+    description::CnnDescriberConfig dc;
+    dc.optimize = false;
+    dc.batch_size = 256;
+    const description::CnnDescriber plain(dir / "model.pt", dc);
+    dc.flip_average = true;
+    const description::CnnDescriber averaged(dir / "model.pt", dc);
+    // The oracle: the trainer's own 180-degree rotation of the voxel grid, described as it is.
+    std::vector<float> rotated = b.voxels;
+    for (std::size_t i = 0; i < b.size; ++i) rotate_grid_180(&rotated[i * cfg.preprocessing.cells()], cfg.preprocessing);
+    const auto d0 = plain.describe_voxels(b.voxels.data(), b.scales.data(), b.size);
+    const auto d1 = plain.describe_voxels(rotated.data(), b.scales.data(), b.size);
+    const auto d = averaged.describe(segments);
+    CHECK((d - 0.5f * (d0 + d1)).cwiseAbs().maxCoeff() <= 1e-6f * (1.f + d0.cwiseAbs().maxCoeff()));
+    CHECK((d - d0).cwiseAbs().maxCoeff() > 1e-4f);  // the rotation changes the descriptor of this model
   }
   SECTION("frozen and optimised for inference: equal to float rounding") {
     const description::CnnDescriber desc(dir / "model.pt");

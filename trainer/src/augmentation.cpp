@@ -42,7 +42,7 @@ std::vector<Eigen::Vector3f> augment_points(const std::vector<Eigen::Vector3f>& 
   }
 
   // Occlusion: drop the points with the smallest projection on a random horizontal direction.
-  const double occluded = uniform(rng, 0.0, std::min(cfg.max_occluded_fraction, 0.5));
+  const double occluded = uniform(rng, 0.0, cfg.max_occluded_fraction);
   const double dir = uniform(rng, -M_PI, M_PI);
   const std::size_t drop = std::min(static_cast<std::size_t>(occluded * static_cast<double>(pts.size())),
                                     pts.size() - 1);

@@ -144,7 +144,9 @@ DescriptorMatrix CnnDescriber::describe_voxels(const float* voxels, const float*
     const at::Tensor x = at::from_blob(const_cast<float*>(voxels + i * cells), {m, 1, p.grid_x, p.grid_y, p.grid_z},
                                        at::kFloat);
     const at::Tensor s = at::from_blob(const_cast<float*>(scales + i * 3), {m, 3}, at::kFloat);
-    out.middleRows(static_cast<Eigen::Index>(i), m) = to_matrix(impl_->run("describe", {x, s}));
+    at::Tensor d = impl_->run("describe", {x, s});
+    if (impl_->cfg.flip_average) d = 0.5 * (d + impl_->run("describe", {at::flip(x, {2, 3}).contiguous(), s}));
+    out.middleRows(static_cast<Eigen::Index>(i), m) = to_matrix(d);
   }
   return out;
 }

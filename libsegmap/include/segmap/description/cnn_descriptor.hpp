@@ -24,6 +24,7 @@ struct CnnDescriberConfig {
   bool optimize = true;    ///< freeze the module and run optimize_for_inference (oneDNN)
   int batch_size = 64;     ///< segments per forward pass (docs/benchmarks.md, "Trainer")
   bool tune_allocator = true;  ///< keep large tensors off mmap (segmap/common/allocator.hpp)
+  bool flip_average = false;   ///< average with the descriptor of the grid rotated 180 degrees about z
 
   template <class V>
   void visit(V& v) {
@@ -35,6 +36,9 @@ struct CnnDescriberConfig {
     v.field("tune_allocator", tune_allocator,
             "Tune glibc's malloc for large tensors (no mmap per activation: 2x faster here); process-wide, "
             "see segmap/common/allocator.hpp.");
+    v.field("flip_average", flip_average,
+            "Describe every segment twice, as aligned and rotated by 180 degrees about the vertical axis (the "
+            "alignment's flip ambiguity), and average the two descriptors: twice the CNN time.");
   }
 };
 

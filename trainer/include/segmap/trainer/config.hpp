@@ -90,7 +90,8 @@ struct AugmentationConfig {
     v.field("rotate", rotate, "Random rotation about z.");
     v.field("max_removed_fraction", max_removed_fraction, "Remove a random U[0, this] fraction of the points.", {0.0, 0.9});
     v.field("max_occluded_fraction", max_occluded_fraction,
-            "Remove the points on one side of a random vertical plane, a U[0, this] fraction.", {0.0, 0.5});
+            "Remove the points on one side of a random vertical plane, a U[0, this] fraction (the paper: at most "
+            "half; more imitates the small early observations of a growing segment).", {0.0, 0.9});
     v.field("flip_probability", flip_probability,
             "Rotate the aligned, voxelized segment by 180 degrees about the vertical axis with this probability: "
             "the alignment's flip rule decides by where the points are, and a segment seen from the other side "
