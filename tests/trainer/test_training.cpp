@@ -247,29 +247,27 @@ TEST_CASE("augmentation is seeded and never removes more than half plus a tenth"
 
 TEST_CASE("triplet, autoencoder and classification-only variants train", "[trainer]") {
   const auto data = test::synthetic_dataset(6, 6, 1);
-  SECTION("triplet") {
+  // The triplet term alone on P x K batches.
+  const auto triplet_only = [](int k, int batch, int epochs) {
     auto cfg = test::tiny_config();
     cfg.loss.classification_weight = 0;
     cfg.loss.reconstruction_weight = 0;
     cfg.loss.triplet_weight = 1;
     cfg.sampler = "classes";
-    cfg.samples_per_class = 3;
-    cfg.batch_size = 12;
-    cfg.epochs = 6;
+    cfg.samples_per_class = k;
+    cfg.batch_size = batch;
+    cfg.epochs = epochs;
+    return cfg;
+  };
+  SECTION("triplet") {
+    const auto cfg = triplet_only(3, 12, 6);
     test::TempDir dir("segmap-triplet");
     const auto s = train(cfg, data, nullptr, dir.path(), false);
     CHECK(std::isnan(s.epochs.back().train_accuracy));
     CHECK(s.epochs.back().train_triplet < s.epochs.front().train_triplet);
   }
   SECTION("triplet with a cross-batch memory: it changes the loss; same seed and a resumed run, same losses") {
-    auto cfg = test::tiny_config();
-    cfg.loss.classification_weight = 0;
-    cfg.loss.reconstruction_weight = 0;
-    cfg.loss.triplet_weight = 1;
-    cfg.sampler = "classes";
-    cfg.samples_per_class = 2;
-    cfg.batch_size = 6;
-    cfg.epochs = 4;
+    auto cfg = triplet_only(2, 6, 4);
     cfg.threads = 1;
     auto with = cfg;
     with.loss.triplet_memory = 12;
