@@ -29,3 +29,9 @@ function(_segmap_attach_localization_bench)
   endif()
 endfunction()
 cmake_language(DEFER DIRECTORY ${PROJECT_SOURCE_DIR} CALL _segmap_attach_localization_bench)
+
+# GCC 12 under the sanitizers (scripts/test.sh --sanitize) reports libstdc++'s own <regex> as
+# maybe-uninitialized, a false positive of the instrumented code (the plain build has no such warning).
+if(SEGMAP_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(test_map_cloud.cpp test_localize_app.cpp PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+endif()
