@@ -6,5 +6,6 @@ add_test(NAME install_and_find_package
     -DCONSUMER_DIR=${CMAKE_CURRENT_SOURCE_DIR}/consumer
     -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install-test
     -DGENERATOR=${CMAKE_GENERATOR}
+    -DSANITIZE=${SEGMAP_SANITIZE}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_consumer.cmake)
 set_tests_properties(install_and_find_package PROPERTIES TIMEOUT 300)

@@ -99,6 +99,9 @@ PointCloudFile read_point_cloud_file(const fs::path& path, bool drop_non_finite)
   for (const char* f : {"x", "y", "z"})
     if (pcl::getFieldIndex(blob, f) < 0)
       throw InputError(name + ": the " + out.format + " file has no field '" + f + "' (needs x, y, z)");
+  // Before the conversion: PCL 1.13's fromPCLPointCloud2 takes &cloud[0] of an empty cloud (undefined
+  // behaviour, found by UBSan).
+  if (std::size_t(blob.width) * blob.height == 0) throw InputError(name + ": the point cloud is empty (0 points)");
   pcl::PointCloud<pcl::PointXYZ> cloud;
   {
     QuietPcl quiet;
