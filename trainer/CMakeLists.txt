@@ -1,6 +1,7 @@
 # trainer/: segmap_trainer (models, losses, data pipeline, training loop, export) and segmap-train.
 # LibTorch is included by few translation units on purpose (15-22 s and >1 GB each on 2 cores):
-# model.cpp, losses.cpp and training.cpp; the data pipeline and augmentation are torch-free.
+# model.cpp, losses.cpp, training.cpp, semantic_head.cpp and distributed.cpp; metrics_csv.cpp, the data
+# pipeline and augmentation are torch-free.
 
 add_library(segmap_trainer STATIC
   src/augmentation.cpp
@@ -9,6 +10,8 @@ add_library(segmap_trainer STATIC
   src/model.cpp
   src/schedule.cpp
   src/training.cpp
+  src/semantic_head.cpp
+  src/metrics_csv.cpp
   src/distributed.cpp
   src/launch.cpp
   src/local_launcher.cpp)
