@@ -11,8 +11,23 @@ target_include_directories(segmap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(segmap_test_support PUBLIC segmap Catch2::Catch2 PRIVATE segmap_warnings)
 target_compile_definitions(segmap_test_support PRIVATE SEGMAP_TEST_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 
+# The CI-sized sanitizer run (`scripts/test.sh --sanitize --ci`, which .ci/run calls; issue #20): these
+# test executables carry the label `sanitize-ci`, and the target `sanitize-ci` builds them with the programs
+# they run. Chosen by compile cost under ASan + UBSan on 2 cores: the readers (KITTI, YAML configs, HDF5
+# datasets), descriptor retrieval and geometric verification, preprocessing, segmentation and evaluation
+# build in about 40 % of the sanitized suite's time and run in about 80 s. Localization (its test executable
+# alone is a fifth of the sanitized build), the simulator and the programs' end-to-end tests run in the whole
+# sanitized suite, `scripts/test.sh --sanitize` (docs/architecture.md, "Sanitizers").
+set(SEGMAP_SANITIZE_CI_TESTS test_io test_config test_dataset test_recognition test_description_preprocessing
+    test_segmentation test_evaluation)
+add_custom_target(sanitize-ci)
+
 function(segmap_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;TEST_PROPERTIES" ${ARGN})
+  if(name IN_LIST SEGMAP_SANITIZE_CI_TESTS)
+    list(APPEND T_TEST_PROPERTIES LABELS sanitize-ci)
+    add_dependencies(sanitize-ci ${name})
+  endif()
   add_executable(${name} ${T_SOURCES} ${T_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE segmap_catch_main segmap_test_support segmap ${T_LIBS} segmap_warnings)
   target_compile_definitions(${name} PRIVATE
