@@ -100,7 +100,8 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
   const auto rep = map.size_report();
   summary << "map_scans: " << n_map << "\nmap_segments: " << map.size() << "\nmap_raw_points_kB: "
           << rep.raw_point_bytes / 1000.0 << "\nmap_descriptors_kB: " << rep.descriptor_bytes / 1000.0
-          << "\nmap_compression: " << rep.compression() << "\n";
+          << "\nmap_compression: " << rep.compression() << "\n"
+          << descriptor_storage_yaml(map);
   // Revisit classification: each query's true distance to the nearest map scan's true position,
   // and whether it drives the other way (heading against that scan's). A saved map brings the
   // poses of its scans.

@@ -132,6 +132,7 @@ std::string run_online(const io::KittiSequence& gt_seq, const io::KittiSequence&
   if (opt.export_map)
     summary << export_corrected_map(system, used, describer, opt.reconstruction_threshold, opt.mesh_max_triangles,
                                     outdir);
+  summary << descriptor_storage_yaml(system.map());
   return summary.str();
 }
 

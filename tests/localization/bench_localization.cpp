@@ -6,6 +6,7 @@
 //   bench_localization --kitti ../shared/kitti --sequence 00                # fixture scans, map = same scans
 //   bench_localization --kitti /tmp/sim-loops --map-scans 3000 --count 300  # map from 3000 scans, 300 queries
 //   bench_localization --kernels                                            # kNN + verification vs map size
+//   bench_localization --kernels --descriptors MAP --queries MAP2           # + float vs int8 kNN on saved maps' descriptors
 
 #include <time.h>
 
@@ -19,6 +20,8 @@
 #include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/localizer.hpp"
+#include "segmap/localization/map_file.hpp"
+#include "segmap/recognition/int8_dots.hpp"
 
 using namespace segmap;
 
@@ -37,17 +40,68 @@ double pct(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
 }
 
-void kernels() {
+// Share of the float index's k neighbours that `got` also returns (recall@k against float).
+double recall_against(const std::vector<std::vector<recognition::Neighbor>>& want,
+                      const std::vector<std::vector<recognition::Neighbor>>& got) {
+  std::size_t common = 0, total = 0;
+  for (std::size_t j = 0; j < want.size(); ++j) {
+    std::vector<std::uint32_t> w;
+    for (const auto& nb : want[j]) w.push_back(nb.index);
+    std::sort(w.begin(), w.end());
+    for (const auto& nb : got[j]) common += std::binary_search(w.begin(), w.end(), nb.index) ? 1 : 0;
+    total += want[j].size();
+  }
+  return total ? double(common) / double(total) : 0.0;
+}
+
+// Float against int8 retrieval over one map: median CPU ms of `reps` kNN calls of all queries at
+// once (the localizer's call), per query; bytes a descriptor; recall@k of int8 against float.
+void float_vs_int8(const std::string& label, const recognition::DescriptorMatrix& map,
+                   const recognition::DescriptorMatrix& queries, std::size_t k, int reps) {
+  recognition::DescriptorIndexConfig fc, ic, gc;
+  fc.descriptor_storage = "float";
+  ic.descriptor_storage = gc.descriptor_storage = "int8";
+  ic.int8_fit_size = gc.int8_fit_size = 1;
+  gc.int8_distances = "dequantised-gemm";
+  const recognition::DescriptorIndex fi(map, fc), ii(map, ic), gi(map, gc);
+  auto time = [&](const recognition::DescriptorIndex& index, std::vector<std::vector<recognition::Neighbor>>& out) {
+    std::vector<double> t;
+    for (int rep = 0; rep < reps; ++rep) {
+      const double c0 = cpu_ms();
+      out = index.knn(queries, k);
+      t.push_back(cpu_ms() - c0);
+    }
+    return 1e3 * pct(t, 0.5) / double(queries.cols());
+  };
+  std::vector<std::vector<recognition::Neighbor>> rf, ri, rg;
+  const double tf = time(fi, rf), ti = time(ii, ri), tg = time(gi, rg);
+  std::printf("| %s | %lld | %.0f | %.0f | %.0f | %zu / %zu | %.4f | %.4f |\n", label.c_str(), (long long)map.cols(), tf,
+              ti, tg, fi.bytes_per_descriptor(), ii.bytes_per_descriptor(), recall_against(rf, ri),
+              recall_against(rf, rg));
+}
+
+void int8_header(int local, std::size_t k) {
+  std::printf("\nint8 integer kernel on this CPU: %s\n", recognition::int8::kernel_name(recognition::int8::best_kernel()));
+  std::printf("\n| descriptors | map segments | float kNN, us per query | int8 integer, us | int8 dequantised GEMM, us | "
+              "bytes a descriptor (float / int8) | recall@%zu int8 integer vs float | recall@%zu dequantised GEMM |\n"
+              "| --- | --- | --- | --- | --- | --- | --- | --- |\n", k, k);
+  (void)local;
+}
+
+void kernels(const std::string& descriptors_file, const std::string& queries_file) {
   std::mt19937 rng(1);
   std::normal_distribution<float> g;
   const int dim = 64, k = 64, local = 60;
   std::printf("| map segments | kNN of %d local segments (k = %d), ms CPU | per query, us |\n| --- | --- | --- |\n", local, k);
+  std::vector<std::pair<recognition::DescriptorMatrix, recognition::DescriptorMatrix>> synthetic;
   for (int n : {1000, 10000, 100000}) {
     recognition::DescriptorMatrix map(dim, n), q(dim, local);
     for (int i = 0; i < n; ++i)
       for (int d = 0; d < dim; ++d) map(d, i) = g(rng);
     for (int i = 0; i < local; ++i) q.col(i) = map.col(i * 7 % n) + 0.1f * recognition::DescriptorMatrix::Random(dim, 1);
-    const recognition::DescriptorIndex index(map);
+    recognition::DescriptorIndexConfig fc;
+    fc.descriptor_storage = "float";
+    const recognition::DescriptorIndex index(map, fc);
     std::vector<double> t;
     for (int rep = 0; rep < 5; ++rep) {
       const double c0 = cpu_ms();
@@ -56,6 +110,54 @@ void kernels() {
       if (r.size() != static_cast<std::size_t>(local)) std::abort();
     }
     std::printf("| %d | %.2f | %.0f |\n", n, pct(t, 0.5), 1e3 * pct(t, 0.5) / local);
+    synthetic.emplace_back(std::move(map), std::move(q));
+  }
+  // The same maps and queries, float against int8 (issue #18); median of 7 calls.
+  int8_header(local, k);
+  for (const auto& [map, q] : synthetic) float_vs_int8("N(0, 1), queries = entries + U(-0.1, 0.1)", map, q, k, 7);
+  if (!descriptors_file.empty()) {
+    // Real descriptors: the map of one saved map file, queried with the descriptors of another
+    // (or, without --queries, its own: every 7th entry).
+    auto matrix_of = [](const std::string& f) {
+      recognition::SegmentMapConfig exact;  // the file's descriptors as stored (int8 codes: decoded)
+      exact.descriptors.descriptor_storage = "float";
+      const localization::MapFile m = localization::load_map_file(f, exact);
+      recognition::DescriptorMatrix d(m.map.descriptor_dim(), static_cast<Eigen::Index>(m.map.size()));
+      Eigen::Index c = 0;
+      for (std::uint32_t i = 0; i < m.map.slots(); ++i)
+        if (m.map.alive(i)) d.col(c++) = m.map.descriptor(i);
+      return std::make_pair(d, m.descriptor.describe());
+    };
+    const auto [map, what] = matrix_of(descriptors_file);
+    recognition::DescriptorMatrix q;
+    if (!queries_file.empty()) {
+      q = matrix_of(queries_file).first;
+    } else {
+      q.resize(map.rows(), (map.cols() + 6) / 7);
+      for (Eigen::Index j = 0; j < q.cols(); ++j) q.col(j) = map.col(7 * j);
+    }
+    std::printf("\n%s: %s, %lld queries%s\n", descriptors_file.c_str(), what.c_str(), (long long)q.cols(),
+                queries_file.empty() ? " (its own entries)" : (" from " + queries_file).c_str());
+    {
+      // The scale of the quantisation bound: distances of the queries to their neighbours (float).
+      recognition::DescriptorIndexConfig fc;
+      fc.descriptor_storage = "float";
+      const auto r = recognition::DescriptorIndex(map, fc).knn(q, k);
+      std::vector<double> d1, dk;
+      for (const auto& nb : r) {
+        if (nb.size() < 2) continue;
+        d1.push_back(nb[nb[0].distance == 0.f ? 1 : 0].distance);  // a query that is a map entry: its next
+        dk.push_back(nb.back().distance);
+      }
+      recognition::DescriptorIndexConfig ic;
+      ic.descriptor_storage = "int8";
+      ic.int8_fit_size = 1;
+      std::printf("median distance to the nearest (non-identical) neighbour %.3f, to the %d-th %.3f; int8 error bound "
+                  "(fitted to this map) %.4f\n", pct(d1, 0.5), k, pct(dk, 0.5),
+                  recognition::DescriptorIndex(map, ic).quantiser().error_bound());
+    }
+    int8_header(local, k);
+    float_vs_int8("saved map", map, q, k, 7);
   }
   // Verification of local x k candidates on a plausible street: 60 local segments among 3000 map ones.
   std::uniform_real_distribution<double> u(-50, 50);
@@ -79,7 +181,7 @@ void kernels() {
 
 int main(int argc, char** argv) {
   CLI::App cli{"Per-scan latency of segment-based localization", "bench_localization"};
-  std::string root, sequence = "00", model;
+  std::string root, sequence = "00", model, descriptors_file, queries_file;
   int map_scans = 0, count = 0, repeat = 1;
   bool only_kernels = false;
   cli.add_option("--kitti", root, "KITTI-format folder");
@@ -89,10 +191,12 @@ int main(int argc, char** argv) {
   cli.add_option("--repeat", repeat, "Runs over the queries")->capture_default_str();
   cli.add_option("--model", model, "TorchScript model (CNN descriptor); default: eigenvalue features");
   cli.add_flag("--kernels", only_kernels, "Only time kNN and verification against map size");
+  cli.add_option("--descriptors", descriptors_file, "--kernels: also float vs int8 kNN over this map file's descriptors");
+  cli.add_option("--queries", queries_file, "--kernels: query with this map file's descriptors (default: every 7th map entry)");
   CLI11_PARSE(cli, argc, argv);
   try {
     if (only_kernels || root.empty()) {
-      kernels();
+      kernels(descriptors_file, queries_file);
       if (root.empty()) return 0;
     }
     auto describer = model.empty() ? description::make_eigen_describer() : description::make_cnn_describer(model);

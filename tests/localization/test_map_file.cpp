@@ -3,6 +3,7 @@
 // descriptor that differs from the map's each give their own one-line error.
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 #include <catch2/catch.hpp>
 
@@ -73,6 +74,33 @@ std::string error_of(const fs::path& p, const description::DescriptorSignature* 
 }
 
 void write_bytes(const fs::path& p, const std::string& s) { io::write_file_atomic(p, s); }
+
+// `s` with its trailing checksum recomputed (a file changed by another writer, checksum intact).
+std::string resealed(std::string s) {
+  const std::uint64_t sum = description::fnv1a64(s.data(), s.size() - 8);
+  std::memcpy(&s[s.size() - 8], &sum, 8);
+  return s;
+}
+
+recognition::SegmentMapConfig int8_map_config(int fit_size) {
+  recognition::SegmentMapConfig c;
+  c.descriptors.descriptor_storage = "int8";
+  c.descriptors.int8_fit_size = fit_size;
+  return c;
+}
+
+recognition::SegmentMapConfig float_map_config() {
+  recognition::SegmentMapConfig c;
+  c.descriptors.descriptor_storage = "float";
+  return c;
+}
+
+// Offset of the byte after the header (version 2: where an int8 file's quantiser starts).
+std::size_t after_header(const std::string& bytes) {
+  std::uint32_t h = 0;
+  std::memcpy(&h, bytes.data() + 12, 4);
+  return 16 + h;
+}
 
 }  // namespace
 
@@ -154,7 +182,7 @@ TEST_CASE("map file: version, truncation, corruption and descriptor mismatches a
     write_bytes(tmp / "v7.map", s);
     const std::string e = error_of(tmp / "v7.map");
     CHECK(e.find("v7.map") != std::string::npos);
-    CHECK(e.find("map file version 7; this build reads version 1") != std::string::npos);
+    CHECK(e.find("map file version 7; this build reads versions 1 to 2") != std::string::npos);
   }
   SECTION("truncated, at every length") {
     for (std::size_t n : {std::size_t(12), std::size_t(40), bytes.size() / 2, bytes.size() - 9, bytes.size() - 1}) {
@@ -228,5 +256,189 @@ TEST_CASE("map file: version, truncation, corruption and descriptor mismatches a
     bad.insert(s, Eigen::VectorXf::Zero(describer->dim()));
     save_map_file(tmp / "nan.map", bad, describer->signature());
     CHECK(error_of(tmp / "nan.map").find("non-finite") != std::string::npos);
+  }
+}
+
+TEST_CASE("map file: int8 descriptors round trip, codes and localizations as in memory", "[localization][map_file][int8]") {
+  test::TempDir tmp("segmap-map-file-int8");
+  const Town t;
+  auto describer = description::make_eigen_describer();
+  const int dim = describer->dim();
+  SegMapSystemConfig c8 = query_config(int(t.map_poses.size()));
+  c8.map.descriptors = int8_map_config(32).descriptors;
+  SegMapSystem built(c8, *describer);
+  build_map(t, built);
+  const recognition::SegmentMap& map = built.map();
+  REQUIRE(map.size() > 50);
+  REQUIRE(map.descriptors().quantised());
+  save_map_file(tmp / "int8.map", map, describer->signature(), t.map_poses, false, "test");
+  SegMapSystemConfig cf = query_config(int(t.map_poses.size()));
+  cf.map.descriptors = float_map_config().descriptors;
+  SegMapSystem built_float(cf, *describer);
+  build_map(t, built_float);
+  save_map_file(tmp / "float.map", built_float.map(), describer->signature(), t.map_poses, false, "test");
+  // 3 bytes less per value and segment; 2 D floats and a count more once.
+  CHECK(io::read_file(tmp / "float.map").size() - io::read_file(tmp / "int8.map").size() ==
+        3 * std::size_t(dim) * built_float.map().size() - 8 * std::size_t(dim) - 8);
+
+  const MapFile loaded = load_map_file(tmp / "int8.map", int8_map_config(32));
+  CHECK(loaded.int8_descriptors);
+  const recognition::DescriptorIndex& a = map.descriptors();
+  const recognition::DescriptorIndex& b = loaded.map.descriptors();
+  REQUIRE(b.quantised());
+  REQUIRE(loaded.map.size() == map.size());
+  CHECK(b.quantiser().scale == a.quantiser().scale);
+  CHECK(b.quantiser().zero == a.quantiser().zero);
+  CHECK(b.values_clamped() == a.values_clamped());
+  std::vector<std::int8_t> ca(static_cast<std::size_t>(dim)), cb(ca.size());
+  std::uint32_t k = 0;
+  for (std::uint32_t i = 0; i < map.slots(); ++i) {
+    if (!map.alive(i)) continue;
+    a.codes(i, ca.data());
+    b.codes(k, cb.data());
+    CHECK(ca == cb);
+    CHECK(loaded.map.entry(k).id == map.entry(i).id);
+    ++k;
+  }
+
+  // Localizing against the loaded map gives the in-memory int8 map's localizations, bit for bit.
+  const std::vector<ScanReport> in_memory = t.run_queries(built);
+  SegMapSystemConfig q8 = query_config(0);
+  q8.map.descriptors = c8.map.descriptors;
+  SegMapSystem from_file(q8, *describer, 0, load_map_file(tmp / "int8.map", q8.map).map);
+  const std::vector<ScanReport> reloaded = t.run_queries(from_file);
+  REQUIRE(in_memory.size() == reloaded.size());
+  std::size_t localized = 0;
+  for (std::size_t i = 0; i < in_memory.size(); ++i) {
+    INFO("query " << i);
+    CHECK(reloaded[i].localized == in_memory[i].localized);
+    CHECK(reloaded[i].localization.matches == in_memory[i].localization.matches);
+    CHECK((reloaded[i].T_world_sensor.matrix() - in_memory[i].T_world_sensor.matrix()).cwiseAbs().maxCoeff() == 0.0);
+    localized += in_memory[i].localized ? 1 : 0;
+  }
+  CHECK(localized > in_memory.size() / 2);
+
+  SECTION("a float map loads the file's codes decoded") {
+    const MapFile f = load_map_file(tmp / "int8.map", float_map_config());
+    CHECK_FALSE(f.map.descriptors().int8());
+    for (std::uint32_t i = 0; i < f.map.slots(); ++i) CHECK(f.map.descriptor(i) == b.descriptor(i));
+  }
+  SECTION("a float file loads into an int8 map, quantised as when built") {
+    const MapFile f = load_map_file(tmp / "float.map", int8_map_config(32));
+    CHECK_FALSE(f.int8_descriptors);
+    REQUIRE(f.map.descriptors().quantised());
+    const MapFile exact = load_map_file(tmp / "float.map", float_map_config());
+    const float bound = f.map.descriptors().quantiser().error_bound();
+    for (std::uint32_t i = 0; i < f.map.slots(); ++i)
+      CHECK((f.map.descriptor(i) - exact.map.descriptor(i)).norm() <= bound * 1.0001f + 1e-6f);
+    // Below its fit size it stays float in memory.
+    CHECK_FALSE(load_map_file(tmp / "float.map", int8_map_config(100000)).map.descriptors().quantised());
+  }
+  SECTION("an int8 map below its fit size is saved as it is held: f32, and loads the same") {
+    SegMapSystemConfig big = c8;
+    big.map.descriptors.int8_fit_size = 100000;
+    SegMapSystem small(big, *describer);
+    build_map(t, small);
+    REQUIRE_FALSE(small.map().descriptors().quantised());
+    save_map_file(tmp / "small.map", small.map(), describer->signature());
+    const MapFile f = load_map_file(tmp / "small.map", big.map);
+    CHECK_FALSE(f.int8_descriptors);
+    CHECK(f.map.descriptors().int8());
+    CHECK_FALSE(f.map.descriptors().quantised());
+    std::uint32_t j = 0;
+    for (std::uint32_t i = 0; i < small.map().slots(); ++i)
+      if (small.map().alive(i)) CHECK(f.map.descriptor(j++) == small.map().descriptor(i));
+  }
+}
+
+TEST_CASE("map file: a version 1 file (float descriptors) still loads", "[localization][map_file][int8]") {
+  // Written by the version 1 writer (the fuzz seed corpus's with-points.map: three segments, ids
+  // 7 to 9, descriptor i = 8 values evenly from i to i + 1, four points each, two scan poses).
+  const fs::path v1 = fs::path(SEGMAP_SOURCE_DIR) / "tests/localization/data/map_v1_three_segments.map";
+  const std::string bytes = io::read_file(v1);
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 8, 4);
+  REQUIRE(version == 1);
+  recognition::SegmentMapConfig keep;
+  keep.keep_points = true;
+  for (const bool int8 : {false, true}) {
+    INFO("int8 map " << int8);
+    recognition::SegmentMapConfig c = keep;
+    if (int8) c.descriptors = int8_map_config(1).descriptors;
+    const MapFile m = load_map_file(v1, c);
+    CHECK_FALSE(m.int8_descriptors);
+    CHECK(m.producer == "seed corpus");
+    CHECK(m.descriptor.kind == "eigen");
+    CHECK(m.scan_poses.size() == 2);
+    REQUIRE(m.map.size() == 3);
+    CHECK(m.map.descriptors().quantised() == int8);
+    for (std::uint32_t i = 0; i < 3; ++i) {
+      CHECK(m.map.entry(i).id == 7 + i);
+      CHECK(m.map.entry(i).points.size() == 4);
+      const Eigen::VectorXf want = Eigen::VectorXf::LinSpaced(8, float(i), float(i) + 1.f);
+      if (int8) CHECK((m.map.descriptor(i) - want).norm() <= m.map.descriptors().quantiser().error_bound() * 1.0001f + 1e-6f);
+      else CHECK(m.map.descriptor(i) == want);
+    }
+  }
+}
+
+TEST_CASE("map file: a truncated or inconsistent quantiser is a clear error", "[localization][map_file][int8]") {
+  test::TempDir tmp("segmap-map-file-int8-errors");
+  auto describer = description::make_eigen_describer();
+  const int dim = describer->dim();
+  recognition::SegmentMap map(dim, int8_map_config(1));
+  for (int i = 0; i < 30; ++i) {
+    recognition::MapSegment s;
+    s.id = std::uint64_t(i);
+    s.centroid = Eigen::Vector3d(5.0 * i, 1, 0);
+    s.num_points = 100;
+    map.insert(s, Eigen::VectorXf::LinSpaced(dim, float(i), float(2 * i)));
+  }
+  const fs::path good = tmp / "good.map";
+  save_map_file(good, map, describer->signature(), {Pose::Identity()});
+  CHECK(error_of(good).empty());
+  const std::string bytes = io::read_file(good);
+  const std::size_t q0 = after_header(bytes);  // scales, zero points, u64 clamped
+
+  SECTION("truncated inside the quantiser") {
+    for (std::size_t n : {q0 + 1, q0 + 4 * std::size_t(dim), q0 + 8 * std::size_t(dim) + 3}) {
+      INFO("length " << n);
+      write_bytes(tmp / "cut.map", bytes.substr(0, n));
+      const std::string e = error_of(tmp / "cut.map");
+      CHECK(e.find("cut.map: truncated map file: " + std::to_string(n) + " bytes, ends inside the descriptor quantiser") !=
+            std::string::npos);
+    }
+  }
+  SECTION("a negative or non-finite scale, checksum intact") {
+    std::string s = bytes;
+    const float minus = -0.5f;
+    std::memcpy(&s[q0 + 4 * 3], &minus, 4);
+    write_bytes(tmp / "neg.map", resealed(s));
+    CHECK(error_of(tmp / "neg.map") ==
+          (tmp / "neg.map").string() + ": corrupt map file: descriptor quantiser: dimension 3 has a negative scale");
+    s = bytes;
+    const float inf = std::numeric_limits<float>::infinity();
+    std::memcpy(&s[q0 + 4 * std::size_t(dim) + 4], &inf, 4);  // zero point of dimension 1
+    write_bytes(tmp / "inf.map", resealed(s));
+    CHECK(error_of(tmp / "inf.map").find("inf.map: corrupt map file: descriptor quantiser: dimension 1 has a non-finite") !=
+          std::string::npos);
+  }
+  SECTION("an unknown storage, or int8 in a version 1 file") {
+    std::string s = bytes;
+    s[16 + 4 + 8 + 8 + 3] = 2;  // the storage byte of the header
+    write_bytes(tmp / "storage.map", resealed(s));
+    CHECK(error_of(tmp / "storage.map").find("storage.map: corrupt map file: descriptor storage 2 in a version 2 file") !=
+          std::string::npos);
+    s = bytes;
+    const std::uint32_t one = 1;
+    std::memcpy(&s[8], &one, 4);
+    write_bytes(tmp / "v1int8.map", resealed(s));
+    CHECK(error_of(tmp / "v1int8.map").find("descriptor storage 1 in a version 1 file") != std::string::npos);
+  }
+  SECTION("truncated records of codes, at several lengths") {
+    for (std::size_t n : {bytes.size() / 2, bytes.size() - 9, bytes.size() - 1}) {
+      write_bytes(tmp / "cut.map", bytes.substr(0, n));
+      CHECK(error_of(tmp / "cut.map").find("cut.map: truncated map file") != std::string::npos);
+    }
   }
 }

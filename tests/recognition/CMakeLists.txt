@@ -3,4 +3,5 @@ segmap_add_test(test_recognition
   test_descriptor_index.cpp
   test_max_clique.cpp
   test_geometry.cpp
-  test_segment_map.cpp)
+  test_segment_map.cpp
+  test_int8_descriptors.cpp)

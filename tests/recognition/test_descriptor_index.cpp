@@ -9,6 +9,13 @@
 using namespace segmap::recognition;
 
 namespace {
+// These tests are of the float path (the oracle of the int8 storage: test_int8_descriptors.cpp).
+DescriptorIndexConfig float_storage() {
+  DescriptorIndexConfig c;
+  c.descriptor_storage = "float";
+  return c;
+}
+
 std::vector<Neighbor> loop_knn(const DescriptorMatrix& map, const Eigen::VectorXf& q, std::size_t k,
                                const std::vector<std::uint8_t>& allowed) {
   std::vector<Neighbor> all;
@@ -30,7 +37,7 @@ TEST_CASE("GEMM kNN equals the loop oracle, index 0 included", "[localization][k
   DescriptorMatrix map(dim, n);
   for (int i = 0; i < n; ++i)
     for (int d = 0; d < dim; ++d) map(d, i) = g(rng);
-  DescriptorIndex index(map);
+  DescriptorIndex index(map, float_storage());
   REQUIRE(index.size() == static_cast<std::size_t>(n));
 
   DescriptorMatrix queries(dim, 300);
@@ -63,7 +70,7 @@ TEST_CASE("GEMM kNN equals the loop oracle, index 0 included", "[localization][k
 }
 
 TEST_CASE("DescriptorIndex grows, and k beyond the map returns all", "[localization][knn]") {
-  DescriptorIndex index(4);
+  DescriptorIndex index(4, float_storage());
   CHECK(index.knn(DescriptorMatrix::Zero(4, 1), 3)[0].empty());
   for (int i = 0; i < 100; ++i) index.add(Eigen::VectorXf::Constant(4, float(i)));
   const auto r = index.knn(DescriptorMatrix::Constant(4, 1, 50.2f), 200);
@@ -71,4 +78,38 @@ TEST_CASE("DescriptorIndex grows, and k beyond the map returns all", "[localizat
   CHECK(r[0][0].index == 50);
   CHECK(r[0][1].index == 51);
   CHECK_THROWS(index.add(Eigen::VectorXf::Zero(3)));
+}
+
+TEST_CASE("kNN selection equals sorting every candidate, ties by index, bit for bit", "[localization][knn]") {
+  // The oracle: every candidate's squared distance as the index computes it, sorted in full.
+  std::mt19937 rng(23);
+  std::uniform_int_distribution<int> level(-3, 3);
+  const int dim = 8, n = 2000;
+  DescriptorMatrix map(dim, n);
+  for (int i = 0; i < n; ++i)
+    for (int d = 0; d < dim; ++d) map(d, i) = float(level(rng));  // coarse values: many exact ties
+  const DescriptorMatrix q = map.leftCols(30) + DescriptorMatrix::Constant(dim, 30, 0.5f);
+  const DescriptorIndex index(map, float_storage());
+  std::vector<std::uint8_t> allowed(n, 1);
+  for (int i = 0; i < n; i += 5) allowed[static_cast<std::size_t>(i)] = 0;
+  for (std::size_t k : {std::size_t(1), std::size_t(64), std::size_t(n)}) {
+    const auto got = index.knn(q, k, allowed, 7);
+    const Eigen::MatrixXf dots = map.transpose() * q;
+    for (int j = 0; j < q.cols(); ++j) {
+      const float qn = q.col(j).squaredNorm();
+      std::vector<Neighbor> all;
+      for (int i = 0; i < n; ++i)
+        if (allowed[static_cast<std::size_t>(i)])
+          all.push_back({static_cast<std::uint32_t>(i), std::max(0.f, qn + map.col(i).squaredNorm() - 2.f * dots(i, j))});
+      std::sort(all.begin(), all.end(), [](const Neighbor& a, const Neighbor& b) {
+        return a.distance < b.distance || (a.distance == b.distance && a.index < b.index);
+      });
+      all.resize(std::min(k, all.size()));
+      REQUIRE(got[static_cast<std::size_t>(j)].size() == all.size());
+      for (std::size_t r = 0; r < all.size(); ++r) {
+        REQUIRE(got[static_cast<std::size_t>(j)][r].index == all[r].index);
+        REQUIRE(got[static_cast<std::size_t>(j)][r].distance == std::sqrt(all[r].distance));
+      }
+    }
+  }
 }

@@ -15,6 +15,8 @@ constexpr char kOldMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'M', '1'};
 // Per record before the descriptor: id u64, centroid 3 f64, frame u64, time f64, class i16,
 // source u16, num_points u32, stored points u32.
 constexpr std::size_t kRecordHeader = 8 + 24 + 8 + 8 + 2 + 2 + 4 + 4;
+// The header's descriptor storage byte (version 2; reserved and 0 in version 1).
+constexpr std::uint8_t kStorageFloat = 0, kStorageInt8 = 1;
 
 template <class T>
 void put(std::string& s, const T& v) {
@@ -71,6 +73,10 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
   if (d.dim != map.descriptor_dim())
     throw OutputError(path.string() + ": the map's descriptors have " + std::to_string(map.descriptor_dim()) +
                       " values, its signature says " + std::to_string(d.dim));
+  // The descriptors as the map holds them: int8 codes and their quantiser once the map is quantised,
+  // else f32 (an int8 map below its fit size too), so that a loaded map is the saved map.
+  const recognition::DescriptorIndex& index = map.descriptors();
+  const bool int8 = index.quantised();
   std::string header;
   put(header, static_cast<std::uint32_t>(d.dim));
   put(header, static_cast<std::uint64_t>(map.size()));
@@ -78,7 +84,7 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
   put(header, static_cast<std::uint8_t>(with_points ? 1 : 0));
   put(header, static_cast<std::uint8_t>(d.has_preprocessing ? 1 : 0));
   put(header, static_cast<std::uint8_t>(d.preprocessing.align ? 1 : 0));
-  put(header, std::uint8_t{0});
+  put(header, static_cast<std::uint8_t>(int8 ? kStorageInt8 : kStorageFloat));
   put(header, static_cast<std::int32_t>(d.preprocessing.grid_x));
   put(header, static_cast<std::int32_t>(d.preprocessing.grid_y));
   put(header, static_cast<std::int32_t>(d.preprocessing.grid_z));
@@ -92,9 +98,16 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
   put(s, kMapFileVersion);
   put(s, static_cast<std::uint32_t>(header.size()));
   s += header;
+  if (int8) {
+    const recognition::DescriptorQuantiser& q = index.quantiser();
+    s.append(reinterpret_cast<const char*>(q.scale.data()), sizeof(float) * std::size_t(d.dim));
+    s.append(reinterpret_cast<const char*>(q.zero.data()), sizeof(float) * std::size_t(d.dim));
+    put(s, static_cast<std::uint64_t>(index.values_clamped()));
+  }
   for (const Pose& p : scan_poses)
     for (int r = 0; r < 3; ++r)
       for (int c = 0; c < 4; ++c) put(s, p.matrix()(r, c));
+  std::vector<std::int8_t> codes(static_cast<std::size_t>(d.dim));
   for (std::uint32_t i = 0; i < map.slots(); ++i) {
     if (!map.alive(i)) continue;
     const recognition::MapSegment& e = map.entry(i);
@@ -107,8 +120,13 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
     put(s, e.num_points);
     const std::uint32_t stored = with_points ? static_cast<std::uint32_t>(e.points.size()) : 0;
     put(s, stored);
-    const auto desc = map.descriptor(i);
-    s.append(reinterpret_cast<const char*>(desc.data()), sizeof(float) * static_cast<std::size_t>(desc.size()));
+    if (int8) {
+      index.codes(i, codes.data());
+      s.append(reinterpret_cast<const char*>(codes.data()), codes.size());
+    } else {
+      const Eigen::VectorXf desc = map.descriptor(i);
+      s.append(reinterpret_cast<const char*>(desc.data()), sizeof(float) * static_cast<std::size_t>(desc.size()));
+    }
     for (std::uint32_t k = 0; k < stored; ++k) s.append(reinterpret_cast<const char*>(e.points[k].data()), 12);
   }
   put(s, description::fnv1a64(s.data(), s.size()));
@@ -126,8 +144,8 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   Reader r(s, where);
   r.seek(8);
   const auto version = r.get<std::uint32_t>("the version");
-  if (version != kMapFileVersion)
-    throw InputError(where + "map file version " + std::to_string(version) + "; this build reads version " +
+  if (version < 1 || version > kMapFileVersion)
+    throw InputError(where + "map file version " + std::to_string(version) + "; this build reads versions 1 to " +
                      std::to_string(kMapFileVersion));
   const auto header_bytes = r.get<std::uint32_t>("the header size");
   r.need(header_bytes, "the header");
@@ -140,7 +158,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   out.with_points = r.get<std::uint8_t>("the header") != 0;
   d.has_preprocessing = r.get<std::uint8_t>("the header") != 0;
   d.preprocessing.align = r.get<std::uint8_t>("the header") != 0;
-  r.get<std::uint8_t>("the header");
+  const auto storage = r.get<std::uint8_t>("the header");  // version 1: reserved, 0
   d.preprocessing.grid_x = r.get<std::int32_t>("the header");
   d.preprocessing.grid_y = r.get<std::int32_t>("the header");
   d.preprocessing.grid_z = r.get<std::int32_t>("the header");
@@ -153,7 +171,25 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   r.seek(body);
   if (d.dim <= 0 || d.dim > 100000)
     throw InputError(where + "corrupt map file: descriptor size " + std::to_string(d.dim));
-  const std::size_t min_record = kRecordHeader + std::size_t(d.dim) * 4;
+  if (storage != kStorageFloat && (version < 2 || storage != kStorageInt8))
+    throw InputError(where + "corrupt map file: descriptor storage " + std::to_string(storage) + " in a version " +
+                     std::to_string(version) + " file (0: float" + (version >= 2 ? ", 1: int8)" : ")"));
+  const bool int8 = storage == kStorageInt8;
+  out.int8_descriptors = int8;
+  recognition::DescriptorQuantiser quantiser;
+  std::uint64_t clamped = 0;
+  if (int8) {
+    const std::string what = "the descriptor quantiser (" + std::to_string(d.dim) + " scales and zero points)";
+    quantiser.scale.resize(d.dim);
+    quantiser.zero.resize(d.dim);
+    r.copy(quantiser.scale.data(), sizeof(float) * std::size_t(d.dim), what);
+    r.copy(quantiser.zero.data(), sizeof(float) * std::size_t(d.dim), what);
+    clamped = r.get<std::uint64_t>(what);
+    const std::string problem = quantiser.problem();
+    if (!problem.empty()) throw InputError(where + "corrupt map file: descriptor quantiser: " + problem);
+  }
+  const std::size_t value_bytes = int8 ? 1 : 4;
+  const std::size_t min_record = kRecordHeader + std::size_t(d.dim) * value_bytes;
   if (poses > r.left() / 96 || segments > r.left() / min_record)
     throw InputError(where + "truncated map file: " + std::to_string(s.size()) + " bytes cannot hold the " +
                      std::to_string(poses) + " poses and " + std::to_string(segments) + " segments of its header");
@@ -168,10 +204,12 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     p.matrix().topRows<3>() = m;
     out.scan_poses.push_back(p);
   }
-  recognition::SegmentMapConfig no_dups = config;
-  no_dups.duplicate_distance_m = 0;  // the saved segments are already unique
-  recognition::SegmentMap map(d.dim, no_dups);
-  Eigen::VectorXf desc(d.dim);
+  std::vector<recognition::MapSegment> entries;
+  entries.reserve(static_cast<std::size_t>(segments));
+  recognition::DescriptorMatrix floats;
+  std::vector<std::int8_t> codes;
+  if (int8) codes.resize(static_cast<std::size_t>(segments) * std::size_t(d.dim));
+  else floats.resize(d.dim, static_cast<Eigen::Index>(segments));
   for (std::uint64_t i = 0; i < segments; ++i) {
     const std::string what = "segment " + std::to_string(i) + " of " + std::to_string(segments);
     recognition::MapSegment e;
@@ -183,8 +221,9 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     e.source = r.get<std::uint16_t>(what);
     e.num_points = r.get<std::uint32_t>(what);
     const auto stored = r.get<std::uint32_t>(what);
-    r.copy(desc.data(), std::size_t(d.dim) * 4, what);
-    if (!e.centroid.allFinite() || !std::isfinite(e.time) || !desc.allFinite())
+    if (int8) r.copy(codes.data() + i * std::size_t(d.dim), std::size_t(d.dim), what);
+    else r.copy(floats.col(static_cast<Eigen::Index>(i)).data(), std::size_t(d.dim) * 4, what);
+    if (!e.centroid.allFinite() || !std::isfinite(e.time) || (!int8 && !floats.col(static_cast<Eigen::Index>(i)).allFinite()))
       throw InputError(where + "corrupt map file: " + what + " has a non-finite centroid, time or descriptor");
     r.need(std::size_t(stored) * 12, what);
     if (config.keep_points) {
@@ -193,7 +232,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     } else {
       r.seek(r.offset() + std::size_t(stored) * 12);
     }
-    map.insert(std::move(e), desc);
+    entries.push_back(std::move(e));
   }
   if (r.left() < 8) throw InputError(where + "truncated map file: " + std::to_string(s.size()) + " bytes, no checksum");
   if (r.left() > 8)
@@ -201,8 +240,19 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   const auto stored_sum = r.get<std::uint64_t>("the checksum");
   if (stored_sum != description::fnv1a64(s.data(), s.size() - 8))
     throw InputError(where + "corrupt map file: checksum mismatch (the file was changed after it was written)");
-  map.set_config(config);  // duplicate replacement applies again to segments inserted later
-  out.map = std::move(map);
+  // The map's storage is the config's: int8 codes are used as stored, or decoded for a float map;
+  // float descriptors are quantised by an int8 map as it would quantise them when built.
+  const recognition::DescriptorIndexConfig& storage_config = config.descriptors;
+  recognition::DescriptorIndex index = [&] {
+    if (!int8) return recognition::DescriptorIndex(floats, storage_config);
+    recognition::DescriptorIndex q = recognition::DescriptorIndex::from_codes(quantiser, codes, storage_config, clamped);
+    if (storage_config.descriptor_storage == "int8") return q;
+    recognition::DescriptorMatrix decoded(d.dim, static_cast<Eigen::Index>(segments));
+    for (std::uint32_t i = 0; i < q.size(); ++i) decoded.col(i) = q.descriptor(i);
+    return recognition::DescriptorIndex(decoded, storage_config);
+  }();
+  // The saved segments are already unique: no duplicate rule while loading, the config's after.
+  out.map = recognition::SegmentMap::from_entries(std::move(entries), std::move(index), config);
   return out;
 }
 

@@ -29,10 +29,35 @@ T get(const std::string& s, std::size_t& off) {
 }  // namespace
 
 SegmentMap::SegmentMap(int descriptor_dim, SegmentMapConfig config)
-    : config_(config), index_(descriptor_dim) {}
+    : config_(config), index_(descriptor_dim, config.descriptors) {}
+
+SegmentMap SegmentMap::from_entries(std::vector<MapSegment> entries, DescriptorIndex descriptors, SegmentMapConfig config) {
+  if (entries.size() != descriptors.size())
+    throw InputError("SegmentMap::from_entries: " + std::to_string(entries.size()) + " segments for " +
+                     std::to_string(descriptors.size()) + " descriptors");
+  SegmentMap map(descriptors.dim(), config);
+  map.config_.descriptors = descriptors.config();
+  map.index_ = std::move(descriptors);
+  for (std::size_t i = 0; i < entries.size(); ++i) {
+    if (!map.config_.keep_points) entries[i].points.clear();
+    map.append(std::move(entries[i]), static_cast<std::uint32_t>(i));
+  }
+  return map;
+}
+
+void SegmentMap::append(MapSegment segment, std::uint32_t slot) {
+  const std::uint32_t kd = centroids_.add(segment.centroid);
+  entries_.push_back(std::move(segment));
+  alive_.push_back(1);
+  kd_id_.push_back(kd);
+  if (slot_of_kd_.size() <= kd) slot_of_kd_.resize(kd + 1);
+  slot_of_kd_[kd] = slot;
+  ++live_;
+}
 
 SegmentMap::InsertResult SegmentMap::insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor) {
-  if (index_.size() == 0 && index_.dim() == 0) index_ = DescriptorIndex(static_cast<int>(descriptor.size()));
+  if (index_.size() == 0 && index_.dim() == 0)
+    index_ = DescriptorIndex(static_cast<int>(descriptor.size()), config_.descriptors);
   if (descriptor.size() != index_.dim())
     throw InputError("SegmentMap::insert: descriptor of " + std::to_string(descriptor.size()) +
                      " values into a map of dimension " + std::to_string(index_.dim()));
@@ -58,14 +83,7 @@ SegmentMap::InsertResult SegmentMap::insert(MapSegment segment, const Eigen::Ref
     ++res.replaced;
   }
   if (!config_.keep_points) segment.points.clear();
-  const std::uint32_t slot = index_.add(descriptor);
-  const std::uint32_t kd = centroids_.add(segment.centroid);
-  entries_.push_back(std::move(segment));
-  alive_.push_back(1);
-  kd_id_.push_back(kd);
-  if (slot_of_kd_.size() <= kd) slot_of_kd_.resize(kd + 1);
-  slot_of_kd_[kd] = slot;
-  ++live_;
+  append(std::move(segment), index_.add(descriptor));
   res.inserted = true;
   if (entries_.size() - live_ > std::max<std::size_t>(1024, live_)) compact();
   return res;
@@ -116,14 +134,15 @@ std::size_t SegmentMap::transform_entries(const std::function<bool(const MapSegm
 }
 
 void SegmentMap::compact() {
-  SegmentMap fresh(index_.dim(), config_);
-  SegmentMapConfig no_dups = config_;
-  no_dups.duplicate_distance_m = 0;  // survivors are already unique
-  fresh.config_ = no_dups;
+  // Survivors keep their descriptors as stored (int8: the same codes and quantiser).
+  std::vector<std::uint32_t> keep;
+  std::vector<MapSegment> entries;
   for (std::size_t i = 0; i < entries_.size(); ++i)
-    if (alive_[i]) fresh.insert(std::move(entries_[i]), index_.descriptor(static_cast<std::uint32_t>(i)));
-  fresh.config_ = config_;
-  *this = std::move(fresh);
+    if (alive_[i]) {
+      keep.push_back(static_cast<std::uint32_t>(i));
+      entries.push_back(std::move(entries_[i]));
+    }
+  *this = from_entries(std::move(entries), index_.subset(keep), config_);
 }
 
 MapSizeReport SegmentMap::size_report() const {
@@ -133,7 +152,7 @@ MapSizeReport SegmentMap::size_report() const {
     ++r.segments;
     r.raw_point_bytes += std::size_t{12} * entries_[i].num_points;
   }
-  r.descriptor_bytes = r.segments * (static_cast<std::size_t>(index_.dim()) * 4 + 36);
+  r.descriptor_bytes = r.segments * (index_.bytes_per_descriptor() + 36);
   r.file_bytes = 8 + 4 + 4 + 8 + r.segments * (kRecordHeader + static_cast<std::size_t>(index_.dim()) * 4);
   return r;
 }

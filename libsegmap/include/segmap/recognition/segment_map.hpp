@@ -27,6 +27,8 @@ struct SegmentMapConfig {
   double duplicate_distance_m = 2.0;
   double duplicate_time_window_s = 0.0;
   bool keep_points = false;
+  /// Descriptor storage (float or int8): keys `descriptor_storage`, `int8_*` of this section.
+  DescriptorIndexConfig descriptors = {};
 
   template <class V>
   void visit(V& v) {
@@ -40,6 +42,7 @@ struct SegmentMapConfig {
             {0.0, 1e12});
     v.field("keep_points", keep_points,
             "Keep the points of map segments in memory (needed for ICP refinement; not saved).");
+    descriptors.visit(v);
   }
 };
 
@@ -58,7 +61,7 @@ struct MapSegment {
 struct MapSizeReport {
   std::size_t segments = 0;
   std::size_t raw_point_bytes = 0;
-  std::size_t descriptor_bytes = 0;  ///< descriptors + 36 bytes of metadata each (paper: 288 bits)
+  std::size_t descriptor_bytes = 0;  ///< descriptors as stored (4 or 1 bytes a value) + 36 bytes of metadata each (paper: 288 bits)
   std::size_t file_bytes = 0;        ///< of the saved file (0 before save)
   double compression() const { return descriptor_bytes ? double(raw_point_bytes) / double(descriptor_bytes) : 0.0; }
 };
@@ -70,14 +73,20 @@ class SegmentMap {
   int descriptor_dim() const { return index_.dim(); }
   const SegmentMapConfig& config() const { return config_; }
   /// The rules for later inserts (a loaded map's duplicate rule, keep_points for new segments).
-  void set_config(const SegmentMapConfig& config) { config_ = config; }
+  /// The descriptor storage stays as the map was created.
+  void set_config(const SegmentMapConfig& config) {
+    const DescriptorIndexConfig storage = config_.descriptors;
+    config_ = config;
+    config_.descriptors = storage;
+  }
   /// Live entries.
   std::size_t size() const { return live_; }
   /// Storage slots (live + replaced, until compaction). Indices run over [0, slots()).
   std::size_t slots() const { return entries_.size(); }
   bool alive(std::uint32_t index) const { return alive_[index] != 0; }
   const MapSegment& entry(std::uint32_t index) const { return entries_[index]; }
-  Eigen::Map<const Eigen::VectorXf> descriptor(std::uint32_t index) const { return index_.descriptor(index); }
+  /// Descriptor of entry `index` (int8 storage: decoded).
+  Eigen::VectorXf descriptor(std::uint32_t index) const { return index_.descriptor(index); }
   const std::vector<std::uint8_t>& alive_mask() const { return alive_; }
   const DescriptorIndex& descriptors() const { return index_; }
 
@@ -88,6 +97,9 @@ class SegmentMap {
   /// Inserts a segment, replacing smaller duplicates (or is dropped for a larger one).
   /// The first insert into an empty map of dimension 0 fixes the dimension.
   InsertResult insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor);
+  /// A map of `entries`, all live, entry i described by entry i of `descriptors` (no duplicate rule
+  /// applied: a loaded map file). Throws InputError when the counts differ.
+  static SegmentMap from_entries(std::vector<MapSegment> entries, DescriptorIndex descriptors, SegmentMapConfig config);
 
   /// k nearest live entries of each query column; `allowed` further restricts (one flag per slot).
   std::vector<std::vector<Neighbor>> knn(const DescriptorMatrix& queries, std::size_t k,
@@ -112,6 +124,9 @@ class SegmentMap {
   static SegmentMap load(const std::filesystem::path& path, SegmentMapConfig config = {});
 
  private:
+  // Records a live entry whose descriptor is `slot` of the index.
+  void append(MapSegment segment, std::uint32_t slot);
+
   SegmentMapConfig config_;
   std::vector<MapSegment> entries_;
   std::vector<std::uint8_t> alive_;
