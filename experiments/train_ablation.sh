@@ -24,6 +24,8 @@ usage() { sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; }
 # NAME | config file | --set overrides (space separated key=value). The segmap.yaml variants pin
 # samples_per_class=4, the batch composition of segmap.yaml before the third ablation (now 2).
 C="lr_schedule.type=cosine lr_schedule.warmup_steps=20"
+# SegMini's sizes (configs/train/segmini.yaml) on the recipe of segmap.yaml.
+MINI="model.architecture=segmini model.conv1_filters=16 model.conv2_filters=32 model.conv3_filters=32 model.fc_size=256 model.decoder_channels=16"
 VARIANTS=(
   "a-paper|configs/train/segmap-paper.yaml|"
   "b-lr1e-3|configs/train/segmap-paper.yaml|learning_rate=1e-3"
@@ -66,6 +68,8 @@ VARIANTS=(
   "x-k2-across-mem512|configs/train/segmap.yaml|class_pairing=across_tracks loss.triplet_memory=512"
   "x-k2-drop0.5|configs/train/segmap.yaml|augmentation.max_removed_fraction=0.5"
   "x-k2-occl0.8|configs/train/segmap.yaml|augmentation.max_occluded_fraction=0.8"
+  "s-segmini|configs/train/segmap.yaml|$MINI"
+  "s-segmini-x2|configs/train/segmap.yaml|$MINI steps_x=2"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }
