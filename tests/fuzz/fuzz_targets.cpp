@@ -313,10 +313,13 @@ std::size_t write_seeds(const fs::path& dir) {
   dataset::write_hdf5(h5, d);
   put("dataset", "four.h5", io::read_file(h5));
 
-  // Map files of three segments, with and without their points.
-  for (bool with_points : {false, true}) {
+  // Map files of three segments, with and without their points, and with int8 descriptors.
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool with_points = variant == 1, int8 = variant == 2;
     recognition::SegmentMapConfig mc;
     mc.keep_points = with_points;
+    mc.descriptors.descriptor_storage = int8 ? "int8" : "float";
+    mc.descriptors.int8_fit_size = 1;
     recognition::SegmentMap map(8, mc);
     for (std::uint64_t i = 0; i < 3; ++i) {
       recognition::MapSegment e;
@@ -337,7 +340,7 @@ std::size_t write_seeds(const fs::path& dir) {
     sig.parameters = "seed";
     const fs::path f = scratch() / "seed.map";
     localization::save_map_file(f, map, sig, {Pose::Identity(), pose_at(0.3, 1, 1, 0)}, with_points, "seed corpus");
-    put("map", with_points ? "with-points.map" : "three.map", io::read_file(f));
+    put("map", int8 ? "three-int8.map" : with_points ? "with-points.map" : "three.map", io::read_file(f));
   }
   return files;
 }

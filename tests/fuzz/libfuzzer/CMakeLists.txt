@@ -40,6 +40,7 @@ add_library(segmap_fuzz_readers STATIC
   ${ROOT}/libsegmap/src/description/eigenvalue_features.cpp
   ${ROOT}/libsegmap/src/recognition/segment_map.cpp
   ${ROOT}/libsegmap/src/recognition/descriptor_index.cpp
+  ${ROOT}/libsegmap/src/recognition/descriptor_quantiser.cpp
   ${ROOT}/libsegmap/src/recognition/centroid_index.cpp
   ${ROOT}/libsegmap/src/app/yaml_config.cpp
   ${ROOT}/tests/fuzz/fuzz_targets.cpp)
