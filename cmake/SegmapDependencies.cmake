@@ -14,6 +14,23 @@ find_package(Ceres REQUIRED)        # Ceres::ceres
 # (libblas.so.3: the alternative that libopenblas0-openmp provides) before Ceres, so it comes
 # first in the dynamic linker's search order. Checked by the test "sgemm_ binds to OpenBLAS".
 find_library(SEGMAP_BLAS_LIBRARY NAMES libblas.so.3 blas REQUIRED)
+# FAISS (optional, libfaiss-dev; Debian 12: 1.7.3, a static libfaiss.a built -fPIC that needs OpenMP):
+# the approximate index of recognition/approximate_index.hpp (issue #18). Without it libsegmap builds
+# as before and map.index: faiss-ivf is a ConfigError. -DSEGMAP_WITH_FAISS=OFF ignores an installed one.
+option(SEGMAP_WITH_FAISS "Use FAISS for the approximate map index when it is installed" ON)
+set(SEGMAP_HAVE_FAISS OFF)
+if(SEGMAP_WITH_FAISS)
+  find_package(OpenMP QUIET COMPONENTS CXX)
+  if(OpenMP_CXX_FOUND)
+    find_package(faiss CONFIG QUIET)
+  endif()
+  if(faiss_FOUND AND TARGET faiss)
+    set(SEGMAP_HAVE_FAISS ON)
+    message(STATUS "FAISS found (${faiss_DIR}): approximate map index enabled")
+  else()
+    message(STATUS "FAISS not found: approximate map index disabled (map.index: exact)")
+  endif()
+endif()
 if(SEGMAP_BUILD_DATASET_TOOLS)
   find_package(embree 3 REQUIRED)   # target: embree
 endif()

@@ -7,6 +7,12 @@
 # re-run cmake (CONFIGURE_DEPENDS). src/pcl is segmap_pcl, below.
 file(GLOB_RECURSE SEGMAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn|pcl)/")
+# src/recognition/faiss_ivf.cpp: the FAISS backend of recognition/approximate_index.hpp, compiled
+# only when FAISS was found (cmake/SegmapDependencies.cmake, optional; issue #18).
+list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/recognition/faiss_ivf\\.cpp$")
+if(SEGMAP_HAVE_FAISS)
+  list(APPEND SEGMAP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/recognition/faiss_ivf.cpp)
+endif()
 
 add_library(segmap SHARED ${SEGMAP_SOURCES})
 add_library(segmap::segmap ALIAS segmap)
@@ -20,6 +26,12 @@ target_link_libraries(segmap
   PRIVATE segmap_warnings nanoflann::nanoflann Threads::Threads hdf5::hdf5_cpp hdf5::hdf5)
 # The pose graph (src/localization/pose_graph.cpp); Ceres stays out of the headers.
 target_link_libraries(segmap PRIVATE Ceres::ceres)
+if(SEGMAP_HAVE_FAISS)
+  target_link_libraries(segmap PRIVATE faiss)
+  # Only the file that dispatches to the backend needs to know (the rest of libsegmap compiles the
+  # same with and without FAISS, and stays cached).
+  set_source_files_properties(src/recognition/approximate_index.cpp PROPERTIES COMPILE_DEFINITIONS SEGMAP_HAVE_FAISS)
+endif()
 set_target_properties(segmap PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME segmap)

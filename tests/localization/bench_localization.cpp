@@ -7,6 +7,7 @@
 //   bench_localization --kitti /tmp/sim-loops --map-scans 3000 --count 300  # map from 3000 scans, 300 queries
 //   bench_localization --kernels                                            # kNN + verification vs map size
 //   bench_localization --kernels --descriptors MAP --queries MAP2           # + float vs int8 kNN on saved maps' descriptors
+//   OMP_NUM_THREADS=1 bench_localization --scale 10000,100000,1000000         # exact float / int8 / FAISS IVF vs map size
 
 #include <time.h>
 
@@ -21,6 +22,7 @@
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/localizer.hpp"
 #include "segmap/localization/map_file.hpp"
+#include "segmap/recognition/approximate_index.hpp"
 #include "segmap/recognition/int8_dots.hpp"
 
 using namespace segmap;
@@ -177,6 +179,84 @@ void kernels(const std::string& descriptors_file, const std::string& queries_fil
     std::printf("| %zu | %zu | %zu | %.2f | %.2f |\n", v.candidates, v.edges, v.clique_size, v.graph_ms, v.clique_ms);
   }
 }
+
+// --scale: synthetic maps of n 64-d descriptors, a Gaussian mixture: n / 100 centres drawn from
+// N(0, 1) per dimension, each entry a uniformly chosen centre + N(0, 0.3^2) per dimension; queries
+// are random entries + N(0, 0.3^2) (a re-observed segment). Exact float (the oracle), exact int8
+// and the approximate index (FAISS IVF-SQ8 above exact_below; one row per nprobe). Latency: median
+// over `reps` calls of all `nq` queries at once (the localizer's call), per query, wall and thread CPU.
+void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobes, int nlist, int training_size,
+           int exact_below, std::size_t nq, std::size_t k, int reps) {
+  using namespace recognition;
+  const int dim = 64;
+  std::printf("scale: %d-d Gaussian mixture (n/100 centres ~ N(0,1), members sigma 0.3), %zu queries, k = %zu, "
+              "FAISS %s\n", dim, nq, k, have_faiss() ? "yes" : "no");
+  std::printf("%10s %-22s %10s %12s %12s %10s %12s\n", "entries", "index", "build s", "wall us/q", "cpu us/q",
+              "recall@k", "bytes/entry");
+  for (const std::size_t n : sizes) {
+    std::mt19937 rng(7);
+    std::normal_distribution<float> g(0.f, 1.f), s(0.f, 0.3f);
+    const std::size_t nc = std::max<std::size_t>(1, n / 100);
+    DescriptorMatrix centres(dim, Eigen::Index(nc));
+    for (Eigen::Index i = 0; i < centres.size(); ++i) centres.data()[i] = g(rng);
+    std::uniform_int_distribution<std::size_t> pick(0, nc - 1), pick_entry(0, n - 1);
+    DescriptorMatrix map(dim, Eigen::Index(n));
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t c = pick(rng);
+      for (int d = 0; d < dim; ++d) map(d, Eigen::Index(i)) = centres(d, Eigen::Index(c)) + s(rng);
+    }
+    DescriptorMatrix queries(dim, Eigen::Index(nq));
+    for (std::size_t j = 0; j < nq; ++j) {
+      const std::size_t e = pick_entry(rng);
+      for (int d = 0; d < dim; ++d) queries(d, Eigen::Index(j)) = map(d, Eigen::Index(e)) + s(rng);
+    }
+    std::vector<std::vector<Neighbor>> oracle;
+    auto time_knn = [&](const std::string& label, double build_s, std::size_t bytes, auto&& knn) {
+      std::vector<double> wall, cpu;
+      std::vector<std::vector<Neighbor>> got;
+      for (int r = 0; r < reps; ++r) {
+        const double w0 = wall_ms(), c0 = cpu_ms();
+        got = knn();
+        cpu.push_back(cpu_ms() - c0);
+        wall.push_back(wall_ms() - w0);
+      }
+      if (oracle.empty()) oracle = got;
+      std::printf("%10zu %-22s %10.2f %12.1f %12.1f %10.4f %12.1f\n", n, label.c_str(), build_s,
+                  1e3 * pct(wall, 0.5) / double(nq), 1e3 * pct(cpu, 0.5) / double(nq), recall_against(oracle, got),
+                  double(bytes) / double(n));
+      std::fflush(stdout);
+    };
+    for (const std::string storage : {"float", "int8"}) {
+      DescriptorIndexConfig e;
+      e.descriptor_storage = storage;
+      const double t0 = wall_ms();
+      DescriptorIndex idx(map, e);
+      const double build = (wall_ms() - t0) / 1e3;
+      time_knn("exact " + storage, build, idx.size() * (idx.bytes_per_descriptor() + sizeof(float)),
+               [&] { return idx.knn(queries, k); });
+    }
+    if (!have_faiss()) continue;
+    ApproximateIndexConfig c;
+    c.index = "faiss-ivf";
+    c.nlist = nlist;
+    c.training_size = training_size;
+    c.exact_below = int(std::min<std::size_t>(n, std::size_t(exact_below)));
+    const int lists = std::max(1, std::min(nlist, std::min(training_size, c.exact_below) / 39));
+    const double t0 = wall_ms();
+    ApproximateIndex first(dim, c);
+    first.add_all(map);
+    const double build = (wall_ms() - t0) / 1e3;
+    const std::string tmp = "/tmp/bench_scale_" + std::to_string(n) + ".ann";
+    first.save(tmp);
+    for (const int np : nprobes) {
+      ApproximateIndex idx = ApproximateIndex::load(tmp);  // the same lists, searched with nprobe np
+      idx.set_nprobe(np);
+      time_knn("faiss-ivf" + std::to_string(lists) + " nprobe " + std::to_string(np),
+               build, idx.memory_bytes(), [&] { return idx.knn(queries, k); });
+    }
+    std::remove(tmp.c_str());
+  }
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -193,8 +273,23 @@ int main(int argc, char** argv) {
   cli.add_flag("--kernels", only_kernels, "Only time kNN and verification against map size");
   cli.add_option("--descriptors", descriptors_file, "--kernels: also float vs int8 kNN over this map file's descriptors");
   cli.add_option("--queries", queries_file, "--kernels: query with this map file's descriptors (default: every 7th map entry)");
+  std::vector<std::size_t> scale_sizes;
+  std::vector<int> nprobes{8, 16, 32, 64};
+  int nlist = 1024, scale_queries = 200, training_size = 65536, exact_below = 100000;
+  cli.add_option("--training-size", training_size, "--scale: FAISS training sample")->capture_default_str();
+  cli.add_option("--exact-below", exact_below, "--scale: FAISS index trained at this size (at most the map size)")
+      ->capture_default_str();
+  cli.add_option("--scale", scale_sizes, "Only the synthetic scale benchmark at these map sizes (comma-separated)")
+      ->delimiter(',');
+  cli.add_option("--nprobe", nprobes, "--scale: FAISS nprobe values")->delimiter(',')->capture_default_str();
+  cli.add_option("--nlist", nlist, "--scale: FAISS inverted lists")->capture_default_str();
+  cli.add_option("--scale-queries", scale_queries, "--scale: queries")->capture_default_str();
   CLI11_PARSE(cli, argc, argv);
   try {
+    if (!scale_sizes.empty()) {
+      scale(scale_sizes, nprobes, nlist, training_size, exact_below, std::size_t(scale_queries), 64, 5);
+      return 0;
+    }
     if (only_kernels || root.empty()) {
       kernels(descriptors_file, queries_file);
       if (root.empty()) return 0;

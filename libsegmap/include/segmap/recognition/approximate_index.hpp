@@ -1,0 +1,130 @@
+#pragma once
+// k-nearest-neighbour retrieval for large maps (issue #18, part B): exact search (DescriptorIndex,
+// the oracle) below a size threshold, an approximate FAISS index above it.
+//
+// Backends (`index`):
+//   exact      always DescriptorIndex (today's GEMM / int8 kernel).
+//   faiss-ivf  DescriptorIndex until the map has `exact_below` entries; then an inverted file
+//              (IVF, `nlist` lists, a flat coarse quantizer) trained by k-means on at most
+//              `training_size` of the entries, with 8-bit scalar-quantised codes (SQ8: 64 bytes a
+//              64-d descriptor + an 8-byte id in FAISS's lists), searching `nprobe` lists. The exact
+//              index is then released: above the threshold the FAISS index is the only store.
+//   auto       faiss-ivf when libsegmap was built with FAISS, else exact.
+// Why IVF-SQ8 and not HNSW: HNSW keeps 2 M neighbour ids a vector (M = 32: 256 bytes) on top of
+// the vectors, over the 100 bytes a segment of the issue; IVF-SQ8 costs 73-74 bytes a segment
+// (64 code + 8 id + 1 removal flag + the centres). Measured (docs/benchmarks.md, "Approximate
+// index"): at 1M entries, nlist 1024 / nprobe 8 gives recall@64 0.970 at 0.81 ms a query (one core);
+// recall saturates near 0.99, the SQ8 and int8 quantisation's limit.
+// The lists are trained once, when the map reaches exact_below; a map that grows far past that
+// (10x and more) keeps them, and the lists lengthen (latency grows with size / nlist).
+//
+// Ids are insertion numbers and never change. remove() masks an entry (and deletes it from the
+// FAISS lists: a scan of every list, O(size), as FAISS keeps no id-to-list map here, which would
+// cost ~16 bytes an entry); knn() never returns removed entries nor those flagged 0 in `allowed`
+// (FAISS: through an IDSelectorBitmap inside the scan, so masked entries cost no recall).
+// FAISS is an optional dependency: without it (SEGMAP_HAVE_FAISS undefined in libsegmap) asking
+// for faiss-ivf throws a ConfigError; FAISS headers appear only in src/recognition/faiss_ivf.cpp.
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "segmap/recognition/descriptor_index.hpp"
+
+namespace segmap::recognition {
+
+struct ApproximateIndexConfig {
+  std::string index = "exact";
+  int exact_below = 100000;
+  int nlist = 1024;
+  int nprobe = 8;
+  int training_size = 65536;
+  int seed = 1234;
+
+  template <class V>
+  void visit(V& v) {
+    v.choice("index", index, {"exact", "auto", "faiss-ivf"},
+             "Map retrieval: exact (brute force, DescriptorIndex), faiss-ivf (exact below exact_below entries, "
+             "then a FAISS IVF index with 8-bit scalar-quantised codes; ConfigError when libsegmap was built "
+             "without FAISS) or auto (faiss-ivf when built with FAISS, else exact).");
+    v.field("exact_below", exact_below,
+            "faiss-ivf: search exactly while the map has fewer entries than this; at this size the FAISS "
+            "index is trained and takes over (exact int8: 0.19-0.26 ms a query at 100k; docs/benchmarks.md).",
+            {1, 1000000000});
+    v.field("nlist", nlist,
+            "faiss-ivf: inverted lists (k-means centres); at most min(training_size, exact_below) / 39 are "
+            "trained (FAISS wants 39 training points a centre). Default 1024: trained in ~4 s at 100k entries; "
+            "4096 (with training_size and exact_below 262144) is 2.5x faster at 1M entries but trains for ~1 min.",
+            {1, 1000000});
+    v.field("nprobe", nprobe,
+            "faiss-ivf: lists scanned a query. Default 8: at 1M entries and nlist 1024 recall@64 0.97 at "
+            "0.8 ms a query (docs/benchmarks.md, \"Approximate index\"); the cost is linear in nprobe.",
+            {1, 1000000});
+    v.field("training_size", training_size,
+            "faiss-ivf: at most this many entries (a seeded random sample) train the lists.", {1, 100000000});
+    v.field("seed", seed, "faiss-ivf: seed of the training sample and of k-means.", {0, 2147483647});
+  }
+};
+
+/// True when libsegmap was built with FAISS.
+bool have_faiss();
+
+class ApproximateIndex {
+ public:
+  /// An empty index of `dim`-value descriptors. `exact` configures the exact index (storage
+  /// float/int8). Throws ConfigError on a bad config or faiss-ivf without FAISS.
+  explicit ApproximateIndex(int dim, const ApproximateIndexConfig& config = {},
+                            const DescriptorIndexConfig& exact = {});
+  ~ApproximateIndex();
+  ApproximateIndex(ApproximateIndex&&) noexcept;
+  ApproximateIndex& operator=(ApproximateIndex&&) noexcept;
+
+  int dim() const { return dim_; }
+  /// Entries added (removed ones included: ids are not reused).
+  std::size_t size() const { return removed_.size(); }
+  std::size_t removed() const { return removed_count_; }
+  /// The FAISS index is in use (size() reached exact_below with faiss-ivf).
+  bool approximate() const;
+  const ApproximateIndexConfig& config() const { return config_; }
+  /// Bytes held for the entries: exact storage or FAISS codes + ids + lists, plus the removal flags.
+  std::size_t memory_bytes() const;
+
+  /// Appends one entry; returns its id. Crossing exact_below trains the FAISS index (O(n) once).
+  std::uint32_t add(const Eigen::Ref<const Eigen::VectorXf>& descriptor);
+  /// Appends every column.
+  void add_all(const DescriptorMatrix& descriptors);
+  /// Lists scanned a query from now on (config().nprobe); ConfigError when < 1.
+  void set_nprobe(int nprobe);
+  /// Masks entry `id` (never returned again); FAISS: also deletes it from its list.
+  void remove(std::uint32_t id);
+
+  /// The k nearest (not removed, allowed) entries of every query column, ascending by distance.
+  /// Exact below the threshold (DescriptorIndex::knn), approximate above it.
+  std::vector<std::vector<Neighbor>> knn(const DescriptorMatrix& queries, std::size_t k,
+                                         const std::vector<std::uint8_t>& allowed = {}) const;
+
+  /// Writes the index (exact part or FAISS blob, removal flags) to `path`; OutputError on failure.
+  void save(const std::string& path) const;
+  /// Reads a file of save(). InputError naming the file when it is truncated, corrupt (checksum),
+  /// of another version, or when FAISS rejects its blob; ConfigError when it holds a FAISS index
+  /// and this build has none.
+  static ApproximateIndex load(const std::string& path);
+
+  class Faiss;  // the FAISS backend (src/recognition/faiss_ivf.cpp)
+
+ private:
+  std::vector<std::uint8_t> mask(const std::vector<std::uint8_t>& allowed) const;
+  void start_faiss();
+
+  int dim_ = 0;
+  ApproximateIndexConfig config_;
+  DescriptorIndexConfig exact_config_;
+  bool use_faiss_ = false;
+  DescriptorIndex exact_;
+  std::unique_ptr<Faiss> faiss_;
+  std::vector<std::uint8_t> removed_;
+  std::size_t removed_count_ = 0;
+};
+
+}  // namespace segmap::recognition
