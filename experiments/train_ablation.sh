@@ -70,6 +70,9 @@ VARIANTS=(
   "x-k2-occl0.8|configs/train/segmap.yaml|augmentation.max_occluded_fraction=0.8"
   "s-segmini|configs/train/segmap.yaml|$MINI"
   "s-segmini-x2|configs/train/segmap.yaml|$MINI steps_x=2"
+  "s-segmini-x2-seed2|configs/train/segmap.yaml|$MINI steps_x=2 seed=2"
+  "s-segmini-x3|configs/train/segmap.yaml|$MINI steps_x=3"
+  "u-recipe-k2-seed2|configs/train/segmap.yaml|seed=2"
 )
 
 [ $# -ge 1 ] || { usage; exit 2; }

@@ -57,7 +57,8 @@ struct DescriptorIndexConfig {
              "of float's k = 64 neighbours (docs/localization.md, \"int8 descriptors\").");
     v.field("int8_fit_size", int8_fit_size,
             "int8: the map holds its first descriptors as floats and fits the quantiser when it has this many "
-            "(a saved map is quantised whatever its size).",
+            "(below it the map is held and saved as floats; codes loaded from an int8 map file are kept, "
+            "whatever their number).",
             {1, 100000000});
     v.field("int8_refit_growth", int8_refit_growth,
             "int8: refit the quantiser when the map has grown by this factor since the last fit and values "
