@@ -72,6 +72,8 @@ VARIANTS=(
   "s-segmini-x2|configs/train/segmap.yaml|$MINI steps_x=2"
   "s-segmini-x2-seed2|configs/train/segmap.yaml|$MINI steps_x=2 seed=2"
   "s-segmini-x3|configs/train/segmap.yaml|$MINI steps_x=3"
+  "s-segmini-x2-seed3|configs/train/segmap.yaml|$MINI steps_x=2 seed=3"
+  "s-segmini-x2-across-minc0|configs/train/segmap.yaml|$MINI steps_x=2 class_pairing=across_tracks data=extra"
   "u-recipe-k2-seed2|configs/train/segmap.yaml|seed=2"
 )
 
