@@ -66,7 +66,10 @@ def raster_top_view(ax, xs, ys, cs, pixels=900):
     scale = pixels / max(x1 - x0, y1 - y0, 1e-6)
     w, h = int((x1 - x0) * scale) + 1, int((y1 - y0) * scale) + 1
     img = np.ones((h, w, 3))
-    img[((ys - y0) * scale).astype(int), ((xs - x0) * scale).astype(int)] = cs
+    # float32 points against float64 bounds: the farthest point can round onto pixel w (or h); clip it back.
+    rows = np.clip(((ys - y0) * scale).astype(int), 0, h - 1)
+    cols = np.clip(((xs - x0) * scale).astype(int), 0, w - 1)
+    img[rows, cols] = cs
     ax.imshow(img, origin="lower", extent=(x0, x0 + w / scale, y0, y0 + h / scale), interpolation="nearest")
 
 
