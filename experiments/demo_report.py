@@ -100,7 +100,22 @@ def main():
         except (TypeError, ValueError, ZeroDivisionError):
             return "-"
 
+    def trained_model():
+        """e.g. "segmini, 480 training steps" from the run's config.yaml and metrics.csv."""
+        cfg = os.path.join(d, "runs", "segmap", "config.yaml")
+        text = open(cfg).read() if os.path.exists(cfg) else ""
+        get = lambda key, indent="": (re.search(r"^%s%s:\s*(\S+)" % (indent, key), text, re.M) or [None, None])[1]
+        arch = get("architecture", r"\s+")  # under model:
+        arch = arch.strip("\"'") if arch else arch
+        epochs, batches = get("epochs"), get("max_batches_per_epoch")  # top level (semantic: has its own epochs)
+        if arch is None:
+            return "-"
+        if epochs and batches and batches != "0":
+            return "%s, %d training steps (%s x %s)" % (arch, int(epochs) * int(batches), epochs, batches)
+        return "%s, %s epochs" % (arch, epochs or "-")
+
     rows = [
+        ("descriptor CNN (architecture, training steps)", trained_model(), "runs/segmap/config.yaml, metrics.csv", "segmap (SegMini: half the filters)"),
         ("ROC AUC, SegMap", num(auc.get("segmap", {}).get("auc")), "eval/auc.csv", "figure only (SegMap clearly above the eigenvalue baseline)"),
         ("ROC AUC, eigenvalue baseline", num(auc.get("eigen", {}).get("auc")), "eval/auc.csv", ""),
         ("median k at completeness 90-100 %, SegMap", num(median_k("segmap", 0.9), "%.1f"), "eval/kneighbours.csv", "about 1 order of magnitude below the baseline"),

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The README's first command: installs dependencies, builds, and runs the whole SegMap
 # pipeline on simulated towns: simulate a train and a test drive, extract segment datasets,
-# train SegMap (and its semantic head), evaluate it against the eigenvalue baseline,
-# localize online with loop closures on the test drive, and write demo-out/report.md.
+# train the SegMap descriptor (SegMini at the CPU recipe) and its semantic head, evaluate it
+# against the eigenvalue baseline, localize online with loop closures on the test drive, and
+# write demo-out/report.md.
 #
 #   scripts/demo.sh [--out DIR] [--quick] [--force] [--kitti DIR] [--no-build]
 #
@@ -60,7 +61,7 @@ run_stage() {
 }
 
 if [ "$QUICK" = 1 ]; then
-  # Two different tiny towns (seeds 7 and 8); a short SegMap schedule; the online run on the test town.
+  # Two different tiny towns (seeds 7 and 8); a short training schedule; the online run on the test town.
   SIM_TRAIN=(--config configs/sim/tiny.yaml --seed 7 --set sensor.azimuth_steps=1000)
   SIM_TEST=(--config configs/sim/tiny.yaml --seed 8 --set sensor.azimuth_steps=1000)
   TRAIN_SET=(--set epochs=2 --set max_batches_per_epoch=30 --set batch_size=16 --set max_val_samples=256
@@ -71,14 +72,19 @@ if [ "$QUICK" = 1 ]; then
 else
   SIM_TRAIN=(--config configs/sim/town-loops.yaml --set output.max_scans=2600)
   SIM_TEST=(--config configs/sim/demo-test.yaml)
-  # 240 steps of configs/train/segmap.yaml's recipe (about 2.5 minutes on 2 cores): more steps of it retrieve
-  # worse on the other town (800: median k 65 instead of 21; docs/trainer.md, "Ablation").
-  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=60 --set max_val_samples=1000 --set semantic.epochs=30
+  # 480 steps of SegMini at the CPU recipe (configs/train/segmini-recipe.yaml), less CPU time than SegMap's 240
+  # steps of the same recipe and a better descriptor on the other town (ROC AUC 0.86 against 0.845 over seeds;
+  # docs/trainer.md, "Sixth ablation").
+  TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=120 --set max_val_samples=1000 --set semantic.epochs=30
              --set semantic.max_observations_per_segment=2)
   EVAL_SET=()
   MAPQ_SET=(--set map_scans=500)  # the first pass of demo-test.yaml
   LOC_CONFIG=configs/localize/sim.yaml
 fi
+
+# The descriptor CNN: SegMini (SegMap's architecture at half the filters) at the CPU recipe. The run stays in
+# runs/segmap (the SegMap-family model the later stages and tools read by default).
+TRAIN_CONFIG=configs/train/segmini-recipe.yaml
 
 stage_build() {
   scripts/install-deps.sh
@@ -113,7 +119,7 @@ stage_extract() {
 stage_train() {
   local resume=()
   [ -f "$OUT/runs/segmap/checkpoints/last" ] && resume=(--resume)
-  "$BIN/segmap-train" --config configs/train/segmap.yaml --data "$OUT/data/train.h5" --out "$OUT/runs/segmap" \
+  "$BIN/segmap-train" --config "$TRAIN_CONFIG" --data "$OUT/data/train.h5" --out "$OUT/runs/segmap" \
     "${TRAIN_SET[@]}" "${resume[@]}"
 }
 
@@ -155,7 +161,7 @@ else
   STAGE_NO=$((STAGE_NO + 1)); echo "=== [demo 2/${N_STAGES}] real KITTI at $KITTI: nothing to simulate"
 fi
 run_stage extract "extract segments and ground-truth correspondences (HDF5)" stage_extract
-run_stage train "train SegMap (short schedule) and its semantic head" stage_train
+run_stage train "train the SegMap descriptor (SegMini, 480 steps) and its semantic head" stage_train
 run_stage eval "evaluate SegMap against the eigenvalue baseline (ROC, k-neighbours)" stage_eval
 run_stage localize "online loop closure with pose-graph correction on the test drive" stage_localize
 run_stage localize_map_query "global localization on the test drive (map from its first scans, queries from the rest)" stage_localize_map_query
