@@ -98,27 +98,12 @@ for d in "${DESCS[@]}"; do
 done
 mv "$OUT/commands.txt.tmp" "$OUT/commands.txt"
 
-/usr/bin/python3 - "$OUT" "$KS" "${DESCS[@]}" <<'EOF'
-import csv, math, os, re, sys
+SEGMAP_EXPERIMENTS=$SRC/experiments /usr/bin/python3 - "$OUT" "$KS" "${DESCS[@]}" <<'EOF'
+import csv, math, os, sys
+sys.path.insert(0, os.environ["SEGMAP_EXPERIMENTS"])
+from demo_report import read_summary_yaml as summary  # segmap-localize's flat summary.yaml
 out, ks = sys.argv[1], [int(k) for k in sys.argv[2].split(",")]
 names = [d.split("|", 1)[0] for d in sys.argv[3:]]
-
-def summary(path):
-    """segmap-localize's flat summary.yaml: 'key: value' and 'key: {a: 1, b: 2}'."""
-    flat = {}
-    for line in open(path):
-        m = re.match(r"^([A-Za-z0-9_]+):\s*(.*)$", line.rstrip())
-        if not m:
-            continue
-        key, value = m.groups()
-        if value.startswith("{"):
-            for part in value.strip("{}").split(","):
-                if ":" in part:
-                    a, b = part.split(":", 1)
-                    flat[key + "." + a.strip()] = b.strip()
-        else:
-            flat[key] = value
-    return flat
 
 def number(s, what):
     x = float(s)  # 'null' and missing keys raise: a run without revisits is not scored
