@@ -14,6 +14,8 @@ PACKAGES=(
   libqhull-dev          # convex hulls and their intersection (ground-truth Jaccard index)
   libembree-dev         # ray casting in the LiDAR simulator
   libceres-dev          # pose-graph optimisation
+  libfaiss-dev          # FAISS 1.7.3: the approximate map index for large maps (map.index.type: faiss-ivf, issue #18);
+                        # optional in CMake (SEGMAP_WITH_FAISS), without it the map index is exact only
   libpcl-dev            # PCD/PLY prior maps (--map-cloud, pcl::io); test oracles, ICP refinement
   # plots and interop checks
   python3-matplotlib python3-h5py hdf5-tools

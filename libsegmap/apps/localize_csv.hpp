@@ -1,6 +1,7 @@
 #pragma once
 // segmap-localize's CSV helpers shared by its modes.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <sstream>
@@ -26,16 +27,27 @@ inline void pose_cols(std::ostringstream& os, const Pose& p) {
 }
 
 /// summary.yaml's `map_descriptor_storage` line: how the map holds its descriptors and, int8,
-/// how many values were clamped (a nonzero count says some descriptors are wrong beyond the bound).
+/// how many values were clamped (a nonzero count says some descriptors are wrong beyond the bound);
+/// and its `map_index` line: the retrieval index (map.index.type) and whether FAISS holds the map.
 inline std::string descriptor_storage_yaml(const recognition::SegmentMap& map) {
+  const recognition::ApproximateIndex& index = map.index();
   const recognition::DescriptorIndex& d = map.descriptors();
   std::ostringstream os;
-  os << "map_descriptor_storage: {storage: " << (d.int8() ? "int8" : "float")
-     << ", bytes_per_descriptor: " << d.bytes_per_descriptor();
-  if (d.int8())
-    os << ", quantised: " << (d.quantised() ? "true" : "false") << ", values_clamped: " << d.values_clamped()
-       << ", refits: " << d.refits() << ", error_bound: " << (d.quantised() ? d.quantiser().error_bound() : 0.f);
+  if (index.approximate()) {
+    os << "map_descriptor_storage: {storage: faiss-ivf-sq8, bytes_per_descriptor: " << index.bytes_per_descriptor();
+  } else {
+    os << "map_descriptor_storage: {storage: " << (d.int8() ? "int8" : "float")
+       << ", bytes_per_descriptor: " << d.bytes_per_descriptor();
+    if (d.int8())
+      os << ", quantised: " << (d.quantised() ? "true" : "false") << ", values_clamped: " << d.values_clamped()
+         << ", refits: " << d.refits() << ", error_bound: " << (d.quantised() ? d.quantiser().error_bound() : 0.f);
+  }
   os << "}\n";
+  const std::size_t slots = std::max<std::size_t>(1, index.size());
+  os << "map_index: {type: " << index.config().type << ", approximate: " << (index.approximate() ? "true" : "false")
+     << ", exact_below: " << index.config().exact_below << ", nprobe: " << index.config().nprobe
+     << ", slots: " << index.size() << ", removed: " << index.removed()
+     << ", bytes_per_slot: " << double(index.memory_bytes()) / double(slots) << "}\n";
   return os.str();
 }
 

@@ -41,7 +41,7 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
   recognition::SegmentMap map(describer.dim(), map_config);
   csv << "query_frame,robot,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg\n";
   std::vector<double> errs;
-  std::size_t associations = 0, cloud_bytes = 0, segment_bytes = 0, descriptor_bytes = 0;
+  std::size_t associations = 0, cloud_bytes = 0, segment_bytes = 0, descriptor_bytes = 0, descriptor_int8_bytes = 0;
   std::vector<std::size_t> robot_assoc(n_r, 0);
   app::Progress prog("robots", per, "steps");
   const double t_begin = gt_seq.time(frames[0]);
@@ -72,7 +72,10 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
       tms[r].frame = f;
       cloud_bytes += 12 * scans[r].points.size();
       segment_bytes += 12 * tms[r].t.described_points;
+      // A descriptor sent as f32 values or as int8 codes (map.descriptor_storage: int8; the receiver
+      // holds the map's quantiser), each with the paper's 36 bytes (288 bits) of metadata.
       descriptor_bytes += tms[r].t.described_segments * (static_cast<std::size_t>(describer.dim()) * 4 + 36);
+      descriptor_int8_bytes += tms[r].t.described_segments * (static_cast<std::size_t>(describer.dim()) + 36);
       csv << f << "," << r << "," << (res.accepted ? 1 : 0) << ",";
       if (res.accepted) {
         const Pose gt = gt_seq.pose_velo(f);
@@ -99,9 +102,10 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
   char buf[1024];
   std::snprintf(buf, sizeof(buf),
                 "robots: %d\nsteps: %zu\nplayback_s: %.1f\nglobal_associations: %zu\nmedian_association_error_m: %.3f\n"
-                "map_segments: %zu\nbandwidth_kB_per_s: {local_clouds: %.1f, segments: %.1f, descriptors: %.1f}\n",
+                "map_segments: %zu\nbandwidth_kB_per_s: {local_clouds: %.1f, segments: %.1f, descriptors: %.1f, "
+                "descriptors_int8: %.1f}\n",
                 robots, per, secs, associations, median(errs), map.size(), cloud_bytes / 1000.0 / secs,
-                segment_bytes / 1000.0 / secs, descriptor_bytes / 1000.0 / secs);
+                segment_bytes / 1000.0 / secs, descriptor_bytes / 1000.0 / secs, descriptor_int8_bytes / 1000.0 / secs);
   summary << buf << "associations_per_robot: [";
   for (std::size_t r = 0; r < n_r; ++r) summary << (r ? ", " : "") << robot_assoc[r];
   summary << "]\n";

@@ -313,34 +313,45 @@ std::size_t write_seeds(const fs::path& dir) {
   dataset::write_hdf5(h5, d);
   put("dataset", "four.h5", io::read_file(h5));
 
-  // Map files of three segments, with and without their points, and with int8 descriptors.
-  for (int variant = 0; variant < 3; ++variant) {
-    const bool with_points = variant == 1, int8 = variant == 2;
+  // Map files of three segments, with and without their points, and with int8 descriptors; with
+  // FAISS (the main build's replay) also one of 60 segments whose descriptors are a FAISS IVF-SQ8
+  // index (version 3's index part).
+  for (int variant = 0; variant < 4; ++variant) {
+    const bool with_points = variant == 1, int8 = variant == 2, faiss = variant == 3;
+    if (faiss && !recognition::have_faiss()) continue;
     recognition::SegmentMapConfig mc;
     mc.keep_points = with_points;
     mc.descriptors.descriptor_storage = int8 ? "int8" : "float";
     mc.descriptors.int8_fit_size = 1;
+    if (faiss) {
+      mc.duplicate_distance_m = 0;
+      mc.index.type = "faiss-ivf";
+      mc.index.exact_below = 60;  // trained on all 60 (SQ8's ranges cover them: no clamped value)
+      mc.index.nlist = 1;
+    }
     recognition::SegmentMap map(8, mc);
-    for (std::uint64_t i = 0; i < 3; ++i) {
+    for (std::uint64_t i = 0; i < (faiss ? 60u : 3u); ++i) {
       recognition::MapSegment e;
       e.id = 7 + i;
-      e.centroid = Eigen::Vector3d(10.0 * i, -3.0, 0.5);
+      e.centroid = Eigen::Vector3d(10.0 * double(i), -3.0, 0.5);
       e.frame = 2 * i;
       e.time = 0.2 * double(i);
-      e.semantic_class = std::int16_t(i) - 1;
+      e.semantic_class = std::int16_t(i % 3) - 1;
       e.num_points = 4;
       if (with_points)
         for (int k = 0; k < 4; ++k) e.points.emplace_back(float(k), 0.5f, float(i));
       Eigen::VectorXf desc = Eigen::VectorXf::LinSpaced(8, float(i), float(i) + 1.f);
       map.insert(std::move(e), desc);
     }
+    if (faiss && !map.index().approximate()) throw Error("fuzz seeds: the FAISS seed map is not approximate");
     description::DescriptorSignature sig;
     sig.kind = "eigen";
     sig.dim = 8;
     sig.parameters = "seed";
     const fs::path f = scratch() / "seed.map";
     localization::save_map_file(f, map, sig, {Pose::Identity(), pose_at(0.3, 1, 1, 0)}, with_points, "seed corpus");
-    put("map", int8 ? "three-int8.map" : with_points ? "with-points.map" : "three.map", io::read_file(f));
+    put("map", faiss ? "sixty-faiss.map" : int8 ? "three-int8.map" : with_points ? "with-points.map" : "three.map",
+        io::read_file(f));
   }
   return files;
 }

@@ -18,6 +18,10 @@ segmap_add_test(test_localization
   # test_localize_app.cpp parses the summaries with yaml-cpp.
   LIBS segmap_pcl pcl_io pcl_common yaml-cpp)
 add_dependencies(test_localization segmap-localize)
+# Map files holding a FAISS index: only when CMake found FAISS (issue #18).
+if(SEGMAP_HAVE_FAISS)
+  target_sources(test_localization PRIVATE test_map_file_faiss.cpp)
+endif()
 
 # Benchmark (not a test): per-scan latency of the localization pipeline; part of 'bench'.
 add_executable(bench_localization bench_localization.cpp)

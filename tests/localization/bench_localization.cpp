@@ -8,12 +8,18 @@
 //   bench_localization --kernels                                            # kNN + verification vs map size
 //   bench_localization --kernels --descriptors MAP --queries MAP2           # + float vs int8 kNN on saved maps' descriptors
 //   OMP_NUM_THREADS=1 bench_localization --scale 10000,100000,1000000         # exact float / int8 / FAISS IVF vs map size
+//   OMP_NUM_THREADS=1 bench_localization --scale 1000000 --segment-map        # + whole SegmentMaps (map.index.type exact,
+//                                                                            #   faiss-ivf): latency, recall, memory
 
+#include <malloc.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <fstream>
+#include <memory>
 #include <random>
 
 #include <CLI/CLI.hpp>
@@ -40,6 +46,15 @@ double pct(std::vector<double> v, double p) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
   return v[std::min(v.size() - 1, static_cast<std::size_t>(p * double(v.size() - 1) + 0.5))];
+}
+
+// Resident memory of this process [bytes], after returning freed heap memory to the system.
+std::size_t resident_bytes() {
+  malloc_trim(0);
+  std::ifstream f("/proc/self/statm");
+  std::size_t pages = 0, resident = 0;
+  f >> pages >> resident;
+  return resident * std::size_t(sysconf(_SC_PAGESIZE));
 }
 
 // Share of the float index's k neighbours that `got` also returns (recall@k against float).
@@ -186,7 +201,7 @@ void kernels(const std::string& descriptors_file, const std::string& queries_fil
 // and the approximate index (FAISS IVF-SQ8 above exact_below; one row per nprobe). Latency: median
 // over `reps` calls of all `nq` queries at once (the localizer's call), per query, wall and thread CPU.
 void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobes, int nlist, int training_size,
-           int exact_below, std::size_t nq, std::size_t k, int reps) {
+           int exact_below, std::size_t nq, std::size_t k, int reps, bool segment_map) {
   using namespace recognition;
   const int dim = 64;
   std::printf("scale: %d-d Gaussian mixture (n/100 centres ~ N(0,1), members sigma 0.3), %zu queries, k = %zu, "
@@ -235,9 +250,43 @@ void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobe
       time_knn("exact " + storage, build, idx.size() * (idx.bytes_per_descriptor() + sizeof(float)),
                [&] { return idx.knn(queries, k); });
     }
+    if (segment_map) {
+      // Whole maps (recognition::SegmentMap, the localizer's map) of the same descriptors, inserted one
+      // by one as the online map grows (no duplicate rule: every segment kept): knn through the map,
+      // and the memory of the map, index included: SegmentMap::memory_bytes() (entries, flags, centroids,
+      // index) and the growth of the process's resident memory while it was built.
+      for (const std::string type : {"exact", "faiss-ivf"}) {
+        if (type == "faiss-ivf" && !have_faiss()) continue;
+        SegmentMapConfig mc;
+        mc.duplicate_distance_m = 0;
+        mc.index.type = type;
+        mc.index.nlist = nlist;
+        mc.index.training_size = training_size;
+        mc.index.exact_below = int(std::min<std::size_t>(n, std::size_t(exact_below)));
+        mc.index.nprobe = nprobes.empty() ? 8 : nprobes.front();
+        const std::size_t rss0 = resident_bytes();
+        const double t0 = wall_ms();
+        auto sm = std::make_unique<SegmentMap>(dim, mc);
+        for (std::size_t i = 0; i < n; ++i) {
+          MapSegment seg;
+          seg.id = i;
+          seg.centroid = Eigen::Vector3d(double(i % 1000), double(i / 1000), 0);
+          seg.num_points = 100;
+          sm->insert(std::move(seg), map.col(Eigen::Index(i)));
+        }
+        const double build = (wall_ms() - t0) / 1e3;
+        const std::size_t rss = resident_bytes() - rss0;
+        time_knn("SegmentMap " + type + " np " + std::to_string(mc.index.nprobe), build, sm->index().memory_bytes(),
+                 [&] { return sm->knn(queries, k); });
+        std::printf("%10s %-22s index %.1f B, map %.1f B (SegmentMap::memory_bytes), resident growth %.1f B a segment\n",
+                    "", ("  memory " + type).c_str(), double(sm->index().memory_bytes()) / double(n),
+                    double(sm->memory_bytes()) / double(n), double(rss) / double(n));
+        std::fflush(stdout);
+      }
+    }
     if (!have_faiss()) continue;
     ApproximateIndexConfig c;
-    c.index = "faiss-ivf";
+    c.type = "faiss-ivf";
     c.nlist = nlist;
     c.training_size = training_size;
     c.exact_below = int(std::min<std::size_t>(n, std::size_t(exact_below)));
@@ -263,7 +312,7 @@ int main(int argc, char** argv) {
   CLI::App cli{"Per-scan latency of segment-based localization", "bench_localization"};
   std::string root, sequence = "00", model, descriptors_file, queries_file;
   int map_scans = 0, count = 0, repeat = 1;
-  bool only_kernels = false;
+  bool only_kernels = false, segment_map = false;
   cli.add_option("--kitti", root, "KITTI-format folder");
   cli.add_option("--sequence", sequence)->capture_default_str();
   cli.add_option("--map-scans", map_scans, "Scans that build the map (0: every scan, queried again)");
@@ -284,10 +333,13 @@ int main(int argc, char** argv) {
   cli.add_option("--nprobe", nprobes, "--scale: FAISS nprobe values")->delimiter(',')->capture_default_str();
   cli.add_option("--nlist", nlist, "--scale: FAISS inverted lists")->capture_default_str();
   cli.add_option("--scale-queries", scale_queries, "--scale: queries")->capture_default_str();
+  cli.add_flag("--segment-map", segment_map,
+               "--scale: also whole SegmentMaps (map.index.type exact and faiss-ivf, nprobe the first --nprobe): "
+               "latency, recall and memory a segment");
   CLI11_PARSE(cli, argc, argv);
   try {
     if (!scale_sizes.empty()) {
-      scale(scale_sizes, nprobes, nlist, training_size, exact_below, std::size_t(scale_queries), 64, 5);
+      scale(scale_sizes, nprobes, nlist, training_size, exact_below, std::size_t(scale_queries), 64, 5, segment_map);
       return 0;
     }
     if (only_kernels || root.empty()) {

@@ -182,7 +182,7 @@ TEST_CASE("map file: version, truncation, corruption and descriptor mismatches a
     write_bytes(tmp / "v7.map", s);
     const std::string e = error_of(tmp / "v7.map");
     CHECK(e.find("v7.map") != std::string::npos);
-    CHECK(e.find("map file version 7; this build reads versions 1 to 2") != std::string::npos);
+    CHECK(e.find("map file version 7; this build reads versions 1 to 3") != std::string::npos);
   }
   SECTION("truncated, at every length") {
     for (std::size_t n : {std::size_t(12), std::size_t(40), bytes.size() / 2, bytes.size() - 9, bytes.size() - 1}) {
@@ -423,11 +423,18 @@ TEST_CASE("map file: a truncated or inconsistent quantiser is a clear error", "[
     CHECK(error_of(tmp / "inf.map").find("inf.map: corrupt map file: descriptor quantiser: dimension 1 has a non-finite") !=
           std::string::npos);
   }
-  SECTION("an unknown storage, or int8 in a version 1 file") {
+  SECTION("an unknown storage, a FAISS index in a version 2 file, or int8 in a version 1 file") {
     std::string s = bytes;
-    s[16 + 4 + 8 + 8 + 3] = 2;  // the storage byte of the header
+    s[16 + 4 + 8 + 8 + 3] = 3;  // the storage byte of the header
     write_bytes(tmp / "storage.map", resealed(s));
-    CHECK(error_of(tmp / "storage.map").find("storage.map: corrupt map file: descriptor storage 2 in a version 2 file") !=
+    CHECK(error_of(tmp / "storage.map").find("storage.map: corrupt map file: descriptor storage 3 in a version 3 file") !=
+          std::string::npos);
+    s = bytes;
+    s[16 + 4 + 8 + 8 + 3] = 2;
+    const std::uint32_t two = 2;
+    std::memcpy(&s[8], &two, 4);
+    write_bytes(tmp / "v2faiss.map", resealed(s));
+    CHECK(error_of(tmp / "v2faiss.map").find("v2faiss.map: corrupt map file: descriptor storage 2 in a version 2 file") !=
           std::string::npos);
     s = bytes;
     const std::uint32_t one = 1;
@@ -441,4 +448,90 @@ TEST_CASE("map file: a truncated or inconsistent quantiser is a clear error", "[
       CHECK(error_of(tmp / "cut.map").find("cut.map: truncated map file") != std::string::npos);
     }
   }
+}
+
+TEST_CASE("map file: a version 2 file (int8 codes, no index part) still loads", "[localization][map_file][int8]") {
+  // Written by the version 2 writer (the fuzz seed corpus's three-int8.map: three segments, ids 7 to
+  // 9, descriptor i = 8 values evenly from i to i + 1, quantised from the first, two scan poses).
+  const fs::path v2 = fs::path(SEGMAP_SOURCE_DIR) / "tests/localization/data/map_v2_three_segments_int8.map";
+  const std::string bytes = io::read_file(v2);
+  std::uint32_t version = 0;
+  std::memcpy(&version, bytes.data() + 8, 4);
+  REQUIRE(version == 2);
+  for (const bool int8 : {false, true}) {
+    INFO("int8 map " << int8);
+    const MapFile m = load_map_file(v2, int8 ? int8_map_config(1) : float_map_config());
+    CHECK(m.int8_descriptors);
+    CHECK_FALSE(m.faiss_index);
+    CHECK(m.scan_poses.size() == 2);
+    REQUIRE(m.map.size() == 3);
+    CHECK(m.map.descriptors().quantised() == int8);
+    const MapFile f = load_map_file(v2, float_map_config());
+    for (std::uint32_t i = 0; i < 3; ++i) {
+      CHECK(m.map.entry(i).id == 7 + i);
+      CHECK(m.map.entry(i).centroid == Eigen::Vector3d(10.0 * i, -3.0, 0.5));
+      CHECK(m.map.descriptor(i) == f.map.descriptor(i));  // the codes as stored, decoded alike
+      // Fitted to entry 0 alone (a stress setting): entry 0 within half a step, the other two entries'
+      // values clamped (16 clamped values recorded by the file).
+      const Eigen::VectorXf want = Eigen::VectorXf::LinSpaced(8, float(i), float(i) + 1.f);
+      if (i == 0) CHECK((m.map.descriptor(i) - want).cwiseAbs().maxCoeff() <= 0.0021f);
+    }
+    if (int8) CHECK(m.map.descriptors().values_clamped() == 16);
+  }
+}
+
+TEST_CASE("map file: version 3's index part", "[localization][map_file]") {
+  test::TempDir tmp("segmap-map-file-v3");
+  // A file of 60 segments whose descriptors are a FAISS IVF-SQ8 index (written by a FAISS build's
+  // segmap-fuzz-replay seeds: its sixty-faiss.map; descriptor i = 8 values evenly from i to i + 1).
+  const fs::path faiss_file = fs::path(SEGMAP_SOURCE_DIR) / "tests/localization/data/map_v3_sixty_segments_faiss.map";
+  if (recognition::have_faiss()) {
+    recognition::SegmentMapConfig ivf;
+    ivf.index.type = "faiss-ivf";
+    const MapFile m = load_map_file(faiss_file, ivf);
+    CHECK(m.faiss_index);
+    REQUIRE(m.map.size() == 60);
+    CHECK(m.map.index().approximate());
+    const MapFile decoded = load_map_file(faiss_file, float_map_config());  // exact: decoded
+    CHECK_FALSE(decoded.map.index().approximate());
+    for (std::uint32_t i = 0; i < 60; ++i) {
+      CHECK(m.map.entry(i).id == 7 + i);
+      const Eigen::VectorXf want = Eigen::VectorXf::LinSpaced(8, float(i), float(i) + 1.f);
+      CHECK((m.map.descriptor(i) - want).cwiseAbs().maxCoeff() <= 0.2f);
+      CHECK(decoded.map.descriptor(i) == m.map.descriptor(i));
+    }
+    const auto r = m.map.knn(Eigen::VectorXf::LinSpaced(8, 20.f, 21.f), 1);
+    REQUIRE(r[0].size() == 1);
+    CHECK(m.map.entry(r[0][0].index).id == 27);
+  } else {
+    // No FAISS here: a ConfigError naming the file, whatever the map's configured index.
+    try {
+      load_map_file(faiss_file);
+      FAIL("a FAISS map file loaded without FAISS");
+    } catch (const ConfigError& e) {
+      const std::string what = e.what();
+      CHECK(what.find(faiss_file.string()) != std::string::npos);
+      CHECK(what.find("holds a FAISS index, but this build of libsegmap has no FAISS") != std::string::npos);
+    }
+  }
+  // Without a FAISS index the part is kind 0 and empty: anything else is corrupt.
+  recognition::SegmentMap map(8, float_map_config());
+  for (int i = 0; i < 5; ++i) {
+    recognition::MapSegment s;
+    s.id = std::uint64_t(i);
+    s.centroid = Eigen::Vector3d(5.0 * i, 1, 0);
+    map.insert(s, Eigen::VectorXf::Constant(8, float(i)));
+  }
+  description::DescriptorSignature sig;
+  sig.kind = "eigen";
+  sig.dim = 8;
+  save_map_file(tmp / "five.map", map, sig);
+  std::string s = io::read_file(tmp / "five.map");
+  std::uint32_t version = 0;
+  std::memcpy(&version, s.data() + 8, 4);
+  CHECK(version == 3);
+  CHECK(s.substr(s.size() - 17, 9) == std::string(9, '\0'));  // kind 0, 0 bytes, then the checksum
+  s[s.size() - 17] = 1;
+  write_bytes(tmp / "kind.map", resealed(s));
+  CHECK(error_of(tmp / "kind.map").find("kind.map: corrupt map file: index part of kind 1 and 0 bytes") != std::string::npos);
 }

@@ -41,7 +41,7 @@ TEST_CASE("approximate index below the threshold equals the exact index", "[appr
     DescriptorIndexConfig e;
     e.descriptor_storage = storage;
     ApproximateIndexConfig c;
-    c.index = have_faiss() ? "faiss-ivf" : "exact";
+    c.type = have_faiss() ? "faiss-ivf" : "exact";
     c.exact_below = 5000;
     ApproximateIndex idx(64, c, e);
     idx.add_all(map);
@@ -111,15 +111,15 @@ TEST_CASE("approximate index: truncated or garbage files are errors naming the f
 
 TEST_CASE("approximate index config errors", "[approximate_index]") {
   ApproximateIndexConfig c;
-  c.index = "hnsw";
+  c.type = "hnsw";
   REQUIRE_THROWS_AS(ApproximateIndex(8, c), ConfigError);
-  c.index = "faiss-ivf";
+  c.type = "faiss-ivf";
   if (have_faiss()) {
     REQUIRE_NOTHROW(ApproximateIndex(8, c));
   } else {
     REQUIRE_THROWS_WITH(ApproximateIndex(8, c), Catch::Contains("no FAISS"));
   }
-  c.index = "auto";
+  c.type = "auto";
   REQUIRE_NOTHROW(ApproximateIndex(8, c));
   c.nprobe = 0;
   REQUIRE_THROWS_AS(ApproximateIndex(8, c), ConfigError);

@@ -80,3 +80,45 @@ TEST_CASE("segment map stays bounded under repeated replacement", "[localization
   const auto r = map.knn(DescriptorMatrix::Constant(4, 1, 42.f), 1);
   CHECK(map.entry(r[0][0].index).id == 49 * 1000 + 42);
 }
+
+TEST_CASE("segment map: the index section defaults to exact and masks replaced slots", "[localization][map]") {
+  SegmentMapConfig c{1.0, false};
+  REQUIRE(c.index.type == "exact");
+  SegmentMap map(4, c);
+  for (int round = 0; round < 3; ++round)
+    for (int i = 0; i < 20; ++i) {
+      MapSegment s;
+      s.id = static_cast<std::uint64_t>(round * 100 + i);
+      s.centroid = Eigen::Vector3d(5.0 * i, 0, 0);
+      s.num_points = static_cast<std::uint32_t>(100 + round);
+      map.insert(s, Eigen::VectorXf::Constant(4, float(i + round)));
+    }
+  REQUIRE(map.size() == 20);
+  REQUIRE(map.slots() == 60);
+  CHECK_FALSE(map.index().approximate());
+  CHECK(map.index().removed() == 40);
+  for (std::uint32_t i = 0; i < map.slots(); ++i) CHECK(map.index().is_removed(i) == !map.alive(i));
+  // Only the last round's segments come back (an exact oracle: the nearest of value 7 is round 2's i = 5).
+  const auto r = map.knn(DescriptorMatrix::Constant(4, 1, 7.f), 20);
+  REQUIRE(r[0].size() == 20);
+  CHECK(map.entry(r[0][0].index).id == 205);
+  for (const auto& n : r[0]) CHECK(map.entry(n.index).id >= 200);
+  map.compact();
+  CHECK(map.slots() == 20);
+  CHECK(map.index().removed() == 0);
+  CHECK(map.entry(map.knn(DescriptorMatrix::Constant(4, 1, 7.f), 1)[0][0].index).id == 205);
+  if (!have_faiss()) {
+    SegmentMapConfig f;
+    f.index.type = "faiss-ivf";
+    CHECK_THROWS_AS(SegmentMap(4, f), ConfigError);
+    f.index.type = "auto";  // exact without FAISS
+    SegmentMap a(4, f);
+    for (int i = 0; i < 10; ++i) {
+      MapSegment s;
+      s.id = std::uint64_t(i);
+      s.centroid = Eigen::Vector3d(10.0 * i, 0, 0);
+      a.insert(s, Eigen::VectorXf::Constant(4, float(i)));
+    }
+    CHECK_FALSE(a.index().approximate());
+  }
+}

@@ -1,5 +1,6 @@
 #include "segmap/localization/map_file.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
@@ -15,8 +16,11 @@ constexpr char kOldMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'M', '1'};
 // Per record before the descriptor: id u64, centroid 3 f64, frame u64, time f64, class i16,
 // source u16, num_points u32, stored points u32.
 constexpr std::size_t kRecordHeader = 8 + 24 + 8 + 8 + 2 + 2 + 4 + 4;
-// The header's descriptor storage byte (version 2; reserved and 0 in version 1).
-constexpr std::uint8_t kStorageFloat = 0, kStorageInt8 = 1;
+// The header's descriptor storage byte (version 2; reserved and 0 in version 1). Version 3 adds
+// kStorageFaiss: the records hold no descriptor, the index part holds them as a FAISS IVF-SQ8 index.
+constexpr std::uint8_t kStorageFloat = 0, kStorageInt8 = 1, kStorageFaiss = 2;
+// Version 3's index part, after the records: u8 kind, u64 bytes, the bytes.
+constexpr std::uint8_t kIndexNone = 0, kIndexFaissIvfSq8 = 1;
 
 template <class T>
 void put(std::string& s, const T& v) {
@@ -73,10 +77,20 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
   if (d.dim != map.descriptor_dim())
     throw OutputError(path.string() + ": the map's descriptors have " + std::to_string(map.descriptor_dim()) +
                       " values, its signature says " + std::to_string(d.dim));
-  // The descriptors as the map holds them: int8 codes and their quantiser once the map is quantised,
-  // else f32 (an int8 map below its fit size too), so that a loaded map is the saved map.
+  // The descriptors as the map holds them: a FAISS index (its codes, lists and direct map) once the
+  // map's index is approximate, int8 codes and their quantiser once the map is quantised, else f32
+  // (an int8 map below its fit size too), so that a loaded map is the saved map.
   const recognition::DescriptorIndex& index = map.descriptors();
-  const bool int8 = index.quantised();
+  const bool faiss = map.index().approximate();
+  const bool int8 = !faiss && index.quantised();
+  std::vector<std::uint8_t> faiss_blob;
+  if (faiss) {
+    // The live slots in slot order are the records' order: a FAISS index of them renumbered 0, 1, ...
+    std::vector<std::uint32_t> live;
+    for (std::uint32_t i = 0; i < map.slots(); ++i)
+      if (map.alive(i)) live.push_back(i);
+    faiss_blob = map.index().removed() == 0 ? map.index().faiss_blob() : map.index().subset(live).faiss_blob();
+  }
   std::string header;
   put(header, static_cast<std::uint32_t>(d.dim));
   put(header, static_cast<std::uint64_t>(map.size()));
@@ -84,7 +98,7 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
   put(header, static_cast<std::uint8_t>(with_points ? 1 : 0));
   put(header, static_cast<std::uint8_t>(d.has_preprocessing ? 1 : 0));
   put(header, static_cast<std::uint8_t>(d.preprocessing.align ? 1 : 0));
-  put(header, static_cast<std::uint8_t>(int8 ? kStorageInt8 : kStorageFloat));
+  put(header, static_cast<std::uint8_t>(faiss ? kStorageFaiss : int8 ? kStorageInt8 : kStorageFloat));
   put(header, static_cast<std::int32_t>(d.preprocessing.grid_x));
   put(header, static_cast<std::int32_t>(d.preprocessing.grid_y));
   put(header, static_cast<std::int32_t>(d.preprocessing.grid_z));
@@ -120,7 +134,9 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
     put(s, e.num_points);
     const std::uint32_t stored = with_points ? static_cast<std::uint32_t>(e.points.size()) : 0;
     put(s, stored);
-    if (int8) {
+    if (faiss) {
+      // in the index part
+    } else if (int8) {
       index.codes(i, codes.data());
       s.append(reinterpret_cast<const char*>(codes.data()), codes.size());
     } else {
@@ -129,6 +145,9 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
     }
     for (std::uint32_t k = 0; k < stored; ++k) s.append(reinterpret_cast<const char*>(e.points[k].data()), 12);
   }
+  put(s, faiss ? kIndexFaissIvfSq8 : kIndexNone);
+  put(s, static_cast<std::uint64_t>(faiss_blob.size()));
+  s.append(reinterpret_cast<const char*>(faiss_blob.data()), faiss_blob.size());
   put(s, description::fnv1a64(s.data(), s.size()));
   io::write_file_atomic(path, s);
 }
@@ -171,11 +190,14 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   r.seek(body);
   if (d.dim <= 0 || d.dim > 100000)
     throw InputError(where + "corrupt map file: descriptor size " + std::to_string(d.dim));
-  if (storage != kStorageFloat && (version < 2 || storage != kStorageInt8))
+  const std::uint8_t max_storage = version >= 3 ? kStorageFaiss : version == 2 ? kStorageInt8 : kStorageFloat;
+  if (storage > max_storage)
     throw InputError(where + "corrupt map file: descriptor storage " + std::to_string(storage) + " in a version " +
-                     std::to_string(version) + " file (0: float" + (version >= 2 ? ", 1: int8)" : ")"));
-  const bool int8 = storage == kStorageInt8;
+                     std::to_string(version) + " file (0: float" + (version >= 2 ? ", 1: int8" : "") +
+                     (version >= 3 ? ", 2: FAISS index)" : ")"));
+  const bool int8 = storage == kStorageInt8, faiss = storage == kStorageFaiss;
   out.int8_descriptors = int8;
+  out.faiss_index = faiss;
   recognition::DescriptorQuantiser quantiser;
   std::uint64_t clamped = 0;
   if (int8) {
@@ -188,7 +210,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     const std::string problem = quantiser.problem();
     if (!problem.empty()) throw InputError(where + "corrupt map file: descriptor quantiser: " + problem);
   }
-  const std::size_t value_bytes = int8 ? 1 : 4;
+  const std::size_t value_bytes = faiss ? 0 : int8 ? 1 : 4;
   const std::size_t min_record = kRecordHeader + std::size_t(d.dim) * value_bytes;
   if (poses > r.left() / 96 || segments > r.left() / min_record)
     throw InputError(where + "truncated map file: " + std::to_string(s.size()) + " bytes cannot hold the " +
@@ -209,7 +231,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   recognition::DescriptorMatrix floats;
   std::vector<std::int8_t> codes;
   if (int8) codes.resize(static_cast<std::size_t>(segments) * std::size_t(d.dim));
-  else floats.resize(d.dim, static_cast<Eigen::Index>(segments));
+  else if (!faiss) floats.resize(d.dim, static_cast<Eigen::Index>(segments));
   for (std::uint64_t i = 0; i < segments; ++i) {
     const std::string what = "segment " + std::to_string(i) + " of " + std::to_string(segments);
     recognition::MapSegment e;
@@ -222,8 +244,9 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     e.num_points = r.get<std::uint32_t>(what);
     const auto stored = r.get<std::uint32_t>(what);
     if (int8) r.copy(codes.data() + i * std::size_t(d.dim), std::size_t(d.dim), what);
-    else r.copy(floats.col(static_cast<Eigen::Index>(i)).data(), std::size_t(d.dim) * 4, what);
-    if (!e.centroid.allFinite() || !std::isfinite(e.time) || (!int8 && !floats.col(static_cast<Eigen::Index>(i)).allFinite()))
+    else if (!faiss) r.copy(floats.col(static_cast<Eigen::Index>(i)).data(), std::size_t(d.dim) * 4, what);
+    if (!e.centroid.allFinite() || !std::isfinite(e.time) ||
+        (!int8 && !faiss && !floats.col(static_cast<Eigen::Index>(i)).allFinite()))
       throw InputError(where + "corrupt map file: " + what + " has a non-finite centroid, time or descriptor");
     r.need(std::size_t(stored) * 12, what);
     if (config.keep_points) {
@@ -234,12 +257,46 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     }
     entries.push_back(std::move(e));
   }
+  std::vector<std::uint8_t> faiss_blob;
+  if (version >= 3) {
+    const auto kind = r.get<std::uint8_t>("the index part");
+    const auto bytes = r.get<std::uint64_t>("the index part");
+    if (kind != (faiss ? kIndexFaissIvfSq8 : kIndexNone) || (!faiss && bytes != 0))
+      throw InputError(where + "corrupt map file: index part of kind " + std::to_string(kind) + " and " +
+                       std::to_string(bytes) + " bytes with descriptor storage " + std::to_string(storage) +
+                       " (expected kind " + std::to_string(faiss ? kIndexFaissIvfSq8 : kIndexNone) + ")");
+    const std::string what = "the FAISS index (" + std::to_string(bytes) + " bytes)";
+    r.need(static_cast<std::size_t>(std::min<std::uint64_t>(bytes, std::uint64_t(s.size()) + 1)), what);
+    faiss_blob.resize(static_cast<std::size_t>(bytes));
+    r.copy(faiss_blob.data(), faiss_blob.size(), what);
+  }
   if (r.left() < 8) throw InputError(where + "truncated map file: " + std::to_string(s.size()) + " bytes, no checksum");
   if (r.left() > 8)
-    throw InputError(where + "corrupt map file: " + std::to_string(r.left() - 8) + " bytes after the last segment");
+    throw InputError(where + "corrupt map file: " + std::to_string(r.left() - 8) + " bytes after the " +
+                     (version >= 3 ? "index part" : "last segment"));
   const auto stored_sum = r.get<std::uint64_t>("the checksum");
   if (stored_sum != description::fnv1a64(s.data(), s.size() - 8))
     throw InputError(where + "corrupt map file: checksum mismatch (the file was changed after it was written)");
+  if (faiss) {
+    // The file's FAISS index (checksummed above, so FAISS parses what save_map_file wrote): kept as
+    // the map's index unless the config asks for an exact map, which gets the decoded descriptors in
+    // its storage (as a float map gets an int8 file's codes decoded). Without FAISS: a ConfigError
+    // naming the file.
+    const bool keep = config.index.type == "faiss-ivf" || (config.index.type == "auto" && recognition::have_faiss());
+    recognition::ApproximateIndexConfig ic = config.index;
+    if (!keep) ic.type = "exact";  // only to decode (and without FAISS, for from_faiss_blob's own error)
+    recognition::ApproximateIndex ann = recognition::ApproximateIndex::from_faiss_blob(
+        faiss_blob, d.dim, static_cast<std::size_t>(segments), ic, config.descriptors, path.string());
+    if (keep) {
+      out.map = recognition::SegmentMap::from_entries(std::move(entries), std::move(ann), config);
+      return out;
+    }
+    recognition::DescriptorMatrix decoded(d.dim, static_cast<Eigen::Index>(segments));
+    for (std::uint32_t i = 0; i < ann.size(); ++i) decoded.col(i) = ann.descriptor(i);
+    out.map = recognition::SegmentMap::from_entries(std::move(entries), recognition::DescriptorIndex(decoded, config.descriptors),
+                                                    config);
+    return out;
+  }
   // The map's storage is the config's: int8 codes are used as stored, or decoded for a float map;
   // float descriptors are quantised by an int8 map as it would quantise them when built.
   const recognition::DescriptorIndexConfig& storage_config = config.descriptors;

@@ -27,20 +27,22 @@ bool have_faiss() {
 namespace {
 
 void check_config(const ApproximateIndexConfig& c) {
-  if (c.index != "exact" && c.index != "auto" && c.index != "faiss-ivf")
-    throw ConfigError("map.index: '" + c.index + "' is not one of exact, auto, faiss-ivf");
-  if (c.index == "faiss-ivf" && !have_faiss())
-    throw ConfigError("map.index: faiss-ivf asked for, but this build of libsegmap has no FAISS "
+  if (c.type != "exact" && c.type != "auto" && c.type != "faiss-ivf")
+    throw ConfigError("map.index.type: '" + c.type + "' is not one of exact, auto, faiss-ivf");
+  if (c.type == "faiss-ivf" && !have_faiss())
+    throw ConfigError("map.index.type: faiss-ivf asked for, but this build of libsegmap has no FAISS "
                       "(apt-get install libfaiss-dev and re-run cmake), use exact or auto");
-  if (c.exact_below < 1) throw ConfigError("map.exact_below: must be at least 1");
-  if (c.nlist < 1) throw ConfigError("map.nlist: must be at least 1");
-  if (c.nprobe < 1) throw ConfigError("map.nprobe: must be at least 1");
-  if (c.training_size < 1) throw ConfigError("map.training_size: must be at least 1");
-  if (c.seed < 0) throw ConfigError("map.seed: must be at least 0");
+  if (c.exact_below < 1) throw ConfigError("map.index.exact_below: must be at least 1");
+  if (c.nlist < 1) throw ConfigError("map.index.nlist: must be at least 1");
+  if (c.nprobe < 1) throw ConfigError("map.index.nprobe: must be at least 1");
+  if (c.training_size < 1) throw ConfigError("map.index.training_size: must be at least 1");
+  if (c.seed < 0) throw ConfigError("map.index.seed: must be at least 0");
 }
 
 constexpr char kMagic[8] = {'S', 'G', 'M', 'P', 'A', 'N', 'N', 'I'};
-constexpr std::uint32_t kVersion = 1;
+// Version 2: FAISS blobs hold every id 0 .. n - 1 (removal masks only) and a direct map; version 1
+// blobs had removed entries deleted from their lists and are not read.
+constexpr std::uint32_t kVersion = 2;
 
 std::uint64_t fnv1a(const std::uint8_t* p, std::size_t n) {
   std::uint64_t h = 1469598103934665603ull;
@@ -89,12 +91,58 @@ struct Reader {
 ApproximateIndex::ApproximateIndex(int dim, const ApproximateIndexConfig& config, const DescriptorIndexConfig& exact)
     : dim_(dim), config_(config), exact_config_(exact), exact_(dim, exact) {
   check_config(config_);
-  use_faiss_ = config_.index == "faiss-ivf" || (config_.index == "auto" && have_faiss());
+  use_faiss_ = config_.type == "faiss-ivf" || (config_.type == "auto" && have_faiss());
+}
+
+ApproximateIndex ApproximateIndex::from_exact(DescriptorIndex exact, const ApproximateIndexConfig& config) {
+  ApproximateIndex idx(exact.dim(), config, exact.config());
+  idx.removed_.assign(exact.size(), 0);
+  idx.exact_ = std::move(exact);
+  if (idx.use_faiss_ && idx.live() >= std::size_t(config.exact_below)) idx.start_faiss();
+  return idx;
+}
+
+ApproximateIndex ApproximateIndex::from_faiss_blob(const std::vector<std::uint8_t>& blob, int dim, std::size_t entries,
+                                                   const ApproximateIndexConfig& config,
+                                                   const DescriptorIndexConfig& exact, const std::string& path) {
+  ApproximateIndex idx = [&] {
+    try {
+      return ApproximateIndex(dim, config, exact);
+    } catch (const ConfigError& err) {
+      throw ConfigError(path + ": " + err.what());
+    }
+  }();
+#ifdef SEGMAP_HAVE_FAISS
+  idx.faiss_ = load_faiss_ivf(blob, dim, config, path);
+  if (idx.faiss_->size() != entries)
+    throw InputError(path + ": the FAISS index holds " + std::to_string(idx.faiss_->size()) + " entries for " +
+                     std::to_string(entries) + " segments");
+  idx.removed_.assign(entries, 0);
+  return idx;
+#else
+  (void)blob;
+  (void)entries;
+  throw ConfigError(path + ": holds a FAISS index, but this build of libsegmap has no FAISS (apt-get install "
+                    "libfaiss-dev and re-run cmake, or re-save the map from a FAISS build with map.index.type=exact)");
+#endif
 }
 
 ApproximateIndex::~ApproximateIndex() = default;
 ApproximateIndex::ApproximateIndex(ApproximateIndex&&) noexcept = default;
 ApproximateIndex& ApproximateIndex::operator=(ApproximateIndex&&) noexcept = default;
+ApproximateIndex::ApproximateIndex(const ApproximateIndex& o)
+    : dim_(o.dim_),
+      config_(o.config_),
+      exact_config_(o.exact_config_),
+      use_faiss_(o.use_faiss_),
+      exact_(o.exact_),
+      faiss_(o.faiss_ ? o.faiss_->clone() : nullptr),
+      removed_(o.removed_),
+      removed_count_(o.removed_count_) {}
+ApproximateIndex& ApproximateIndex::operator=(const ApproximateIndex& o) {
+  if (this != &o) *this = ApproximateIndex(o);
+  return *this;
+}
 
 bool ApproximateIndex::approximate() const { return faiss_ != nullptr; }
 
@@ -104,6 +152,10 @@ std::size_t ApproximateIndex::memory_bytes() const {
   return bytes + exact_.size() * (exact_.bytes_per_descriptor() + sizeof(float));
 }
 
+std::size_t ApproximateIndex::bytes_per_descriptor() const {
+  return faiss_ ? std::size_t(dim_) : exact_.bytes_per_descriptor();
+}
+
 void ApproximateIndex::start_faiss() {
 #ifdef SEGMAP_HAVE_FAISS
   const std::size_t n = exact_.size();
@@ -111,7 +163,7 @@ void ApproximateIndex::start_faiss() {
   for (std::size_t i = 0; i < n; ++i)
     if (!removed_[i]) live.push_back(std::uint32_t(i));
   if (live.empty()) return;  // nothing to train on: stay exact, try again at the next add
-  DescriptorMatrix all(dim_, n);
+  DescriptorMatrix all(dim_, Eigen::Index(n));
   for (std::size_t i = 0; i < n; ++i) all.col(Eigen::Index(i)) = exact_.descriptor(std::uint32_t(i));
   // The training sample: a seeded partial Fisher-Yates shuffle of the live entries.
   std::vector<std::uint32_t> sample = live;
@@ -121,12 +173,12 @@ void ApproximateIndex::start_faiss() {
     std::uniform_int_distribution<std::size_t> pick(i, sample.size() - 1);
     std::swap(sample[i], sample[pick(rng)]);
   }
-  DescriptorMatrix train(dim_, m);
+  DescriptorMatrix train(dim_, Eigen::Index(m));
   for (std::size_t i = 0; i < m; ++i) train.col(Eigen::Index(i)) = all.col(sample[i]);
   faiss_ = make_faiss_ivf(dim_, train.data(), m, config_);
-  faiss_->add(all.data(), n, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    if (removed_[i]) faiss_->remove(std::int64_t(i));
+  // Every entry, removed ones too: ids stay the insertion numbers (the direct map wants them
+  // sequential); removed entries are masked in every search until subset() drops them.
+  faiss_->add(all.data(), n);
   exact_ = DescriptorIndex(dim_, exact_config_);  // the FAISS index is now the only store
 #endif
 }
@@ -139,13 +191,13 @@ std::uint32_t ApproximateIndex::add(const Eigen::Ref<const Eigen::VectorXf>& des
   const auto id = std::uint32_t(removed_.size());
   if (faiss_) {
     Eigen::VectorXf v = descriptor;
-    faiss_->add(v.data(), 1, id);
+    faiss_->add(v.data(), 1);
     removed_.push_back(0);
     return id;
   }
   exact_.add(descriptor);
   removed_.push_back(0);
-  if (use_faiss_ && removed_.size() >= std::size_t(config_.exact_below)) start_faiss();
+  if (use_faiss_ && live() >= std::size_t(config_.exact_below)) start_faiss();
   return id;
 }
 
@@ -159,13 +211,13 @@ void ApproximateIndex::add_all(const DescriptorMatrix& descriptors) {
     if (!descriptors.rightCols(descriptors.cols() - c).allFinite())
       throw InputError("ApproximateIndex::add: non-finite descriptor value");
     const std::size_t rest = std::size_t(descriptors.cols() - c);
-    faiss_->add(descriptors.col(c).data(), rest, std::int64_t(removed_.size()));
+    faiss_->add(descriptors.col(c).data(), rest);
     removed_.resize(removed_.size() + rest, 0);
   }
 }
 
 void ApproximateIndex::set_nprobe(int nprobe) {
-  if (nprobe < 1) throw ConfigError("map.nprobe: must be at least 1");
+  if (nprobe < 1) throw ConfigError("map.index.nprobe: must be at least 1");
   config_.nprobe = nprobe;
   if (faiss_) faiss_->set_nprobe(nprobe);
 }
@@ -177,7 +229,37 @@ void ApproximateIndex::remove(std::uint32_t id) {
   if (removed_[id]) return;
   removed_[id] = 1;
   ++removed_count_;
-  if (faiss_) faiss_->remove(id);
+}
+
+Eigen::VectorXf ApproximateIndex::descriptor(std::uint32_t id) const {
+  if (id >= removed_.size())
+    throw InputError("ApproximateIndex::descriptor: id " + std::to_string(id) + " of an index of " +
+                     std::to_string(removed_.size()));
+  if (!faiss_) return exact_.descriptor(id);
+  Eigen::VectorXf out(dim_);
+  faiss_->reconstruct(std::int64_t(id), out.data());
+  return out;
+}
+
+ApproximateIndex ApproximateIndex::subset(const std::vector<std::uint32_t>& keep) const {
+  std::vector<std::int64_t> new_id(removed_.size(), -1);
+  for (std::size_t j = 0; j < keep.size(); ++j) {
+    if (keep[j] >= removed_.size())
+      throw InputError("ApproximateIndex::subset: id " + std::to_string(keep[j]) + " of an index of " +
+                       std::to_string(removed_.size()));
+    if (new_id[keep[j]] >= 0) throw InputError("ApproximateIndex::subset: id " + std::to_string(keep[j]) + " twice");
+    new_id[keep[j]] = std::int64_t(j);
+  }
+  ApproximateIndex out(dim_, config_, exact_config_);
+  out.removed_.assign(keep.size(), 0);
+  if (faiss_) out.faiss_ = faiss_->subset(new_id, keep.size());
+  else out.exact_ = exact_.subset(keep);
+  return out;
+}
+
+std::vector<std::uint8_t> ApproximateIndex::faiss_blob() const {
+  if (!faiss_) throw InputError("ApproximateIndex::faiss_blob: the index is not approximate");
+  return faiss_->serialize();
 }
 
 std::vector<std::uint8_t> ApproximateIndex::mask(const std::vector<std::uint8_t>& allowed) const {
@@ -190,26 +272,31 @@ std::vector<std::uint8_t> ApproximateIndex::mask(const std::vector<std::uint8_t>
   return m;
 }
 
+// One bit an id (FAISS's IDSelectorBitmap): set when the entry may be returned; empty: all may.
+std::vector<std::uint8_t> ApproximateIndex::bitmap(const std::vector<std::uint8_t>& allowed) const {
+  if (!allowed.empty() && allowed.size() != removed_.size())
+    throw InputError("ApproximateIndex::knn: " + std::to_string(allowed.size()) + " allowed flags for " +
+                     std::to_string(removed_.size()) + " entries");
+  if (allowed.empty() && removed_count_ == 0) return {};
+  std::vector<std::uint8_t> bits((removed_.size() + 7) / 8, 0);
+  for (std::size_t i = 0; i < removed_.size(); ++i)
+    if (!removed_[i] && (allowed.empty() || allowed[i])) bits[i >> 3] |= std::uint8_t(1u << (i & 7));
+  return bits;
+}
+
 std::vector<std::vector<Neighbor>> ApproximateIndex::knn(const DescriptorMatrix& queries, std::size_t k,
                                                          const std::vector<std::uint8_t>& allowed) const {
-  const std::vector<std::uint8_t> m = mask(allowed);
-  if (!faiss_) return exact_.knn(queries, k, m);
+  if (!faiss_) return exact_.knn(queries, k, mask(allowed));
   if (queries.rows() != dim_)
     throw InputError("ApproximateIndex::knn: queries of " + std::to_string(queries.rows()) + " values, index of " +
                      std::to_string(dim_));
   const std::size_t nq = std::size_t(queries.cols());
   std::vector<std::vector<Neighbor>> out(nq);
   if (nq == 0 || k == 0) return out;
-  std::vector<std::uint8_t> bitmap;
-  if (!m.empty()) {
-    bitmap.assign((m.size() + 7) / 8, 0);
-    for (std::size_t i = 0; i < m.size(); ++i)
-      if (m[i]) bitmap[i >> 3] |= std::uint8_t(1u << (i & 7));
-  }
+  const std::vector<std::uint8_t> bits = bitmap(allowed);
   std::vector<float> dist(nq * k);
   std::vector<std::int64_t> ids(nq * k);
-  faiss_->search(queries.data(), nq, k, bitmap.empty() ? nullptr : bitmap.data(), bitmap.size(), dist.data(),
-                 ids.data());
+  faiss_->search(queries.data(), nq, k, bits.empty() ? nullptr : bits.data(), bits.size(), dist.data(), ids.data());
   for (std::size_t q = 0; q < nq; ++q) {
     auto& r = out[q];
     for (std::size_t j = 0; j < k; ++j) {
@@ -229,7 +316,7 @@ void ApproximateIndex::save(const std::string& path) const {
   w.bytes(kMagic, sizeof kMagic);
   w.put(kVersion);
   w.put(std::int32_t(dim_));
-  const std::uint8_t index_code = config_.index == "exact" ? 0 : config_.index == "auto" ? 1 : 2;
+  const std::uint8_t index_code = config_.type == "exact" ? 0 : config_.type == "auto" ? 1 : 2;
   w.put(index_code);
   w.put(std::int32_t(config_.exact_below));
   w.put(std::int32_t(config_.nlist));
@@ -293,7 +380,7 @@ ApproximateIndex ApproximateIndex::load(const std::string& path) {
   ApproximateIndexConfig c;
   const auto index_code = r.get<std::uint8_t>();
   if (index_code > 2) throw InputError(path + ": unknown index type code " + std::to_string(index_code));
-  c.index = index_code == 0 ? "exact" : index_code == 1 ? "auto" : "faiss-ivf";
+  c.type = index_code == 0 ? "exact" : index_code == 1 ? "auto" : "faiss-ivf";
   c.exact_below = r.get<std::int32_t>();
   c.nlist = r.get<std::int32_t>();
   c.nprobe = r.get<std::int32_t>();
@@ -324,6 +411,9 @@ ApproximateIndex ApproximateIndex::load(const std::string& path) {
     r.pos += len;
 #ifdef SEGMAP_HAVE_FAISS
     idx.faiss_ = load_faiss_ivf(blob, dim, c, path);
+    if (idx.faiss_->size() != n)
+      throw InputError(path + ": the FAISS index holds " + std::to_string(idx.faiss_->size()) + " entries, the file " +
+                       std::to_string(n));
 #else
     throw ConfigError(path + ": holds a FAISS index, but this build of libsegmap has no FAISS");
 #endif

@@ -8,12 +8,15 @@
 #include <omp.h>
 
 #include <faiss/IndexFlat.h>
+#include <faiss/clone_index.h>
 #include <faiss/IndexScalarQuantizer.h>
 #include <faiss/impl/AuxIndexStructures.h>
 #include <faiss/impl/FaissException.h>
 #include <faiss/impl/IDSelector.h>
 #include <faiss/impl/io.h>
 #include <faiss/index_io.h>
+#include <faiss/invlists/DirectMap.h>
+#include <faiss/invlists/InvertedLists.h>
 
 #include "segmap/common/error.hpp"
 
@@ -21,8 +24,15 @@ namespace segmap::recognition {
 namespace {
 using idx_t = faiss::Index::idx_t;
 
-// FAISS opens an OpenMP parallel region in every add and remove_ids; for one vector (the online
-// map's insertions) or one removal the region costs more than the work, and on a loaded machine
+// FAISS's message on one line (errors are one line, naming the file).
+std::string one_line(const char* what) {
+  std::string s = what;
+  std::replace(s.begin(), s.end(), '\n', ' ');
+  return s;
+}
+
+// FAISS opens an OpenMP parallel region in every add; for one vector (the online map's
+// insertions) the region costs more than the work, and on a loaded machine
 // each one waits for a descheduled worker (test: 0.5 s with one thread against 7-29 s with two).
 // Such calls run on the calling thread alone (omp_set_num_threads affects only this thread's next
 // regions; restored after).
@@ -46,18 +56,52 @@ class FaissIvf final : public ApproximateIndex::Faiss {
  public:
   FaissIvf(std::unique_ptr<faiss::IndexIVFScalarQuantizer> index, int nprobe) : index_(std::move(index)), nprobe_(nprobe) {}
 
-  void add(const float* x, std::size_t n, std::int64_t first_id) override {
-    std::vector<idx_t> ids(n);
-    for (std::size_t i = 0; i < n; ++i) ids[i] = first_id + std::int64_t(i);
+  void add(const float* x, std::size_t n) override {
     OneThread one(n < 1024);
-    index_->add_with_ids(idx_t(n), x, ids.data());
+    index_->add(idx_t(n), x);  // ids ntotal, ntotal + 1, ...: the direct map's array grows with them
   }
 
-  void remove(std::int64_t id) override {
-    idx_t one = id;
-    faiss::IDSelectorBatch sel(1, &one);
-    OneThread single(true);
-    index_->remove_ids(sel);
+  std::size_t size() const override { return std::size_t(index_->ntotal); }
+
+  void reconstruct(std::int64_t id, float* out) const override { index_->reconstruct(idx_t(id), out); }
+
+  std::unique_ptr<ApproximateIndex::Faiss> subset(const std::vector<std::int64_t>& new_id, std::size_t kept) const override {
+    const faiss::IndexIVFScalarQuantizer& src = *index_;
+    // An empty index with the same training: coarse centres copied, the scalar quantiser's ranges copied.
+    std::vector<float> centres(src.nlist * std::size_t(src.d));
+    src.quantizer->reconstruct_n(0, idx_t(src.nlist), centres.data());
+    auto* quantizer = new faiss::IndexFlatL2(src.d);
+    quantizer->add(idx_t(src.nlist), centres.data());
+    auto out = std::make_unique<faiss::IndexIVFScalarQuantizer>(quantizer, std::size_t(src.d), src.nlist,
+                                                                src.sq.qtype, src.metric_type, src.by_residual);
+    out->own_fields = true;
+    out->sq = src.sq;
+    out->code_size = src.code_size;
+    out->is_trained = true;
+    out->nprobe = src.nprobe;
+    // The kept codes, list by list in their order, under their new ids.
+    for (std::size_t l = 0; l < src.nlist; ++l) {
+      const std::size_t n = src.invlists->list_size(l);
+      if (n == 0) continue;
+      faiss::InvertedLists::ScopedIds ids(src.invlists, l);
+      faiss::InvertedLists::ScopedCodes codes(src.invlists, l);
+      for (std::size_t j = 0; j < n; ++j) {
+        const idx_t old = ids[j];
+        if (old < 0 || std::size_t(old) >= new_id.size() || new_id[std::size_t(old)] < 0) continue;
+        out->invlists->add_entry(l, new_id[std::size_t(old)], codes.get() + j * src.code_size);
+      }
+    }
+    out->ntotal = idx_t(kept);
+    out->make_direct_map(true);  // rebuilt from the lists (every new id 0 .. kept - 1 is in one list)
+    return std::make_unique<FaissIvf>(std::move(out), nprobe_);
+  }
+
+  std::unique_ptr<ApproximateIndex::Faiss> clone() const override {
+    std::unique_ptr<faiss::Index> copy(faiss::clone_index(index_.get()));
+    auto* ivf = dynamic_cast<faiss::IndexIVFScalarQuantizer*>(copy.get());
+    if (!ivf) throw InputError("FAISS: clone of the IVF-SQ8 index is not IVF-SQ8");
+    copy.release();
+    return std::make_unique<FaissIvf>(std::unique_ptr<faiss::IndexIVFScalarQuantizer>(ivf), nprobe_);
   }
 
   void set_nprobe(int nprobe) override { nprobe_ = nprobe; }
@@ -72,6 +116,13 @@ class FaissIvf final : public ApproximateIndex::Faiss {
       params.sel = sel.get();
     }
     std::vector<idx_t> labels(nq * k);
+    // A small search (the online localizer's: ~60 queries against a map of thousands) runs on the calling
+    // thread: a parallel region costs more than it saves there, and its workers, spinning after it, take
+    // the core of the localizer's description worker (the demo's drive online on 2 cores, index forced on
+    // at 200 segments: 11.7 Hz with threads, 17.6 without). Searches of about 200 000 codes (~20 ms on one
+    // core) and more are split over queries.
+    const std::size_t per_list = std::size_t(index_->ntotal) / std::max<std::size_t>(1, index_->nlist) + 1;
+    OneThread one(nq * params.nprobe * per_list < 200000);
     index_->search(idx_t(nq), q, idx_t(k), distances, labels.data(), &params);
     for (std::size_t i = 0; i < nq * k; ++i) ids[i] = labels[i];
   }
@@ -82,6 +133,7 @@ class FaissIvf final : public ApproximateIndex::Faiss {
       std::size_t n = index_->invlists->list_size(l);
       bytes += n * (index_->code_size + sizeof(idx_t));
     }
+    bytes += index_->direct_map.array.size() * sizeof(idx_t);  // id -> (list, offset), for reconstruct()
     return bytes;
   }
 
@@ -112,8 +164,9 @@ std::unique_ptr<ApproximateIndex::Faiss> make_faiss_ivf(int dim, const float* tr
   try {
     index->train(idx_t(n), train);
   } catch (const faiss::FaissException& e) {
-    throw InputError(std::string("FAISS IVF training failed: ") + e.what());
+    throw InputError("FAISS IVF training failed: " + one_line(e.what()));
   }
+  index->make_direct_map(true);  // descriptor(): id -> (list, offset), 8 bytes an entry
   return std::make_unique<FaissIvf>(std::move(index), config.nprobe);
 }
 
@@ -125,14 +178,20 @@ std::unique_ptr<ApproximateIndex::Faiss> load_faiss_ivf(const std::vector<std::u
   std::unique_ptr<faiss::Index> index;
   try {
     index.reset(faiss::read_index(&r));
-  } catch (const faiss::FaissException& e) {
-    throw InputError(path + ": the FAISS index cannot be read (" + e.what() + ")");
-  } catch (const std::exception& e) {
-    throw InputError(path + ": the FAISS index cannot be read (" + e.what() + ")");
+  } catch (const std::exception& e) {  // faiss::FaissException, or std::bad_alloc on absurd sizes
+    throw InputError(path + ": the FAISS index cannot be read (" + one_line(e.what()) + ")");
   }
   auto* ivf = dynamic_cast<faiss::IndexIVFScalarQuantizer*>(index.get());
   if (!ivf || ivf->d != dim)
     throw InputError(path + ": the FAISS index is not an IVF-SQ8 index of " + std::to_string(dim) + "-d vectors");
+  if (ivf->direct_map.type != faiss::DirectMap::Array) {
+    try {
+      ivf->set_direct_map_type(faiss::DirectMap::Array);
+    } catch (const faiss::FaissException& e) {
+      throw InputError(path + ": the FAISS index's ids are not 0 to " + std::to_string(ivf->ntotal - 1) + " (" +
+                       one_line(e.what()) + ")");
+    }
+  }
   index.release();
   return std::make_unique<FaissIvf>(std::unique_ptr<faiss::IndexIVFScalarQuantizer>(ivf), config.nprobe);
 }

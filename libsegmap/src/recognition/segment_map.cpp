@@ -29,15 +29,24 @@ T get(const std::string& s, std::size_t& off) {
 }  // namespace
 
 SegmentMap::SegmentMap(int descriptor_dim, SegmentMapConfig config)
-    : config_(config), index_(descriptor_dim, config.descriptors) {}
+    : config_(config), index_(descriptor_dim, config.index, config.descriptors) {}
 
 SegmentMap SegmentMap::from_entries(std::vector<MapSegment> entries, DescriptorIndex descriptors, SegmentMapConfig config) {
   if (entries.size() != descriptors.size())
     throw InputError("SegmentMap::from_entries: " + std::to_string(entries.size()) + " segments for " +
                      std::to_string(descriptors.size()) + " descriptors");
-  SegmentMap map(descriptors.dim(), config);
-  map.config_.descriptors = descriptors.config();
-  map.index_ = std::move(descriptors);
+  ApproximateIndex index = ApproximateIndex::from_exact(std::move(descriptors), config.index);
+  return from_entries(std::move(entries), std::move(index), std::move(config));
+}
+
+SegmentMap SegmentMap::from_entries(std::vector<MapSegment> entries, ApproximateIndex index, SegmentMapConfig config) {
+  if (entries.size() != index.size() || index.removed() != 0)
+    throw InputError("SegmentMap::from_entries: " + std::to_string(entries.size()) + " segments for " +
+                     std::to_string(index.size()) + " descriptors (" + std::to_string(index.removed()) + " removed)");
+  SegmentMap map(index.dim(), config);
+  map.config_.descriptors = index.exact_config();
+  map.config_.index = index.config();
+  map.index_ = std::move(index);
   for (std::size_t i = 0; i < entries.size(); ++i) {
     if (!map.config_.keep_points) entries[i].points.clear();
     map.append(std::move(entries[i]), static_cast<std::uint32_t>(i));
@@ -57,7 +66,7 @@ void SegmentMap::append(MapSegment segment, std::uint32_t slot) {
 
 SegmentMap::InsertResult SegmentMap::insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor) {
   if (index_.size() == 0 && index_.dim() == 0)
-    index_ = DescriptorIndex(static_cast<int>(descriptor.size()), config_.descriptors);
+    index_ = ApproximateIndex(static_cast<int>(descriptor.size()), config_.index, config_.descriptors);
   if (descriptor.size() != index_.dim())
     throw InputError("SegmentMap::insert: descriptor of " + std::to_string(descriptor.size()) +
                      " values into a map of dimension " + std::to_string(index_.dim()));
@@ -76,6 +85,7 @@ SegmentMap::InsertResult SegmentMap::insert(MapSegment segment, const Eigen::Ref
   for (std::uint32_t kd : dups) {
     const std::uint32_t slot = slot_of_kd_[kd];
     alive_[slot] = 0;
+    index_.remove(slot);  // masked (O(1)); dropped from the index at compaction
     entries_[slot].points.clear();
     entries_[slot].points.shrink_to_fit();
     centroids_.remove(kd);
@@ -91,13 +101,11 @@ SegmentMap::InsertResult SegmentMap::insert(MapSegment segment, const Eigen::Ref
 
 std::vector<std::vector<Neighbor>> SegmentMap::knn(const DescriptorMatrix& queries, std::size_t k,
                                                    const std::vector<std::uint8_t>& allowed) const {
-  if (allowed.empty()) return index_.knn(queries, k, alive_);
-  if (allowed.size() != alive_.size())
+  if (!allowed.empty() && allowed.size() != alive_.size())
     throw InputError("SegmentMap::knn: 'allowed' has " + std::to_string(allowed.size()) + " flags for " +
                      std::to_string(alive_.size()) + " slots");
-  std::vector<std::uint8_t> mask(alive_.size());
-  for (std::size_t i = 0; i < mask.size(); ++i) mask[i] = alive_[i] && allowed[i];
-  return index_.knn(queries, k, mask);
+  // The index masks the replaced slots itself (removed there as here).
+  return index_.knn(queries, k, allowed);
 }
 
 std::vector<std::uint32_t> SegmentMap::within(const Eigen::Vector3d& p, double radius) const {
@@ -134,7 +142,8 @@ std::size_t SegmentMap::transform_entries(const std::function<bool(const MapSegm
 }
 
 void SegmentMap::compact() {
-  // Survivors keep their descriptors as stored (int8: the same codes and quantiser).
+  // Survivors keep their descriptors as stored (int8: the same codes and quantiser; FAISS: the same
+  // codes in the same lists, renumbered).
   std::vector<std::uint32_t> keep;
   std::vector<MapSegment> entries;
   for (std::size_t i = 0; i < entries_.size(); ++i)
@@ -153,8 +162,18 @@ MapSizeReport SegmentMap::size_report() const {
     r.raw_point_bytes += std::size_t{12} * entries_[i].num_points;
   }
   r.descriptor_bytes = r.segments * (index_.bytes_per_descriptor() + 36);
+  r.index_bytes = index_.memory_bytes();
   r.file_bytes = 8 + 4 + 4 + 8 + r.segments * (kRecordHeader + static_cast<std::size_t>(index_.dim()) * 4);
   return r;
+}
+
+std::size_t SegmentMap::memory_bytes() const {
+  std::size_t bytes = sizeof(*this) + entries_.capacity() * sizeof(MapSegment) + alive_.capacity() +
+                      (kd_id_.capacity() + slot_of_kd_.capacity()) * sizeof(std::uint32_t);
+  for (const MapSegment& e : entries_) bytes += e.points.capacity() * sizeof(Eigen::Vector3f);
+  // CentroidIndex: a point (3 doubles) and a flag an id, ids never reused until a rebuild.
+  bytes += slot_of_kd_.size() * (sizeof(Eigen::Vector3d) + 1);
+  return bytes + index_.memory_bytes();
 }
 
 void SegmentMap::save(const std::filesystem::path& path) const {

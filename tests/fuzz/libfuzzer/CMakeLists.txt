@@ -39,6 +39,9 @@ add_library(segmap_fuzz_readers STATIC
   ${ROOT}/libsegmap/src/description/segment_describer.cpp
   ${ROOT}/libsegmap/src/description/eigenvalue_features.cpp
   ${ROOT}/libsegmap/src/recognition/segment_map.cpp
+  # SegmentMap's descriptor store; built without FAISS here (a map file holding a FAISS index is a
+  # ConfigError naming the file), so faiss_ivf.cpp stays out.
+  ${ROOT}/libsegmap/src/recognition/approximate_index.cpp
   ${ROOT}/libsegmap/src/recognition/descriptor_index.cpp
   ${ROOT}/libsegmap/src/recognition/descriptor_quantiser.cpp
   ${ROOT}/libsegmap/src/recognition/centroid_index.cpp

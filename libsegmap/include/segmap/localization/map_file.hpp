@@ -4,11 +4,13 @@
 // descriptors of another kind, size, preprocessing or model. Format: docs/localization.md,
 // "Map files".
 //
-//   magic "SEGMAPMF", u32 version (2), u32 header bytes, header (descriptor signature, counts,
+//   magic "SEGMAPMF", u32 version (3), u32 header bytes, header (descriptor signature, counts,
 //   flags, descriptor storage), with int8 storage the quantiser (per dimension f32 scale and zero
 //   point, u64 values clamped), the map scans' poses, one record per segment (metadata, descriptor
-//   as f32 or int8 codes, optionally points), u64 FNV-1a checksum of everything before it. Little
-//   endian (x86-64, aarch64). Version 1 (float descriptors, the storage byte reserved) still loads.
+//   as f32 or int8 codes, or none with a FAISS index, optionally points), the index part (u8 kind:
+//   0 none, 1 FAISS IVF-SQ8; u64 bytes; FAISS's serialisation of the index, whose ids are the records'
+//   order), u64 FNV-1a checksum of everything before it. Little endian (x86-64, aarch64). Versions 1
+//   (float descriptors, the storage byte reserved) and 2 (no index part) still load.
 
 #include <cstdint>
 #include <filesystem>
@@ -20,8 +22,9 @@
 
 namespace segmap::localization {
 
-/// The version written; versions 1 (float descriptors only) and 2 are read.
-constexpr std::uint32_t kMapFileVersion = 2;
+/// The version written; versions 1 (float descriptors only), 2 (float or int8) and 3 (+ the index
+/// part: a FAISS index) are read.
+constexpr std::uint32_t kMapFileVersion = 3;
 
 struct MapFile {
   description::DescriptorSignature descriptor;
@@ -29,14 +32,16 @@ struct MapFile {
   /// Poses of the scans that built the map, in the map's frame (evaluation: revisits); may be empty.
   PoseList scan_poses;
   bool with_points = false;  ///< the segments' points are stored
-  bool int8_descriptors = false;  ///< the file stores int8 codes (else f32 descriptors)
+  bool int8_descriptors = false;  ///< the file stores int8 codes (else f32 descriptors or a FAISS index)
+  bool faiss_index = false;       ///< the file stores the descriptors as a FAISS IVF-SQ8 index (version 3)
   std::string producer;      ///< free text, e.g. "segmap-localize map-query, sequence 00"
 };
 
 /// Writes `map`'s live segments atomically (temporary file + rename). With `with_points` the
 /// segments' points are stored too (the map must keep them). The descriptors are stored as the map
-/// holds them: int8 codes and their quantiser when it is quantised, else f32 (an int8 map still below
-/// its int8_fit_size too), so that the loaded map is the saved one. Throws OutputError naming the file.
+/// holds them: its FAISS index (live entries only) when the map's index is approximate, int8 codes and
+/// their quantiser when it is quantised, else f32 (an int8 map still below its int8_fit_size too), so
+/// that the loaded map is the saved one. Throws OutputError naming the file.
 void save_map_file(const std::filesystem::path& path, const recognition::SegmentMap& map,
                    const description::DescriptorSignature& descriptor, const PoseList& scan_poses = {}, bool with_points = false,
                    const std::string& producer = "");
@@ -44,8 +49,12 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
 /// Reads a map file into a map with `config` (points are kept when stored and config.keep_points).
 /// The map's descriptor storage is config.descriptors': int8 codes of the file are kept as stored
 /// by an int8 map (whatever its fit size) and decoded by a float map; f32 descriptors are quantised
-/// by an int8 map as when it is built (from int8_fit_size entries). Throws InputError with one line naming the file and the
-/// problem: not a map file, another version, truncated, corrupt (checksum, quantiser), non-finite values.
+/// by an int8 map as when it is built (from int8_fit_size entries). A FAISS index of the file is kept as the map's
+/// index when config.index.type is faiss-ivf (or auto, with FAISS), else decoded into config.descriptors' exact
+/// storage; the map's index is otherwise built with config.index (faiss-ivf: trained at once from exact_below
+/// segments). Throws InputError with one line naming the file and the problem: not a map file, another version,
+/// truncated, corrupt (checksum, quantiser, index part, a FAISS index FAISS rejects), non-finite values; and
+/// ConfigError naming the file when it holds a FAISS index and this build has no FAISS.
 MapFile load_map_file(const std::filesystem::path& path, const recognition::SegmentMapConfig& config = {});
 
 /// Throws InputError when descriptors of `model` cannot be compared with the map's, naming both.

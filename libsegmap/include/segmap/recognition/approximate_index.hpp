@@ -1,27 +1,33 @@
 #pragma once
 // k-nearest-neighbour retrieval for large maps (issue #18, part B): exact search (DescriptorIndex,
-// the oracle) below a size threshold, an approximate FAISS index above it.
+// the oracle) below a size threshold, an approximate FAISS index above it. The descriptor store of
+// recognition::SegmentMap (map.index.* in the localization config).
 //
-// Backends (`index`):
+// Backends (`type`):
 //   exact      always DescriptorIndex (today's GEMM / int8 kernel).
-//   faiss-ivf  DescriptorIndex until the map has `exact_below` entries; then an inverted file
-//              (IVF, `nlist` lists, a flat coarse quantizer) trained by k-means on at most
-//              `training_size` of the entries, with 8-bit scalar-quantised codes (SQ8: 64 bytes a
-//              64-d descriptor + an 8-byte id in FAISS's lists), searching `nprobe` lists. The exact
-//              index is then released: above the threshold the FAISS index is the only store.
+//   faiss-ivf  DescriptorIndex until `exact_below` entries are live (added and not removed); then an
+//              inverted file (IVF, `nlist` lists, a flat coarse quantizer) trained by k-means on at
+//              most `training_size` of the live entries, with 8-bit scalar-quantised codes (SQ8: 64
+//              bytes a 64-d descriptor + an 8-byte id in FAISS's lists), searching `nprobe` lists. The
+//              exact index is then released: above the threshold the FAISS index is the only store,
+//              and descriptor() decodes an entry's SQ8 code (FAISS's direct map: 8 bytes an entry).
 //   auto       faiss-ivf when libsegmap was built with FAISS, else exact.
 // Why IVF-SQ8 and not HNSW: HNSW keeps 2 M neighbour ids a vector (M = 32: 256 bytes) on top of
-// the vectors, over the 100 bytes a segment of the issue; IVF-SQ8 costs 73-74 bytes a segment
-// (64 code + 8 id + 1 removal flag + the centres). Measured (docs/benchmarks.md, "Approximate
-// index"): at 1M entries, nlist 1024 / nprobe 8 gives recall@64 0.970 at 0.81 ms a query (one core);
-// recall saturates near 0.99, the SQ8 and int8 quantisation's limit.
-// The lists are trained once, when the map reaches exact_below; a map that grows far past that
-// (10x and more) keeps them, and the lists lengthen (latency grows with size / nlist).
+// the vectors, over the 100 bytes a segment of the issue; IVF-SQ8 costs 81-82 bytes a segment
+// (64 code + 8 id + 8 direct map + 1 removal flag + the centres). Measured (docs/benchmarks.md,
+// "Approximate index"): at 1M entries, nlist 1024 / nprobe 8 gives recall@64 0.970 at 0.81 ms a query
+// (one core); recall saturates near 0.99, the SQ8 and int8 quantisation's limit.
+// The lists are trained once, when the live entries reach exact_below; the index then stays
+// approximate (also when removals or a compaction take it below the threshold again). A map that
+// grows far past that (10x and more) keeps the lists, which lengthen (latency grows with size / nlist).
+// SQ8's per-dimension ranges are those of the training sample: later values outside them are
+// clamped by FAISS (not counted, unlike DescriptorIndex's int8 clamps).
 //
-// Ids are insertion numbers and never change. remove() masks an entry (and deletes it from the
-// FAISS lists: a scan of every list, O(size), as FAISS keeps no id-to-list map here, which would
-// cost ~16 bytes an entry); knn() never returns removed entries nor those flagged 0 in `allowed`
-// (FAISS: through an IDSelectorBitmap inside the scan, so masked entries cost no recall).
+// Ids are insertion numbers and never change (FAISS's direct map needs them sequential).
+// remove() only masks an entry (O(1)): it stays in its FAISS list, and knn() never returns removed
+// entries nor those flagged 0 in `allowed` (FAISS: an IDSelectorBitmap inside the scan, so masked
+// entries cost no recall, only the time to skip them). subset() drops masked entries for good (the
+// map's compaction): the kept codes are copied into a new index with the same lists, renumbered.
 // FAISS is an optional dependency: without it (SEGMAP_HAVE_FAISS undefined in libsegmap) asking
 // for faiss-ivf throws a ConfigError; FAISS headers appear only in src/recognition/faiss_ivf.cpp.
 
@@ -35,7 +41,7 @@
 namespace segmap::recognition {
 
 struct ApproximateIndexConfig {
-  std::string index = "exact";
+  std::string type = "exact";
   int exact_below = 100000;
   int nlist = 1024;
   int nprobe = 8;
@@ -44,13 +50,15 @@ struct ApproximateIndexConfig {
 
   template <class V>
   void visit(V& v) {
-    v.choice("index", index, {"exact", "auto", "faiss-ivf"},
-             "Map retrieval: exact (brute force, DescriptorIndex), faiss-ivf (exact below exact_below entries, "
-             "then a FAISS IVF index with 8-bit scalar-quantised codes; ConfigError when libsegmap was built "
-             "without FAISS) or auto (faiss-ivf when built with FAISS, else exact).");
+    v.choice("type", type, {"exact", "auto", "faiss-ivf"},
+             "Map retrieval: exact (brute force, DescriptorIndex; the default), faiss-ivf (exact below exact_below "
+             "live entries, then a FAISS IVF index with 8-bit scalar-quantised codes, which becomes the map's only "
+             "descriptor store; ConfigError when libsegmap was built without FAISS) or auto (faiss-ivf when built "
+             "with FAISS, else exact). docs/localization.md, \"Approximate index for large maps\".");
     v.field("exact_below", exact_below,
-            "faiss-ivf: search exactly while the map has fewer entries than this; at this size the FAISS "
-            "index is trained and takes over (exact int8: 0.19-0.26 ms a query at 100k; docs/benchmarks.md).",
+            "faiss-ivf: search exactly while the map has fewer live entries than this; at this size the FAISS "
+            "index is trained and takes over for good (exact int8: 0.19-0.26 ms a query at 100k; "
+            "docs/benchmarks.md).",
             {1, 1000000000});
     v.field("nlist", nlist,
             "faiss-ivf: inverted lists (k-means centres); at most min(training_size, exact_below) / 39 are "
@@ -76,7 +84,18 @@ class ApproximateIndex {
   /// float/int8). Throws ConfigError on a bad config or faiss-ivf without FAISS.
   explicit ApproximateIndex(int dim, const ApproximateIndexConfig& config = {},
                             const DescriptorIndexConfig& exact = {});
+  /// An index over the entries of `exact` (all live; a loaded map file), configured by `config` (and
+  /// exact.config()): faiss-ivf with at least exact_below entries trains the FAISS index at once.
+  static ApproximateIndex from_exact(DescriptorIndex exact, const ApproximateIndexConfig& config);
+  /// A FAISS index from faiss_blob() holding `entries` entries, all live. InputError naming `path`
+  /// when FAISS rejects the blob or it holds another number of entries; ConfigError naming `path`
+  /// when this build has no FAISS or `config` is bad.
+  static ApproximateIndex from_faiss_blob(const std::vector<std::uint8_t>& blob, int dim, std::size_t entries,
+                                          const ApproximateIndexConfig& config, const DescriptorIndexConfig& exact,
+                                          const std::string& path);
   ~ApproximateIndex();
+  ApproximateIndex(const ApproximateIndex&);
+  ApproximateIndex& operator=(const ApproximateIndex&);
   ApproximateIndex(ApproximateIndex&&) noexcept;
   ApproximateIndex& operator=(ApproximateIndex&&) noexcept;
 
@@ -84,20 +103,38 @@ class ApproximateIndex {
   /// Entries added (removed ones included: ids are not reused).
   std::size_t size() const { return removed_.size(); }
   std::size_t removed() const { return removed_count_; }
-  /// The FAISS index is in use (size() reached exact_below with faiss-ivf).
+  /// Entries added and not removed.
+  std::size_t live() const { return removed_.size() - removed_count_; }
+  bool is_removed(std::uint32_t id) const { return removed_[id] != 0; }
+  /// The FAISS index is in use (the live entries reached exact_below with faiss-ivf).
   bool approximate() const;
   const ApproximateIndexConfig& config() const { return config_; }
-  /// Bytes held for the entries: exact storage or FAISS codes + ids + lists, plus the removal flags.
+  /// The exact store's configuration (storage float / int8).
+  const DescriptorIndexConfig& exact_config() const { return exact_config_; }
+  /// The exact store: every entry below the threshold; empty once approximate().
+  const DescriptorIndex& exact() const { return exact_; }
+  /// Bytes held for the entries: exact storage (descriptor + norm) or FAISS codes + ids + direct map +
+  /// centres, plus the removal flags.
   std::size_t memory_bytes() const;
+  /// Bytes of one stored descriptor: the exact store's, or FAISS's SQ8 code (dim bytes).
+  std::size_t bytes_per_descriptor() const;
 
-  /// Appends one entry; returns its id. Crossing exact_below trains the FAISS index (O(n) once).
+  /// Appends one entry; returns its id. Reaching exact_below live entries trains the FAISS index (O(n) once).
   std::uint32_t add(const Eigen::Ref<const Eigen::VectorXf>& descriptor);
   /// Appends every column.
   void add_all(const DescriptorMatrix& descriptors);
   /// Lists scanned a query from now on (config().nprobe); ConfigError when < 1.
   void set_nprobe(int nprobe);
-  /// Masks entry `id` (never returned again); FAISS: also deletes it from its list.
+  /// Masks entry `id` (never returned again; O(1): it stays in its FAISS list until subset()).
   void remove(std::uint32_t id);
+  /// Entry `id` (removed ones too): the exact store's (int8: decoded), or FAISS's SQ8 code decoded.
+  Eigen::VectorXf descriptor(std::uint32_t id) const;
+  /// The entries `keep` (distinct ids, in that order) renumbered 0, 1, ..., none removed, with the same
+  /// configuration, exact codes and quantiser, or FAISS lists and codes (the same distances).
+  ApproximateIndex subset(const std::vector<std::uint32_t>& keep) const;
+  /// FAISS's serialisation of the index (approximate() only; removed entries included: take a
+  /// subset() of the live ones first to drop them).
+  std::vector<std::uint8_t> faiss_blob() const;
 
   /// The k nearest (not removed, allowed) entries of every query column, ascending by distance.
   /// Exact below the threshold (DescriptorIndex::knn), approximate above it.
@@ -115,6 +152,7 @@ class ApproximateIndex {
 
  private:
   std::vector<std::uint8_t> mask(const std::vector<std::uint8_t>& allowed) const;
+  std::vector<std::uint8_t> bitmap(const std::vector<std::uint8_t>& allowed) const;
   void start_faiss();
 
   int dim_ = 0;

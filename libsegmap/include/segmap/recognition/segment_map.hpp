@@ -9,6 +9,12 @@
 // must not evict the complete segment. Replaced entries are masked at once and the storage is compacted when
 // they outnumber the live ones, so memory stays bounded on long runs. Entries are named
 // by a stable `id`; their storage index changes on compaction.
+//
+// Descriptors live in an ApproximateIndex (`map.index.*`, approximate_index.hpp) whose ids are the
+// map's slots: exact (DescriptorIndex, float or int8) by default; with `index.type: faiss-ivf` a FAISS
+// IVF-SQ8 index once `index.exact_below` entries are live, which is then the only descriptor store
+// (descriptor() decodes its codes). Replacing masks the slot in the index (O(1)); compaction copies
+// the live entries' codes into a fresh index with the same lists.
 
 #include <cstdint>
 #include <filesystem>
@@ -18,6 +24,7 @@
 #include <Eigen/Core>
 
 #include "segmap/common/types.hpp"
+#include "segmap/recognition/approximate_index.hpp"
 #include "segmap/recognition/centroid_index.hpp"
 #include "segmap/recognition/descriptor_index.hpp"
 
@@ -29,6 +36,8 @@ struct SegmentMapConfig {
   bool keep_points = false;
   /// Descriptor storage (float or int8): keys `descriptor_storage`, `int8_*` of this section.
   DescriptorIndexConfig descriptors = {};
+  /// Retrieval index (`index.type: exact | auto | faiss-ivf`, ...): the section `index`.
+  ApproximateIndexConfig index = {};
 
   template <class V>
   void visit(V& v) {
@@ -43,6 +52,10 @@ struct SegmentMapConfig {
     v.field("keep_points", keep_points,
             "Keep the points of map segments in memory (needed for ICP refinement; not saved).");
     descriptors.visit(v);
+    v.section("index", index,
+              "Retrieval index of the map's descriptors (issue #18): exact by default; faiss-ivf keeps the map in a "
+              "FAISS IVF-SQ8 index once it has exact_below live segments (docs/localization.md, \"Approximate "
+              "index for large maps\").");
   }
 };
 
@@ -62,6 +75,7 @@ struct MapSizeReport {
   std::size_t segments = 0;
   std::size_t raw_point_bytes = 0;
   std::size_t descriptor_bytes = 0;  ///< descriptors as stored (4 or 1 bytes a value) + 36 bytes of metadata each (paper: 288 bits)
+  std::size_t index_bytes = 0;       ///< the descriptor store and index in memory (ApproximateIndex::memory_bytes())
   std::size_t file_bytes = 0;        ///< of the saved file (0 before save)
   double compression() const { return descriptor_bytes ? double(raw_point_bytes) / double(descriptor_bytes) : 0.0; }
 };
@@ -73,11 +87,13 @@ class SegmentMap {
   int descriptor_dim() const { return index_.dim(); }
   const SegmentMapConfig& config() const { return config_; }
   /// The rules for later inserts (a loaded map's duplicate rule, keep_points for new segments).
-  /// The descriptor storage stays as the map was created.
+  /// The descriptor storage and the index stay as the map was created.
   void set_config(const SegmentMapConfig& config) {
     const DescriptorIndexConfig storage = config_.descriptors;
+    const ApproximateIndexConfig index = config_.index;
     config_ = config;
     config_.descriptors = storage;
+    config_.index = index;
   }
   /// Live entries.
   std::size_t size() const { return live_; }
@@ -85,10 +101,13 @@ class SegmentMap {
   std::size_t slots() const { return entries_.size(); }
   bool alive(std::uint32_t index) const { return alive_[index] != 0; }
   const MapSegment& entry(std::uint32_t index) const { return entries_[index]; }
-  /// Descriptor of entry `index` (int8 storage: decoded).
+  /// Descriptor of entry `index` (int8 storage: decoded; FAISS: its SQ8 code decoded).
   Eigen::VectorXf descriptor(std::uint32_t index) const { return index_.descriptor(index); }
   const std::vector<std::uint8_t>& alive_mask() const { return alive_; }
-  const DescriptorIndex& descriptors() const { return index_; }
+  /// The exact descriptor store (float or int8), slot for slot; empty once index().approximate().
+  const DescriptorIndex& descriptors() const { return index_.exact(); }
+  /// The descriptor store and retrieval index (ids = slots).
+  const ApproximateIndex& index() const { return index_; }
 
   struct InsertResult {
     bool inserted = false;
@@ -99,7 +118,11 @@ class SegmentMap {
   InsertResult insert(MapSegment segment, const Eigen::Ref<const Eigen::VectorXf>& descriptor);
   /// A map of `entries`, all live, entry i described by entry i of `descriptors` (no duplicate rule
   /// applied: a loaded map file). Throws InputError when the counts differ.
+  /// The map's index is built from `descriptors` with config.index (faiss-ivf: trained at once when
+  /// there are at least exact_below entries).
   static SegmentMap from_entries(std::vector<MapSegment> entries, DescriptorIndex descriptors, SegmentMapConfig config);
+  /// The same with a ready index (entry i is its id i, none removed; a loaded FAISS index or a subset).
+  static SegmentMap from_entries(std::vector<MapSegment> entries, ApproximateIndex index, SegmentMapConfig config);
 
   /// k nearest live entries of each query column; `allowed` further restricts (one flag per slot).
   std::vector<std::vector<Neighbor>> knn(const DescriptorMatrix& queries, std::size_t k,
@@ -117,6 +140,10 @@ class SegmentMap {
   void compact();
 
   MapSizeReport size_report() const;
+  /// Bytes the map holds in memory: entries (MapSegment records and their points), slot flags and
+  /// ids, the centroid kd-tree's points and ids (nanoflann's tree nodes not counted), and the descriptor
+  /// index (ApproximateIndex::memory_bytes()).
+  std::size_t memory_bytes() const;
 
   /// Compact binary file (magic, version, dimension, then fixed-size records); atomic.
   void save(const std::filesystem::path& path) const;
@@ -132,7 +159,7 @@ class SegmentMap {
   std::vector<std::uint8_t> alive_;
   std::vector<std::uint32_t> kd_id_;     // slot -> CentroidIndex id
   std::vector<std::uint32_t> slot_of_kd_;  // CentroidIndex id -> slot
-  DescriptorIndex index_;
+  ApproximateIndex index_;
   CentroidIndex centroids_;
   std::size_t live_ = 0;
 };
