@@ -57,7 +57,7 @@ class Reader {
   }
   void copy(void* dst, std::size_t n, const std::string& what) {
     need(n, what);
-    std::memcpy(dst, s_.data() + off_, n);
+    if (n > 0) std::memcpy(dst, s_.data() + off_, n);  // dst may be null for n = 0 (an empty vector's data())
     off_ += n;
   }
   std::size_t offset() const { return off_; }
