@@ -2,6 +2,9 @@
 // Clustered random descriptors for the approximate-index tests: `clusters` Gaussian centres
 // (sigma 1), members at sigma 0.3 around them.
 #include <random>
+#include <vector>
+
+#include <catch2/catch.hpp>
 
 #include "segmap/recognition/descriptor_index.hpp"
 
@@ -33,6 +36,18 @@ inline DescriptorMatrix queries_near(const DescriptorMatrix& map, int n, unsigne
     for (Eigen::Index d = 0; d < map.rows(); ++d) q(d, i) = map(d, c) + s(rng);
   }
   return q;
+}
+
+/// The same neighbours at the same distances, query for query (bit for bit).
+inline void require_same(const std::vector<std::vector<Neighbor>>& a, const std::vector<std::vector<Neighbor>>& b) {
+  REQUIRE(a.size() == b.size());
+  for (std::size_t q = 0; q < a.size(); ++q) {
+    REQUIRE(a[q].size() == b[q].size());
+    for (std::size_t j = 0; j < a[q].size(); ++j) {
+      REQUIRE(a[q][j].index == b[q][j].index);
+      REQUIRE(a[q][j].distance == b[q][j].distance);
+    }
+  }
 }
 
 }  // namespace segmap::recognition::ann_test

@@ -17,22 +17,8 @@ using namespace segmap;
 using namespace segmap::recognition;
 using segmap::recognition::ann_test::clustered_descriptors;
 using segmap::recognition::ann_test::queries_near;
+using segmap::recognition::ann_test::require_same;
 using segmap::test::TempDir;
-
-namespace {
-
-void require_same(const std::vector<std::vector<Neighbor>>& a, const std::vector<std::vector<Neighbor>>& b) {
-  REQUIRE(a.size() == b.size());
-  for (std::size_t q = 0; q < a.size(); ++q) {
-    REQUIRE(a[q].size() == b[q].size());
-    for (std::size_t j = 0; j < a[q].size(); ++j) {
-      REQUIRE(a[q][j].index == b[q][j].index);
-      REQUIRE(a[q][j].distance == b[q][j].distance);
-    }
-  }
-}
-
-}  // namespace
 
 TEST_CASE("approximate index below the threshold equals the exact index", "[approximate_index]") {
   const DescriptorMatrix map = clustered_descriptors(64, 3000, 30, 1);

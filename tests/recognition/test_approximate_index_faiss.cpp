@@ -209,16 +209,8 @@ TEST_CASE("segment map with faiss-ivf: exact below exact_below, FAISS above, rec
   std::vector<std::uint8_t> allowed(1999, 1);
   for (std::size_t i = 0; i < allowed.size(); i += 3) allowed[i] = 0;
   for (const bool masked : {false, true}) {
-    const auto a = exact.knn(queries, 20, masked ? allowed : std::vector<std::uint8_t>{});
-    const auto b = ivf.knn(queries, 20, masked ? allowed : std::vector<std::uint8_t>{});
-    REQUIRE(a.size() == b.size());
-    for (std::size_t q = 0; q < a.size(); ++q) {
-      REQUIRE(a[q].size() == b[q].size());
-      for (std::size_t j = 0; j < a[q].size(); ++j) {
-        REQUIRE(a[q][j].index == b[q][j].index);
-        REQUIRE(a[q][j].distance == b[q][j].distance);
-      }
-    }
+    const std::vector<std::uint8_t> flags = masked ? allowed : std::vector<std::uint8_t>{};
+    ann_test::require_same(exact.knn(queries, 20, flags), ivf.knn(queries, 20, flags));
   }
   // The 2000th live entry trains the index; the rest go into its lists.
   for (Eigen::Index i = 1999; i < data.cols(); ++i) {

@@ -274,13 +274,11 @@ std::vector<std::uint8_t> ApproximateIndex::mask(const std::vector<std::uint8_t>
 
 // One bit an id (FAISS's IDSelectorBitmap): set when the entry may be returned; empty: all may.
 std::vector<std::uint8_t> ApproximateIndex::bitmap(const std::vector<std::uint8_t>& allowed) const {
-  if (!allowed.empty() && allowed.size() != removed_.size())
-    throw InputError("ApproximateIndex::knn: " + std::to_string(allowed.size()) + " allowed flags for " +
-                     std::to_string(removed_.size()) + " entries");
-  if (allowed.empty() && removed_count_ == 0) return {};
-  std::vector<std::uint8_t> bits((removed_.size() + 7) / 8, 0);
-  for (std::size_t i = 0; i < removed_.size(); ++i)
-    if (!removed_[i] && (allowed.empty() || allowed[i])) bits[i >> 3] |= std::uint8_t(1u << (i & 7));
+  const std::vector<std::uint8_t> m = mask(allowed);  // one flag an id (checks the size)
+  if (m.empty()) return {};
+  std::vector<std::uint8_t> bits((m.size() + 7) / 8, 0);
+  for (std::size_t i = 0; i < m.size(); ++i)
+    if (m[i]) bits[i >> 3] |= std::uint8_t(1u << (i & 7));
   return bits;
 }
 
