@@ -6,7 +6,9 @@
 #include <cstdio>
 #include <sstream>
 
+#include "segmap/app/cli.hpp"
 #include "segmap/common/types.hpp"
+#include "segmap/localization/localizer.hpp"
 #include "segmap/recognition/segment_map.hpp"
 
 namespace segmap::app {
@@ -24,6 +26,16 @@ inline void pose_cols(std::ostringstream& os, const Pose& p) {
   std::snprintf(buf, sizeof(buf), "%.4f,%.4f,%.4f,%.6f,%.6f,%.6f,%.6f", p.translation().x(), p.translation().y(),
                 p.translation().z(), q.x(), q.y(), q.z(), q.w());
   os << buf;
+}
+
+/// summary.yaml's `verification:` block; warns when the clique search's node budget stopped any
+/// search (those verifications used the largest clique found by then, which may not be maximum).
+inline std::string verification_yaml(const localization::VerificationStats& s) {
+  if (s.budget_hits > 0)
+    warn(std::to_string(s.budget_hits) + " of " + std::to_string(s.searches) +
+         " clique searches hit the node budget (localizer.verification.max_clique_nodes); they used the largest "
+         "clique found by then");
+  return s.yaml();
 }
 
 /// summary.yaml's `map_descriptor_storage` line: how the map holds its descriptors and, int8,

@@ -214,7 +214,7 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
                 ev.revisit_radius_m, ev.revisit_radius_paper_m, ev.correct_within_m, ev.precise_within_m,
                 ev.opposite_heading_deg, n_queries, all.revisit, all.revisit_same, all.revisit_opposite,
                 all.revisit_paper, attempts);
-  summary << buf;
+  summary << buf << verification_yaml(system.verification_stats());
   report("segmap", seg_out, min_consistent, ScoreOrder::kHigherAccepts,
          localization::clique_thresholds(seg_out, verified_down_to));
   if (with_sc) {

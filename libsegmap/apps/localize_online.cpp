@@ -85,7 +85,7 @@ std::string run_online(const io::KittiSequence& gt_seq, const io::KittiSequence&
           << "\nloop_closures_rejected: " << system.loop_closer().graph().num_rejected_closures()
           << "\nloop_closures_gated: " << gated
           << "\nclosure_median_error_m: " << median(closure_err) << "\nmap_segments: " << system.map().size()
-          << "\n";
+          << "\n" << verification_yaml(system.verification_stats());
   if (have_gt) {
     PoseList gt_cam;
     for (std::size_t f : used) {

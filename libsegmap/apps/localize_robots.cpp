@@ -109,6 +109,9 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
   summary << buf << "associations_per_robot: [";
   for (std::size_t r = 0; r < n_r; ++r) summary << (r ? ", " : "") << robot_assoc[r];
   summary << "]\n";
+  localization::VerificationStats vs;
+  for (const auto& l : locs) vs += l->verification_stats();
+  summary << verification_yaml(vs);
   if (!map_out.empty())
     localization::save_map_file(map_out, map, describer.signature(), {}, false, "segmap-localize --robots");
   return summary.str();
@@ -212,7 +215,7 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << (sys.linked(r + off) ? 1 : 0);
   s << "]\nmap_segments: " << sys.map_segments() << "\nmap_segments_per_robot: [";
   for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << sys.map(r + off).size();
-  s << "]\n";
+  s << "]\n" << verification_yaml(sys.verification_stats());
   if (!map_out.empty()) {
     std::size_t left_out = 0;
     const recognition::SegmentMap joint = sys.joint_map(system.map, &left_out);

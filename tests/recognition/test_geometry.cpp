@@ -87,6 +87,8 @@ TEST_CASE("geometric verification finds the consistent correspondences among out
   GeometricVerificationConfig cfg;
   const Verification v = verify_candidates(local, map, cands, cfg);
   REQUIRE(v.accepted);
+  CHECK(v.clique_complete);
+  CHECK(v.clique_nodes > 0);
   CHECK(v.inliers.size() >= 24);
   std::size_t correct = 0;
   for (const auto& c : v.inliers) correct += (c.local < truth.size() && truth[c.local] == c.map) ? 1 : 0;
@@ -124,4 +126,40 @@ TEST_CASE("point-to-point ICP refines a perturbed alignment", "[localization][ic
   CHECK((r.T.translation() - T.translation()).norm() < 0.02);
   CHECK(rot_err_deg(r.T, T) < 0.2);
   CHECK(r.inliers > source.size() / 2);
+}
+
+TEST_CASE("geometric verification of a repetitive grid stops at the node budget with a consistent clique",
+          "[localization][verification]") {
+  // A 7 x 7 grid of segments 10 m apart, every local segment a candidate for every map segment:
+  // the grid's translations and symmetries make a dense consistency graph full of large cliques.
+  Point3List map, local;
+  for (int i = 0; i < 7; ++i)
+    for (int j = 0; j < 7; ++j) map.emplace_back(10.0 * i, 10.0 * j, 0.0);
+  Pose T = Pose::Identity();
+  T.translate(Eigen::Vector3d(3, -4, 0.5));
+  for (const auto& m : map) local.push_back(T.inverse() * m);
+  std::vector<Candidate> cands;
+  for (std::uint32_t l = 0; l < local.size(); ++l)
+    for (std::uint32_t m = 0; m < map.size(); ++m) cands.push_back({l, m, 1.0f});
+  GeometricVerificationConfig cfg;
+  cfg.max_clique_nodes = 500;
+  const Verification v = verify_candidates(local, map, cands, cfg);
+  CHECK_FALSE(v.clique_complete);
+  CHECK(v.clique_nodes == 500);
+  REQUIRE(v.accepted);
+  REQUIRE(v.inliers.size() >= static_cast<std::size_t>(cfg.min_consistent));
+  // The inliers are pairwise consistent and one-to-one, whatever the budget cut.
+  for (std::size_t a = 0; a < v.inliers.size(); ++a)
+    for (std::size_t b = a + 1; b < v.inliers.size(); ++b) {
+      const Candidate& x = v.inliers[a];
+      const Candidate& y = v.inliers[b];
+      REQUIRE(x.local != y.local);
+      REQUIRE(x.map != y.map);
+      const double dl = (local[x.local] - local[y.local]).norm(), dm = (map[x.map] - map[y.map]).norm();
+      REQUIRE(std::abs(dl - dm) <= cfg.resolution_m + 1e-6);
+    }
+  // The same input gives the same inliers.
+  const Verification w = verify_candidates(local, map, cands, cfg);
+  REQUIRE(w.inliers.size() == v.inliers.size());
+  for (std::size_t a = 0; a < v.inliers.size(); ++a) CHECK(w.inliers[a].map == v.inliers[a].map);
 }

@@ -25,6 +25,12 @@ Localizer::~Localizer() {
   if (worker_.valid()) worker_.wait();  // its exception, if any, dies with it
 }
 
+std::string VerificationStats::yaml() const {
+  return "verification:\n  clique_searches: " + std::to_string(searches) +
+         "\n  clique_budget_hits: " + std::to_string(budget_hits) +
+         "\n  clique_max_nodes: " + std::to_string(max_nodes) + "\n";
+}
+
 void Localizer::add_completed(DescriptionJob& job, const std::vector<segmentation::Track>& tracks) {
   for (const auto& t : tracks) {
     if (t.end == segmentation::TrackEnd::kMerged || t.observations.empty()) {
@@ -210,6 +216,11 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
   t0 = Clock::now();
   const recognition::Verification v = recognition::verify_candidates(local_c, map_c, std::move(cands), config_.verification);
   timings_.verification_ms = ms_since(t0);
+  if (v.candidates >= static_cast<std::size_t>(config_.verification.min_consistent)) {
+    ++verification_stats_.searches;
+    verification_stats_.budget_hits += v.clique_complete ? 0 : 1;
+    verification_stats_.max_nodes = std::max(verification_stats_.max_nodes, v.clique_nodes);
+  }
   out.candidates = v.candidates;
   out.edges = v.edges;
   out.inliers = v.inliers.size();

@@ -106,6 +106,12 @@ std::size_t MultiRobotSystem::map_segments() const {
   return n;
 }
 
+VerificationStats MultiRobotSystem::verification_stats() const {
+  VerificationStats s;
+  for (const auto& r : robots_) s += r->localizer->verification_stats();
+  return s;
+}
+
 std::size_t MultiRobotSystem::inter_candidates_pending() const {
   std::size_t n = 0;
   for (const auto& c : candidates_) n += c.size();

@@ -45,6 +45,13 @@ std::size_t SegMapSystem::rejected_vehicles() const {
   return mapper_ ? mapper_->rejected_vehicles() : mapper_rejected_;
 }
 
+VerificationStats SegMapSystem::verification_stats() const {
+  VerificationStats s = mapper_verification_;
+  if (mapper_) s += mapper_->verification_stats();
+  if (query_) s += query_->verification_stats();
+  return s;
+}
+
 std::size_t SegMapSystem::insert_completed(Localizer& loc, bool correct) {
   std::size_t n = 0;
   for (auto& d : loc.take_completed()) {
@@ -89,6 +96,7 @@ void SegMapSystem::finish_map() {
   mapper_->flush();
   insert_completed(*mapper_, false);
   mapper_rejected_ = mapper_->rejected_vehicles();
+  mapper_verification_ = mapper_->verification_stats();
   mapper_.reset();
 }
 

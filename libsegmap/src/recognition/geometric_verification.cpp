@@ -82,8 +82,11 @@ Verification verify_candidates(const Point3List& local_centroids, const Point3Li
   out.graph_ms = ms_since(t0);
 
   const auto t1 = Clock::now();
-  const std::vector<std::uint32_t> clique = maximum_clique(graph);
+  CliqueSearchStats search;
+  const std::vector<std::uint32_t> clique = maximum_clique(graph, config.max_clique_nodes, &search);
   out.clique_ms = ms_since(t1);
+  out.clique_nodes = search.nodes;
+  out.clique_complete = search.complete;
   out.clique_size = clique.size();
   if (clique.size() < static_cast<std::size_t>(config.min_consistent)) return out;
 

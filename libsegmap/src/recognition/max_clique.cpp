@@ -24,10 +24,13 @@ struct Bitset {
   }
 };
 
-// Branch and bound over a small dense subproblem (Tomita's MCQ with colour bounds).
+// Branch and bound over a small dense subproblem (Tomita's MCQ with colour bounds). Every call of
+// expand() is one node of the search tree and draws on a budget shared by all subproblems; when it
+// runs out the search stops and keeps the best clique found so far.
 class DenseCliqueSearch {
  public:
-  explicit DenseCliqueSearch(std::vector<Bitset> adj) : adj_(std::move(adj)), n_(adj_.size()) {}
+  DenseCliqueSearch(std::vector<Bitset> adj, std::uint64_t& nodes, std::uint64_t max_nodes)
+      : adj_(std::move(adj)), n_(adj_.size()), nodes_(nodes), max_nodes_(max_nodes) {}
 
   // Finds a clique larger than `lower` (size of the best known elsewhere); returns it, or empty.
   std::vector<std::uint32_t> run(std::size_t lower) {
@@ -39,6 +42,8 @@ class DenseCliqueSearch {
     expand(p);
     return best_;
   }
+  /// The budget ran out during the last run(): its result may not be maximum.
+  bool stopped() const { return stopped_; }
 
  private:
   // Greedy colouring of the candidate set: order[] by colour class, colour[] the bound.
@@ -66,10 +71,15 @@ class DenseCliqueSearch {
   }
 
   void expand(Bitset p) {
+    if (max_nodes_ != 0 && nodes_ >= max_nodes_) {
+      stopped_ = true;
+      return;
+    }
+    ++nodes_;
     std::vector<std::uint32_t> order, colour;
     colour_sort(p, order, colour);
     for (std::size_t idx = order.size(); idx-- > 0;) {
-      if (current_.size() + colour[idx] <= best_size_) return;
+      if (stopped_ || current_.size() + colour[idx] <= best_size_) return;
       const std::uint32_t v = order[idx];
       current_.push_back(v);
       Bitset np(n_);
@@ -80,7 +90,10 @@ class DenseCliqueSearch {
       }
       if (any) {
         expand(np);
-      } else if (current_.size() > best_size_) {
+      }
+      // current_ is a clique; with candidates left it extends, but when the budget stopped the
+      // search below it, current_ itself is the best this branch can still offer.
+      if ((!any || stopped_) && current_.size() > best_size_) {
         best_size_ = current_.size();
         best_ = current_;
       }
@@ -91,6 +104,9 @@ class DenseCliqueSearch {
 
   std::vector<Bitset> adj_;
   std::size_t n_;
+  std::uint64_t& nodes_;
+  std::uint64_t max_nodes_;
+  bool stopped_ = false;
   std::size_t best_size_ = 0;
   std::vector<std::uint32_t> best_, current_;
 };
@@ -142,22 +158,59 @@ std::vector<std::uint32_t> degeneracy_ordering(const AdjacencyList& g, std::uint
   return order;
 }
 
-std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g) {
+std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g) { return maximum_clique(g, 0, nullptr); }
+
+std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g, std::uint64_t max_nodes, CliqueSearchStats* stats) {
   check_graph(g);
+  if (stats) *stats = CliqueSearchStats{};
   const std::size_t n = g.size();
   if (n == 0) return {};
   const std::vector<std::uint32_t> order = degeneracy_ordering(g, nullptr);
   std::vector<std::uint32_t> position(n);
   for (std::size_t i = 0; i < n; ++i) position[order[i]] = static_cast<std::uint32_t>(i);
 
-  std::vector<std::uint32_t> best{order.front()};
-  std::vector<std::int32_t> local_index(n, -1);
+  // A clique in which v comes first in the order lies in v and its later neighbours.
   std::vector<std::uint32_t> later;
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t v = order[i];
+  auto later_neighbours = [&](std::size_t i) {
     later.clear();
-    for (std::uint32_t u : g[v])
+    for (std::uint32_t u : g[order[i]])
       if (position[u] > i) later.push_back(u);
+  };
+
+  // Greedy lower bound first (cheap, and what a stopped search falls back on): from each vertex,
+  // densest core first, add later neighbours in descending order position while they stay
+  // adjacent to every member so far.
+  std::vector<std::uint32_t> best{order.front()};
+  std::vector<std::uint32_t> stamp(n, 0), members;
+  std::uint32_t tick = 0;
+  for (std::size_t i = n; i-- > 0;) {
+    later_neighbours(i);
+    if (later.size() + 1 <= best.size()) continue;
+    std::sort(later.begin(), later.end(),
+              [&](std::uint32_t a, std::uint32_t b) { return position[a] > position[b]; });
+    members.assign(1, order[i]);
+    // `later` filtered in place to the vertices adjacent to every member.
+    std::size_t alive = later.size();
+    while (alive > 0 && members.size() + alive > best.size()) {
+      const std::uint32_t u = later[0];
+      members.push_back(u);
+      ++tick;
+      for (std::uint32_t w : g[u]) stamp[w] = tick;
+      std::size_t kept = 0;
+      for (std::size_t a = 1; a < alive; ++a)
+        if (stamp[later[a]] == tick) later[kept++] = later[a];
+      alive = kept;
+    }
+    if (alive == 0 && members.size() > best.size()) best = members;
+  }
+
+  // Exact search, densest core first so that a stopped search has seen the likeliest region.
+  std::vector<std::int32_t> local_index(n, -1);
+  std::uint64_t nodes = 0;
+  bool stopped = false;
+  for (std::size_t i = n; i-- > 0 && !stopped;) {
+    const std::uint32_t v = order[i];
+    later_neighbours(i);
     if (later.size() + 1 <= best.size()) continue;  // cannot beat the best clique
     for (std::size_t a = 0; a < later.size(); ++a) local_index[later[a]] = static_cast<std::int32_t>(a);
     std::vector<Bitset> adj(later.size(), Bitset(later.size()));
@@ -167,14 +220,19 @@ std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g) {
         if (b >= 0) adj[a].set(static_cast<std::size_t>(b));
       }
     for (std::uint32_t u : later) local_index[u] = -1;
-    DenseCliqueSearch search(std::move(adj));
+    DenseCliqueSearch search(std::move(adj), nodes, max_nodes);
     // A clique of the subproblem plus v must exceed best: the subproblem needs > best - 1.
     const std::vector<std::uint32_t> sub = search.run(best.size() - 1);
+    stopped = search.stopped();
     if (!sub.empty()) {
       best.clear();
       best.push_back(v);
       for (std::uint32_t s : sub) best.push_back(later[s]);
     }
+  }
+  if (stats) {
+    stats->nodes = nodes;
+    stats->complete = !stopped;
   }
   // Symmetry check on the result only (a full check would cost as much as the search).
   for (std::size_t a = 0; a < best.size(); ++a)

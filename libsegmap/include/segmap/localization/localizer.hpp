@@ -12,9 +12,11 @@
 // and handed out as map segments, so that the caller can build or extend a map with them.
 // Tracks that merged into another are not: the survivor holds their points.
 
+#include <algorithm>
 #include <cstdint>
 #include <future>
 #include <memory>
+#include <string>
 #include <unordered_map>
 #include <vector>
 
@@ -94,6 +96,21 @@ struct LocalizationResult {
   bool icp_refined = false;
 };
 
+/// Clique searches of the geometric verification, counted over a run.
+struct VerificationStats {
+  std::size_t searches = 0;             ///< verifications that ran the clique search
+  std::size_t budget_hits = 0;          ///< of which the node budget stopped (best clique so far used)
+  std::uint64_t max_nodes = 0;          ///< most nodes one search visited
+  VerificationStats& operator+=(const VerificationStats& o) {
+    searches += o.searches;
+    budget_hits += o.budget_hits;
+    max_nodes = std::max(max_nodes, o.max_nodes);
+    return *this;
+  }
+  /// A `verification:` block for summary.yaml.
+  std::string yaml() const;
+};
+
 class Localizer {
  public:
   /// `describer` must outlive the localizer. `source` tags this drive's segments (ids become
@@ -127,6 +144,7 @@ class Localizer {
   std::size_t num_local_segments() const { return local_.size(); }
   /// Completed segments dropped as vehicles so far.
   std::size_t rejected_vehicles() const { return rejected_vehicles_; }
+  const VerificationStats& verification_stats() const { return verification_stats_; }
   const segmentation::SegmentationPipeline& segmentation() const { return pipeline_; }
   const LocalizerConfig& config() const { return config_; }
 
@@ -168,6 +186,7 @@ class Localizer {
   ScanTimings timings_;
   std::size_t scans_ = 0;
   std::size_t rejected_vehicles_ = 0;
+  VerificationStats verification_stats_;
   std::unique_ptr<DescriptionJob> pending_;
   std::future<void> worker_;
 };

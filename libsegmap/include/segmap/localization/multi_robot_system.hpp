@@ -169,6 +169,8 @@ class MultiRobotSystem {
   const recognition::SegmentMap& map(std::size_t robot) const;
   std::size_t map_segments() const;
   std::size_t inter_candidates_pending() const;
+  /// Clique searches of every robot's verifications so far.
+  VerificationStats verification_stats() const;
 
   /// One map of the robots linked to robot 0, in robot 0's frame, for saving (map_file.hpp): every
   /// segment moved with the joint graph's correction of the scan that described it (its estimate

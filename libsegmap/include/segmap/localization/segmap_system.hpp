@@ -139,6 +139,8 @@ class SegMapSystem {
   const PoseList& odometry() const { return closer_.odometry(); }
   /// Completed segments dropped as vehicles by the mapping localizer (map-query) or the drive's.
   std::size_t rejected_vehicles() const;
+  /// Clique searches of every verification so far (the drive's or the queries').
+  VerificationStats verification_stats() const;
   /// Map segments moved by corrections so far (online with correct_map).
   std::size_t segments_moved() const { return segments_moved_; }
   std::size_t scans() const { return scans_; }
@@ -157,6 +159,7 @@ class SegMapSystem {
   PoseList placed_;  ///< online: the graph pose each node's map segments are held at
   std::vector<std::optional<Pose>> truth_;
   std::size_t scans_ = 0, segments_moved_ = 0, mapper_rejected_ = 0;
+  VerificationStats mapper_verification_;  ///< of the mapper, once released
   bool map_finished_ = false, finished_ = false;
 };
 

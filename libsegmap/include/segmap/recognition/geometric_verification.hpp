@@ -5,7 +5,8 @@
 // distance between the local centroids and the distance between the map centroids
 // differ by at most `resolution_m`. The largest set of pairwise consistent candidates
 // (an exact maximum clique of this consistency graph) is accepted when it has at least
-// `min_consistent` members; the 6-DoF transform is then the least-squares fit of all
+// `min_consistent` members (when the search's node budget runs out, the largest clique found
+// so far); the 6-DoF transform is then the least-squares fit of all
 // its centroid pairs (Umeyama).
 
 #include <cstdint>
@@ -20,6 +21,7 @@ struct GeometricVerificationConfig {
   double resolution_m = 0.4;
   int min_consistent = 7;
   std::size_t max_candidates = 20000;
+  std::uint64_t max_clique_nodes = 200000;
 
   template <class V>
   void visit(V& v) {
@@ -33,6 +35,11 @@ struct GeometricVerificationConfig {
             "At most this many candidates (best descriptor distances first) enter the consistency graph, "
             "which costs O(n^2).",
             {3, 10000000});
+    v.field("max_clique_nodes", max_clique_nodes,
+            "Node budget of the exact maximum clique search (0: none). A dense consistency graph can make "
+            "the exact search take minutes; when the budget runs out the best clique found so far is used "
+            "and counted (summary.yaml: verification.clique_budget_hits). 200 000 nodes take about 0.1-0.5 s.",
+            {0.0, 1e12});
   }
 };
 
@@ -52,6 +59,8 @@ struct Verification {
   std::size_t edges = 0;
   double rms_m = 0.0;                   ///< centroid residual of the fit
   double graph_ms = 0.0, clique_ms = 0.0;
+  std::uint64_t clique_nodes = 0;       ///< branch-and-bound nodes of the clique search
+  bool clique_complete = true;          ///< false: the node budget stopped it (best found so far used)
 };
 
 /// Verifies `candidates` whose `local` index `local_centroids` and `map` index `map_centroids`.
