@@ -108,7 +108,8 @@ std::size_t MultiRobotSystem::map_segments() const {
 
 VerificationStats MultiRobotSystem::verification_stats() const {
   VerificationStats s;
-  for (const auto& r : robots_) s += r->localizer->verification_stats();
+  for (const auto& r : robots_)
+    if (r->localizer) s += r->localizer->verification_stats();  // the prior map's robot has none
   return s;
 }
 
