@@ -177,38 +177,13 @@ std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g, std::uint64_t 
       if (position[u] > i) later.push_back(u);
   };
 
-  // Greedy lower bound first (cheap, and what a stopped search falls back on): from each vertex,
-  // densest core first, add later neighbours in descending order position while they stay
-  // adjacent to every member so far.
+  // Exact search in degeneracy order (which of several maximum cliques it returns is part of the
+  // localization results: kept as it was before the budget).
   std::vector<std::uint32_t> best{order.front()};
-  std::vector<std::uint32_t> stamp(n, 0), members;
-  std::uint32_t tick = 0;
-  for (std::size_t i = n; i-- > 0;) {
-    later_neighbours(i);
-    if (later.size() + 1 <= best.size()) continue;
-    std::sort(later.begin(), later.end(),
-              [&](std::uint32_t a, std::uint32_t b) { return position[a] > position[b]; });
-    members.assign(1, order[i]);
-    // `later` filtered in place to the vertices adjacent to every member.
-    std::size_t alive = later.size();
-    while (alive > 0 && members.size() + alive > best.size()) {
-      const std::uint32_t u = later[0];
-      members.push_back(u);
-      ++tick;
-      for (std::uint32_t w : g[u]) stamp[w] = tick;
-      std::size_t kept = 0;
-      for (std::size_t a = 1; a < alive; ++a)
-        if (stamp[later[a]] == tick) later[kept++] = later[a];
-      alive = kept;
-    }
-    if (alive == 0 && members.size() > best.size()) best = members;
-  }
-
-  // Exact search, densest core first so that a stopped search has seen the likeliest region.
   std::vector<std::int32_t> local_index(n, -1);
   std::uint64_t nodes = 0;
   bool stopped = false;
-  for (std::size_t i = n; i-- > 0 && !stopped;) {
+  for (std::size_t i = 0; i < n && !stopped; ++i) {
     const std::uint32_t v = order[i];
     later_neighbours(i);
     if (later.size() + 1 <= best.size()) continue;  // cannot beat the best clique
@@ -228,6 +203,33 @@ std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g, std::uint64_t 
       best.clear();
       best.push_back(v);
       for (std::uint32_t s : sub) best.push_back(later[s]);
+    }
+  }
+  if (stopped) {
+    // The budget stopped the search: a greedy maximal clique from each vertex (densest core first, later
+    // neighbours added in descending order position while they stay adjacent to every member so far)
+    // replaces the best so far when larger. Cheap: O(E * clique size).
+    std::vector<std::uint32_t> stamp(n, 0), members;
+    std::uint32_t tick = 0;
+    for (std::size_t i = n; i-- > 0;) {
+      later_neighbours(i);
+      if (later.size() + 1 <= best.size()) continue;
+      std::sort(later.begin(), later.end(),
+                [&](std::uint32_t a, std::uint32_t b) { return position[a] > position[b]; });
+      members.assign(1, order[i]);
+      // `later` filtered in place to the vertices adjacent to every member.
+      std::size_t alive = later.size();
+      while (alive > 0 && members.size() + alive > best.size()) {
+        const std::uint32_t u = later[0];
+        members.push_back(u);
+        ++tick;
+        for (std::uint32_t w : g[u]) stamp[w] = tick;
+        std::size_t kept = 0;
+        for (std::size_t a = 1; a < alive; ++a)
+          if (stamp[later[a]] == tick) later[kept++] = later[a];
+        alive = kept;
+      }
+      if (alive == 0 && members.size() > best.size()) best = members;
     }
   }
   if (stats) {

@@ -5,12 +5,12 @@
 // degree); for each vertex v only its neighbours later in the order can join a clique
 // in which v comes first, so each subproblem has at most `degeneracy` vertices. Each
 // subproblem is solved by branch and bound with a greedy-colouring bound on bitsets,
-// and skipped outright when it cannot beat the best clique found so far. A greedy pass
-// (one maximal clique from each vertex) gives the first lower bound.
+// and skipped outright when it cannot beat the best clique found so far.
 //
 // The search is exponential in the worst case: a dense consistency graph of a few hundred
 // vertices (repetitive structure matched against a large map) can take minutes. A node
-// budget stops it and keeps the best clique found so far, which is always a valid clique.
+// budget stops it and keeps the best clique found so far, or a greedy maximal clique (one from
+// each vertex, the largest) when that is larger; the result is always a valid clique.
 
 #include <cstdint>
 #include <vector>
