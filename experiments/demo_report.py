@@ -154,6 +154,18 @@ def main():
              "## Key numbers", "", "| quantity | this run | source | paper (KITTI) |", "| --- | --- | --- | --- |"]
     for name, value, src, paper in rows:
         lines.append("| %s | %s | `%s` | %s |" % (name, value, src, paper))
+    if os.path.exists(os.path.join(d, "loc", "viewer", "index.html")):
+        v = lambda k: loc.get("viewer." + k, "-")
+        lines += ["", "## 3D viewer", "",
+                  "Open [`loc/viewer/index.html`](loc/viewer/index.html) in a browser (offline, from the file; "
+                  "docs/viewer.md): the segment map coloured by segment, semantic class or height, the decoded "
+                  "reconstruction and mesh, the ground-truth, odometry and corrected trajectories, the loop closures "
+                  "coloured by their error, a timeline that replays the drive, and a click on a segment for its id, "
+                  "class, size and observations. It holds %s segments, %s of the map's %s points, %s of %s decoded "
+                  "points, %s of %s mesh triangles and %s closures (%s MB, written in %s s; `loc/summary.yaml`, "
+                  "`viewer`)." % (v("segments"), v("points"), v("points_total"), v("reconstruction_points"),
+                                  v("reconstruction_total"), v("mesh_triangles"), v("mesh_triangles_total"),
+                                  v("closures"), v("MB"), v("write_s"))]
     lines += ["", "## Stage wall times", "", "| stage | seconds |", "| --- | --- |"]
     for r in times:
         lines.append("| %s | %s |" % (r["stage"], r["seconds"]))

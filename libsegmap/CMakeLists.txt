@@ -77,8 +77,14 @@ endfunction()
 segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
 segmap_add_app(segmap-segment apps/segment.cpp)
 segmap_add_app(segmap-localize apps/localize.cpp apps/localize_online.cpp apps/localize_map_query.cpp
-               apps/localize_map_export.cpp apps/localize_robots.cpp apps/localize_timing.cpp)
+               apps/localize_map_export.cpp apps/localize_robots.cpp apps/localize_timing.cpp
+               apps/localize_viewer.cpp)
 target_link_libraries(segmap-localize PRIVATE segmap_cnn segmap_pcl)
+# The browser viewer's page (viewer/CMakeLists.txt, docs/viewer.md): built with segmap-localize when three.js is there.
+add_subdirectory(viewer)
+if(TARGET segmap_viewer_page)
+  add_dependencies(segmap-localize segmap_viewer_page)
+endif()
 # Where the plotting script lives (experiments/localize_plots.py); --plot-script overrides it.
 target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 segmap_add_app(segmap-eval apps/eval.cpp)

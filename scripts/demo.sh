@@ -169,3 +169,6 @@ run_stage report "write the report" stage_report
 STAGE_NO=$((STAGE_NO + 1))
 echo
 echo "[demo] done: open $OUT/report.md"
+if [ -f "$OUT/loc/viewer/index.html" ]; then
+  echo "[demo] the map in 3D, offline in a browser: $OUT/loc/viewer/index.html"
+fi

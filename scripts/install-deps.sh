@@ -1,7 +1,17 @@
 #!/usr/bin/env bash
 # Installs everything segmap needs from Debian 12's packages. Idempotent, and
 # silent when everything is already there. Needs root (or sudo).
+#
+#   scripts/install-deps.sh [--viewer-tests]   --viewer-tests: also Chromium, for the browser viewer's headless
+#                                              tests (tests/viewer; scripts/test.sh passes it, so CI has it)
 set -euo pipefail
+VIEWER_TESTS=0
+for a in "$@"; do
+  case "$a" in
+    --viewer-tests) VIEWER_TESTS=1 ;;
+    *) echo "install-deps: unknown option '$a' (known: --viewer-tests)" >&2; exit 2 ;;
+  esac
+done
 
 PACKAGES=(
   # toolchain
@@ -19,7 +29,10 @@ PACKAGES=(
   libpcl-dev            # PCD/PLY prior maps (--map-cloud, pcl::io); test oracles, ICP refinement
   # plots and interop checks
   python3-matplotlib python3-h5py hdf5-tools
+  libjs-three           # three.js r111 (MIT), inlined into the browser viewer's page at build time (docs/viewer.md)
 )
+# The viewer's headless-browser tests: Debian's Chromium (WebGL on the CPU through its SwiftShader).
+[ "$VIEWER_TESTS" = 1 ] && PACKAGES+=(chromium)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -28,7 +28,7 @@ if [ "${1:-}" = --sanitize ]; then
     SELECT=(-L sanitize-ci)
   fi
 fi
-scripts/install-deps.sh
+scripts/install-deps.sh --viewer-tests  # with Chromium: the browser viewer's headless tests (tests/viewer)
 scripts/build.sh "${BUILD_ARGS[@]}"
 (cd "${SEGMAP_BUILD_DIR:-build}" && ctest --output-on-failure -j "$(nproc)" "${SELECT[@]}" "$@")
 if [ $# -eq 0 ] && [ "${SEGMAP_TEST_FUZZ:-1}" != 0 ]; then  # not with a ctest selection

@@ -24,6 +24,7 @@
 #include "localize_online.hpp"
 #include "localize_robots.hpp"
 #include "localize_timing.hpp"
+#include "localize_viewer.hpp"
 
 using namespace segmap;
 using segmap::app::Timing;
@@ -49,6 +50,7 @@ struct LocalizeRunConfig {
   localization::QueryEvaluationConfig evaluation;
   localization::MapCloudConfig map_cloud;
   localization::InterRobotConfig multi_robot;
+  app::ViewerConfig viewer;
 
   template <class V>
   void visit(V& v) {
@@ -83,6 +85,8 @@ struct LocalizeRunConfig {
     v.section("multi_robot", multi_robot,
               "--robots N with mode online: inter-robot constraints of the joint pose graph (docs/localization.md, "
               "\"Multi-robot\").");
+    v.section("viewer", viewer,
+              "online mode (one drive): the browser viewer viewer/index.html (docs/viewer.md) and its level of detail.");
   }
 };
 
@@ -114,7 +118,7 @@ int main(int argc, char** argv) {
 #else
       "";
 #endif
-  bool no_plots = false, map_points = false;
+  bool no_plots = false, map_points = false, no_viewer = false;
   int robots = 1;
   app::add_common_options(cli, common);
   cli.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
@@ -143,6 +147,7 @@ int main(int argc, char** argv) {
                  "run's segmentation settings: every scan is a query");
   cli.add_option("--plot-script", plot_script, "Plotting script run with Debian's /usr/bin/python3")->capture_default_str();
   cli.add_flag("--no-plots", no_plots, "Write only the CSV and text outputs");
+  cli.add_flag("--no-viewer", no_viewer, "Do not write viewer/ (the browser viewer; sets viewer.enabled=false)");
   cli.add_option("--robots", robots,
                  "Split the sequence into N simultaneous drives. map-query: one thread each, localized against one "
                  "central map (ground-truth poses; reports associations and the bandwidth table); --mode online: "
@@ -154,6 +159,7 @@ int main(int argc, char** argv) {
     app::set_verbose(common.verbose);
     LocalizeRunConfig cfg;
     if (!model.empty()) common.overrides.insert(common.overrides.begin(), "descriptor=cnn");
+    if (no_viewer) common.overrides.push_back("viewer.enabled=false");
     if (app::load_or_print(common, cfg)) return 0;
     if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
     if (out.empty()) throw ConfigError("--out DIR is required");
@@ -244,6 +250,7 @@ int main(int argc, char** argv) {
       opt.map_out = map_out;
       opt.map_points = map_points;
       opt.producer = "segmap-localize online, " + root + " sequence " + sequence;
+      opt.viewer = cfg.viewer;
       summary << app::run_online(gt_seq, drive, frames, cfg.system, *describer, opt, outdir, csv, timings);
     }
 

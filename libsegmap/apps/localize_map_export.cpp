@@ -27,7 +27,8 @@ std::array<std::uint8_t, 3> semantic_colour(int cls) {
 
 std::string export_corrected_map(const localization::SegMapSystem& system, const std::vector<std::size_t>& used,
                                  description::SegmentDescriber& describer,
-                                 double threshold, std::size_t max_triangles, const std::filesystem::path& outdir) {
+                                 double threshold, std::size_t max_triangles, const std::filesystem::path& outdir,
+                                 ViewerScene* viewer) {
   std::unordered_map<std::size_t, std::size_t> node_of_frame;
   for (std::size_t i = 0; i < used.size(); ++i) node_of_frame[used[i]] = i;
   const recognition::SegmentMap& map = system.map();
@@ -46,6 +47,9 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
     points += e.points.size();
   }
   segmentation::write_segments(outdir / "map.ply", segs);
+  std::vector<std::uint64_t> frames(used.begin(), used.end());
+  if (viewer)
+    for (std::uint32_t s : slots) viewer->segments.push_back(viewer_segment(map.entry(s), frames));
   std::ostringstream y;
   y << "map_export: {file: map.ply, segments: " << segs.size() << ", points: " << points;
   if (describer.can_reconstruct() && !slots.empty()) {
@@ -85,6 +89,12 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
       description::write_mesh_ply(outdir / "map_mesh.ply", mesh, colours);
       y << ", mesh_file: map_mesh.ply, mesh_segments: " << meshed << ", mesh_triangles: " << mesh.triangles.size();
     }
+    if (viewer)  // the segments just added, slot for slot: their decoded points and meshes
+      for (std::size_t i = 0; i < rec.size(); ++i) {
+        ViewerSegment& v = viewer->segments[viewer->segments.size() - rec.size() + i];
+        v.reconstruction = std::move(rec[i]);
+        if (i < meshes.size()) v.mesh = std::move(meshes[i]);
+      }
   }
   const auto rep = map.size_report();
   y << "}\nmap_raw_points_kB: " << rep.raw_point_bytes / 1000.0 << "\nmap_descriptors_kB: "

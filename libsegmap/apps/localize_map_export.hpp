@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "segmap/localization/segmap_system.hpp"
+#include "localize_viewer.hpp"
 
 namespace segmap::app {
 
@@ -14,9 +15,11 @@ namespace segmap::app {
 /// can reconstruct, map_reconstruction.ply (the same segments decoded from their descriptors at
 /// `threshold`) and map_mesh.ply (their isosurfaces, coloured by semantic class, at most
 /// `max_triangles`, the largest segments first; 0: no mesh). `used[i]` is the frame of pose-graph
-/// node i. Returns the summary.yaml lines.
+/// node i. With `viewer`, appends the exported segments to its scene (points by pointer into the system's map,
+/// with their reconstruction and mesh). Returns the summary.yaml lines.
 std::string export_corrected_map(const localization::SegMapSystem& system, const std::vector<std::size_t>& used,
                                  description::SegmentDescriber& describer,
-                                 double threshold, std::size_t max_triangles, const std::filesystem::path& outdir);
+                                 double threshold, std::size_t max_triangles, const std::filesystem::path& outdir,
+                                 ViewerScene* viewer = nullptr);
 
 }  // namespace segmap::app

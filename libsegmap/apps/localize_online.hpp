@@ -12,6 +12,7 @@
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/segmap_system.hpp"
 #include "localize_timing.hpp"
+#include "localize_viewer.hpp"
 
 namespace segmap::app {
 
@@ -25,6 +26,7 @@ struct OnlineRunOptions {
   std::string map_out;             ///< --save-map (empty: none)
   bool map_points = false;         ///< --map-points
   std::string producer;            ///< the map file's free text
+  ViewerConfig viewer;             ///< viewer/index.html (viewer.*)
 };
 
 /// Runs `frames` with the odometry of `drive` (truth and scans from `gt_seq`), appends the closures to

@@ -13,6 +13,7 @@ for f in data/train.h5 data/test.h5 runs/segmap/model.pt runs/segmap/metrics.csv
          eval/kneighbours_box.png loc/summary.yaml loc/localizations.csv loc/trajectory.png \
          loc/map.ply loc/map_reconstruction.ply loc/map_mesh.ply loc/map.png loc/position_error_cdf.png \
          locq/summary.yaml locq/localizations.csv locq/position_error_cdf.png \
+         loc/viewer/index.html loc/viewer/data/scene.js loc/viewer/data/0000.js \
          report.md key_numbers.csv stage_times.csv; do
   check "$f"
 done
@@ -42,6 +43,7 @@ print("demo --quick: map-query recall over revisits %.3f (all queries %.3f), med
 report = open(d + "/report.md").read()
 for fig in ("eval/roc.png", "eval/kneighbours.png", "runs/segmap/loss.png", "loc/trajectory.png", "loc/map.png"):
     assert fig in report, fig + " is not in report.md"
+assert "(loc/viewer/index.html)" in report, "report.md does not link the viewer"
 PY
 # A second run reuses every stage.
 if ! "$src/scripts/demo.sh" --quick --no-build --out "$out" > "$out/rerun.log" 2>&1; then

@@ -57,6 +57,7 @@ void Localizer::add_completed(DescriptionJob& job, const std::vector<segmentatio
     s.segment.time = fin.time;
     s.segment.source = source_;
     s.segment.num_points = static_cast<std::uint32_t>(fin.points.size());
+    for (const auto& o : t.observations) s.segment.observed_frames.push_back(o.frame);
     job.completed.push_back(std::move(s));
     job.finals.push_back(std::move(fin));
   }

@@ -68,6 +68,8 @@ struct MapSegment {
   std::uint16_t source = 0;       ///< robot / drive that observed it
   std::uint32_t num_points = 0;   ///< points of the raw segment (for the size report)
   std::vector<Eigen::Vector3f> points;  ///< only with keep_points
+  /// Frames of the track's observations s_1..s_n (in memory only: not in map files; the viewer shows them).
+  std::vector<std::uint64_t> observed_frames;
 };
 
 /// Size of a map against its raw segment points (12 bytes a point, as in the paper).
