@@ -201,7 +201,8 @@ void kernels(const std::string& descriptors_file, const std::string& queries_fil
 // and the approximate index (FAISS IVF-SQ8 above exact_below; one row per nprobe). Latency: median
 // over `reps` calls of all `nq` queries at once (the localizer's call), per query, wall and thread CPU.
 void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobes, int nlist, int training_size,
-           int exact_below, std::size_t nq, std::size_t k, int reps, bool segment_map) {
+           int exact_below, std::size_t nq, std::size_t k, int reps, bool segment_map,
+           const std::vector<std::string>& codecs, int pq_bytes) {
   using namespace recognition;
   const int dim = 64;
   std::printf("scale: %d-d Gaussian mixture (n/100 centres ~ N(0,1), members sigma 0.3), %zu queries, k = %zu, "
@@ -255,15 +256,20 @@ void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobe
       // by one as the online map grows (no duplicate rule: every segment kept): knn through the map,
       // and the memory of the map, index included: SegmentMap::memory_bytes() (entries, flags, centroids,
       // index) and the growth of the process's resident memory while it was built.
-      for (const std::string type : {"exact", "faiss-ivf"}) {
-        if (type == "faiss-ivf" && !have_faiss()) continue;
+      std::vector<std::pair<std::string, std::string>> kinds{{"exact", ""}};
+      if (have_faiss())
+        for (const std::string& codes : codecs) kinds.emplace_back("faiss-ivf", codes);
+      for (const auto& [type, codes] : kinds) {
         SegmentMapConfig mc;
         mc.duplicate_distance_m = 0;
         mc.index.type = type;
+        if (!codes.empty()) mc.index.codes = codes;
+        mc.index.pq_bytes = pq_bytes;
         mc.index.nlist = nlist;
         mc.index.training_size = training_size;
         mc.index.exact_below = int(std::min<std::size_t>(n, std::size_t(exact_below)));
         mc.index.nprobe = nprobes.empty() ? 8 : nprobes.front();
+        const std::string label = codes.empty() ? type : type + " " + codes;
         const std::size_t rss0 = resident_bytes();
         const double t0 = wall_ms();
         auto sm = std::make_unique<SegmentMap>(dim, mc);
@@ -276,34 +282,39 @@ void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobe
         }
         const double build = (wall_ms() - t0) / 1e3;
         const std::size_t rss = resident_bytes() - rss0;
-        time_knn("SegmentMap " + type + " np " + std::to_string(mc.index.nprobe), build, sm->index().memory_bytes(),
+        time_knn("SegmentMap " + label + " np " + std::to_string(mc.index.nprobe), build, sm->index().memory_bytes(),
                  [&] { return sm->knn(queries, k); });
         std::printf("%10s %-22s index %.1f B, map %.1f B (SegmentMap::memory_bytes), resident growth %.1f B a segment\n",
-                    "", ("  memory " + type).c_str(), double(sm->index().memory_bytes()) / double(n),
+                    "", ("  memory " + label).c_str(), double(sm->index().memory_bytes()) / double(n),
                     double(sm->memory_bytes()) / double(n), double(rss) / double(n));
         std::fflush(stdout);
       }
     }
     if (!have_faiss()) continue;
-    ApproximateIndexConfig c;
-    c.type = "faiss-ivf";
-    c.nlist = nlist;
-    c.training_size = training_size;
-    c.exact_below = int(std::min<std::size_t>(n, std::size_t(exact_below)));
-    const int lists = std::max(1, std::min(nlist, std::min(training_size, c.exact_below) / 39));
-    const double t0 = wall_ms();
-    ApproximateIndex first(dim, c);
-    first.add_all(map);
-    const double build = (wall_ms() - t0) / 1e3;
-    const std::string tmp = "/tmp/bench_scale_" + std::to_string(n) + ".ann";
-    first.save(tmp);
-    for (const int np : nprobes) {
-      ApproximateIndex idx = ApproximateIndex::load(tmp);  // the same lists, searched with nprobe np
-      idx.set_nprobe(np);
-      time_knn("faiss-ivf" + std::to_string(lists) + " nprobe " + std::to_string(np),
-               build, idx.memory_bytes(), [&] { return idx.knn(queries, k); });
+    for (const std::string& codes : codecs) {
+      ApproximateIndexConfig c;
+      c.type = "faiss-ivf";
+      c.codes = codes;
+      c.pq_bytes = pq_bytes;
+      c.nlist = nlist;
+      c.training_size = training_size;
+      c.exact_below = int(std::min<std::size_t>(n, std::size_t(exact_below)));
+      const int lists = std::max(1, std::min(nlist, std::min(training_size, c.exact_below) / 39));
+      const double t0 = wall_ms();
+      ApproximateIndex first(dim, c);
+      first.add_all(map);
+      const double build = (wall_ms() - t0) / 1e3;
+      const std::string tmp = "/tmp/bench_scale_" + std::to_string(n) + ".ann";
+      first.save(tmp);
+      for (const int np : nprobes) {
+        ApproximateIndex idx = ApproximateIndex::load(tmp);  // the same lists, searched with nprobe np
+        idx.set_nprobe(np);
+        time_knn("ivf" + std::to_string(lists) + " " + (codes == "pq" ? "pq" + std::to_string(pq_bytes) : codes) +
+                     " np " + std::to_string(np),
+                 build, idx.memory_bytes(), [&] { return idx.knn(queries, k); });
+      }
+      std::remove(tmp.c_str());
     }
-    std::remove(tmp.c_str());
   }
 }
 }  // namespace
@@ -332,6 +343,10 @@ int main(int argc, char** argv) {
       ->delimiter(',');
   cli.add_option("--nprobe", nprobes, "--scale: FAISS nprobe values")->delimiter(',')->capture_default_str();
   cli.add_option("--nlist", nlist, "--scale: FAISS inverted lists")->capture_default_str();
+  std::vector<std::string> codecs{"sq8"};
+  int pq_bytes = 32;
+  cli.add_option("--codes", codecs, "--scale: FAISS codes (map.index.codes: sq8, pq)")->delimiter(',')->capture_default_str();
+  cli.add_option("--pq-bytes", pq_bytes, "--scale: map.index.pq_bytes for --codes pq")->capture_default_str();
   cli.add_option("--scale-queries", scale_queries, "--scale: queries")->capture_default_str();
   cli.add_flag("--segment-map", segment_map,
                "--scale: also whole SegmentMaps (map.index.type exact and faiss-ivf, nprobe the first --nprobe): "
@@ -339,7 +354,8 @@ int main(int argc, char** argv) {
   CLI11_PARSE(cli, argc, argv);
   try {
     if (!scale_sizes.empty()) {
-      scale(scale_sizes, nprobes, nlist, training_size, exact_below, std::size_t(scale_queries), 64, 5, segment_map);
+      scale(scale_sizes, nprobes, nlist, training_size, exact_below, std::size_t(scale_queries), 64, 5, segment_map,
+            codecs, pq_bytes);
       return 0;
     }
     if (only_kernels || root.empty()) {

@@ -335,3 +335,61 @@ TEST_CASE("segment map with faiss-ivf: replacement and compaction keep results c
     for (std::size_t j = 0; j < c[q].size(); ++j) REQUIRE(c[q][j].index == after[q][j].index);
   }
 }
+
+TEST_CASE("FAISS IVF-PQ: recall against the exact oracle with 32-byte codes; save/load and subset keep the neighbours",
+          "[approximate_index][faiss]") {
+  REQUIRE(have_faiss());
+  TempDir dir("segmap-ann-pq");
+  const DescriptorMatrix map = clustered_descriptors(64, 20000, 200, 31);
+  const DescriptorMatrix queries = queries_near(map, 200, 32);
+  ApproximateIndexConfig c = ivf();
+  c.codes = "pq";
+  c.pq_bytes = 32;
+  ApproximateIndex idx(64, c, float_storage());
+  idx.add_all(map);
+  REQUIRE(idx.approximate());
+  CHECK(idx.bytes_per_descriptor() == 32);
+  const DescriptorIndex oracle(map, float_storage());
+  const double r64 = recall(idx.knn(queries, 64), oracle.knn(queries, 64));
+  INFO("recall@64 " << r64);
+  CHECK(r64 >= 0.9);  // measured 0.930 (SQ8 on such data: 0.99)
+  // 32 code bytes + 8 id + 8 direct map an entry, and the centres: under SQ8's 80.
+  CHECK(idx.memory_bytes() < std::size_t(20000) * 56);
+  // Decoded codes stay near the input (PQ on the residual of 2-value sub-vectors).
+  double err = 0, norm = 0;
+  for (std::uint32_t i = 0; i < 200; ++i) {
+    err += (idx.descriptor(i) - map.col(i)).squaredNorm();
+    norm += map.col(i).squaredNorm();
+  }
+  CHECK(std::sqrt(err / norm) < 0.1);
+
+  const std::string path = (dir / "pq.ann").string();
+  idx.save(path);
+  const ApproximateIndex back = ApproximateIndex::load(path);
+  const auto a = idx.knn(queries, 16), b = back.knn(queries, 16);
+  for (std::size_t q = 0; q < a.size(); ++q) {
+    REQUIRE(a[q].size() == b[q].size());
+    for (std::size_t j = 0; j < a[q].size(); ++j) REQUIRE(a[q][j].index == b[q][j].index);
+  }
+  // A subset copies the kept codes: its neighbours are the full index's among the kept entries.
+  std::vector<std::uint32_t> keep;
+  std::vector<std::uint8_t> kept(20000, 0);
+  for (std::uint32_t i = 0; i < 20000; i += 3) {
+    keep.push_back(i);
+    kept[i] = 1;
+  }
+  const ApproximateIndex sub = idx.subset(keep);
+  REQUIRE(sub.size() == keep.size());
+  const auto s = sub.knn(queries, 10), full = idx.knn(queries, 10, kept);
+  for (std::size_t q = 0; q < s.size(); ++q) {
+    REQUIRE(s[q].size() == full[q].size());
+    for (std::size_t j = 0; j < s[q].size(); ++j) {
+      CHECK(keep[s[q][j].index] == full[q][j].index);
+      // The same codes; FAISS sums the PQ tables in another order with a selector (a few ulps).
+      CHECK(s[q][j].distance == Approx(full[q][j].distance).epsilon(1e-5));
+    }
+  }
+  // pq_bytes must divide the descriptor's values: an error at construction, not at training.
+  c.pq_bytes = 12;
+  CHECK_THROWS_AS(ApproximateIndex(64, c), ConfigError);
+}

@@ -32,6 +32,9 @@ void check_config(const ApproximateIndexConfig& c) {
   if (c.type == "faiss-ivf" && !have_faiss())
     throw ConfigError("map.index.type: faiss-ivf asked for, but this build of libsegmap has no FAISS "
                       "(apt-get install libfaiss-dev and re-run cmake), use exact or auto");
+  if (c.codes != "sq8" && c.codes != "pq")
+    throw ConfigError("map.index.codes: '" + c.codes + "' is not one of sq8, pq");
+  if (c.pq_bytes < 1) throw ConfigError("map.index.pq_bytes: must be at least 1");
   if (c.exact_below < 1) throw ConfigError("map.index.exact_below: must be at least 1");
   if (c.nlist < 1) throw ConfigError("map.index.nlist: must be at least 1");
   if (c.nprobe < 1) throw ConfigError("map.index.nprobe: must be at least 1");
@@ -92,6 +95,10 @@ ApproximateIndex::ApproximateIndex(int dim, const ApproximateIndexConfig& config
     : dim_(dim), config_(config), exact_config_(exact), exact_(dim, exact) {
   check_config(config_);
   use_faiss_ = config_.type == "faiss-ivf" || (config_.type == "auto" && have_faiss());
+  // Checked now, not when the map reaches exact_below entries hours into a run.
+  if (use_faiss_ && config_.codes == "pq" && dim_ > 0 && dim_ % config_.pq_bytes != 0)
+    throw ConfigError("map.index.pq_bytes = " + std::to_string(config_.pq_bytes) + " does not divide the " +
+                      std::to_string(dim_) + " descriptor values (FAISS PQ needs equal sub-vectors)");
 }
 
 ApproximateIndex ApproximateIndex::from_exact(DescriptorIndex exact, const ApproximateIndexConfig& config) {
@@ -153,7 +160,7 @@ std::size_t ApproximateIndex::memory_bytes() const {
 }
 
 std::size_t ApproximateIndex::bytes_per_descriptor() const {
-  return faiss_ ? std::size_t(dim_) : exact_.bytes_per_descriptor();
+  return faiss_ ? faiss_->code_bytes() : exact_.bytes_per_descriptor();
 }
 
 void ApproximateIndex::start_faiss() {

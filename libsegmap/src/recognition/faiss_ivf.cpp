@@ -1,4 +1,5 @@
-// The FAISS backend of ApproximateIndex: IVF with 8-bit scalar-quantised codes (faiss_ivf.hpp).
+// The FAISS backend of ApproximateIndex: IVF with 8-bit scalar-quantised codes or product-quantised
+// codes (faiss_ivf.hpp).
 // The only file of libsegmap that includes FAISS; compiled only when CMake found it.
 
 #include "faiss_ivf.hpp"
@@ -8,6 +9,7 @@
 #include <omp.h>
 
 #include <faiss/IndexFlat.h>
+#include <faiss/IndexIVFPQ.h>
 #include <faiss/clone_index.h>
 #include <faiss/IndexScalarQuantizer.h>
 #include <faiss/impl/AuxIndexStructures.h>
@@ -54,7 +56,7 @@ class OneThread {
 
 class FaissIvf final : public ApproximateIndex::Faiss {
  public:
-  FaissIvf(std::unique_ptr<faiss::IndexIVFScalarQuantizer> index, int nprobe) : index_(std::move(index)), nprobe_(nprobe) {}
+  FaissIvf(std::unique_ptr<faiss::IndexIVF> index, int nprobe) : index_(std::move(index)), nprobe_(nprobe) {}
 
   void add(const float* x, std::size_t n) override {
     OneThread one(n < 1024);
@@ -66,19 +68,9 @@ class FaissIvf final : public ApproximateIndex::Faiss {
   void reconstruct(std::int64_t id, float* out) const override { index_->reconstruct(idx_t(id), out); }
 
   std::unique_ptr<ApproximateIndex::Faiss> subset(const std::vector<std::int64_t>& new_id, std::size_t kept) const override {
-    const faiss::IndexIVFScalarQuantizer& src = *index_;
-    // An empty index with the same training: coarse centres copied, the scalar quantiser's ranges copied.
-    std::vector<float> centres(src.nlist * std::size_t(src.d));
-    src.quantizer->reconstruct_n(0, idx_t(src.nlist), centres.data());
-    auto* quantizer = new faiss::IndexFlatL2(src.d);
-    quantizer->add(idx_t(src.nlist), centres.data());
-    auto out = std::make_unique<faiss::IndexIVFScalarQuantizer>(quantizer, std::size_t(src.d), src.nlist,
-                                                                src.sq.qtype, src.metric_type, src.by_residual);
-    out->own_fields = true;
-    out->sq = src.sq;
-    out->code_size = src.code_size;
-    out->is_trained = true;
-    out->nprobe = src.nprobe;
+    const faiss::IndexIVF& src = *index_;
+    // An empty index with the same training (coarse centres, SQ8 ranges or PQ codebooks): a copy, emptied.
+    std::unique_ptr<faiss::IndexIVF> out = empty_copy();
     // The kept codes, list by list in their order, under their new ids.
     for (std::size_t l = 0; l < src.nlist; ++l) {
       const std::size_t n = src.invlists->list_size(l);
@@ -97,12 +89,10 @@ class FaissIvf final : public ApproximateIndex::Faiss {
   }
 
   std::unique_ptr<ApproximateIndex::Faiss> clone() const override {
-    std::unique_ptr<faiss::Index> copy(faiss::clone_index(index_.get()));
-    auto* ivf = dynamic_cast<faiss::IndexIVFScalarQuantizer*>(copy.get());
-    if (!ivf) throw InputError("FAISS: clone of the IVF-SQ8 index is not IVF-SQ8");
-    copy.release();
-    return std::make_unique<FaissIvf>(std::unique_ptr<faiss::IndexIVFScalarQuantizer>(ivf), nprobe_);
+    return std::make_unique<FaissIvf>(copy(), nprobe_);
   }
+
+  std::size_t code_bytes() const override { return index_->code_size; }
 
   void set_nprobe(int nprobe) override { nprobe_ = nprobe; }
 
@@ -144,7 +134,22 @@ class FaissIvf final : public ApproximateIndex::Faiss {
   }
 
  private:
-  std::unique_ptr<faiss::IndexIVFScalarQuantizer> index_;
+  std::unique_ptr<faiss::IndexIVF> copy() const {
+    std::unique_ptr<faiss::Index> c(faiss::clone_index(index_.get()));
+    auto* ivf = dynamic_cast<faiss::IndexIVF*>(c.get());
+    if (!ivf) throw InputError("FAISS: the clone of the IVF index is not an IVF index");
+    c.release();
+    return std::unique_ptr<faiss::IndexIVF>(ivf);
+  }
+  // clone_index copies the lists too: emptied at once (the compaction's copy is transient).
+  std::unique_ptr<faiss::IndexIVF> empty_copy() const {
+    std::unique_ptr<faiss::IndexIVF> c = copy();
+    c->reset();
+    c->make_direct_map(false);
+    return c;
+  }
+
+  std::unique_ptr<faiss::IndexIVF> index_;
   int nprobe_;
 };
 
@@ -155,8 +160,20 @@ std::unique_ptr<ApproximateIndex::Faiss> make_faiss_ivf(int dim, const float* tr
   // FAISS's k-means wants >= 39 training points a centre.
   const std::size_t nlist = std::max<std::size_t>(1, std::min<std::size_t>(std::size_t(config.nlist), n / 39));
   auto quantizer = new faiss::IndexFlatL2(dim);
-  auto index = std::make_unique<faiss::IndexIVFScalarQuantizer>(quantizer, dim, nlist,
-                                                                faiss::ScalarQuantizer::QT_8bit, faiss::METRIC_L2);
+  std::unique_ptr<faiss::IndexIVF> index;
+  if (config.codes == "pq") {
+    if (config.pq_bytes <= 0 || dim % config.pq_bytes != 0) {
+      delete quantizer;
+      throw ConfigError("map.index.pq_bytes = " + std::to_string(config.pq_bytes) + " does not divide the " +
+                        std::to_string(dim) + " descriptor values (FAISS PQ needs equal sub-vectors)");
+    }
+    auto pq = std::make_unique<faiss::IndexIVFPQ>(quantizer, dim, nlist, std::size_t(config.pq_bytes), 8);
+    pq->pq.cp.seed = config.seed;
+    index = std::move(pq);
+  } else {
+    index = std::make_unique<faiss::IndexIVFScalarQuantizer>(quantizer, dim, nlist, faiss::ScalarQuantizer::QT_8bit,
+                                                             faiss::METRIC_L2);
+  }
   index->own_fields = true;
   index->cp.seed = config.seed;
   index->cp.niter = 20;
@@ -181,9 +198,13 @@ std::unique_ptr<ApproximateIndex::Faiss> load_faiss_ivf(const std::vector<std::u
   } catch (const std::exception& e) {  // faiss::FaissException, or std::bad_alloc on absurd sizes
     throw InputError(path + ": the FAISS index cannot be read (" + one_line(e.what()) + ")");
   }
-  auto* ivf = dynamic_cast<faiss::IndexIVFScalarQuantizer*>(index.get());
-  if (!ivf || ivf->d != dim)
-    throw InputError(path + ": the FAISS index is not an IVF-SQ8 index of " + std::to_string(dim) + "-d vectors");
+  auto* ivf = dynamic_cast<faiss::IndexIVF*>(index.get());
+  auto* sq = dynamic_cast<faiss::IndexIVFScalarQuantizer*>(index.get());
+  auto* pq = dynamic_cast<faiss::IndexIVFPQ*>(index.get());
+  const bool known = (sq && sq->sq.qtype == faiss::ScalarQuantizer::QT_8bit) || (pq && pq->pq.nbits == 8);
+  if (!ivf || !known || ivf->d != dim)
+    throw InputError(path + ": the FAISS index is not an IVF-SQ8 or IVF-PQ index of " + std::to_string(dim) +
+                     "-d vectors");
   if (ivf->direct_map.type != faiss::DirectMap::Array) {
     try {
       ivf->set_direct_map_type(faiss::DirectMap::Array);
@@ -193,7 +214,7 @@ std::unique_ptr<ApproximateIndex::Faiss> load_faiss_ivf(const std::vector<std::u
     }
   }
   index.release();
-  return std::make_unique<FaissIvf>(std::unique_ptr<faiss::IndexIVFScalarQuantizer>(ivf), config.nprobe);
+  return std::make_unique<FaissIvf>(std::unique_ptr<faiss::IndexIVF>(ivf), config.nprobe);
 }
 
 }  // namespace segmap::recognition

@@ -25,6 +25,8 @@ class ApproximateIndex::Faiss {
   /// renumbered 0, 1, ...: new_id[old] is the new id of entry old, or -1 when dropped.
   virtual std::unique_ptr<Faiss> subset(const std::vector<std::int64_t>& new_id, std::size_t kept) const = 0;
   virtual std::unique_ptr<Faiss> clone() const = 0;
+  /// Bytes of one entry's code (SQ8: dim; PQ: pq_bytes).
+  virtual std::size_t code_bytes() const = 0;
   virtual void set_nprobe(int nprobe) = 0;
   /// k results a query: squared L2 distances and ids (-1: none). `bitmap` (one bit an id, ceil(n_ids / 8)
   /// bytes) selects the ids that may be returned; null: all.
@@ -34,10 +36,10 @@ class ApproximateIndex::Faiss {
   virtual std::vector<std::uint8_t> serialize() const = 0;
 };
 
-/// An empty IVF-SQ8 index (with a direct map) trained on the n vectors `train` (dim floats each).
+/// An empty IVF-SQ8 or IVF-PQ index (config.codes; with a direct map) trained on the n vectors `train` (dim floats each).
 std::unique_ptr<ApproximateIndex::Faiss> make_faiss_ivf(int dim, const float* train, std::size_t n,
                                                         const ApproximateIndexConfig& config);
-/// An index from serialize(); InputError naming `path` when FAISS rejects it, it is not IVF-SQ8 of `dim`,
+/// An index from serialize(); InputError naming `path` when FAISS rejects it, it is not IVF-SQ8 or IVF-PQ (8-bit codes) of `dim`,
 /// or its ids are not 0 .. n - 1 (a direct map is made when the blob has none).
 std::unique_ptr<ApproximateIndex::Faiss> load_faiss_ivf(const std::vector<std::uint8_t>& blob, int dim,
                                                         const ApproximateIndexConfig& config,

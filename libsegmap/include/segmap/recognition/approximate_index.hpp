@@ -47,6 +47,8 @@ struct ApproximateIndexConfig {
   int nprobe = 8;
   int training_size = 65536;
   int seed = 1234;
+  std::string codes = "sq8";
+  int pq_bytes = 32;
 
   template <class V>
   void visit(V& v) {
@@ -72,6 +74,14 @@ struct ApproximateIndexConfig {
     v.field("training_size", training_size,
             "faiss-ivf: at most this many entries (a seeded random sample) train the lists.", {1, 100000000});
     v.field("seed", seed, "faiss-ivf: seed of the training sample and of k-means.", {0, 2147483647});
+    v.choice("codes", codes, {"sq8", "pq"},
+             "faiss-ivf: how an entry is coded: sq8 (one byte a value, 8-bit scalar quantiser: 64 bytes for "
+             "64 values) or pq (product quantiser, pq_bytes sub-quantisers of 8 bits on the residual to the "
+             "list's centre). docs/benchmarks.md, \"The index as the map's store\".");
+    v.field("pq_bytes", pq_bytes,
+            "faiss-ivf with codes: pq: bytes of an entry's code (sub-vectors; must divide the descriptor's "
+            "values). Default 32: two values a byte for 64-d descriptors.",
+            {1, 4096});
   }
 };
 
