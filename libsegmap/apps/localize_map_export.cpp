@@ -33,7 +33,7 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
   const recognition::SegmentMap& map = system.map();
   std::vector<std::uint32_t> slots;
   for (std::uint32_t s = 0; s < map.slots(); ++s) {
-    if (!map.alive(s) || map.entry(s).points.empty()) continue;
+    if (!map.alive(s) || map.points(s).empty()) continue;
     const auto it = node_of_frame.find(static_cast<std::size_t>(map.entry(s).frame));
     if (it == node_of_frame.end()) continue;
     slots.push_back(s);
@@ -41,9 +41,9 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
   std::vector<segmentation::ExportSegment> segs;
   std::size_t points = 0;
   for (std::size_t i = 0; i < slots.size(); ++i) {
-    const auto& e = map.entry(slots[i]);
-    segs.push_back({static_cast<std::uint32_t>(e.id), e.points});
-    points += e.points.size();
+    const auto& p = map.points(slots[i]);
+    segs.push_back({static_cast<std::uint32_t>(map.id(slots[i])), p});
+    points += p.size();
   }
   segmentation::write_segments(outdir / "map.ply", segs);
   std::ostringstream y;
@@ -52,7 +52,7 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
     std::vector<const std::vector<Eigen::Vector3f>*> pts;
     recognition::DescriptorMatrix d(describer.dim(), static_cast<Eigen::Index>(slots.size()));
     for (std::size_t i = 0; i < slots.size(); ++i) {
-      pts.push_back(&map.entry(slots[i]).points);
+      pts.push_back(&map.points(slots[i]));
       d.col(static_cast<Eigen::Index>(i)) = map.descriptor(slots[i]);
     }
     std::vector<description::Mesh> meshes;

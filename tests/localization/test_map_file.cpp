@@ -149,12 +149,12 @@ TEST_CASE("map file: save, load, localize gives the in-memory map's localization
     const MapFile m = load_map_file(tmp / "points.map", keep);
     CHECK(m.with_points);
     std::size_t pts = 0, want = 0;
-    for (std::uint32_t s = 0; s < m.map.slots(); ++s) pts += m.map.entry(s).points.size();
+    for (std::uint32_t s = 0; s < m.map.slots(); ++s) pts += m.map.points(s).size();
     for (std::uint32_t s = 0; s < with_points.map().slots(); ++s)
-      if (with_points.map().alive(s)) want += with_points.map().entry(s).points.size();
+      if (with_points.map().alive(s)) want += with_points.map().points(s).size();
     CHECK(pts == want);
     CHECK(pts > 1000);
-    CHECK(load_map_file(tmp / "points.map").map.entry(0).points.empty());  // not kept unless asked
+    CHECK(load_map_file(tmp / "points.map").map.points(0).empty());  // not kept unless asked
   }
 }
 
@@ -374,7 +374,7 @@ TEST_CASE("map file: a version 1 file (float descriptors) still loads", "[locali
     CHECK(m.map.descriptors().quantised() == int8);
     for (std::uint32_t i = 0; i < 3; ++i) {
       CHECK(m.map.entry(i).id == 7 + i);
-      CHECK(m.map.entry(i).points.size() == 4);
+      CHECK(m.map.points(i).size() == 4);
       const Eigen::VectorXf want = Eigen::VectorXf::LinSpaced(8, float(i), float(i) + 1.f);
       if (int8) CHECK((m.map.descriptor(i) - want).norm() <= m.map.descriptors().quantiser().error_bound() * 1.0001f + 1e-6f);
       else CHECK(m.map.descriptor(i) == want);

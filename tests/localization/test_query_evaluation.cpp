@@ -118,7 +118,7 @@ TEST_CASE("localization evaluation: nearest map distance equals brute force on r
   const auto n = nearest_map_scans(map, q);
   REQUIRE(n.size() == q.size());
   for (std::size_t i = 0; i < q.size(); ++i) {
-    REQUIRE(std::abs(d[i] - brute_nearest(map, q[i])) < 1e-9);
+    REQUIRE(std::abs(d[i] - brute_nearest(map, q[i])) < 1e-4);  // the centroid index holds float positions
     std::size_t best = 0;  // oracle: the index of the closest map position
     for (std::size_t j = 1; j < map.size(); ++j)
       if ((map[j] - q[i]).norm() < (map[best] - q[i]).norm()) best = j;

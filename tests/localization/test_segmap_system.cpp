@@ -199,7 +199,7 @@ static void check_map_correction(bool during_run) {
     }
     INFO(when << ": " << checked << " segments, worst " << worst << " m, largest correction " << largest_correction);
     CHECK(checked == map.size());
-    CHECK(worst < 1e-6);
+    CHECK(worst < 1e-4);  // the map holds centroids in float (sub-millimetre; each correction rounds again)
     return largest_correction;
   };
   std::size_t optimisations = 0, closures = 0;
@@ -281,7 +281,7 @@ TEST_CASE("SegmentMap::transform_entries moves centroids, points and the centroi
   Pose delta = Pose::Identity();
   delta.linear() = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   delta.translation() = Eigen::Vector3d(0, 0, 5);
-  const std::size_t moved = map.transform_entries([&](const recognition::MapSegment& e, Pose& d) {
+  const std::size_t moved = map.transform_entries([&](const recognition::MapEntry& e, Pose& d) {
     if (e.frame != 1) return false;
     d = delta;
     return true;
@@ -291,8 +291,8 @@ TEST_CASE("SegmentMap::transform_entries moves centroids, points and the centroi
     const auto& e = map.entry(s);
     const Eigen::Vector3d orig(10.0 * double(e.id), 0, 0);
     const Eigen::Vector3d want = e.frame == 1 ? Eigen::Vector3d(0, 10.0 * double(e.id), 5) : orig;
-    CHECK((e.centroid - want).norm() < 1e-12);
-    const Eigen::Vector3d p = e.points.at(0).cast<double>();
+    CHECK((e.centroid - want).norm() < 1e-5);  // the map holds centroids in float
+    const Eigen::Vector3d p = map.points(s).at(0).cast<double>();
     const Eigen::Vector3d pwant = e.frame == 1 ? Eigen::Vector3d(-1, 10.0 * double(e.id), 5) : Eigen::Vector3d(orig.x(), 1, 0);
     CHECK((p - pwant).norm() < 1e-4);
     // The radius search finds each entry at its new place only.

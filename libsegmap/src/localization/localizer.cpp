@@ -192,8 +192,7 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
     allowed.resize(map.slots());
     const double latest = query_time - config_.time_filter_s;
     for (std::uint32_t s = 0; s < map.slots(); ++s) {
-      const recognition::MapSegment& e = map.entry(s);
-      allowed[s] = (e.time <= latest || (own_source_only && e.source != source_)) ? 1 : 0;
+      allowed[s] = (map.time(s) <= latest || (own_source_only && map.source(s) != source_)) ? 1 : 0;
     }
   }
   const auto nn = map.knn(q, static_cast<std::size_t>(config_.knn), allowed);
@@ -206,7 +205,7 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
     for (const auto& n : nn[l]) {
       auto [it, inserted] = compact.emplace(n.index, static_cast<std::uint32_t>(map_c.size()));
       if (inserted) {
-        map_c.push_back(map.entry(n.index).centroid);
+        map_c.push_back(map.centroid(n.index));
         slot_of.push_back(n.index);
       }
       cands.push_back({static_cast<std::uint32_t>(l), it->second, n.distance});
@@ -231,7 +230,7 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
   out.T_map_local = v.T_map_local;
   std::vector<std::uint64_t> frames;
   for (const auto& c : v.inliers) {
-    const recognition::MapSegment& m = map.entry(slot_of[c.map]);
+    const recognition::MapEntry m = map.entry(slot_of[c.map]);
     out.matches.emplace_back(map_id(ids[c.local]), m.id);
     frames.push_back(m.frame);
   }
@@ -244,7 +243,7 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
     for (const auto& c : v.inliers) {
       const auto& lp = local_.at(ids[c.local]).points;
       src.insert(src.end(), lp.begin(), lp.end());
-      const auto& mp = map.entry(slot_of[c.map]).points;
+      const auto& mp = map.points(slot_of[c.map]);
       dst.insert(dst.end(), mp.begin(), mp.end());
     }
     if (!src.empty() && !dst.empty()) {

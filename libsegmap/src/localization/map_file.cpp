@@ -124,7 +124,8 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
   std::vector<std::int8_t> codes(static_cast<std::size_t>(d.dim));
   for (std::uint32_t i = 0; i < map.slots(); ++i) {
     if (!map.alive(i)) continue;
-    const recognition::MapSegment& e = map.entry(i);
+    const recognition::MapEntry e = map.entry(i);
+    const std::vector<Eigen::Vector3f>& e_points = map.points(i);
     put(s, e.id);
     for (int k = 0; k < 3; ++k) put(s, e.centroid[k]);
     put(s, e.frame);
@@ -132,7 +133,7 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
     put(s, e.semantic_class);
     put(s, e.source);
     put(s, e.num_points);
-    const std::uint32_t stored = with_points ? static_cast<std::uint32_t>(e.points.size()) : 0;
+    const std::uint32_t stored = with_points ? static_cast<std::uint32_t>(e_points.size()) : 0;
     put(s, stored);
     if (faiss) {
       // in the index part
@@ -143,7 +144,7 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
       const Eigen::VectorXf desc = map.descriptor(i);
       s.append(reinterpret_cast<const char*>(desc.data()), sizeof(float) * static_cast<std::size_t>(desc.size()));
     }
-    for (std::uint32_t k = 0; k < stored; ++k) s.append(reinterpret_cast<const char*>(e.points[k].data()), 12);
+    for (std::uint32_t k = 0; k < stored; ++k) s.append(reinterpret_cast<const char*>(e_points[k].data()), 12);
   }
   put(s, faiss ? kIndexFaissIvfSq8 : kIndexNone);
   put(s, static_cast<std::uint64_t>(faiss_blob.size()));

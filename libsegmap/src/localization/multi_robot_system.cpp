@@ -108,7 +108,8 @@ std::size_t MultiRobotSystem::map_segments() const {
 
 VerificationStats MultiRobotSystem::verification_stats() const {
   VerificationStats s;
-  for (const auto& r : robots_) s += r->localizer->verification_stats();
+  for (const auto& r : robots_)
+    if (r->localizer) s += r->localizer->verification_stats();  // the prior map's robot has none
   return s;
 }
 
@@ -134,7 +135,7 @@ recognition::SegmentMap MultiRobotSystem::joint_map(const recognition::SegmentMa
     }
     for (std::uint32_t i = 0; i < rb.map.slots(); ++i) {
       if (!rb.map.alive(i)) continue;
-      recognition::MapSegment e = rb.map.entry(i);
+      recognition::MapSegment e = rb.map.segment(i);
       if (!rb.index_of(e.frame))
         throw Error("multi-robot: map segment " + std::to_string(e.id) + " of robot " + std::to_string(r) +
                     " names frame " + std::to_string(e.frame) + ", which the robot never processed");
@@ -150,7 +151,7 @@ recognition::SegmentMap MultiRobotSystem::joint_map(const recognition::SegmentMa
     }
   }
   // Each segment moves with the correction of the scan that described it (the map's one mechanism).
-  out.transform_entries([&](const recognition::MapSegment& e, Pose& delta) {
+  out.transform_entries([&](const recognition::MapEntry& e, Pose& delta) {
     const Robot& rb = *robots_[robot_of_id.at(e.id)];
     const std::size_t k = *rb.index_of(e.frame);
     delta = graph_.pose(rb.nodes[k]) * rb.odometry[k].inverse();

@@ -77,7 +77,7 @@ std::size_t SegMapSystem::apply_correction() {
     delta[k] = now[k] * placed_[k].inverse();
     moves[k] = delta[k].isApprox(Pose::Identity(), 1e-15) ? 0 : 1;
   }
-  const std::size_t moved = map_.transform_entries([&](const recognition::MapSegment& e, Pose& d) {
+  const std::size_t moved = map_.transform_entries([&](const recognition::MapEntry& e, Pose& d) {
     std::size_t node = 0;
     if (e.source != kDriveSource || !closer_.node_of_frame(static_cast<std::size_t>(e.frame), node) || !moves[node])
       return false;

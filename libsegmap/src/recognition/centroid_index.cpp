@@ -11,22 +11,22 @@ namespace segmap::recognition {
 
 namespace {
 struct Cloud {
-  const std::vector<Eigen::Vector3d>* pts = nullptr;
+  const std::vector<Eigen::Vector3f>* pts = nullptr;
   std::size_t kdtree_get_point_count() const { return pts->size(); }
-  double kdtree_get_pt(std::size_t i, std::size_t d) const { return (*pts)[i][static_cast<Eigen::Index>(d)]; }
+  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*pts)[i][static_cast<Eigen::Index>(d)]; }
   template <class BBox>
   bool kdtree_get_bbox(BBox&) const {
     return false;
   }
 };
-using Tree = nanoflann::KDTreeSingleIndexDynamicAdaptor<nanoflann::L2_Simple_Adaptor<double, Cloud>, Cloud, 3,
+using Tree = nanoflann::KDTreeSingleIndexDynamicAdaptor<nanoflann::L2_Simple_Adaptor<float, Cloud>, Cloud, 3,
                                                         std::uint32_t>;
 }  // namespace
 
 struct CentroidIndex::Impl {
   Cloud cloud;
   Tree tree;
-  explicit Impl(const std::vector<Eigen::Vector3d>* pts)
+  explicit Impl(const std::vector<Eigen::Vector3f>* pts)
       : cloud{pts}, tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {}
 };
 
@@ -47,7 +47,7 @@ CentroidIndex& CentroidIndex::operator=(CentroidIndex&& o) noexcept {
 
 std::uint32_t CentroidIndex::add(const Eigen::Vector3d& p) {
   const auto id = static_cast<std::uint32_t>(points_.size());
-  points_.push_back(p);
+  points_.push_back(p.cast<float>());
   alive_.push_back(1);
   ++live_;
   impl_->tree.addPoints(id, id);
@@ -64,9 +64,10 @@ void CentroidIndex::remove(std::uint32_t id) {
 std::vector<std::uint32_t> CentroidIndex::radius(const Eigen::Vector3d& q, double r) const {
   std::vector<std::uint32_t> out;
   if (live_ == 0) return out;
-  std::vector<std::pair<std::uint32_t, double>> hits;
-  nanoflann::RadiusResultSet<double, std::uint32_t> rs(r * r, hits);
-  impl_->tree.findNeighbors(rs, q.data(), nanoflann::SearchParams());
+  std::vector<std::pair<std::uint32_t, float>> hits;
+  nanoflann::RadiusResultSet<float, std::uint32_t> rs(static_cast<float>(r * r), hits);
+  const Eigen::Vector3f qf = q.cast<float>();
+  impl_->tree.findNeighbors(rs, qf.data(), nanoflann::SearchParams());
   out.reserve(hits.size());
   for (const auto& h : hits)
     if (alive_[h.first]) out.push_back(h.first);
@@ -75,11 +76,12 @@ std::vector<std::uint32_t> CentroidIndex::radius(const Eigen::Vector3d& q, doubl
 
 bool CentroidIndex::nearest(const Eigen::Vector3d& q, std::uint32_t& id, double& distance) const {
   if (live_ == 0) return false;
-  nanoflann::KNNResultSet<double, std::uint32_t> rs(1);
+  nanoflann::KNNResultSet<float, std::uint32_t> rs(1);
   std::uint32_t idx = 0;
-  double d2 = 0;
+  float d2 = 0;
   rs.init(&idx, &d2);
-  impl_->tree.findNeighbors(rs, q.data(), nanoflann::SearchParams());
+  const Eigen::Vector3f qf = q.cast<float>();
+  impl_->tree.findNeighbors(rs, qf.data(), nanoflann::SearchParams());
   if (rs.size() == 0) return false;
   id = idx;
   distance = std::sqrt(d2);

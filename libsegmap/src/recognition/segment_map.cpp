@@ -2,6 +2,8 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
+#include <stdexcept>
 #include <string>
 
 #include "segmap/common/error.hpp"
@@ -47,20 +49,61 @@ SegmentMap SegmentMap::from_entries(std::vector<MapSegment> entries, Approximate
   map.config_.descriptors = index.exact_config();
   map.config_.index = index.config();
   map.index_ = std::move(index);
-  for (std::size_t i = 0; i < entries.size(); ++i) {
-    if (!map.config_.keep_points) entries[i].points.clear();
-    map.append(std::move(entries[i]), static_cast<std::uint32_t>(i));
-  }
+  for (std::size_t i = 0; i < entries.size(); ++i) map.append(std::move(entries[i]), static_cast<std::uint32_t>(i));
   return map;
 }
 
+MapEntry SegmentMap::entry(std::uint32_t index) const {
+  MapEntry e;
+  e.id = ids_[index];
+  e.centroid = centroids_.point(index);
+  e.frame = frames_[index];
+  e.time = times_[index];
+  e.semantic_class = classes_[index];
+  e.source = sources_[index];
+  e.num_points = num_points_[index];
+  return e;
+}
+
+const std::vector<Eigen::Vector3f>& SegmentMap::points(std::uint32_t index) const {
+  static const std::vector<Eigen::Vector3f> none;
+  return index < points_.size() ? points_[index] : none;
+}
+
+MapSegment SegmentMap::segment(std::uint32_t index) const {
+  const MapEntry e = entry(index);
+  MapSegment m;
+  m.id = e.id;
+  m.centroid = e.centroid;
+  m.frame = e.frame;
+  m.time = e.time;
+  m.semantic_class = e.semantic_class;
+  m.source = e.source;
+  m.num_points = e.num_points;
+  m.points = points(index);
+  return m;
+}
+
 void SegmentMap::append(MapSegment segment, std::uint32_t slot) {
+  if (segment.frame > std::numeric_limits<std::uint32_t>::max())
+    throw InputError("SegmentMap: segment " + std::to_string(segment.id) + " has frame " +
+                     std::to_string(segment.frame) + ", above the map's 32-bit frame numbers");
+  if (slot != ids_.size())
+    throw std::logic_error("SegmentMap::append: slot " + std::to_string(slot) + " after " +
+                           std::to_string(ids_.size()) + " slots");
   const std::uint32_t kd = centroids_.add(segment.centroid);
-  entries_.push_back(std::move(segment));
+  if (kd != slot) throw std::logic_error("SegmentMap: centroid index out of step with the slots");
+  ids_.push_back(segment.id);
+  times_.push_back(segment.time);
+  frames_.push_back(static_cast<std::uint32_t>(segment.frame));
+  num_points_.push_back(segment.num_points);
+  classes_.push_back(segment.semantic_class);
+  sources_.push_back(segment.source);
   alive_.push_back(1);
-  kd_id_.push_back(kd);
-  if (slot_of_kd_.size() <= kd) slot_of_kd_.resize(kd + 1);
-  slot_of_kd_[kd] = slot;
+  if (config_.keep_points && !segment.points.empty()) {
+    points_.resize(slot + 1);
+    points_[slot] = std::move(segment.points);
+  }
   ++live_;
 }
 
@@ -70,32 +113,30 @@ SegmentMap::InsertResult SegmentMap::insert(MapSegment segment, const Eigen::Ref
   if (descriptor.size() != index_.dim())
     throw InputError("SegmentMap::insert: descriptor of " + std::to_string(descriptor.size()) +
                      " values into a map of dimension " + std::to_string(index_.dim()));
+  if (segment.frame > std::numeric_limits<std::uint32_t>::max())
+    throw InputError("SegmentMap::insert: segment " + std::to_string(segment.id) + " has frame " +
+                     std::to_string(segment.frame) + ", above the map's 32-bit frame numbers");
   InsertResult res;
   std::vector<std::uint32_t> dups;
   if (config_.duplicate_distance_m > 0) {
-    for (std::uint32_t kd : centroids_.radius(segment.centroid, config_.duplicate_distance_m)) {
-      const std::uint32_t slot = slot_of_kd_[kd];
-      if (config_.duplicate_time_window_s > 0 &&
-          std::abs(entries_[slot].time - segment.time) > config_.duplicate_time_window_s)
+    for (std::uint32_t slot : centroids_.radius(segment.centroid, config_.duplicate_distance_m)) {
+      if (config_.duplicate_time_window_s > 0 && std::abs(times_[slot] - segment.time) > config_.duplicate_time_window_s)
         continue;
-      if (entries_[slot].num_points > segment.num_points) return res;  // a more complete one is kept
-      dups.push_back(kd);
+      if (num_points_[slot] > segment.num_points) return res;  // a more complete one is kept
+      dups.push_back(slot);
     }
   }
-  for (std::uint32_t kd : dups) {
-    const std::uint32_t slot = slot_of_kd_[kd];
+  for (std::uint32_t slot : dups) {
     alive_[slot] = 0;
     index_.remove(slot);  // masked (O(1)); dropped from the index at compaction
-    entries_[slot].points.clear();
-    entries_[slot].points.shrink_to_fit();
-    centroids_.remove(kd);
+    if (slot < points_.size()) std::vector<Eigen::Vector3f>().swap(points_[slot]);
+    centroids_.remove(slot);
     --live_;
     ++res.replaced;
   }
-  if (!config_.keep_points) segment.points.clear();
   append(std::move(segment), index_.add(descriptor));
   res.inserted = true;
-  if (entries_.size() - live_ > std::max<std::size_t>(1024, live_)) compact();
+  if (slots() - live_ > std::max<std::size_t>(1024, live_)) compact();
   return res;
 }
 
@@ -109,34 +150,32 @@ std::vector<std::vector<Neighbor>> SegmentMap::knn(const DescriptorMatrix& queri
 }
 
 std::vector<std::uint32_t> SegmentMap::within(const Eigen::Vector3d& p, double radius) const {
-  std::vector<std::uint32_t> out;
-  for (std::uint32_t kd : centroids_.radius(p, radius)) out.push_back(slot_of_kd_[kd]);
-  return out;
+  return centroids_.radius(p, radius);
 }
 
-std::size_t SegmentMap::transform_entries(const std::function<bool(const MapSegment&, Pose& delta)>& delta_of) {
+std::size_t SegmentMap::transform_entries(const std::function<bool(const MapEntry&, Pose& delta)>& delta_of) {
   std::size_t moved = 0;
   Pose delta = Pose::Identity();
-  for (std::size_t i = 0; i < entries_.size(); ++i) {
+  std::vector<Eigen::Vector3d> centroid(slots());
+  for (std::uint32_t i = 0; i < slots(); ++i) {
+    centroid[i] = centroids_.point(i);
     if (!alive_[i]) continue;
-    MapSegment& e = entries_[i];
     delta.setIdentity();
-    if (!delta_of(e, delta)) continue;
-    e.centroid = delta * e.centroid;
-    const Eigen::Matrix3f R = delta.linear().cast<float>();
-    const Eigen::Vector3f t = delta.translation().cast<float>();
-    for (auto& p : e.points) p = R * p + t;
+    if (!delta_of(entry(i), delta)) continue;
+    centroid[i] = delta * centroid[i];
+    if (i < points_.size()) {
+      const Eigen::Matrix3f R = delta.linear().cast<float>();
+      const Eigen::Vector3f t = delta.translation().cast<float>();
+      for (auto& p : points_[i]) p = R * p + t;
+    }
     ++moved;
   }
   if (moved == 0) return 0;
+  // A fresh centroid index, every slot in order so that its ids stay the slots; dead ones removed.
   CentroidIndex fresh;
-  slot_of_kd_.assign(live_, 0);
-  for (std::size_t i = 0; i < entries_.size(); ++i) {
-    if (!alive_[i]) continue;
-    const std::uint32_t kd = fresh.add(entries_[i].centroid);
-    kd_id_[i] = kd;
-    slot_of_kd_[kd] = static_cast<std::uint32_t>(i);
-  }
+  for (std::uint32_t i = 0; i < slots(); ++i) fresh.add(centroid[i]);
+  for (std::uint32_t i = 0; i < slots(); ++i)
+    if (!alive_[i]) fresh.remove(i);
   centroids_ = std::move(fresh);
   return moved;
 }
@@ -146,20 +185,21 @@ void SegmentMap::compact() {
   // codes in the same lists, renumbered).
   std::vector<std::uint32_t> keep;
   std::vector<MapSegment> entries;
-  for (std::size_t i = 0; i < entries_.size(); ++i)
+  for (std::uint32_t i = 0; i < slots(); ++i)
     if (alive_[i]) {
-      keep.push_back(static_cast<std::uint32_t>(i));
-      entries.push_back(std::move(entries_[i]));
+      keep.push_back(i);
+      if (i < points_.size()) std::vector<Eigen::Vector3f>().swap(points_[i]);  // none copied: moved below
+      entries.push_back(segment(i));
     }
   *this = from_entries(std::move(entries), index_.subset(keep), config_);
 }
 
 MapSizeReport SegmentMap::size_report() const {
   MapSizeReport r;
-  for (std::size_t i = 0; i < entries_.size(); ++i) {
+  for (std::size_t i = 0; i < slots(); ++i) {
     if (!alive_[i]) continue;
     ++r.segments;
-    r.raw_point_bytes += std::size_t{12} * entries_[i].num_points;
+    r.raw_point_bytes += std::size_t{12} * num_points_[i];
   }
   r.descriptor_bytes = r.segments * (index_.bytes_per_descriptor() + 36);
   r.index_bytes = index_.memory_bytes();
@@ -168,11 +208,12 @@ MapSizeReport SegmentMap::size_report() const {
 }
 
 std::size_t SegmentMap::memory_bytes() const {
-  std::size_t bytes = sizeof(*this) + entries_.capacity() * sizeof(MapSegment) + alive_.capacity() +
-                      (kd_id_.capacity() + slot_of_kd_.capacity()) * sizeof(std::uint32_t);
-  for (const MapSegment& e : entries_) bytes += e.points.capacity() * sizeof(Eigen::Vector3f);
-  // CentroidIndex: a point (3 doubles) and a flag an id, ids never reused until a rebuild.
-  bytes += slot_of_kd_.size() * (sizeof(Eigen::Vector3d) + 1);
+  std::size_t bytes = sizeof(*this) + ids_.capacity() * sizeof(std::uint64_t) + times_.capacity() * sizeof(double) +
+                      (frames_.capacity() + num_points_.capacity()) * sizeof(std::uint32_t) +
+                      (classes_.capacity() + sources_.capacity()) * sizeof(std::uint16_t) + alive_.capacity() +
+                      points_.capacity() * sizeof(std::vector<Eigen::Vector3f>);
+  for (const auto& p : points_) bytes += p.capacity() * sizeof(Eigen::Vector3f);
+  bytes += centroids_.memory_bytes();
   return bytes + index_.memory_bytes();
 }
 
@@ -182,9 +223,9 @@ void SegmentMap::save(const std::filesystem::path& path) const {
   put(s, kVersion);
   put(s, static_cast<std::uint32_t>(index_.dim()));
   put(s, static_cast<std::uint64_t>(live_));
-  for (std::size_t i = 0; i < entries_.size(); ++i) {
+  for (std::uint32_t i = 0; i < slots(); ++i) {
     if (!alive_[i]) continue;
-    const MapSegment& e = entries_[i];
+    const MapEntry e = entry(i);
     put(s, e.id);
     for (int d = 0; d < 3; ++d) put(s, e.centroid[d]);
     put(s, e.frame);

@@ -1,5 +1,6 @@
 #pragma once
 // kd-tree (nanoflann) over 3-D points that can grow and shrink: segment centroids of a map.
+// Points are held in float (12 bytes; sub-millimetre within 10 km of the origin).
 // nanoflann stays out of this header.
 
 #include <cstdint>
@@ -22,7 +23,12 @@ class CentroidIndex {
   /// Removes point `id` from future queries.
   void remove(std::uint32_t id);
   std::size_t size() const { return live_; }
-  const Eigen::Vector3d& point(std::uint32_t id) const { return points_[id]; }
+  /// Point `id` as stored (float precision), also after remove().
+  Eigen::Vector3d point(std::uint32_t id) const { return points_[id].cast<double>(); }
+  /// Ids handed out so far (live and removed).
+  std::size_t ids() const { return points_.size(); }
+  /// Bytes of the points and flags (nanoflann's trees not counted).
+  std::size_t memory_bytes() const { return points_.capacity() * sizeof(Eigen::Vector3f) + alive_.capacity(); }
 
   /// Ids of the live points within `radius` of `q` (any order).
   std::vector<std::uint32_t> radius(const Eigen::Vector3d& q, double radius) const;
@@ -32,7 +38,7 @@ class CentroidIndex {
   struct Impl;  // public so that the nanoflann adaptor can name it
 
  private:
-  std::vector<Eigen::Vector3d> points_;
+  std::vector<Eigen::Vector3f> points_;
   std::vector<std::uint8_t> alive_;
   std::size_t live_ = 0;
   std::unique_ptr<Impl> impl_;

@@ -59,15 +59,29 @@ struct SegmentMapConfig {
   }
 };
 
+/// A segment as it enters the map (insert, from_entries).
 struct MapSegment {
   std::uint64_t id = 0;           ///< segment (track) id, unique in the map
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  std::uint64_t frame = 0;        ///< frame of the observation that was described
+  std::uint64_t frame = 0;        ///< frame of the observation that was described (below 2^32)
   double time = 0.0;              ///< its time [s]
   std::int16_t semantic_class = -1;  ///< -1: unknown
   std::uint16_t source = 0;       ///< robot / drive that observed it
   std::uint32_t num_points = 0;   ///< points of the raw segment (for the size report)
-  std::vector<Eigen::Vector3f> points;  ///< only with keep_points
+  std::vector<Eigen::Vector3f> points;  ///< kept only with keep_points (SegmentMap::points)
+};
+
+/// A map segment as the map holds it (SegmentMap::entry), without its points (SegmentMap::points).
+/// The map stores these fields column by column in 28 bytes a segment, the centroid in float
+/// (12 bytes, in its centroid index).
+struct MapEntry {
+  std::uint64_t id = 0;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  ///< float precision
+  std::uint64_t frame = 0;
+  double time = 0.0;
+  std::int16_t semantic_class = -1;
+  std::uint16_t source = 0;
+  std::uint32_t num_points = 0;
 };
 
 /// Size of a map against its raw segment points (12 bytes a point, as in the paper).
@@ -98,9 +112,20 @@ class SegmentMap {
   /// Live entries.
   std::size_t size() const { return live_; }
   /// Storage slots (live + replaced, until compaction). Indices run over [0, slots()).
-  std::size_t slots() const { return entries_.size(); }
+  std::size_t slots() const { return ids_.size(); }
   bool alive(std::uint32_t index) const { return alive_[index] != 0; }
-  const MapSegment& entry(std::uint32_t index) const { return entries_[index]; }
+  /// Entry `index` (a copy assembled from the map's columns).
+  MapEntry entry(std::uint32_t index) const;
+  /// Single fields of entry `index`, for loops over every slot.
+  std::uint64_t id(std::uint32_t index) const { return ids_[index]; }
+  double time(std::uint32_t index) const { return times_[index]; }
+  std::uint16_t source(std::uint32_t index) const { return sources_[index]; }
+  Eigen::Vector3d centroid(std::uint32_t index) const { return centroids_.point(index); }
+  /// Points of entry `index` (empty unless keep_points was on when it was inserted; replaced
+  /// entries' points are released).
+  const std::vector<Eigen::Vector3f>& points(std::uint32_t index) const;
+  /// Entry `index` with a copy of its points, ready to insert into another map.
+  MapSegment segment(std::uint32_t index) const;
   /// Descriptor of entry `index` (int8 storage: decoded; FAISS: its SQ8 code decoded).
   Eigen::VectorXf descriptor(std::uint32_t index) const { return index_.descriptor(index); }
   const std::vector<std::uint8_t>& alive_mask() const { return alive_; }
@@ -134,15 +159,15 @@ class SegmentMap {
   /// delta * centroid and its points likewise; the centroid index is rebuilt once (its ids are
   /// never reused, so moving entries one by one would grow it on every update). The online
   /// system's map update after a pose-graph correction. Returns the entries moved.
-  std::size_t transform_entries(const std::function<bool(const MapSegment&, Pose& delta)>& delta_of);
+  std::size_t transform_entries(const std::function<bool(const MapEntry&, Pose& delta)>& delta_of);
 
   /// Drops replaced entries (indices change).
   void compact();
 
   MapSizeReport size_report() const;
-  /// Bytes the map holds in memory: entries (MapSegment records and their points), slot flags and
-  /// ids, the centroid kd-tree's points and ids (nanoflann's tree nodes not counted), and the descriptor
-  /// index (ApproximateIndex::memory_bytes()).
+  /// Bytes the map holds in memory: the entries' columns (28 bytes a slot) and kept points, slot flags,
+  /// the centroid index's float points and flags (nanoflann's tree not counted: CentroidIndex), and the
+  /// descriptor index (ApproximateIndex::memory_bytes()).
   std::size_t memory_bytes() const;
 
   /// Compact binary file (magic, version, dimension, then fixed-size records); atomic.
@@ -155,12 +180,18 @@ class SegmentMap {
   void append(MapSegment segment, std::uint32_t slot);
 
   SegmentMapConfig config_;
-  std::vector<MapSegment> entries_;
+  // The entries, column by column, slot for slot (28 bytes a slot).
+  std::vector<std::uint64_t> ids_;
+  std::vector<double> times_;
+  std::vector<std::uint32_t> frames_;
+  std::vector<std::uint32_t> num_points_;
+  std::vector<std::int16_t> classes_;
+  std::vector<std::uint16_t> sources_;
   std::vector<std::uint8_t> alive_;
-  std::vector<std::uint32_t> kd_id_;     // slot -> CentroidIndex id
-  std::vector<std::uint32_t> slot_of_kd_;  // CentroidIndex id -> slot
+  /// Points by slot (keep_points); shorter than slots() when the last entries have none.
+  std::vector<std::vector<Eigen::Vector3f>> points_;
   ApproximateIndex index_;
-  CentroidIndex centroids_;
+  CentroidIndex centroids_;  ///< its ids are the slots (every slot added in order, dead ones removed)
   std::size_t live_ = 0;
 };
 
