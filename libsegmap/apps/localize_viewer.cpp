@@ -274,15 +274,18 @@ fs::path viewer_template_path() {
   return fs::is_regular_file(p, ec) ? p : fs::path();
 }
 
-ViewerSegment viewer_segment(const recognition::MapSegment& e, const std::vector<std::uint64_t>& frames) {
+ViewerSegment viewer_segment(const recognition::SegmentMap& map, std::uint32_t slot,
+                             const std::vector<std::uint64_t>& frames) {
+  const recognition::MapEntry e = map.entry(slot);
+  const std::vector<Eigen::Vector3f>& points = map.points(slot);
   ViewerSegment s;
   s.id = e.id;
   s.semantic_class = e.semantic_class;
   s.frame = e.frame;
-  s.observed_frames = e.observed_frames;
+  s.observed_frames = map.observed_frames(slot);
   s.centroid = e.centroid;
-  s.size = e.points.empty() ? e.num_points : e.points.size();
-  s.points = e.points.empty() ? nullptr : &e.points;
+  s.size = points.empty() ? e.num_points : points.size();
+  s.points = points.empty() ? nullptr : &points;
   const std::uint64_t first = s.observed_frames.empty() ? e.frame : s.observed_frames.front();
   const auto it = std::lower_bound(frames.begin(), frames.end(), first);
   s.appear_scan = frames.empty() ? 0 : std::min<std::size_t>(static_cast<std::size_t>(it - frames.begin()), frames.size() - 1);
@@ -480,7 +483,7 @@ std::string write_online_viewer(ViewerScene scene, const localization::SegMapSys
   if (!exported) {
     const recognition::SegmentMap& map = system.map();
     for (std::uint32_t s = 0; s < map.slots(); ++s)
-      if (map.alive(s)) scene.segments.push_back(viewer_segment(map.entry(s), scene.frames));
+      if (map.alive(s)) scene.segments.push_back(viewer_segment(map, s, scene.frames));
   }
   for (ViewerClosure& k : scene.closures) {
     const auto node = [&](std::uint64_t frame) {

@@ -122,7 +122,8 @@ ViewerReport write_viewer(const ViewerScene& scene, const ViewerConfig& config, 
 
 /// A map entry as a viewer segment (its points by pointer: the map must outlive the scene). `frames` is the
 /// scan index -> frame list of the run (sorted); the segment appears at its first observation's scan.
-ViewerSegment viewer_segment(const recognition::MapSegment& entry, const std::vector<std::uint64_t>& frames);
+ViewerSegment viewer_segment(const recognition::SegmentMap& map, std::uint32_t slot,
+                             const std::vector<std::uint64_t>& frames);
 
 /// The online run's viewer, after system.finish(): `scene` holds the closures (scan, frames, error) and the exported
 /// segments (none without the map export: then every live map segment, without points); this adds the trajectories
