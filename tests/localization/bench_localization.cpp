@@ -202,7 +202,7 @@ void kernels(const std::string& descriptors_file, const std::string& queries_fil
 // over `reps` calls of all `nq` queries at once (the localizer's call), per query, wall and thread CPU.
 void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobes, int nlist, int training_size,
            int exact_below, std::size_t nq, std::size_t k, int reps, bool segment_map,
-           const std::vector<std::string>& codecs, int pq_bytes) {
+           const std::vector<std::string>& codecs, int pq_bytes, bool pq_tables) {
   using namespace recognition;
   const int dim = 64;
   std::printf("scale: %d-d Gaussian mixture (n/100 centres ~ N(0,1), members sigma 0.3), %zu queries, k = %zu, "
@@ -265,6 +265,7 @@ void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobe
         mc.index.type = type;
         if (!codes.empty()) mc.index.codes = codes;
         mc.index.pq_bytes = pq_bytes;
+        mc.index.pq_precomputed_tables = pq_tables;
         mc.index.nlist = nlist;
         mc.index.training_size = training_size;
         mc.index.exact_below = int(std::min<std::size_t>(n, std::size_t(exact_below)));
@@ -296,6 +297,7 @@ void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobe
       c.type = "faiss-ivf";
       c.codes = codes;
       c.pq_bytes = pq_bytes;
+      c.pq_precomputed_tables = pq_tables;
       c.nlist = nlist;
       c.training_size = training_size;
       c.exact_below = int(std::min<std::size_t>(n, std::size_t(exact_below)));
@@ -345,6 +347,8 @@ int main(int argc, char** argv) {
   cli.add_option("--nlist", nlist, "--scale: FAISS inverted lists")->capture_default_str();
   std::vector<std::string> codecs{"sq8"};
   int pq_bytes = 32;
+  bool pq_tables = false;
+  cli.add_flag("--pq-tables", pq_tables, "--scale: map.index.pq_precomputed_tables");
   cli.add_option("--codes", codecs, "--scale: FAISS codes (map.index.codes: sq8, pq)")->delimiter(',')->capture_default_str();
   cli.add_option("--pq-bytes", pq_bytes, "--scale: map.index.pq_bytes for --codes pq")->capture_default_str();
   cli.add_option("--scale-queries", scale_queries, "--scale: queries")->capture_default_str();
@@ -355,7 +359,7 @@ int main(int argc, char** argv) {
   try {
     if (!scale_sizes.empty()) {
       scale(scale_sizes, nprobes, nlist, training_size, exact_below, std::size_t(scale_queries), 64, 5, segment_map,
-            codecs, pq_bytes);
+            codecs, pq_bytes, pq_tables);
       return 0;
     }
     if (only_kernels || root.empty()) {

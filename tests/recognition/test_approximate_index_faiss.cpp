@@ -366,6 +366,7 @@ TEST_CASE("FAISS IVF-PQ: recall against the exact oracle with 32-byte codes; sav
   const std::string path = (dir / "pq.ann").string();
   idx.save(path);
   const ApproximateIndex back = ApproximateIndex::load(path);
+  CHECK(back.memory_bytes() < std::size_t(20000) * 56);  // FAISS's reader builds the tables: dropped again
   const auto a = idx.knn(queries, 16), b = back.knn(queries, 16);
   for (std::size_t q = 0; q < a.size(); ++q) {
     REQUIRE(a[q].size() == b[q].size());

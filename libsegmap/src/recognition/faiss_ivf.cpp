@@ -54,6 +54,20 @@ class OneThread {
   int before_;
 };
 
+// IVF-PQ's precomputed distance tables (nlist x pq_bytes x 256 floats: 32 MB for 1024 lists of
+// 32-byte codes, 33 bytes a segment at 1M) trade memory for speed: on with pq_precomputed_tables.
+void apply_pq_tables(faiss::IndexIVF* index, bool tables) {
+  auto* pq = dynamic_cast<faiss::IndexIVFPQ*>(index);
+  if (!pq) return;
+  if (tables) {
+    pq->use_precomputed_table = 0;  // FAISS's heuristic: tables when below its size limit
+    pq->precompute_table();
+  } else {
+    pq->use_precomputed_table = -1;
+    pq->precomputed_table.resize(0);  // AlignedTable::clear() only zeroes
+  }
+}
+
 class FaissIvf final : public ApproximateIndex::Faiss {
  public:
   FaissIvf(std::unique_ptr<faiss::IndexIVF> index, int nprobe) : index_(std::move(index)), nprobe_(nprobe) {}
@@ -124,6 +138,8 @@ class FaissIvf final : public ApproximateIndex::Faiss {
       bytes += n * (index_->code_size + sizeof(idx_t));
     }
     bytes += index_->direct_map.array.size() * sizeof(idx_t);  // id -> (list, offset), for reconstruct()
+    if (const auto* pq = dynamic_cast<const faiss::IndexIVFPQ*>(index_.get()))
+      bytes += pq->precomputed_table.size() * sizeof(float) + pq->pq.centroids.size() * sizeof(float);
     return bytes;
   }
 
@@ -169,6 +185,7 @@ std::unique_ptr<ApproximateIndex::Faiss> make_faiss_ivf(int dim, const float* tr
     }
     auto pq = std::make_unique<faiss::IndexIVFPQ>(quantizer, dim, nlist, std::size_t(config.pq_bytes), 8);
     pq->pq.cp.seed = config.seed;
+    pq->use_precomputed_table = config.pq_precomputed_tables ? 0 : -1;
     index = std::move(pq);
   } else {
     index = std::make_unique<faiss::IndexIVFScalarQuantizer>(quantizer, dim, nlist, faiss::ScalarQuantizer::QT_8bit,
@@ -214,6 +231,7 @@ std::unique_ptr<ApproximateIndex::Faiss> load_faiss_ivf(const std::vector<std::u
     }
   }
   index.release();
+  apply_pq_tables(ivf, config.pq_precomputed_tables);
   return std::make_unique<FaissIvf>(std::unique_ptr<faiss::IndexIVF>(ivf), config.nprobe);
 }
 

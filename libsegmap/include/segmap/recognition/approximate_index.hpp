@@ -49,6 +49,7 @@ struct ApproximateIndexConfig {
   int seed = 1234;
   std::string codes = "sq8";
   int pq_bytes = 32;
+  bool pq_precomputed_tables = false;
 
   template <class V>
   void visit(V& v) {
@@ -82,6 +83,10 @@ struct ApproximateIndexConfig {
             "faiss-ivf with codes: pq: bytes of an entry's code (sub-vectors; must divide the descriptor's "
             "values). Default 32: two values a byte for 64-d descriptors.",
             {1, 4096});
+    v.field("pq_precomputed_tables", pq_precomputed_tables,
+            "faiss-ivf with codes: pq: keep FAISS's precomputed distance tables (nlist x pq_bytes x 256 floats: "
+            "32 MB with the defaults, 33 bytes a segment at 1M) for faster searches. Default false: the map's "
+            "memory budget first.");
   }
 };
 
