@@ -46,7 +46,8 @@ inline std::string descriptor_storage_yaml(const recognition::SegmentMap& map) {
   const recognition::DescriptorIndex& d = map.descriptors();
   std::ostringstream os;
   if (index.approximate()) {
-    os << "map_descriptor_storage: {storage: faiss-ivf-sq8, bytes_per_descriptor: " << index.bytes_per_descriptor();
+    os << "map_descriptor_storage: {storage: faiss-ivf-" << index.faiss_codes()
+       << ", bytes_per_descriptor: " << index.bytes_per_descriptor();
   } else {
     os << "map_descriptor_storage: {storage: " << (d.int8() ? "int8" : "float")
        << ", bytes_per_descriptor: " << d.bytes_per_descriptor();

@@ -159,6 +159,8 @@ std::size_t ApproximateIndex::memory_bytes() const {
   return bytes + exact_.size() * (exact_.bytes_per_descriptor() + sizeof(float));
 }
 
+std::string ApproximateIndex::faiss_codes() const { return faiss_ ? faiss_->codes() : std::string(); }
+
 std::size_t ApproximateIndex::bytes_per_descriptor() const {
   return faiss_ ? faiss_->code_bytes() : exact_.bytes_per_descriptor();
 }

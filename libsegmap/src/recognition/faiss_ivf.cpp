@@ -108,6 +108,11 @@ class FaissIvf final : public ApproximateIndex::Faiss {
 
   std::size_t code_bytes() const override { return index_->code_size; }
 
+  std::string codes() const override {
+    if (dynamic_cast<const faiss::IndexIVFPQ*>(index_.get())) return "pq" + std::to_string(index_->code_size);
+    return "sq8";
+  }
+
   void set_nprobe(int nprobe) override { nprobe_ = nprobe; }
 
   void search(const float* q, std::size_t nq, std::size_t k, const std::uint8_t* bitmap, std::size_t bitmap_bytes,

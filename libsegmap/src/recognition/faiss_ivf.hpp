@@ -27,6 +27,8 @@ class ApproximateIndex::Faiss {
   virtual std::unique_ptr<Faiss> clone() const = 0;
   /// Bytes of one entry's code (SQ8: dim; PQ: pq_bytes).
   virtual std::size_t code_bytes() const = 0;
+  /// "sq8" or "pq<bytes>".
+  virtual std::string codes() const = 0;
   virtual void set_nprobe(int nprobe) = 0;
   /// k results a query: squared L2 distances and ids (-1: none). `bitmap` (one bit an id, ceil(n_ids / 8)
   /// bytes) selects the ids that may be returned; null: all.

@@ -131,8 +131,11 @@ class ApproximateIndex {
   /// Bytes held for the entries: exact storage (descriptor + norm) or FAISS codes + ids + direct map +
   /// centres, plus the removal flags.
   std::size_t memory_bytes() const;
-  /// Bytes of one stored descriptor: the exact store's, or FAISS's SQ8 code (dim bytes).
+  /// Bytes of one stored descriptor: the exact store's, or FAISS's code (SQ8: dim bytes; PQ: pq_bytes).
   std::size_t bytes_per_descriptor() const;
+  /// How FAISS codes the entries ("sq8", "pq32", ...), read from the index itself (a loaded map's may differ
+  /// from the loading config's map.index.codes); empty while the index is exact.
+  std::string faiss_codes() const;
 
   /// Appends one entry; returns its id. Reaching exact_below live entries trains the FAISS index (O(n) once).
   std::uint32_t add(const Eigen::Ref<const Eigen::VectorXf>& descriptor);
