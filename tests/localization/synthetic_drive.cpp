@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "segmap/io/kitti.hpp"
+
 namespace segmap::test {
 
 namespace {
@@ -106,6 +108,23 @@ segmentation::SegmentationPipelineConfig synthetic_town_segmentation() {
   c.euclidean.growing_radius_m = 0.35;
   c.tracks.min_segment_points = 40;
   return c;
+}
+
+PoseList write_town_drive(const SyntheticTown& town, const std::filesystem::path& root, double laps, double step_m,
+                          bool odometry) {
+  PoseList gt;
+  for (double s = 0; s < laps * town.perimeter(); s += step_m) gt.push_back(town.road_pose(s));
+  io::KittiWriter w(root, "00");
+  w.write_calibration({});
+  std::vector<double> times;
+  for (std::size_t i = 0; i < gt.size(); ++i) {
+    w.write_scan(i, town.scan(gt[i]));
+    times.push_back(0.4 * double(i));
+  }
+  w.write_times(times);
+  w.write_poses(gt);  // Tr = identity: cam0 = velodyne
+  if (odometry) io::write_poses_file(root / "odometry/00.txt", drifting_odometry(gt, 0.01, 0.002, 3));
+  return gt;
 }
 
 }  // namespace segmap::test

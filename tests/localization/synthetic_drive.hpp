@@ -3,6 +3,7 @@
 // cylinders) along a rectangular road, sampled as surface points, and a sensor that sees
 // every object point within its range (no occlusion). Fast to generate and to segment.
 
+#include <filesystem>
 #include <random>
 #include <vector>
 
@@ -30,5 +31,11 @@ segmentation::SegmentationPipelineConfig synthetic_town_segmentation();
 
 /// Odometry that drifts: each step's motion is scaled, turned by a yaw bias and perturbed.
 PoseList drifting_odometry(const PoseList& gt, double scale_error, double yaw_bias_rad_per_step, unsigned seed);
+
+/// Writes a KITTI sequence 00 under `root` of a drive around `town` for `laps` perimeters, one scan every
+/// `step_m` metres 0.4 s apart, with ground-truth poses (Tr = identity) and, with `odometry`, drifting
+/// odometry (0.01, 0.002, seed 3) in odometry/00.txt. Returns the ground truth.
+PoseList write_town_drive(const SyntheticTown& town, const std::filesystem::path& root, double laps, double step_m,
+                          bool odometry);
 
 }  // namespace segmap::test

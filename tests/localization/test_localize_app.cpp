@@ -60,17 +60,7 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
   static PoseList gt;
   if (gt.empty()) {
     const test::SyntheticTown town(8, 0.2);
-    for (double s = 0; s < 1.3 * town.perimeter(); s += 4.5) gt.push_back(town.road_pose(s));
-    io::KittiWriter w(tmp.path(), "00");
-    w.write_calibration({});
-    std::vector<double> times;
-    for (std::size_t i = 0; i < gt.size(); ++i) {
-      w.write_scan(i, town.scan(gt[i]));
-      times.push_back(0.4 * double(i));
-    }
-    w.write_times(times);
-    w.write_poses(gt);  // Tr = identity: cam0 = velodyne
-    io::write_poses_file(tmp / "odometry/00.txt", test::drifting_odometry(gt, 0.01, 0.002, 3));
+    gt = test::write_town_drive(town, tmp.path(), 1.3, 4.5, true);
   }
   const std::string common = test::app_path("segmap-localize") + " --kitti " + tmp.path().string() +
                              " --sequence 00 --no-plots --set segmentation.ground_removal.enabled=false"

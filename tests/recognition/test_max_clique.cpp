@@ -23,6 +23,26 @@ std::size_t brute_force_clique_size(const std::vector<std::vector<bool>>& adj) {
   }
   return best;
 }
+bool is_clique(const std::vector<std::vector<bool>>& adj, const std::vector<std::uint32_t>& c) {
+  for (std::size_t a = 0; a < c.size(); ++a)
+    for (std::size_t b = a + 1; b < c.size(); ++b)
+      if (!adj[c[a]][c[b]]) return false;
+  return true;
+}
+
+// G(n, p) as adjacency lists and a matrix.
+AdjacencyList random_graph(std::size_t n, double p, std::mt19937& rng, std::vector<std::vector<bool>>& adj) {
+  adj.assign(n, std::vector<bool>(n, false));
+  AdjacencyList g(n);
+  for (std::size_t a = 0; a < n; ++a)
+    for (std::size_t b = a + 1; b < n; ++b)
+      if (std::bernoulli_distribution(p)(rng)) {
+        adj[a][b] = adj[b][a] = true;
+        g[a].push_back(static_cast<std::uint32_t>(b));
+        g[b].push_back(static_cast<std::uint32_t>(a));
+      }
+  return g;
+}
 }  // namespace
 
 TEST_CASE("maximum clique equals brute force on random small graphs", "[localization][clique]") {
@@ -30,15 +50,8 @@ TEST_CASE("maximum clique equals brute force on random small graphs", "[localiza
   for (int trial = 0; trial < 300; ++trial) {
     const std::size_t n = 1 + rng() % 16;
     const double p = std::uniform_real_distribution<double>(0.1, 0.95)(rng);
-    std::vector<std::vector<bool>> adj(n, std::vector<bool>(n, false));
-    AdjacencyList g(n);
-    for (std::size_t a = 0; a < n; ++a)
-      for (std::size_t b = a + 1; b < n; ++b)
-        if (std::bernoulli_distribution(p)(rng)) {
-          adj[a][b] = adj[b][a] = true;
-          g[a].push_back(static_cast<std::uint32_t>(b));
-          g[b].push_back(static_cast<std::uint32_t>(a));
-        }
+    std::vector<std::vector<bool>> adj;
+    const AdjacencyList g = random_graph(n, p, rng, adj);
     const auto clique = maximum_clique(g);
     INFO("trial " << trial << " n " << n << " p " << p);
     REQUIRE(clique.size() == brute_force_clique_size(adj));
@@ -78,28 +91,6 @@ TEST_CASE("maximum clique edge cases", "[localization][clique]") {
   CHECK_THROWS(maximum_clique(AdjacencyList{{1}, {7}}));
 }
 
-namespace {
-bool is_clique(const std::vector<std::vector<bool>>& adj, const std::vector<std::uint32_t>& c) {
-  for (std::size_t a = 0; a < c.size(); ++a)
-    for (std::size_t b = a + 1; b < c.size(); ++b)
-      if (!adj[c[a]][c[b]]) return false;
-  return true;
-}
-
-// G(n, p) as adjacency lists and a matrix.
-AdjacencyList random_graph(std::size_t n, double p, std::mt19937& rng, std::vector<std::vector<bool>>& adj) {
-  adj.assign(n, std::vector<bool>(n, false));
-  AdjacencyList g(n);
-  for (std::size_t a = 0; a < n; ++a)
-    for (std::size_t b = a + 1; b < n; ++b)
-      if (std::bernoulli_distribution(p)(rng)) {
-        adj[a][b] = adj[b][a] = true;
-        g[a].push_back(static_cast<std::uint32_t>(b));
-        g[b].push_back(static_cast<std::uint32_t>(a));
-      }
-  return g;
-}
-}  // namespace
 
 TEST_CASE("a node budget returns a valid clique, maximum whenever the search completed", "[localization][clique]") {
   std::mt19937 rng(7);

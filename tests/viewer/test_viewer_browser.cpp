@@ -84,20 +84,7 @@ std::size_t count_in(const YAML::Node& n, const char* key) { return n[key].as<st
 TEST_CASE("the viewer of a segmap-localize online run draws what the run wrote, from file://", "[viewer][browser]") {
   test::TempDir tmp("segmap-viewer-browser");
   const test::SyntheticTown town(8, 0.2);
-  PoseList gt;
-  for (double s = 0; s < 1.3 * town.perimeter(); s += 4.5) gt.push_back(town.road_pose(s));
-  {
-    io::KittiWriter w(tmp.path() / "kitti", "00");
-    w.write_calibration({});
-    std::vector<double> times;
-    for (std::size_t i = 0; i < gt.size(); ++i) {
-      w.write_scan(i, town.scan(gt[i]));
-      times.push_back(0.4 * double(i));
-    }
-    w.write_times(times);
-    w.write_poses(gt);
-    io::write_poses_file(tmp / "kitti/odometry/00.txt", test::drifting_odometry(gt, 0.01, 0.002, 3));
-  }
+  const PoseList gt = test::write_town_drive(town, tmp / "kitti", 1.3, 4.5, true);
   const auto r = test::run_command(
       test::app_path("segmap-localize") + " --kitti " + (tmp / "kitti").string() +
       " --sequence 00 --no-plots --mode online --set segmentation.ground_removal.enabled=false"

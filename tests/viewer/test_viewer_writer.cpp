@@ -369,17 +369,7 @@ TEST_CASE("segmap-localize: --no-viewer writes no viewer, and without the page t
           "[viewer][app]") {
   test::TempDir tmp("segmap-viewer-app");
   const test::SyntheticTown town(8, 0.2);
-  PoseList gt;
-  for (double s = 0; s < 0.5 * town.perimeter(); s += 6.0) gt.push_back(town.road_pose(s));
-  io::KittiWriter w(tmp.path() / "kitti", "00");
-  w.write_calibration({});
-  std::vector<double> times;
-  for (std::size_t i = 0; i < gt.size(); ++i) {
-    w.write_scan(i, town.scan(gt[i]));
-    times.push_back(0.4 * double(i));
-  }
-  w.write_times(times);
-  w.write_poses(gt);
+  const PoseList gt = test::write_town_drive(town, tmp / "kitti", 0.5, 6.0, false);
   const std::string args = " --kitti " + (tmp / "kitti").string() +
                            " --sequence 00 --no-plots --mode online --set segmentation.ground_removal.enabled=false"
                            " --set segmentation.local_map.radius_m=40 --set segmentation.local_map.voxel_size_m=0.2"
