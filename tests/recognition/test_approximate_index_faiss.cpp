@@ -393,4 +393,8 @@ TEST_CASE("FAISS IVF-PQ: recall against the exact oracle with 32-byte codes; sav
   // pq_bytes must divide the descriptor's values: an error at construction, not at training.
   c.pq_bytes = 12;
   CHECK_THROWS_AS(ApproximateIndex(64, c), ConfigError);
+  // PQ's 256 centres a sub-quantiser need 256 training entries: refused up front.
+  c.pq_bytes = 32;
+  c.exact_below = 200;
+  CHECK_THROWS_WITH(ApproximateIndex(64, c), Catch::Contains("at least 256 training entries"));
 }

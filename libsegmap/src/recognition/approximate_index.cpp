@@ -35,6 +35,11 @@ void check_config(const ApproximateIndexConfig& c) {
   if (c.codes != "sq8" && c.codes != "pq")
     throw ConfigError("map.index.codes: '" + c.codes + "' is not one of sq8, pq");
   if (c.pq_bytes < 1) throw ConfigError("map.index.pq_bytes: must be at least 1");
+  // FAISS trains each 8-bit sub-quantiser's 256 centres on the training sample: fewer points fail there,
+  // at the insert that reaches exact_below, hours into a run.
+  if (c.codes == "pq" && std::min(c.exact_below, c.training_size) < 256)
+    throw ConfigError("map.index.codes: pq needs at least 256 training entries (min(exact_below, training_size) = " +
+                      std::to_string(std::min(c.exact_below, c.training_size)) + ")");
   if (c.exact_below < 1) throw ConfigError("map.index.exact_below: must be at least 1");
   if (c.nlist < 1) throw ConfigError("map.index.nlist: must be at least 1");
   if (c.nprobe < 1) throw ConfigError("map.index.nprobe: must be at least 1");

@@ -78,7 +78,7 @@ struct ApproximateIndexConfig {
     v.choice("codes", codes, {"sq8", "pq"},
              "faiss-ivf: how an entry is coded: sq8 (one byte a value, 8-bit scalar quantiser: 64 bytes for "
              "64 values) or pq (product quantiser, pq_bytes sub-quantisers of 8 bits on the residual to the "
-             "list's centre). docs/benchmarks.md, \"The index as the map's store\".");
+             "list's centre; needs min(exact_below, training_size) >= 256). docs/benchmarks.md, \"The index as the map's store\".");
     v.field("pq_bytes", pq_bytes,
             "faiss-ivf with codes: pq: bytes of an entry's code (sub-vectors; must divide the descriptor's "
             "values). Default 32: two values a byte for 64-d descriptors.",
