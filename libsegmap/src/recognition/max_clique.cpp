@@ -177,16 +177,46 @@ std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g, std::uint64_t 
       if (position[u] > i) later.push_back(u);
   };
 
-  // Exact search in degeneracy order (which of several maximum cliques it returns is part of the
-  // localization results: kept as it was before the budget).
-  std::vector<std::uint32_t> best{order.front()};
+  // A greedy maximal clique from each vertex (densest core first, later neighbours added in descending
+  // order position while they stay adjacent to every member so far), the largest kept: a lower bound for
+  // the exact search, and its answer when the budget stops it first. Cheap: O(E * clique size).
+  std::vector<std::uint32_t> greedy{order.front()};
+  std::vector<std::uint32_t> stamp(n, 0), members;
+  std::uint32_t tick = 0;
+  for (std::size_t i = n; i-- > 0;) {
+    later_neighbours(i);
+    if (later.size() + 1 <= greedy.size()) continue;
+    std::sort(later.begin(), later.end(),
+              [&](std::uint32_t a, std::uint32_t b) { return position[a] > position[b]; });
+    members.assign(1, order[i]);
+    // `later` filtered in place to the vertices adjacent to every member.
+    std::size_t alive = later.size();
+    while (alive > 0 && members.size() + alive > greedy.size()) {
+      const std::uint32_t u = later[0];
+      members.push_back(u);
+      ++tick;
+      for (std::uint32_t w : g[u]) stamp[w] = tick;
+      std::size_t kept = 0;
+      for (std::size_t a = 1; a < alive; ++a)
+        if (stamp[later[a]] == tick) later[kept++] = later[a];
+      alive = kept;
+    }
+    if (alive == 0 && members.size() > greedy.size()) greedy = members;
+  }
+
+  // Exact search in degeneracy order. It only looks for cliques at least as large as the greedy one: the
+  // branches that pruning removes hold none, so it returns the same maximum clique (the first in its
+  // order: which of several equal ones is part of the localization results) as a search without the bound.
+  const std::size_t floor = greedy.size() - 1;  // the exact search needs more than this
+  std::vector<std::uint32_t> best;
   std::vector<std::int32_t> local_index(n, -1);
   std::uint64_t nodes = 0;
   bool stopped = false;
   for (std::size_t i = 0; i < n && !stopped; ++i) {
     const std::uint32_t v = order[i];
     later_neighbours(i);
-    if (later.size() + 1 <= best.size()) continue;  // cannot beat the best clique
+    const std::size_t target = std::max(best.size(), floor);
+    if (later.size() + 1 <= target) continue;  // cannot beat the best clique
     for (std::size_t a = 0; a < later.size(); ++a) local_index[later[a]] = static_cast<std::int32_t>(a);
     std::vector<Bitset> adj(later.size(), Bitset(later.size()));
     for (std::size_t a = 0; a < later.size(); ++a)
@@ -196,42 +226,17 @@ std::vector<std::uint32_t> maximum_clique(const AdjacencyList& g, std::uint64_t 
       }
     for (std::uint32_t u : later) local_index[u] = -1;
     DenseCliqueSearch search(std::move(adj), nodes, max_nodes);
-    // A clique of the subproblem plus v must exceed best: the subproblem needs > best - 1.
-    const std::vector<std::uint32_t> sub = search.run(best.size() - 1);
+    // A clique of the subproblem plus v must exceed target: the subproblem needs > target - 1.
+    const std::vector<std::uint32_t> sub = search.run(target == 0 ? 0 : target - 1);
     stopped = search.stopped();
-    if (!sub.empty()) {
+    if (!sub.empty() && sub.size() + 1 > target) {
       best.clear();
       best.push_back(v);
       for (std::uint32_t s : sub) best.push_back(later[s]);
     }
   }
-  if (stopped) {
-    // The budget stopped the search: a greedy maximal clique from each vertex (densest core first, later
-    // neighbours added in descending order position while they stay adjacent to every member so far)
-    // replaces the best so far when larger. Cheap: O(E * clique size).
-    std::vector<std::uint32_t> stamp(n, 0), members;
-    std::uint32_t tick = 0;
-    for (std::size_t i = n; i-- > 0;) {
-      later_neighbours(i);
-      if (later.size() + 1 <= best.size()) continue;
-      std::sort(later.begin(), later.end(),
-                [&](std::uint32_t a, std::uint32_t b) { return position[a] > position[b]; });
-      members.assign(1, order[i]);
-      // `later` filtered in place to the vertices adjacent to every member.
-      std::size_t alive = later.size();
-      while (alive > 0 && members.size() + alive > best.size()) {
-        const std::uint32_t u = later[0];
-        members.push_back(u);
-        ++tick;
-        for (std::uint32_t w : g[u]) stamp[w] = tick;
-        std::size_t kept = 0;
-        for (std::size_t a = 1; a < alive; ++a)
-          if (stamp[later[a]] == tick) later[kept++] = later[a];
-        alive = kept;
-      }
-      if (alive == 0 && members.size() > best.size()) best = members;
-    }
-  }
+  // Complete, the exact search found a clique at least as large as the greedy one; stopped, the larger wins.
+  if (best.size() < greedy.size()) best = greedy;
   if (stats) {
     stats->nodes = nodes;
     stats->complete = !stopped;

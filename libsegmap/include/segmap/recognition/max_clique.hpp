@@ -10,7 +10,9 @@
 // The search is exponential in the worst case: a dense consistency graph of a few hundred
 // vertices (repetitive structure matched against a large map) can take minutes. A node
 // budget stops it and keeps the best clique found so far, or a greedy maximal clique (one from
-// each vertex, the largest) when that is larger; the result is always a valid clique.
+// each vertex, the largest) when that is larger; the result is always a valid clique. The greedy
+// clique is computed first and bounds the exact search, which then only looks for cliques at least
+// as large: it returns the same clique as without the bound, in fewer nodes.
 
 #include <cstdint>
 #include <vector>
