@@ -12,18 +12,6 @@
 
 namespace segmap::app {
 
-namespace {
-// Colours of the semantic head's classes in map_mesh.ply (other, vehicle, building; unknown grey).
-std::array<std::uint8_t, 3> semantic_colour(int cls) {
-  switch (cls) {
-    case 0: return {110, 190, 90};   // other: green (vegetation, poles, signs)
-    case 1: return {220, 60, 50};    // vehicle: red
-    case 2: return {90, 130, 220};   // building: blue
-    default: return {170, 170, 170};
-  }
-}
-
-}  // namespace
 
 std::string export_corrected_map(const localization::SegMapSystem& system, const std::vector<std::size_t>& used,
                                  description::SegmentDescriber& describer,

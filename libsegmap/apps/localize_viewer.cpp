@@ -13,6 +13,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/common/timing.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/semantic_classes.hpp"
 #include "segmap/segmentation/segment_export.hpp"
 
 namespace segmap::app {
@@ -211,6 +212,15 @@ std::vector<std::uint32_t> lod_sample(std::size_t n, std::size_t k, std::uint64_
     if (u * static_cast<double>(n - i) < static_cast<double>(k - out.size())) out.push_back(static_cast<std::uint32_t>(i));
   }
   return out;
+}
+
+std::array<std::uint8_t, 3> semantic_colour(int cls) {
+  switch (cls) {
+    case 0: return {110, 190, 90};   // other: green (vegetation, poles, signs)
+    case 1: return {220, 60, 50};    // vehicle: red
+    case 2: return {90, 130, 220};   // building: blue
+    default: return {170, 170, 170};
+  }
 }
 
 std::string base64_encode(const void* data, std::size_t size) {
@@ -414,6 +424,15 @@ ViewerReport write_viewer(const ViewerScene& scene, const ViewerConfig& config, 
   js += ",\"trajectories\":{\"ground_truth\":" + trajectory_b64(scene.ground_truth, origin) +
         ",\"odometry\":" + trajectory_b64(scene.odometry, origin) +
         ",\"corrected\":" + trajectory_b64(scene.corrected, origin) + "}";
+  // The semantic head's classes: names and colours (one palette with map_mesh.ply); index -1 the unknown.
+  js += ",\"classes\":[";
+  for (int cls = -1; cls <= 2; ++cls) {
+    const auto rgb = semantic_colour(cls);
+    js += std::string(cls > -1 ? "," : "") + "{\"name\":" +
+          json_string(cls < 0 ? "unknown" : segment_class_name(static_cast<SegmentClass>(cls))) + ",\"colour\":[" +
+          std::to_string(rgb[0]) + "," + std::to_string(rgb[1]) + "," + std::to_string(rgb[2]) + "]}";
+  }
+  js += "]";
   js += ",\"closure_kind\":" + json_string(scene.closure_kind) + ",\"correct_within_m\":";
   append_number(js, scene.correct_within_m, "%g");
   js += ",\"closures\":{\"scan\":";

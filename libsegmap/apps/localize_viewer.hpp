@@ -10,6 +10,7 @@
 // generator seeded with (seed, segment id), so the same run gives the same files. The mesh keeps at most
 // `max_mesh_triangles`, the segments with the most triangles first.
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -104,6 +105,10 @@ std::vector<std::size_t> lod_keep_counts(const std::vector<std::size_t>& counts,
 /// `k` distinct indices of [0, n), uniformly at random, in increasing order; the same for the same
 /// (seed, key) on every platform (selection sampling driven by splitmix64). k >= n gives all of them.
 std::vector<std::uint32_t> lod_sample(std::size_t n, std::size_t k, std::uint64_t seed, std::uint64_t key);
+
+/// Colour of a semantic head class (0 other: green, 1 vehicle: red, 2 building: blue; else grey), the same in
+/// map_mesh.ply and in the viewer (scene.js's `classes`).
+std::array<std::uint8_t, 3> semantic_colour(int cls);
 
 std::string base64_encode(const void* data, std::size_t size);
 /// Throws InputError on a character outside the alphabet or a bad length.

@@ -7,9 +7,11 @@
 (function () {
   'use strict';
 
-  var CLASS_NAMES = ['other', 'vehicle', 'building'];
-  var CLASS_COLOURS = [[110, 190, 90], [220, 60, 50], [90, 130, 220]];  // as map_mesh.ply
-  var UNKNOWN_COLOUR = [170, 170, 170];
+  // The semantic classes (names, colours) come with the scene: scene.classes[c + 1] for class c, [0] unknown.
+  function semanticClass(c) {
+    var k = state.scene.classes;
+    return c >= 0 && c + 1 < k.length ? k[c + 1] : k[0];
+  }
   var TRAJECTORY_COLOURS = { ground_truth: 0x2ca02c, odometry: 0xff7f0e, corrected: 0x1f5fd6 };
   var HEIGHT_RAMP = [[68, 1, 84], [59, 82, 139], [33, 145, 140], [94, 201, 98], [253, 231, 37]];
   var PICK_TOLERANCE_PX = 5, CENTROID_TOLERANCE_PX = 25;
@@ -62,8 +64,7 @@
 
   function segmentColour(ch, s) {
     if (state.colour === 'class') {
-      var c = ch.cls[s];
-      return c >= 0 && c < CLASS_COLOURS.length ? CLASS_COLOURS[c] : UNKNOWN_COLOUR;
+      return semanticClass(ch.cls[s]).colour;
     }
     return [ch.color[3 * s], ch.color[3 * s + 1], ch.color[3 * s + 2]];
   }
@@ -423,7 +424,7 @@
     $('info').innerHTML = '';
     var lines = [
       ['segment ', String(ch.id[s])],
-      ['class: ', cls >= 0 && cls < CLASS_NAMES.length ? CLASS_NAMES[cls] + ' (semantic head)' : 'unknown'],
+      ['class: ', semanticClass(cls).name + (cls >= 0 && cls + 1 < state.scene.classes.length ? ' (semantic head)' : '')],
       ['size: ', ch.size[s] + ' points (' + L.counts[s] + ' drawn, ' + ch.layers.reconstruction.counts[s] +
                  ' decoded)'],
       ['observations: ', obs.length + (obs.length ? ', in frames ' + frames : '')],

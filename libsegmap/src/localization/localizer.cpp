@@ -216,11 +216,8 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
   t0 = Clock::now();
   const recognition::Verification v = recognition::verify_candidates(local_c, map_c, std::move(cands), config_.verification);
   timings_.verification_ms = ms_since(t0);
-  if (v.candidates >= static_cast<std::size_t>(config_.verification.min_consistent)) {
-    ++verification_stats_.searches;
-    verification_stats_.budget_hits += v.clique_complete ? 0 : 1;
-    verification_stats_.max_nodes = std::max(verification_stats_.max_nodes, v.clique_nodes);
-  }
+  if (v.candidates >= static_cast<std::size_t>(config_.verification.min_consistent))  // the clique search ran
+    verification_stats_ += VerificationStats{1, v.clique_complete ? 0u : 1u, v.clique_nodes};
   out.candidates = v.candidates;
   out.edges = v.edges;
   out.inliers = v.inliers.size();

@@ -183,11 +183,7 @@ std::unique_ptr<ApproximateIndex::Faiss> make_faiss_ivf(int dim, const float* tr
   auto quantizer = new faiss::IndexFlatL2(dim);
   std::unique_ptr<faiss::IndexIVF> index;
   if (config.codes == "pq") {
-    if (config.pq_bytes <= 0 || dim % config.pq_bytes != 0) {
-      delete quantizer;
-      throw ConfigError("map.index.pq_bytes = " + std::to_string(config.pq_bytes) + " does not divide the " +
-                        std::to_string(dim) + " descriptor values (FAISS PQ needs equal sub-vectors)");
-    }
+    // pq_bytes divides dim: ApproximateIndex's constructor refused the config otherwise.
     auto pq = std::make_unique<faiss::IndexIVFPQ>(quantizer, dim, nlist, std::size_t(config.pq_bytes), 8);
     pq->pq.cp.seed = config.seed;
     pq->use_precomputed_table = config.pq_precomputed_tables ? 0 : -1;

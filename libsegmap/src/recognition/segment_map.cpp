@@ -28,6 +28,12 @@ T get(const std::string& s, std::size_t& off) {
   off += sizeof(T);
   return v;
 }
+// The map numbers frames in 32 bits (frames_).
+void require_32bit_frame(const MapSegment& segment) {
+  if (segment.frame > std::numeric_limits<std::uint32_t>::max())
+    throw InputError("SegmentMap: segment " + std::to_string(segment.id) + " has frame " +
+                     std::to_string(segment.frame) + ", above the map's 32-bit frame numbers");
+}
 }  // namespace
 
 SegmentMap::SegmentMap(int descriptor_dim, SegmentMapConfig config)
@@ -75,7 +81,7 @@ const std::vector<std::uint64_t>& SegmentMap::observed_frames(std::uint32_t inde
   return index < observed_.size() ? observed_[index] : none;
 }
 
-MapSegment SegmentMap::segment(std::uint32_t index) const {
+MapSegment SegmentMap::fields(std::uint32_t index) const {
   const MapEntry e = entry(index);
   MapSegment m;
   m.id = e.id;
@@ -85,15 +91,18 @@ MapSegment SegmentMap::segment(std::uint32_t index) const {
   m.semantic_class = e.semantic_class;
   m.source = e.source;
   m.num_points = e.num_points;
+  return m;
+}
+
+MapSegment SegmentMap::segment(std::uint32_t index) const {
+  MapSegment m = fields(index);
   m.points = points(index);
   m.observed_frames = observed_frames(index);
   return m;
 }
 
 void SegmentMap::append(MapSegment segment, std::uint32_t slot) {
-  if (segment.frame > std::numeric_limits<std::uint32_t>::max())
-    throw InputError("SegmentMap: segment " + std::to_string(segment.id) + " has frame " +
-                     std::to_string(segment.frame) + ", above the map's 32-bit frame numbers");
+  require_32bit_frame(segment);
   if (slot != ids_.size())
     throw std::logic_error("SegmentMap::append: slot " + std::to_string(slot) + " after " +
                            std::to_string(ids_.size()) + " slots");
@@ -123,9 +132,7 @@ SegmentMap::InsertResult SegmentMap::insert(MapSegment segment, const Eigen::Ref
   if (descriptor.size() != index_.dim())
     throw InputError("SegmentMap::insert: descriptor of " + std::to_string(descriptor.size()) +
                      " values into a map of dimension " + std::to_string(index_.dim()));
-  if (segment.frame > std::numeric_limits<std::uint32_t>::max())
-    throw InputError("SegmentMap::insert: segment " + std::to_string(segment.id) + " has frame " +
-                     std::to_string(segment.frame) + ", above the map's 32-bit frame numbers");
+  require_32bit_frame(segment);  // before the index takes its descriptor
   InsertResult res;
   std::vector<std::uint32_t> dups;
   if (config_.duplicate_distance_m > 0) {
@@ -199,9 +206,10 @@ void SegmentMap::compact() {
   for (std::uint32_t i = 0; i < slots(); ++i)
     if (alive_[i]) {
       keep.push_back(i);
-      entries.push_back(segment(i));
-      if (i < points_.size()) std::vector<Eigen::Vector3f>().swap(points_[i]);  // copied: released as we go
-      if (i < observed_.size()) std::vector<std::uint64_t>().swap(observed_[i]);
+      MapSegment m = fields(i);
+      if (i < points_.size()) m.points = std::move(points_[i]);  // moved, not copied: this map is replaced
+      if (i < observed_.size()) m.observed_frames = std::move(observed_[i]);
+      entries.push_back(std::move(m));
     }
   *this = from_entries(std::move(entries), index_.subset(keep), config_);
 }

@@ -183,6 +183,8 @@ class SegmentMap {
  private:
   // Records a live entry whose descriptor is `slot` of the index.
   void append(MapSegment segment, std::uint32_t slot);
+  // Entry `index` as a MapSegment without its points and observation frames.
+  MapSegment fields(std::uint32_t index) const;
 
   SegmentMapConfig config_;
   // The entries, column by column, slot for slot (28 bytes a slot).
