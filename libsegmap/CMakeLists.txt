@@ -78,7 +78,7 @@ segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
 segmap_add_app(segmap-segment apps/segment.cpp)
 segmap_add_app(segmap-localize apps/localize.cpp apps/localize_online.cpp apps/localize_map_query.cpp
                apps/localize_map_export.cpp apps/localize_robots.cpp apps/localize_timing.cpp
-               apps/localize_viewer.cpp)
+               apps/localize_viewer.cpp apps/localize_odometry.cpp)
 target_link_libraries(segmap-localize PRIVATE segmap_cnn segmap_pcl)
 # The browser viewer's page (viewer/CMakeLists.txt, docs/viewer.md): built with segmap-localize when three.js is there.
 add_subdirectory(viewer)
@@ -87,6 +87,8 @@ if(TARGET segmap_viewer_page)
 endif()
 # Where the plotting script lives (experiments/localize_plots.py); --plot-script overrides it.
 target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+segmap_add_app(segmap-odometry apps/odometry.cpp)
+target_compile_definitions(segmap-odometry PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 segmap_add_app(segmap-eval apps/eval.cpp)
 target_link_libraries(segmap-eval PRIVATE segmap_cnn)
 target_compile_definitions(segmap-eval PRIVATE

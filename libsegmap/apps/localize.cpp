@@ -13,6 +13,7 @@
 #include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/common/timing.hpp"
 #include "segmap/app/cli.hpp"
+#include "segmap/config/fields.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/segmap_system.hpp"
@@ -21,6 +22,7 @@
 #include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
 #include "localize_map_query.hpp"
+#include "localize_odometry.hpp"
 #include "localize_online.hpp"
 #include "localize_robots.hpp"
 #include "localize_timing.hpp"
@@ -51,10 +53,14 @@ struct LocalizeRunConfig {
   localization::MapCloudConfig map_cloud;
   localization::InterRobotConfig multi_robot;
   app::ViewerConfig viewer;
+  odometry::LidarOdometryConfig odometry;
 
   template <class V>
   void visit(V& v) {
     system.visit(v);
+    v.section("odometry", odometry,
+              "online mode with --odometry lidar (the default without an odometry file): the LiDAR odometry front "
+              "end (docs/odometry.md).");
     v.field("scan_stride", scan_stride, "Use every n-th scan of the sequence.", {1, 1000});
     v.field("max_scans", max_scans, "Stop after this many scans in total (0: all).", {0, 100000000});
     v.field("export_map", export_map,
@@ -129,8 +135,9 @@ int main(int argc, char** argv) {
   cli.add_option("--out", out, "Output folder; required");
   cli.add_option("--baseline", baseline, "Also run a scan-descriptor baseline on the same queries: scancontext");
   cli.add_option("--odometry", odometry,
-                 "KITTI poses file of the drive's odometry (online default: <kitti>/odometry/<seq>.txt if present; "
-                 "map-query default: ground truth for the queries too)");
+                 "'lidar' (online: LiDAR odometry from the scans, run in the same loop; config section 'odometry') or "
+                 "a KITTI poses file of the drive's odometry. Online default: <kitti>/odometry/<seq>.txt if present, "
+                 "else lidar; map-query default: ground truth for the queries too");
   cli.add_option("--save-map", map_out,
                  "Write the final segment map to this map file (docs/localization.md, \"Map files\"): map-query the "
                  "map of the map scans, online the loop-closed map");
@@ -175,7 +182,7 @@ int main(int argc, char** argv) {
     if (map_points && map_out.empty()) throw ConfigError("--map-points needs --save-map FILE");
     if (map_points) cfg.system.map.keep_points = true;
     const fs::path outdir(out);
-    fs::create_directories(outdir);
+    io::require_writable_dir(outdir);
 
     std::unique_ptr<description::SegmentDescriber> describer =
         cfg.descriptor == "cnn" ? description::make_cnn_describer(model, cfg.cnn)
@@ -190,11 +197,16 @@ int main(int argc, char** argv) {
     if (frames.empty()) throw InputError(gt_seq.sequence_dir().string() + ": no scans");
     const bool have_gt = gt_seq.has_poses();
 
-    std::string odom_file = odometry;
-    if (odom_file.empty() && cfg.system.mode == "online") {
+    const bool lidar = odometry == "lidar";
+    if (lidar && cfg.system.mode != "online")
+      throw ConfigError("--odometry lidar works with --mode online (map-query places its queries with a poses file "
+                        "or the ground truth)");
+    std::string odom_file = lidar ? "" : odometry;
+    bool use_lidar = lidar;
+    if (odom_file.empty() && !lidar && cfg.system.mode == "online") {
       const fs::path def = fs::path(root) / "odometry" / (sequence + ".txt");
       if (fs::exists(def)) odom_file = def.string();
-      else app::warn("no odometry file (" + def.string() + "); the online run uses the ground-truth poses as odometry");
+      else use_lidar = true;
     }
     std::unique_ptr<io::KittiSequence> odom_seq;
     if (!odom_file.empty()) {
@@ -203,9 +215,14 @@ int main(int argc, char** argv) {
       odom_seq = std::make_unique<io::KittiSequence>(io::KittiSequence::open(root, sequence, rc));
     }
     const io::KittiSequence& drive = odom_seq ? *odom_seq : gt_seq;
-    if (!drive.has_poses())
+    if (!use_lidar && !drive.has_poses())
       throw InputError(gt_seq.sequence_dir().string() + ": no poses (poses/" + sequence +
-                       ".txt) and no --odometry: segmap-localize needs a pose per scan");
+                       ".txt) and no --odometry: map-query needs a pose per scan");
+    app::OdometryChoice odometry_choice;
+    odometry_choice.file = use_lidar ? nullptr : &drive;
+    odometry_choice.lidar = cfg.odometry;
+    odometry_choice.deskew = gt_seq.needs_deskew();
+    if (use_lidar) config::validate(cfg.odometry);
 
     std::vector<Timing> timings;
     std::ostringstream summary;
@@ -221,7 +238,7 @@ int main(int argc, char** argv) {
         localization::check_map_descriptor(map_in, prior->descriptor, describer->signature());
         summary << "map_file: " << map_in << "\nmap_file_scans: " << prior->scan_poses.size() << "\n";
       }
-      summary << app::run_robots_online(robots, gt_seq, drive, frames, cfg.system, cfg.multi_robot,
+      summary << app::run_robots_online(robots, gt_seq, odometry_choice, frames, cfg.system, cfg.multi_robot,
                                         cfg.evaluation.correct_within_m, *describer, outdir, csv, timings, map_out,
                                         map_points, std::move(prior));
     } else if (robots > 1) {
@@ -251,7 +268,11 @@ int main(int argc, char** argv) {
       opt.map_points = map_points;
       opt.producer = "segmap-localize online, " + root + " sequence " + sequence;
       opt.viewer = cfg.viewer;
-      summary << app::run_online(gt_seq, drive, frames, cfg.system, *describer, opt, outdir, csv, timings);
+      app::DriveOdometry drive_odometry =
+          use_lidar ? app::DriveOdometry(cfg.odometry, gt_seq.needs_deskew(),
+                                         have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity())
+                    : app::DriveOdometry(drive);
+      summary << app::run_online(gt_seq, drive_odometry, frames, cfg.system, *describer, opt, outdir, csv, timings);
     }
 
     const io::ScanProblems problems = gt_seq.scan_problems();

@@ -30,7 +30,7 @@ std::string errors_yaml(const char* name, const localization::KittiErrors& e) {
 }
 }  // namespace
 
-std::string run_online(const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
+std::string run_online(const io::KittiSequence& gt_seq, DriveOdometry& drive_odometry,
                        const std::vector<std::size_t>& frames, localization::SegMapSystemConfig system_config,
                        description::SegmentDescriber& describer, const OnlineRunOptions& opt,
                        const std::filesystem::path& outdir, std::ostringstream& csv, std::vector<Timing>& timings) {
@@ -49,11 +49,12 @@ std::string run_online(const io::KittiSequence& gt_seq, const io::KittiSequence&
     Timing tm;
     tm.frame = f;
     const auto t0 = Clock::now();
-    const io::Scan scan = gt_seq.read_scan(f);
+    io::Scan scan = gt_seq.read_scan(f);
     tm.io_ms = ms_since(t0);
+    const Pose T_odom = drive_odometry.next(f, gt_seq.time(f), scan.points, tm.odometry_ms);
     const std::optional<Pose> truth = have_gt ? std::optional<Pose>(gt_seq.pose_velo(f)) : std::nullopt;
     const localization::ScanReport rep =
-        system.process({&scan.points, &scan.labels, drive.pose_velo(f), gt_seq.time(f), f, truth});
+        system.process({&scan.points, &scan.labels, T_odom, gt_seq.time(f), f, truth});
     used.push_back(f);
     tm.t = rep.timings;
     tm.map_update_ms = rep.map_update_ms;
@@ -85,6 +86,7 @@ std::string run_online(const io::KittiSequence& gt_seq, const io::KittiSequence&
   }
   io::write_poses_file(outdir / "poses_optimized.txt", est_cam);
   io::write_poses_file(outdir / "poses_odometry.txt", od_cam);
+  summary << drive_odometry.yaml();
   summary << "scans: " << used.size() << "\nloop_closures: " << system.loop_closer().graph().num_loop_closures()
           << "\nloop_closures_rejected: " << system.loop_closer().graph().num_rejected_closures()
           << "\nloop_closures_gated: " << gated

@@ -11,6 +11,7 @@
 #include "segmap/description/segment_describer.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/segmap_system.hpp"
+#include "localize_odometry.hpp"
 #include "localize_timing.hpp"
 #include "localize_viewer.hpp"
 
@@ -29,11 +30,11 @@ struct OnlineRunOptions {
   ViewerConfig viewer;             ///< viewer/index.html (viewer.*)
 };
 
-/// Runs `frames` with the odometry of `drive` (truth and scans from `gt_seq`), appends the closures to
+/// Runs `frames` with the odometry of `drive_odometry` (truth and scans from `gt_seq`), appends the closures to
 /// `csv` (localizations.csv) and the scans' timings to `timings`, writes poses_optimized.txt,
 /// poses_odometry.txt and (with truth) poses_ground_truth.txt into `outdir`, and returns the
 /// summary.yaml lines.
-std::string run_online(const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
+std::string run_online(const io::KittiSequence& gt_seq, DriveOdometry& drive_odometry,
                        const std::vector<std::size_t>& frames, localization::SegMapSystemConfig system_config,
                        description::SegmentDescriber& describer, const OnlineRunOptions& opt,
                        const std::filesystem::path& outdir, std::ostringstream& csv, std::vector<Timing>& timings);

@@ -117,7 +117,7 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
   return summary.str();
 }
 
-std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
+std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const OdometryChoice& odometry_choice,
                               const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
                               const localization::InterRobotConfig& inter, double wrong_beyond_m,
                               description::SegmentDescriber& describer, const std::filesystem::path& outdir,
@@ -138,9 +138,17 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   localization::MultiRobotSystem sys(system, inter, n_r, describer,
                                      prior ? std::optional<recognition::SegmentMap>(std::move(prior->map)) : std::nullopt);
   // Each robot's odometry in its own frame: robot r > 0 starts at the identity, so that no robot
-  // knows where another's frame is (the odometry file's frame is the first robot's).
-  std::vector<Pose> rebase(n_r, Pose::Identity());
-  for (std::size_t r = 1; r < n_r; ++r) rebase[r] = drive.pose_velo(frames[r * per]).inverse();
+  // knows where another's frame is (the odometry file's frame is the first robot's; the LiDAR
+  // odometry of the first robot starts at the ground truth's first pose, when there is one).
+  std::vector<DriveOdometry> robot_odometry;
+  for (std::size_t r = 0; r < n_r; ++r) {
+    if (odometry_choice.file)
+      robot_odometry.emplace_back(*odometry_choice.file,
+                            r == 0 ? Pose::Identity() : odometry_choice.file->pose_velo(frames[r * per]).inverse());
+    else
+      robot_odometry.emplace_back(odometry_choice.lidar, odometry_choice.deskew,
+                                  r == 0 && have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity());
+  }
   std::vector<PoseList> truth(n_r);
   std::size_t intra_gated = 0, inter_gated = 0, linked_scans = 0;
   app::Progress prog("robots", per, "steps");
@@ -150,15 +158,16 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
       Timing tm;
       tm.frame = f;
       const auto t0 = Clock::now();
-      const io::Scan scan = gt_seq.read_scan(f);
+      io::Scan scan = gt_seq.read_scan(f);
       tm.io_ms = ms_since(t0);
+      const Pose T_odom = robot_odometry[r].next(f, gt_seq.time(f), scan.points, tm.odometry_ms);
       std::optional<Pose> T_true;
       if (have_gt) {
         T_true = gt_seq.pose_velo(f);
         truth[r].push_back(*T_true);
       }
       const auto rep =
-          sys.process(r + off, {&scan.points, &scan.labels, rebase[r] * drive.pose_velo(f), gt_seq.time(f), f, T_true});
+          sys.process(r + off, {&scan.points, &scan.labels, T_odom, gt_seq.time(f), f, T_true});
       intra_gated += rep.intra_gated ? 1 : 0;
       inter_gated += rep.inter_gated;
       linked_scans += rep.linked ? 1 : 0;
@@ -206,6 +215,10 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   }
 
   std::ostringstream s;
+  for (std::size_t r = 0; r < n_r; ++r) {  // "odometry_source: ..." per robot, as robot_R_...
+    std::istringstream lines(robot_odometry[r].yaml());
+    for (std::string line; std::getline(lines, line);) s << "robot_" << r << "_" << line << "\n";
+  }
   s << "robots: " << robots << "\nmulti_robot: joint_pose_graph\nsteps: " << per << "\nscans: " << per * n_r
     << "\nloop_closures_intra: " << n_intra << "\nloop_closures_inter: " << n_inter;
   if (prior) s << "\nprior_map_segments: " << prior_segments << "\nconstraints_against_map: " << n_prior;

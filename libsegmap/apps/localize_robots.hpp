@@ -14,6 +14,7 @@
 #include "segmap/localization/map_file.hpp"
 #include "segmap/localization/multi_robot_system.hpp"
 #include "segmap/localization/segmap_system.hpp"
+#include "localize_odometry.hpp"
 #include "localize_timing.hpp"
 
 namespace segmap::app {
@@ -39,7 +40,7 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
 /// saved map too (MultiRobotSystem's robot 0, the map's frame; constraints of kind "prior"), their
 /// errors are against the truth in the map's frame, and the saved map is the prior plus the drives'
 /// new segments, with the prior's scan poses followed by the drives'.
-std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const io::KittiSequence& drive,
+std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const OdometryChoice& odometry_choice,
                               const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
                               const localization::InterRobotConfig& inter, double wrong_beyond_m,
                               description::SegmentDescriber& describer, const std::filesystem::path& outdir,

@@ -15,6 +15,8 @@ struct Timing {
   std::size_t frame = 0;
   localization::ScanTimings t;
   double map_update_ms = 0, pose_graph_ms = 0, baseline_ms = 0, io_ms = 0, baseline_icp_ms = 0;
+  double odometry_ms = 0;  ///< the LiDAR odometry front end (online with --odometry lidar)
+  double total_ms() const { return t.total_ms() + map_update_ms + pose_graph_ms + odometry_ms; }
 };
 
 /// timings.csv: one row per scan.

@@ -37,6 +37,16 @@ std::optional<fs::path> kitti_fixtures(const char* test_name) {
   return fs::path(env);
 }
 
+std::optional<fs::path> kitti_odometry_fixture(const char* test_name) {
+  const char* env = std::getenv("SEGMAP_KITTI_ODOMETRY");
+  if (!env || !*env) {
+    WARN("SKIPPED " << test_name << ": SEGMAP_KITTI_ODOMETRY is not set (point it at ../shared/kitti-odometry)");
+    return std::nullopt;
+  }
+  if (!fs::is_directory(env)) FAIL("SEGMAP_KITTI_ODOMETRY=" << env << " is not a folder");
+  return fs::path(env);
+}
+
 CommandResult run_command(const std::string& command) {
   CommandResult r;
   FILE* p = ::popen((command + " 2>&1").c_str(), "r");

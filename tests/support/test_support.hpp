@@ -26,6 +26,8 @@ class TempDir {
 
 /// $SEGMAP_KITTI_FIXTURES, or nullopt (with a WARN naming the test that skips).
 std::optional<fs::path> kitti_fixtures(const char* test_name);
+/// $SEGMAP_KITTI_ODOMETRY (eleven consecutive real KITTI 00 scans with ground truth), or nullopt with a WARN.
+std::optional<fs::path> kitti_odometry_fixture(const char* test_name);
 
 struct CommandResult {
   int exit_code = -1;

@@ -369,7 +369,7 @@ TEST_CASE("segmap-localize: --no-viewer writes no viewer, and without the page t
           "[viewer][app]") {
   test::TempDir tmp("segmap-viewer-app");
   const test::SyntheticTown town(8, 0.2);
-  const PoseList gt = test::write_town_drive(town, tmp / "kitti", 0.5, 6.0, false);
+  const PoseList gt = test::write_town_drive(town, tmp / "kitti", 0.5, 6.0, true);
   const std::string args = " --kitti " + (tmp / "kitti").string() +
                            " --sequence 00 --no-plots --mode online --set segmentation.ground_removal.enabled=false"
                            " --set segmentation.local_map.radius_m=40 --set segmentation.local_map.voxel_size_m=0.2"

@@ -1,6 +1,8 @@
 #include "segmap/app/cli.hpp"
 
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
 
 namespace segmap::app {
 
@@ -65,5 +67,28 @@ void verbose(const std::string& message) {
 }
 
 void set_verbose(bool on) { g_verbose = on; }
+
+bool run_python_script(const std::string& script, const std::vector<std::string>& args) {
+  const auto quote = [](const std::string& a) {
+    std::string q = "'";
+    for (char c : a) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+  };
+  if (!std::filesystem::exists(script)) {
+    warn("plot script " + script + " not found; the CSV files are written, plots skipped");
+    return false;
+  }
+  const char* py = std::getenv("SEGMAP_PYTHON");
+  std::string cmd = quote(py && *py ? py : (std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3"));
+  cmd += " " + quote(script);
+  for (const std::string& a : args) cmd += " " + quote(a);
+  const int rc = std::system(cmd.c_str());
+  if (rc != 0) {
+    warn("plotting failed (" + cmd + " exited with " + std::to_string(rc) +
+         "); is python3-matplotlib installed (apt-get install python3-matplotlib)? The CSV files are kept");
+    return false;
+  }
+  return true;
+}
 
 }  // namespace segmap::app

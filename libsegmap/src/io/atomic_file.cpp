@@ -78,6 +78,15 @@ std::string write_failure_hint(const fs::path& path) {
   return {};
 }
 
+void require_writable_dir(const fs::path& dir) {
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw OutputError(dir.string() + ": cannot create the output folder: " + ec.message());
+  if (!fs::is_directory(dir)) throw OutputError(dir.string() + ": the output path is not a folder");
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    throw OutputError(dir.string() + ": no permission to write in the output folder (" + std::strerror(errno) + ")");
+}
+
 void write_file_atomic(const fs::path& path, const void* data, std::size_t size) {
   std::error_code ec;
   if (path.has_parent_path()) {

@@ -284,6 +284,15 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
                      kSimulateDoneFile + "): run the same segmap-simulate command again to complete it, or set "
                      "accept_partial_simulation");
 
+  if (config.motion_compensated == "no") {
+    s.needs_deskew_ = true;
+  } else if (config.motion_compensated == "auto") {
+    const fs::path stamp = s.dir_ / kSimulateStampFile;
+    s.needs_deskew_ = fs::exists(stamp) && simulated_motion_distortion(stamp).value_or(false);
+  } else if (config.motion_compensated != "yes") {
+    throw ConfigError("motion_compensated = '" + config.motion_compensated + "' is not one of: auto yes no");
+  }
+
   s.calib_ = read_calibration(s.dir_ / "calib.txt");
 
   const fs::path times_path = s.dir_ / "times.txt";
@@ -315,6 +324,33 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
         break;
       }
   return s;
+}
+
+std::optional<bool> simulated_motion_distortion(const fs::path& stamp) {
+  const auto lines = read_lines(stamp);
+  bool in_sensor = false;
+  const std::string key = "  motion_distortion:";
+  for (std::size_t i = 0; i < lines.size(); ++i) {
+    const std::string& line = lines[i];
+    const auto first = line.find_first_not_of(' ');
+    if (first == std::string::npos || line[first] == '#') continue;
+    if (first == 0) {
+      in_sensor = line.rfind("sensor:", 0) == 0 && line.find_first_not_of(" \t", 7) == std::string::npos;
+      continue;
+    }
+    if (!in_sensor || first != 2 || line.compare(0, key.size(), key) != 0) continue;
+    std::string value = line.substr(key.size());
+    value.erase(0, value.find_first_not_of(" \t"));
+    value.erase(value.find_last_not_of(" \t") + 1);
+    if (value == "true") return true;
+    if (value == "false") return false;
+    // Echoed on one line: printable characters only, cut short.
+    if (value.size() > 40) value = value.substr(0, 40) + "...";
+    for (char& c : value)
+      if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) c = '?';
+    throw InputError(where(stamp, i + 1) + ": sensor.motion_distortion is '" + value + "', expected true or false");
+  }
+  return std::nullopt;
 }
 
 const Pose& KittiSequence::pose_cam0(std::size_t frame) const {

@@ -62,4 +62,9 @@ void warn(const std::string& message);
 void verbose(const std::string& message);
 void set_verbose(bool on);
 
+/// Runs a plotting script with $SEGMAP_PYTHON, else Debian's /usr/bin/python3 (where python3-matplotlib
+/// lives; a python3 earlier on PATH may lack it), every argument quoted. On failure warns, naming the
+/// command, and returns false: the CSVs behind the plots are complete either way.
+bool run_python_script(const std::string& script, const std::vector<std::string>& args);
+
 }  // namespace segmap::app

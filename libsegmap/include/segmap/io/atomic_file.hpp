@@ -31,6 +31,10 @@ void rename_into_place(const std::filesystem::path& tmp, const std::filesystem::
 /// "no permission to write in DIR", "no space left on the disk of DIR (N bytes free)", or "".
 std::string write_failure_hint(const std::filesystem::path& path);
 
+/// Creates `dir` (and its parents) when missing and checks that files can be made in it, before any
+/// work whose results would go there. Throws OutputError naming the folder and the reason.
+void require_writable_dir(const std::filesystem::path& dir);
+
 /// Reads a whole file; throws InputError naming the file when it cannot.
 std::string read_file(const std::filesystem::path& path);
 

@@ -40,6 +40,8 @@ struct KittiReaderConfig {
   /// Open a sequence whose segmap-simulate run did not finish (its poses and times cover the whole
   /// drive, its scans only a part). When false that is an error.
   bool accept_partial_simulation = false;
+  /// Whether the scans are already motion-compensated (see KittiSequence::needs_deskew).
+  std::string motion_compensated = "auto";
 
   template <class V>
   void visit(V& v) {
@@ -50,6 +52,13 @@ struct KittiReaderConfig {
     v.field("accept_partial_simulation", accept_partial_simulation,
             "Open a sequence whose segmap-simulate run was killed or failed part way (a run stamp without its "
             "completion marker); when false that is an error.");
+    v.choice("motion_compensated", motion_compensated, {"auto", "yes", "no"},
+             "Whether the scans are already motion-compensated, i.e. every return is in the sensor frame of the "
+             "scan's pose. no: each return is in the sensor frame of the instant it was measured, and the "
+             "programs that place scans with poses de-skew them first with the motion of those poses. auto: a "
+             "segmap-simulate sequence (it has the run stamp .segmap-simulate.yaml) is compensated "
+             "unless its stamp says sensor.motion_distortion: true; any other sequence is (KITTI odometry's scans "
+             "are: its readme says the distortion was eliminated by compensating for the egomotion).");
   }
 };
 
@@ -143,6 +152,27 @@ class KittiSequence {
   /// non-finite returns (and their labels) as configured.
   Scan read_scan(std::size_t frame, bool with_labels = true) const;
 
+  /// True when the scans are not motion-compensated (KittiReaderConfig::motion_compensated; auto: a
+  /// segmap-simulate sequence whose run stamp says sensor.motion_distortion: true), so that a program
+  /// that places a scan with a pose must de-skew it first (read_scan_deskewed). The convention is
+  /// mapping/scan_deskew.hpp's: the pose of a scan is the sensor's when it faces forward, halfway
+  /// through the revolution.
+  bool needs_deskew() const { return needs_deskew_; }
+
+  /// The sensor's motion over the revolution of `frame` (mapping::revolution_motion) from this
+  /// sequence's velodyne poses: the central difference of the neighbouring frames' poses where both
+  /// exist (with their poses and times), else the one-sided difference with the one that does; one
+  /// scan a revolution, so the revolution lasts their mean time step. The identity for a sequence of
+  /// a single pose. Throws InputError without poses, beyond them, or when the times do not increase.
+  Pose revolution_motion(std::size_t frame) const;
+
+  /// read_scan, then, when needs_deskew(), every point moved into the sensor frame of the scan's pose
+  /// (mapping::deskew_scan) with revolution_motion(frame): for scans placed with this sequence's poses.
+  Scan read_scan_deskewed(std::size_t frame, bool with_labels = true) const;
+  /// The same with the motion given, e.g. another sequence's revolution_motion(frame) when the scans are
+  /// placed with that sequence's poses (an odometry); when !needs_deskew() the motion is not used.
+  Scan read_scan_deskewed(std::size_t frame, const Pose& revolution_motion, bool with_labels = true) const;
+
   /// What read_scan has met so far in this sequence (and its copies), and the 0-byte files.
   ScanProblems scan_problems() const;
 
@@ -159,7 +189,14 @@ class KittiSequence {
   PoseList poses_cam0_;
   std::vector<double> times_;
   bool has_labels_ = false;
+  bool needs_deskew_ = false;
 };
+
+/// sensor.motion_distortion of a segmap-simulate run stamp (kSimulateStampFile), or nullopt when the
+/// stamp has no such key (stamps of generators before 2.0, which simulated no distortion). Reads the
+/// stamp's own layout (a top-level 'sensor:' section, its keys indented by two spaces) without a YAML
+/// library; throws InputError naming the file and line on a value that is not true or false.
+std::optional<bool> simulated_motion_distortion(const fs::path& stamp);
 
 /// Writes a sequence in the KITTI layout; every file is written atomically.
 class KittiWriter {

@@ -1,0 +1,48 @@
+#include "localize_odometry.hpp"
+
+#include <chrono>
+
+#include "segmap/mapping/scan_deskew.hpp"
+
+namespace segmap::app {
+
+DriveOdometry::DriveOdometry(const io::KittiSequence& drive, const Pose& rebase)
+    : drive_(&drive), deskew_file_(drive.needs_deskew()), rebase_(rebase) {}
+
+DriveOdometry::DriveOdometry(odometry::LidarOdometryConfig config, bool deskew, const Pose& start) {
+  config.deskew = config.deskew && deskew;
+  lidar_ = std::make_unique<odometry::LidarOdometry>(config, start);
+}
+
+Pose DriveOdometry::next(std::size_t frame, double time_s, PointCloud& points, double& ms) {
+  ms = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!lidar_) {
+    if (deskew_file_) {
+      mapping::deskew_scan(points, mapping::revolution_times_from_azimuth(points), drive_->revolution_motion(frame));
+      ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    }
+    return rebase_ * drive_->pose_velo(frame);
+  }
+  PointCloud registered;
+  const odometry::OdometryResult r = lidar_->process(points, time_s, nullptr, &registered);
+  points.swap(registered);
+  ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return r.pose;
+}
+
+std::string DriveOdometry::yaml() const {
+  if (!lidar_)
+    return "odometry_source: " + drive_->poses_path().string() + "\nodometry_deskew: " +
+           (deskew_file_ ? "true" : "false") + "\n";
+  return std::string("odometry_source: lidar\nodometry_deskew: ") + (lidar_->config().deskew ? "true" : "false") +
+         "\n" + lidar_->stats().yaml();
+}
+
+std::size_t DriveOdometry::failures() const {
+  if (!lidar_) return 0;
+  const auto& s = lidar_->stats();
+  return s.too_few_points + s.not_converged + s.degenerate;
+}
+
+}  // namespace segmap::app

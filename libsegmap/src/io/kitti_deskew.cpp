@@ -1,0 +1,42 @@
+// De-skewing of a KITTI sequence's scans with the motion of its poses (KittiSequence::revolution_motion,
+// read_scan_deskewed). A file of its own so that the readers alone (kitti.cpp, which the fuzz targets
+// compile) do not need the mapping code.
+
+#include "segmap/common/error.hpp"
+#include "segmap/io/kitti.hpp"
+#include "segmap/mapping/scan_deskew.hpp"
+
+namespace segmap::io {
+
+Pose KittiSequence::revolution_motion(std::size_t frame) const {
+  if (!has_poses())
+    throw InputError(poses_path_.string() + ": not found; the motion of scan " + frame_name(frame) +
+                     " (to de-skew it) comes from the poses");
+  const Pose T = pose_velo(frame);  // throws beyond the poses
+  const std::size_t n = num_poses();
+  auto usable = [&](std::size_t f) { return f < n && (times_.empty() || f < times_.size()); };
+  const std::size_t a = frame > 0 && usable(frame - 1) ? frame - 1 : frame;
+  const std::size_t b = usable(frame + 1) ? frame + 1 : frame;
+  if (a == b) return Pose::Identity();
+  const double ta = time(a), tb = time(b);
+  if (!(tb > ta))
+    throw InputError((dir_ / "times.txt").string() + ": frames " + std::to_string(a) + " and " +
+                     std::to_string(b) + " have times " + std::to_string(ta) + " and " + std::to_string(tb) +
+                     " s; times must increase to give the motion of scan " + frame_name(frame));
+  const Pose Ta = a == frame ? T : pose_velo(a), Tb = b == frame ? T : pose_velo(b);
+  return mapping::revolution_motion(Ta, Tb, tb - ta, (tb - ta) / static_cast<double>(b - a));
+}
+
+Scan KittiSequence::read_scan_deskewed(std::size_t frame, bool with_labels) const {
+  if (!needs_deskew_) return read_scan(frame, with_labels);
+  return read_scan_deskewed(frame, revolution_motion(frame), with_labels);
+}
+
+Scan KittiSequence::read_scan_deskewed(std::size_t frame, const Pose& motion, bool with_labels) const {
+  Scan scan = read_scan(frame, with_labels);
+  if (needs_deskew_)
+    mapping::deskew_scan(scan.points, mapping::revolution_times_from_azimuth(scan.points), motion);
+  return scan;
+}
+
+}  // namespace segmap::io
