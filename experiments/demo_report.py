@@ -65,6 +65,17 @@ def revisit_recall(locq, method="segmap"):
     return "%s (%s)" % (num(g("recall_revisit")), inner)
 
 
+def odometry_source(loc):
+    src = loc.get("odometry_source")
+    if src is None:
+        return "-"
+    if src != "lidar":
+        return "poses file " + os.path.basename(str(src))
+    return "LiDAR odometry (%s of %s scans registered, %s degenerate, %s too few points, %s not converged)" % (
+        loc.get("odometry.registered", "-"), loc.get("odometry.scans", "-"), loc.get("odometry.degenerate", "-"),
+        loc.get("odometry.too_few_points", "-"), loc.get("odometry.not_converged", "-"))
+
+
 def main():
     if len(sys.argv) != 2:
         sys.stderr.write(__doc__)
@@ -132,6 +143,7 @@ def main():
         ("median localization error [m]", num(locq.get("segmap.median_error_m")), "locq/summary.yaml", ""),
         ("loop closures (online, SegMap descriptor), of them rejected as outliers", "%s, %s" % (loc.get("loop_closures", "-"), loc.get("loop_closures_rejected", "-")), "loc/summary.yaml", ""),
         ("median loop-closure error [m]", num(loc.get("closure_median_error_m")), "loc/summary.yaml", ""),
+        ("odometry of the online run", odometry_source(loc), "loc/summary.yaml", "LOAM (KITTI 00, 08)"),
         ("end-point drift, odometry -> with loop closures [m]", "%s -> %s" % (num(drift(loc, "odometry"), "%.2f"), num(drift(loc, "with_loop_closures"), "%.2f")), "loc/summary.yaml", ""),
         ("drift reduction (end point)", ratio(drift(loc, "odometry"), drift(loc, "with_loop_closures")), "loc/summary.yaml", "up to 2x"),
         ("mean position error over the drive, odometry -> with loop closures [m]", "%s -> %s" % (num(loc.get("mean_position_error_m.odometry"), "%.2f"), num(loc.get("mean_position_error_m.with_loop_closures"), "%.2f")), "loc/summary.yaml", ""),
@@ -174,7 +186,7 @@ def main():
         ("eval/kneighbours.png", "Neighbours needed to retrieve the correct segment versus segment completeness (median, log scale)"),
         ("eval/kneighbours_box.png", "The same as box plots"),
         ("runs/segmap/loss.png", "Training: classification and scaled reconstruction loss"),
-        ("loc/trajectory.png", "Test drive: ground truth, drifting odometry, and with SegMap loop closures"),
+        ("loc/trajectory.png", "Test drive: ground truth, odometry, and with SegMap loop closures"),
         ("loc/position_error_cdf.png", "Online: position error CDF over the test drive, odometry against loop-closed"),
         ("locq/position_error_cdf.png", "Global localization (map-query): fraction of queries localized within a position error"),
         ("loc/map.png", "The segment map after loop closure (loc/map.ply) and the map decoded from its descriptors (loc/map_reconstruction.ply)"),

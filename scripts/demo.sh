@@ -132,7 +132,7 @@ stage_localize() {
   local kitti_dir="$OUT/sim/test" seq=00
   [ -n "$KITTI" ] && kitti_dir=$KITTI
   "$BIN/segmap-localize" --kitti "$kitti_dir" --sequence "$seq" --model "$OUT/runs/segmap/model.pt" \
-    --config "$LOC_CONFIG" --mode online --out "$OUT/loc"
+    --config "$LOC_CONFIG" --mode online --odometry lidar --out "$OUT/loc"
 }
 
 stage_localize_map_query() {  # global localization: map from the first scans, queries from the rest
