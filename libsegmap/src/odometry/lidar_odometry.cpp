@@ -78,7 +78,10 @@ std::string OdometryStats::yaml() const {
 }
 
 std::vector<Eigen::Vector3d> voxel_downsample(const std::vector<Eigen::Vector3d>& points, double voxel_m) {
-  mapping::VoxelHashIndex seen(std::size_t{1} << 14);
+  // Sized for a voxel per two points at a load of 1/2: no rehashing on the way.
+  std::size_t slots = std::size_t{1} << 10;
+  while (slots < points.size()) slots <<= 1;
+  mapping::VoxelHashIndex seen(slots);
   std::vector<Eigen::Vector3d> out;
   out.reserve(points.size() / 4);
   const double inv = 1.0 / voxel_m;

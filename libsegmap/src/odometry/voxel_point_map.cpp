@@ -163,6 +163,16 @@ bool VoxelPointMap::nearest(const Eigen::Vector3d& q, double max_distance_m, Eig
     for (std::int32_t y = std::max(lo.y, c.y - 1); y <= std::min(hi.y, c.y + 1); ++y)
       for (std::int32_t z = std::max(lo.z, c.z - 1); z <= std::min(hi.z, c.z + 1); ++z)
         if (x != c.x || y != c.y || z != c.z) visit(x, y, z);
+  // Everything beyond the 3x3x3 block is at least `margin` from q: with a nearer point found, done.
+  double margin = voxel_;
+  for (int a = 0; a < 3; ++a) {
+    const std::int32_t ca = a == 0 ? c.x : a == 1 ? c.y : c.z;
+    margin = std::min({margin, q[a] - (ca - 1) * voxel_, (ca + 2) * voxel_ - q[a]});
+  }
+  if (found && best <= margin * margin) {
+    distance2 = best;
+    return true;
+  }
   if (lo.x < c.x - 1 || lo.y < c.y - 1 || lo.z < c.z - 1 || hi.x > c.x + 1 || hi.y > c.y + 1 || hi.z > c.z + 1) {
     const auto inner = [](std::int32_t v, std::int32_t cv) { return v >= cv - 1 && v <= cv + 1; };
     for (std::int32_t x = lo.x; x <= hi.x; ++x)
