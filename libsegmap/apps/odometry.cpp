@@ -80,6 +80,12 @@ int main(int argc, char** argv) {
     if (cfg.max_scans > 0 && frames.size() > static_cast<std::size_t>(cfg.max_scans))
       frames.resize(static_cast<std::size_t>(cfg.max_scans));
     if (frames.empty()) throw InputError(seq.sequence_dir().string() + ": no scans");
+    for (std::size_t i = 1; i < frames.size(); ++i)  // before any work: the odometry needs increasing times
+      if (!(seq.time(frames[i]) > seq.time(frames[i - 1])))
+        throw InputError((seq.sequence_dir() / "times.txt").string() + ": the time of frame " +
+                         std::to_string(frames[i]) + " (" + std::to_string(seq.time(frames[i])) +
+                         " s) does not follow frame " + std::to_string(frames[i - 1]) + "'s (" +
+                         std::to_string(seq.time(frames[i - 1])) + " s): times must increase");
     const fs::path outdir(out);
     io::require_writable_dir(outdir);
 

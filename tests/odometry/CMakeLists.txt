@@ -1,8 +1,10 @@
 # libsegmap/odometry: the LiDAR odometry, its voxel map and de-skewing (mapping/scan_deskew.hpp).
 segmap_add_test(test_odometry
   test_odometry.cpp
+  test_odometry_app.cpp
   analytic_world.cpp)
 target_include_directories(test_odometry PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+add_dependencies(test_odometry segmap-odometry)
 
 # Benchmark (not a test): the front end's ms a scan by phase; part of 'bench'.
 add_executable(bench_odometry bench_odometry.cpp)
