@@ -81,7 +81,7 @@ int extract(const app::CommonOptions& common, const std::string& root, const std
       } catch (const InputError&) {
       }
     }
-    const auto seq = io::KittiSequence::open(root, s);
+    const auto seq = io::KittiSequence::open(root, s, tools::reader_config(cfg));
     app::Progress bar("extract " + s, seq.frames().size(), "scans");
     auto d = tools::extract_sequence(seq, fs::absolute(root).string(), cfg, [&](std::size_t done, std::size_t total) {
       (void)total;

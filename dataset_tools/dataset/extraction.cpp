@@ -61,7 +61,8 @@ dataset::SegmentDataset extract_sequence(const io::KittiSequence& seq, const std
   };
   for (std::size_t i = 0; i < used.size(); ++i) {
     const std::size_t f = used[i];
-    const io::Scan scan = seq.read_scan(f);
+    // In the frame of its pose (de-skewed with the motion of the poses when the scans need it).
+    const io::Scan scan = seq.read_scan_deskewed(f);
     const auto& r = pipe.process(scan.points, scan.labels, seq.pose_velo(f), seq.time(f), f);
     for (const auto& m : r.merges)
       out.merges.push_back({0, static_cast<std::uint32_t>(m.frame), m.from, m.into});
@@ -74,6 +75,12 @@ dataset::SegmentDataset extract_sequence(const io::KittiSequence& seq, const std
     return std::tie(a.track, a.scan) < std::tie(b.track, b.scan);
   });
   return out;
+}
+
+io::KittiReaderConfig reader_config(const ExtractionConfig& config) {
+  io::KittiReaderConfig rc;
+  rc.motion_compensated = config.motion_compensated;
+  return rc;
 }
 
 std::vector<CandidatePair> add_ground_truth(dataset::SegmentDataset& data, const ExtractionConfig& config) {

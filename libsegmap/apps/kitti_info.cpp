@@ -71,6 +71,10 @@ int main(int argc, char** argv) {
     for (std::size_t f : frames) labelled += seq.has_label_file(f) ? 1 : 0;
     std::printf("labels:         %s (%zu of %zu scans)\n", labelled ? "yes" : "no", labelled, frames.size());
     std::printf("calibration:    Tr%s\n", seq.calibration().P ? " and P0..P3" : " only");
+    std::printf("motion:         %s (motion_compensated: %s)\n",
+                seq.needs_deskew() ? "not compensated: the programs de-skew each scan with the motion of the poses"
+                                   : "compensated: the programs use the scans as they are",
+                cfg.motion_compensated.c_str());
     return 0;
   });
 }

@@ -86,7 +86,8 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
     app::Progress prog("map", n_map, "scans");
     for (std::size_t i = 0; i < n_map; ++i) {
       const std::size_t f = frames[i];
-      const io::Scan scan = gt_seq.read_scan(f);
+      // Placed with the true pose: de-skewed with the true motion when the scans need it.
+      const io::Scan scan = gt_seq.read_scan_deskewed(f);
       const Pose T = gt_seq.pose_velo(f);
       system.process({&scan.points, &scan.labels, T, gt_seq.time(f), f, T});
       if (with_sc) sc.add(scan.points, T);
@@ -94,7 +95,8 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
     }
     system.finish_map();
     prog.finish();
-    summary << "rejected_vehicles: " << system.rejected_vehicles() << "\n";
+    summary << "rejected_vehicles: " << system.rejected_vehicles() << "\n"
+            << "scans_deskewed: " << (gt_seq.needs_deskew() ? "true" : "false") << "\n";
   }
   const recognition::SegmentMap& map = system.map();
   const auto rep = map.size_report();
@@ -152,7 +154,9 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
     Timing tm;
     tm.frame = f;
     auto t0 = Clock::now();
-    const io::Scan scan = gt_seq.read_scan(f);
+    // Placed with the drive's pose: de-skewed with the drive's motion when the scans need it.
+    const io::Scan scan =
+        gt_seq.read_scan_deskewed(f, gt_seq.needs_deskew() ? drive.revolution_motion(f) : Pose::Identity());
     tm.io_ms = ms_since(t0);
     const Pose od = drive.pose_velo(f);
     const Pose gt = gt_seq.pose_velo(f);
@@ -177,7 +181,7 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
         t0 = Clock::now();
         Pose ref = sc_est;
         if (has) {
-          const io::Scan map_scan = gt_seq.read_scan(frames[m.map_index], false);
+          const io::Scan map_scan = gt_seq.read_scan_deskewed(frames[m.map_index], false);
           const auto rf = localization::refine_match_icp(scan.points, map_scan.points, sc.pose(m.map_index),
                                                          m.yaw_rad, opt.scan_context.icp);
           ref = rf.T_w_query;

@@ -54,7 +54,7 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
     for (std::size_t r = 0; r < n_r; ++r)
       threads.emplace_back([&, r] {
         const std::size_t f = frames[r * per + step];
-        scans[r] = gt_seq.read_scan(f);
+        scans[r] = gt_seq.read_scan_deskewed(f);  // placed with the true pose
         locs[r]->process(scans[r].points, scans[r].labels, gt_seq.pose_velo(f), gt_seq.time(f), f);
         tms[r].t = locs[r]->timings();
       });

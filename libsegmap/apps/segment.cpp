@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
                "segmap-segment"};
   app::CommonOptions common;
   std::string root, sequence = "00", out, scans_dir, poses_file;
+  std::string motion_compensated = io::KittiReaderConfig{}.motion_compensated;
   std::size_t first = 0, count = 0;
   int repeat = 1;
   bool quiet = false, no_labels = false;
@@ -46,6 +47,12 @@ int main(int argc, char** argv) {
   app.add_option("--scans-out", scans_dir,
                  "Write the reportable segments after every scan to DIR/NNNNNN.ply");
   app.add_option("--poses", poses_file, "Poses file instead of <kitti>/poses/<sequence>.txt");
+  app.add_option("--motion-compensated", motion_compensated,
+                 "Whether the scans are motion-compensated (auto | yes | no; auto: a segmap-simulate sequence whose run "
+                 "stamp says sensor.motion_distortion: true is not, and its scans are de-skewed with the motion of "
+                 "the poses; any other is)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "yes", "no"}));
   app.add_option("--first", first, "First frame to process (default: the first present)");
   app.add_option("--count", count, "Number of scans to process (default: all)");
   app.add_option("--repeat", repeat,
@@ -61,6 +68,7 @@ int main(int argc, char** argv) {
     if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
     io::KittiReaderConfig kcfg;
     kcfg.poses_file = poses_file;
+    kcfg.motion_compensated = motion_compensated;
     const auto seq = io::KittiSequence::open(root, sequence, kcfg);
     if (!seq.has_poses())
       throw InputError(seq.poses_path().string() + ": no poses; segmentation needs the pose of every scan");
@@ -84,7 +92,8 @@ int main(int argc, char** argv) {
         if (run == 0 && !out.empty()) add_last_observations(done, exported);
       };
       for (std::size_t f : frames) {
-        const auto scan = seq.read_scan(f, !no_labels);
+        // In the frame of its pose (de-skewed with the motion of the poses when the scans need it).
+        const auto scan = seq.read_scan_deskewed(f, !no_labels);
         const auto& r = pipe.process(scan.points, scan.labels, seq.pose_velo(f), seq.time(f), f);
         times.push_back(r.total_ms());
         ground_ms.push_back(r.ground_ms);
@@ -121,6 +130,9 @@ int main(int argc, char** argv) {
     const auto runs = static_cast<std::size_t>(repeat);
     std::printf("scans: %zu x %d, tracks with observations: %zu, observations: %zu, merges: %zu\n",
                 frames.size(), repeat, tracks / runs, observations / runs, merges / runs);
+    if (seq.needs_deskew())
+      std::printf("scans de-skewed with the motion of their poses (not motion-compensated: --motion-compensated %s)\n",
+                  motion_compensated.c_str());
     std::printf("time per scan [ms]: median %.1f, p10 %.1f, p90 %.1f, max %.1f, mean %.1f\n",
                 percentile(times, 0.5), percentile(times, 0.1), percentile(times, 0.9),
                 *std::max_element(times.begin(), times.end()),

@@ -4,7 +4,8 @@ if(TARGET segmap-dataset AND TARGET segmap-simulate AND TARGET segmap-eval)
     TEST_PROPERTIES FIXTURES_REQUIRED dataset_tiny TIMEOUT 900)  # dataset_tiny requires sim_tiny
   target_compile_definitions(test_bad_input PRIVATE SEGMAP_SIM_TINY="${CMAKE_BINARY_DIR}/test-data/sim-tiny"
                                                     SEGMAP_DATASET_TINY="${CMAKE_BINARY_DIR}/test-data/tiny.h5")
-  add_dependencies(test_bad_input segmap-dataset segmap-simulate segmap-eval segmap-localize segmap-kitti-info)
+  add_dependencies(test_bad_input segmap-dataset segmap-simulate segmap-eval segmap-localize segmap-kitti-info
+                   segmap-segment)
   if(TARGET segmap-train)  # not in the sanitizer build (scripts/test.sh --sanitize)
     add_dependencies(test_bad_input segmap-train)
     target_compile_definitions(test_bad_input PRIVATE SEGMAP_HAVE_TRAIN=1)

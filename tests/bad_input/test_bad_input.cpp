@@ -114,6 +114,13 @@ TEST_CASE("bad input: broken drives are refused by every reader, naming the file
       {"a killed simulator run",
        [](const fs::path& d) { test::write_text(d / "sequences/00" / io::kSimulateStampFile, "# segmap-simulate run stamp\n"); },
        "segmap-simulate did not finish writing this sequence"},
+      {"a run stamp whose motion distortion is not a boolean",
+       [](const fs::path& d) {
+         const std::string stamp = "# segmap-simulate run stamp\nsensor:\n  motion_distortion: maybe\n";
+         test::write_text(d / "sequences/00" / io::kSimulateStampFile, stamp);
+         test::write_text(d / "sequences/00" / io::kSimulateDoneFile, stamp);
+       },
+       ".segmap-simulate.yaml:3: sensor.motion_distortion is 'maybe', expected true or false"},
   };
   int n = 0;
   for (const Case& c : cases) {
@@ -134,6 +141,22 @@ TEST_CASE("bad input: broken drives are refused by every reader, naming the file
     }
     ++n;
   }
+}
+
+TEST_CASE("bad input: a distorted drive whose times do not increase cannot be de-skewed, naming times.txt",
+          "[bad_input][app]") {
+  test::TempDir t("segmap-bad-times");
+  const fs::path d = t / "drive";
+  copy_drive(d);
+  // The tiny drive's stamp: its scans need de-skewing with the motion of the poses and times.
+  for (const char* f : {io::kSimulateStampFile, io::kSimulateDoneFile})
+    fs::copy_file(fs::path(SEGMAP_SIM_TINY) / "sequences/00" / f, d / "sequences/00" / f);
+  REQUIRE(io::KittiSequence::open(d, "00").needs_deskew());
+  replace_line(d / "sequences/00/times.txt", 7, "0.3");  // frame 6 before frame 4
+  const fs::path out = t / "out.h5";
+  check_refused(run("segmap-dataset", extract_args(d, out)), "times.txt: frames 4 and 6 have times");
+  CHECK_FALSE(fs::exists(out));
+  check_refused(run("segmap-segment", "--quiet --kitti " + d.string()), "times.txt: frames 4 and 6 have times");
 }
 
 TEST_CASE("bad input: empty and all-NaN scans are read as empty, warned and counted in the summary", "[bad_input][app]") {

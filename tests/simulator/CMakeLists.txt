@@ -3,5 +3,6 @@ if(NOT TARGET segmap_simulator)
   return()
 endif()
 segmap_add_test(test_simulator test_ray_caster.cpp test_drive_odometry.cpp test_scans.cpp test_simulate_app.cpp test_realism.cpp
+  test_motion_distortion.cpp
   LIBS segmap_simulator segmap_app)
 add_dependencies(test_simulator segmap-simulate segmap-kitti-info)

@@ -12,6 +12,7 @@
 
 #include "segmap/app/yaml_config.hpp"
 #include "segmap/io/semantic_classes.hpp"
+#include "segmap/mapping/scan_deskew.hpp"
 #include "segmap/sim/simulator.hpp"
 #include "segmap/sim/traffic.hpp"
 
@@ -88,10 +89,16 @@ double median_plane_distance(const ScanData& a, const Pose& Ta, const ScanData& 
 
 TEST_CASE("simulator: consecutive scans overlap under their poses", "[simulator][scans]") {
   Simulator sim(tiny(2083), "00");
+  REQUIRE(sim.config().sensor.motion_distortion);
   ScanData a, b;
+  // Scans placed with their poses are de-skewed first (with the true motion of their revolution).
+  auto deskewed = [&](std::size_t k, ScanData& s) {
+    sim.make_scan(k, s);
+    mapping::deskew_scan(s.points, mapping::revolution_times_from_azimuth(s.points), sim.revolution_motion(k));
+  };
   for (std::size_t k : {40u, 120u, 300u}) {
-    sim.make_scan(k, a);
-    sim.make_scan(k + 1, b);
+    deskewed(k, a);
+    deskewed(k + 1, b);
     REQUIRE(a.points.size() == a.labels.size());
     const Pose& Ta = sim.drive().poses[k];
     const Pose& Tb = sim.drive().poses[k + 1];
@@ -123,14 +130,15 @@ TEST_CASE("simulator: labels name the object that was hit and instance ids are s
   for (std::size_t k = 0; k < sim.num_scans(); k += 10) {
     sim.make_scan(k, s);
     REQUIRE(s.points.size() == s.labels.size());
-    const Pose& T = sim.drive().poses[k];
+    // Each point placed with the sensor pose of its own firing (motion distortion).
+    const std::vector<float> tau = mapping::revolution_times_from_azimuth(s.points);
     for (std::size_t i = 0; i < s.points.size(); ++i) {
       const auto& l = s.labels[i];
       if (l.semantic == 0) ++unlabelled;
       semantics[l.instance].insert(l.semantic);
       if (l.instance == 0) continue;
       seen_in[l.instance].insert(k);
-      const Eigen::Vector3d w = T * s.points[i].xyz().cast<double>();
+      const Eigen::Vector3d w = sim.firing_pose(k, tau[i]) * s.points[i].xyz().cast<double>();
       auto it = statics.find(l.instance);
       if (it != statics.end()) {
         ++checked;

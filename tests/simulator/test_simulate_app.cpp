@@ -105,6 +105,38 @@ TEST_CASE("simulator: same seed gives byte-identical output whatever the thread 
   CHECK(tree(c.path()).at("sequences/00/velodyne/000005.bin") != ta.at("sequences/00/velodyne/000005.bin"));
 }
 
+TEST_CASE("simulator: with motion distortion the same seed gives byte-identical output, and the reader "
+          "knows the scans need de-skewing", "[simulator][app][distortion]") {
+  test::TempDir a("sim-dist-a"), b("sim-dist-b"), c("sim-nodist");
+  REQUIRE(simulate(a.path(), "--set sensor.motion_distortion=true").exit_code == 0);
+  REQUIRE(simulate(b.path(), "--set sensor.motion_distortion=true").exit_code == 0);
+  REQUIRE(simulate(c.path(), "--set sensor.motion_distortion=false").exit_code == 0);
+  const auto ta = tree(a.path()), tb = tree(b.path()), tc = tree(c.path());
+  REQUIRE(ta.size() == tb.size());
+  REQUIRE(ta.size() > 80u);
+  for (const auto& [name, data] : ta) {
+    INFO(name);
+    REQUIRE(tb.count(name) == 1u);
+    CHECK(tb.at(name) == data);
+  }
+  // Distortion changes the scans, not the poses, times or odometry; the stamp records it.
+  CHECK(tc.at("sequences/00/velodyne/000020.bin") != ta.at("sequences/00/velodyne/000020.bin"));
+  CHECK(tc.at("poses/00.txt") == ta.at("poses/00.txt"));
+  CHECK(tc.at("odometry/00.txt") == ta.at("odometry/00.txt"));
+  CHECK(tc.at("sequences/00/times.txt") == ta.at("sequences/00/times.txt"));
+  CHECK(ta.at("sequences/00/.segmap-simulate.yaml").find("\n  motion_distortion: true\n") != std::string::npos);
+  CHECK(tc.at("sequences/00/.segmap-simulate.yaml").find("\n  motion_distortion: false\n") != std::string::npos);
+  CHECK(io::simulated_motion_distortion(a / "sequences/00/.segmap-simulate.yaml") == std::optional<bool>(true));
+  CHECK(io::KittiSequence::open(a.path(), "00").needs_deskew());
+  CHECK_FALSE(io::KittiSequence::open(c.path(), "00").needs_deskew());
+  io::KittiReaderConfig compensated;
+  compensated.motion_compensated = "yes";
+  CHECK_FALSE(io::KittiSequence::open(a.path(), "00", compensated).needs_deskew());
+  // segmap-kitti-info says so.
+  const auto info = test::run_command(test::app_path("segmap-kitti-info") + " --kitti " + a.path().string());
+  CHECK(info.output.find("motion:         not compensated") != std::string::npos);
+}
+
 TEST_CASE("simulator: an interrupted run resumes, another config starts over", "[simulator][app]") {
   test::TempDir dir("sim-resume");
   REQUIRE(simulate(dir.path()).exit_code == 0);

@@ -34,7 +34,8 @@ int main(int argc, char** argv) {
     const auto& frames = seq.frames();
     for (std::size_t i = 0; i < frames.size(); i += std::max<std::size_t>(1, every)) {
       if (max_scans && stats.size() >= max_scans) break;
-      stats.push_back(sim::scan_stats(seq.read_scan(frames[i]), no_segments ? nullptr : &seg));
+      // Motion-compensated as real KITTI's scans are (de-skewed when the sequence needs it).
+      stats.push_back(sim::scan_stats(seq.read_scan_deskewed(frames[i]), no_segments ? nullptr : &seg));
     }
     std::fputs(sim::format_stats(root + " sequence " + sequence, stats).c_str(), stdout);
     return 0;

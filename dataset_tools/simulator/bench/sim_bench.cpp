@@ -1,5 +1,7 @@
 // segmap-sim-bench: end-to-end simulator speed (scene update, ray casting, returns,
 // labels, writing the files) in full-resolution scans per second; median of repeats.
+//
+//   segmap-sim-bench [CONFIG [SCANS [REPEATS [OUT [key=value ...]]]]]
 
 #include <algorithm>
 #include <chrono>
@@ -33,12 +35,16 @@ int main(int argc, char** argv) {
   const int repeats = argc > 3 ? std::stoi(argv[3]) : 3;
   const fs::path out = argc > 4 ? fs::path(argv[4]) : fs::temp_directory_path() / "segmap-sim-bench";
   try {
-    auto cfg = app::load_config<sim::SimConfig>(config, {"output.max_scans=" + std::to_string(scans)});
+    // Arguments after the output folder are overrides, key=value as with --set.
+    std::vector<std::string> overrides{"output.max_scans=" + std::to_string(scans)};
+    for (int i = 5; i < argc; ++i) overrides.emplace_back(argv[i]);
+    auto cfg = app::load_config<sim::SimConfig>(config, overrides);
     const auto t0 = std::chrono::steady_clock::now();
     sim::Simulator simulator(cfg, "00");
     const double setup = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("config %s: %zu triangles, %d x %d rays per scan, %d threads; world + drive + BVH %.2f s\n", config.c_str(),
-                simulator.world().mesh.num_triangles(), cfg.sensor.beams, cfg.sensor.azimuth_steps, cfg.output.threads, setup);
+    std::printf("config %s: %zu triangles, %d x %d rays per scan, %d threads, motion distortion %s; world + drive + BVH %.2f s\n",
+                config.c_str(), simulator.world().mesh.num_triangles(), cfg.sensor.beams, cfg.sensor.azimuth_steps,
+                cfg.output.threads, cfg.sensor.motion_distortion ? "on" : "off", setup);
     std::vector<double> total, scan, cpu;
     for (int r = 0; r < repeats; ++r) {
       fs::remove_all(out);

@@ -33,27 +33,59 @@ Drive plan_drive(const World& world, const DriveConfig& cfg, const SensorConfig&
   for (std::size_t i = 1; i < n; ++i) t[i] = t[i - 1] + 2 * ds / (v[i - 1] + v[i]);
 
   Drive d;
+  d.path = path;
+  d.terrain = world.terrain;
+  d.sensor_height_m = sensor.height_m;
+  d.profile_end_m = total;
+  d.profile_ds_m = ds;
+  d.profile_t = std::move(t);
+  d.profile_v = std::move(v);
   const double dt = 1.0 / sensor.rate_hz;
-  std::size_t i = 0;
   Eigen::Vector2d last = path.position(0);
   double travelled = 0;
   for (std::size_t k = 0;; ++k) {
     const double tk = static_cast<double>(k) * dt;
-    if (tk > t.back()) break;
-    while (i + 2 < n && t[i + 1] < tk) ++i;
-    const double f = std::clamp((tk - t[i]) / std::max(1e-9, t[i + 1] - t[i]), 0.0, 1.0);
-    const double s = std::min(total, (static_cast<double>(i) + f) * ds);
+    if (tk > d.profile_t.back()) break;
+    const double s = d.arc_at(tk);
     const Eigen::Vector2d xy = path.position(s);
     travelled += (xy - last).norm();
     last = xy;
-    Pose T = ground_pose(world.terrain, xy, path.heading(s));
-    T.translate(Eigen::Vector3d(0, 0, sensor.height_m));
     d.times.push_back(tk);
-    d.poses.push_back(T);
+    d.poses.push_back(d.pose_at(tk));
     d.distance.push_back(travelled);
     d.arc.push_back(s);
   }
   return d;
+}
+
+double Drive::arc_at(double t) const {
+  const std::vector<double>& pt = profile_t;
+  const std::size_t n = pt.size();
+  if (n < 2) return 0;
+  if (t < pt.front()) return profile_v.front() * (t - pt.front());
+  if (t > pt.back()) return profile_end_m + profile_v.back() * (t - pt.back());
+  // The profile step holding t (the last step for t at the end), linear in between.
+  const std::size_t i =
+      std::min<std::size_t>(static_cast<std::size_t>(std::lower_bound(pt.begin() + 1, pt.end(), t) - (pt.begin() + 1)), n - 2);
+  const double f = std::clamp((t - pt[i]) / std::max(1e-9, pt[i + 1] - pt[i]), 0.0, 1.0);
+  return std::min(profile_end_m, (static_cast<double>(i) + f) * profile_ds_m);
+}
+
+Pose Drive::pose_at(double t) const {
+  const double s = arc_at(t);
+  Eigen::Vector2d xy;
+  double heading;
+  if (s >= 0 && s <= path.length()) {
+    xy = path.position(s);
+    heading = path.heading(s);
+  } else {
+    const double end = s < 0 ? 0.0 : path.length();
+    heading = path.heading(end);
+    xy = path.position(end) + (s - end) * Eigen::Vector2d(std::cos(heading), std::sin(heading));
+  }
+  Pose T = ground_pose(terrain, xy, heading);
+  T.translate(Eigen::Vector3d(0, 0, sensor_height_m));
+  return T;
 }
 
 RevisitStats count_revisits(const Drive& d, std::size_t n, double radius, double min_dt) {

@@ -107,6 +107,17 @@ void RayCaster::commit() {
 
 void RayCaster::cast(const Eigen::Vector3f& o, const float* dx, const float* dy, const float* dz, std::size_t n,
                      float tnear, float tfar, RayHit* hits) const {
+  cast_packets(o, nullptr, nullptr, nullptr, dx, dy, dz, n, tnear, tfar, hits);
+}
+
+void RayCaster::cast(const float* ox, const float* oy, const float* oz, const float* dx, const float* dy,
+                     const float* dz, std::size_t n, float tnear, float tfar, RayHit* hits) const {
+  cast_packets(Eigen::Vector3f::Zero(), ox, oy, oz, dx, dy, dz, n, tnear, tfar, hits);
+}
+
+void RayCaster::cast_packets(const Eigen::Vector3f& o, const float* ox, const float* oy, const float* oz,
+                             const float* dx, const float* dy, const float* dz, std::size_t n, float tnear,
+                             float tfar, RayHit* hits) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
@@ -117,9 +128,9 @@ void RayCaster::cast(const Eigen::Vector3f& o, const float* dx, const float* dy,
     for (std::size_t i = 0; i < 16; ++i) {
       const std::size_t r = base + (i < m ? i : 0);
       valid[i] = i < m ? -1 : 0;
-      rh.ray.org_x[i] = o.x();
-      rh.ray.org_y[i] = o.y();
-      rh.ray.org_z[i] = o.z();
+      rh.ray.org_x[i] = ox ? ox[r] : o.x();
+      rh.ray.org_y[i] = ox ? oy[r] : o.y();
+      rh.ray.org_z[i] = ox ? oz[r] : o.z();
       rh.ray.dir_x[i] = dx[r];
       rh.ray.dir_y[i] = dy[r];
       rh.ray.dir_z[i] = dz[r];

@@ -65,8 +65,10 @@ ScanPattern::ScanPattern(const SensorConfig& cfg) : beams(cfg.beams), steps(cfg.
   y.resize(n);
   z.resize(n);
   blocked.resize(n);
+  firing_tau.resize(static_cast<std::size_t>(steps));
   for (int a = 0; a < steps; ++a) {
     const double az = 2 * M_PI * a / steps;
+    firing_tau[static_cast<std::size_t>(a)] = 0.5 * (1.0 - std::atan2(std::sin(az), std::cos(az)) / M_PI);
     for (int b = 0; b < beams; ++b) {
       const double el = elev[static_cast<std::size_t>(b)] * M_PI / 180;
       const std::size_t r = static_cast<std::size_t>(a) * static_cast<std::size_t>(beams) + static_cast<std::size_t>(b);

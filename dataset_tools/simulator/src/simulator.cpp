@@ -58,6 +58,13 @@ Simulator::Simulator(const SimConfig& cfg, const std::string& sequence) : cfg_(c
   wx_.resize(n);
   wy_.resize(n);
   wz_.resize(n);
+  if (cfg_.sensor.motion_distortion) {
+    ox_.resize(n);
+    oy_.resize(n);
+    oz_.resize(n);
+    fire_R_.resize(static_cast<std::size_t>(pattern_->steps));
+    fire_o_.resize(static_cast<std::size_t>(pattern_->steps));
+  }
   range_.resize(n);
   intensity_.resize(n);
   label_.resize(n);
@@ -73,6 +80,17 @@ std::size_t Simulator::num_scans() const {
 PoseList Simulator::odometry() const {
   PoseList truth(drive_.poses.begin(), drive_.poses.begin() + static_cast<std::ptrdiff_t>(num_scans()));
   return drift_odometry(truth, cfg_.odometry, seed_);
+}
+
+Pose Simulator::firing_pose(std::size_t k, double tau) const {
+  if (k >= drive_.times.size()) throw Error("scan " + std::to_string(k) + " is beyond the drive");
+  return drive_.pose_at(drive_.times[k] + (tau - 0.5) / cfg_.sensor.rate_hz);
+}
+
+Pose Simulator::revolution_motion(std::size_t k) const { return firing_pose(k, 0.0).inverse() * firing_pose(k, 1.0); }
+
+RayHit Simulator::cast_ray(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float tnear, float tfar) const {
+  return caster_->cast_one(origin, dir, tnear, tfar);
 }
 
 const ObjectInfo& Simulator::object_of(unsigned layer, std::uint32_t prim) const {
@@ -111,20 +129,48 @@ void Simulator::make_scan(std::size_t k, ScanData& out) {
   const std::size_t beams = static_cast<std::size_t>(p.beams);
 
   const std::uint64_t key = frame_key(seed_, k);
+  const bool distort = s.motion_distortion;
+
   // Each thread takes whole azimuth steps; every value depends only on (seed, frame, ray).
   auto work = [&](std::size_t a0, std::size_t a1) {
     enable_ftz_daz();
+    if (distort)
+      for (std::size_t a = a0; a < a1; ++a) {
+        // The sensor pose when step a fires, along the drive.
+        const Pose Ta = firing_pose(k, p.firing_tau[a]);
+        fire_R_[a] = Ta.linear().cast<float>();
+        fire_o_[a] = Ta.translation().cast<float>();
+      }
     constexpr std::size_t kChunk = 1024;
     RayHit hits[kChunk];
     for (std::size_t r0 = a0 * beams; r0 < a1 * beams; r0 += kChunk) {
       const std::size_t m = std::min(kChunk, a1 * beams - r0);
-      for (std::size_t i = r0; i < r0 + m; ++i) {
-        const Eigen::Vector3f d = R * Eigen::Vector3f(p.x[i], p.y[i], p.z[i]);
-        wx_[i] = d.x();
-        wy_[i] = d.y();
-        wz_[i] = d.z();
+      if (distort) {
+        std::size_t a = r0 / beams, b = r0 % beams;
+        for (std::size_t i = r0; i < r0 + m; ++i) {
+          const Eigen::Vector3f d = fire_R_[a] * Eigen::Vector3f(p.x[i], p.y[i], p.z[i]);
+          const Eigen::Vector3f& oa = fire_o_[a];
+          wx_[i] = d.x();
+          wy_[i] = d.y();
+          wz_[i] = d.z();
+          ox_[i] = oa.x();
+          oy_[i] = oa.y();
+          oz_[i] = oa.z();
+          if (++b == beams) {
+            b = 0;
+            ++a;
+          }
+        }
+        caster_->cast(&ox_[r0], &oy_[r0], &oz_[r0], &wx_[r0], &wy_[r0], &wz_[r0], m, tnear, tfar, hits);
+      } else {
+        for (std::size_t i = r0; i < r0 + m; ++i) {
+          const Eigen::Vector3f d = R * Eigen::Vector3f(p.x[i], p.y[i], p.z[i]);
+          wx_[i] = d.x();
+          wy_[i] = d.y();
+          wz_[i] = d.z();
+        }
+        caster_->cast(o, &wx_[r0], &wy_[r0], &wz_[r0], m, tnear, tfar, hits);
       }
-      caster_->cast(o, &wx_[r0], &wy_[r0], &wz_[r0], m, tnear, tfar, hits);
       for (std::size_t i = 0; i < m; ++i) {
         const std::size_t r = r0 + i;
         RayHit& h = hits[i];
@@ -134,7 +180,8 @@ void Simulator::make_scan(std::size_t k, ScanData& out) {
         if (obj->transmission > 0.f) {
           // Foliage and fences let part of the beams through.
           const Eigen::Vector3f d(wx_[r], wy_[r], wz_[r]);
-          const RayHit last = trace_through(*caster_, o, d, tfar, h, key, static_cast<std::uint32_t>(r),
+          const Eigen::Vector3f origin = distort ? Eigen::Vector3f(ox_[r], oy_[r], oz_[r]) : o;
+          const RayHit last = trace_through(*caster_, origin, d, tfar, h, key, static_cast<std::uint32_t>(r),
                                             [&](const RayHit& x) { return object_of(x.layer, x.primitive).transmission; });
           if (last.t < 0) continue;
           h = last;

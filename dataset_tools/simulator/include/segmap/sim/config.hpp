@@ -137,6 +137,7 @@ struct SensorConfig {
   double dropout_prob = 0.02;
   double intensity_noise = 0.03;
   bool ego_mask = true;
+  bool motion_distortion = true;
 
   template <class V>
   void visit(V& v) {
@@ -154,6 +155,13 @@ struct SensorConfig {
     v.field("dropout_prob", dropout_prob, "Base chance that a return is lost (more at grazing angles and long range).", {0, 1});
     v.field("intensity_noise", intensity_noise, "Gaussian intensity noise, standard deviation.", {0, 1});
     v.field("ego_mask", ego_mask, "Drop rays that hit the ego car's own roof and body (KITTI's lowest beams see little ahead and behind).");
+    v.field("motion_distortion", motion_distortion,
+            "Each firing leaves from the sensor's pose at its own time of the revolution, as a real spinning LiDAR "
+            "moving with the vehicle, and its returns are written in the sensor frame of that instant. The "
+            "revolution turns clockwise seen from above, starting behind the vehicle: a return at azimuth "
+            "atan2(y, x) is fired at tau = 0.5 (1 - atan2(y, x) / pi) of the revolution, and the scan's pose "
+            "(poses/XX.txt) is the sensor's at tau = 0.5, facing forward (KITTI's and KISS-ICP's convention; "
+            "mapping::deskew_scan undoes it). When false every ray leaves from the scan's pose (no distortion).");
   }
 };
 

@@ -65,6 +65,23 @@ struct Drive {
   std::vector<double> distance;
   /// Path arc length at each scan [m].
   std::vector<double> arc;
+
+  /// Velodyne pose in the world at any time t [s]: the path's pose at the arc length the speed profile
+  /// reaches at t, on the terrain (poses[k] = pose_at(times[k])). Before the profile's start and after
+  /// its end (the first and last scans' revolutions reach half a revolution beyond them) the vehicle
+  /// goes on at its first and last speed, along the path where it goes on, else straight.
+  Pose pose_at(double t) const;
+  /// Arc length reached at time t [m] (negative before the start: the straight extrapolation).
+  double arc_at(double t) const;
+
+  // The continuous motion behind pose_at (set by plan_drive).
+  Path path;
+  Terrain terrain;
+  double sensor_height_m = 0;
+  /// Arc length the profile ends at [m]; profile step [m].
+  double profile_end_m = 0, profile_ds_m = 0.5;
+  /// Time [s] and speed [m/s] at arc length i * profile_ds_m.
+  std::vector<double> profile_t, profile_v;
 };
 
 /// The ego drive: route -> path -> speed profile -> one pose per scan at sensor.rate_hz.

@@ -30,12 +30,18 @@ class RayCaster {
   /// hits in [tnear, tfar]. Safe to call from several threads at once between commits.
   void cast(const Eigen::Vector3f& origin, const float* dx, const float* dy, const float* dz, std::size_t n,
             float tnear, float tfar, RayHit* hits) const;
+  /// The same with an origin per ray, (ox[i], oy[i], oz[i]): a sensor that moves while it fires.
+  void cast(const float* ox, const float* oy, const float* oz, const float* dx, const float* dy, const float* dz,
+            std::size_t n, float tnear, float tfar, RayHit* hits) const;
   /// One ray (continuing through partly transparent surfaces: trace_through).
   RayHit cast_one(const Eigen::Vector3f& origin, const Eigen::Vector3f& dir, float tnear, float tfar) const;
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  // Both cast()s: origin o, or ox/oy/oz per ray when ox is not null.
+  void cast_packets(const Eigen::Vector3f& o, const float* ox, const float* oy, const float* oz, const float* dx,
+                    const float* dy, const float* dz, std::size_t n, float tnear, float tfar, RayHit* hits) const;
 };
 
 /// Whether the ray `ray` of the frame with hash `key` goes on through the `crossing`-th partly

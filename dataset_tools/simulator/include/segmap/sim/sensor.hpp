@@ -20,6 +20,9 @@ struct ScanPattern {
   std::vector<float> x, y, z;
   /// 1 where the ray hits the ego vehicle (sensor.ego_mask): never a return.
   std::vector<std::uint8_t> blocked;
+  /// Per azimuth step, when it fires as a fraction of the revolution: tau = 0.5 (1 - az / pi) for its
+  /// azimuth az in (-pi, pi] (the laser turns clockwise from behind; tau = 0.5 faces forward).
+  std::vector<double> firing_tau;
   std::size_t size() const { return x.size(); }
 };
 
