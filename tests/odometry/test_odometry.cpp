@@ -221,8 +221,10 @@ struct DriveRun {
   OdometryStats stats;
 };
 
+/// Drives `gt` through `world`; undistorted scans are not de-skewed (as the reader's rule would have it).
 DriveRun run_drive(const AnalyticWorld& world, const PoseList& gt, bool distorted, LidarOdometryConfig cfg,
                    int empty_at = -1) {
+  if (!distorted) cfg.deskew = false;
   LidarOdometry odo(cfg, gt.front());
   for (std::size_t k = 0; k < gt.size(); ++k) {
     std::optional<Pose> M;
@@ -295,6 +297,7 @@ TEST_CASE("LidarOdometry: an empty scan and a featureless corridor are counted, 
     w.boxes.push_back({{40, 6, 0}, {1e5, 9, 12}});
     w.boxes.push_back({{40, -9, 0}, {1e5, -6, 12}});
     const PoseList gt = constant_drive(95, twist(10, 0, 0, 0, 0, 0));
+    cfg.deskew = false;  // undistorted scans
     LidarOdometry odo(cfg, gt.front());
     std::size_t degenerate_late = 0;
     std::vector<double> late_x_error;

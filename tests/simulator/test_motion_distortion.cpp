@@ -154,25 +154,30 @@ TEST_CASE("simulator: a distorted scan de-skewed with the true motion is the sca
     CHECK(raw.share(raw.off) > 0.15);
     CHECK(raw.off > 20 * good.off);
   }
-  // Across a turn's entry or exit the motion is not constant over the revolution (the path's curvature
-  // jumps from 0 to 1 / turn_radius_m): a constant-velocity de-skew leaves many points centimetres
-  // off, while each point placed with the pose of its own firing is on its surface.
-  const std::size_t entry = turn_entry(sim);
-  REQUIRE(entry > 0);
-  sim.make_scan(entry, s);
-  {
-    const Pose& T = sim.drive().poses[entry];
-    const Agreement exact = agreement(sim, T, placed_with_firing_poses(sim, entry, s.points), 0.01);
+  // Across a turn's entry the curvature ramps over drive.turn_transition_m, so the motion is nearly constant
+  // over a revolution and a constant-velocity de-skew holds there too. With the ramp off the curvature jumps
+  // from 0 to 1 / turn_radius_m within the revolution: the same de-skew leaves many points centimetres off,
+  // while each point placed with the pose of its own firing is on its surface.
+  for (const double transition : {8.0, 0.0}) {
+    SimConfig cfg = noiseless(true);
+    cfg.drive.turn_transition_m = transition;
+    Simulator ramp(cfg, "00");
+    const std::size_t entry = turn_entry(ramp);
+    REQUIRE(entry > 0);
+    ramp.make_scan(entry, s);
+    const Pose& T = ramp.drive().poses[entry];
+    const Agreement exact = agreement(ramp, T, placed_with_firing_poses(ramp, entry, s.points), 0.01);
     PointCloud cv = s.points;
-    mapping::deskew_scan(cv, mapping::revolution_times_from_azimuth(cv), sim.revolution_motion(entry));
-    const Agreement cv10 = agreement(sim, T, cv, 0.1), cv30 = agreement(sim, T, cv, 0.3);
-    INFO("scan " << entry << " (a turn's entry): placed with the firing poses " << exact.off << " of "
-                 << exact.points << " off a surface by more than 1 cm, " << exact.hidden
-                 << " hidden; de-skewed at constant velocity " << cv10.off << " off by more than 10 cm, "
-                 << cv30.off << " by more than 30 cm");
+    mapping::deskew_scan(cv, mapping::revolution_times_from_azimuth(cv), ramp.revolution_motion(entry));
+    const Agreement cv10 = agreement(ramp, T, cv, 0.1), cv30 = agreement(ramp, T, cv, 0.3);
+    INFO("turn_transition_m " << transition << ", scan " << entry << " (a turn's entry): placed with the firing poses "
+                              << exact.off << " of " << exact.points << " off a surface by more than 1 cm, "
+                              << exact.hidden << " hidden; de-skewed at constant velocity " << cv10.off
+                              << " off by more than 10 cm, " << cv30.off << " by more than 30 cm");
     CHECK(exact.share(exact.off) < 0.005);
     CHECK(exact.share(exact.off + exact.hidden) < 0.02);
-    CHECK(cv10.share(cv10.off) > 0.05);
+    if (transition > 0) CHECK(cv10.share(cv10.off) < 0.01);
+    else CHECK(cv10.share(cv10.off) > 0.05);
   }
   // The oracle itself: an undistorted scan of the same instant agrees with it everywhere.
   Simulator still(noiseless(false), "00");

@@ -10,7 +10,7 @@ namespace segmap::sim {
 
 Drive plan_drive(const World& world, const DriveConfig& cfg, const SensorConfig& sensor, std::uint64_t seed) {
   const auto route = plan_route(world.grid, cfg, hash_of(seed, 0x40b7e));
-  const Path path = Path::through(world.grid, route, cfg.lane_offset_m, cfg.turn_radius_m);
+  const Path path = Path::through(world.grid, route, cfg.lane_offset_m, cfg.turn_radius_m, cfg.turn_transition_m);
   const double total = cfg.pattern == "waypoints" ? path.length() : std::min(path.length(), cfg.length_m);
 
   // Speed limit per grid step: a cruise speed per straight, slower in turns; then

@@ -18,7 +18,8 @@ int direction(const Node& a, const Node& b) {
   return 3;
 }
 
-Path Path::through(const StreetGrid& grid, const std::vector<Node>& route, double lane, double radius) {
+Path Path::through(const StreetGrid& grid, const std::vector<Node>& route, double lane, double radius,
+                   double transition) {
   if (route.size() < 2) throw ConfigError("a drive needs at least two intersections");
   auto pos = [&](const Node& n) { return grid.node(n.x(), n.y()); };
   auto right = [](const Vector2d& d) { return Vector2d(d.y(), -d.x()); };
@@ -62,6 +63,7 @@ Path Path::through(const StreetGrid& grid, const std::vector<Node>& route, doubl
   }
   double s = 0;
   for (const auto& pc : p.pieces_) p.cumulative_.push_back(s += pc.length);
+  p.transition_ = transition;
   return p;
 }
 
@@ -70,7 +72,13 @@ std::size_t Path::piece_at(double s) const {
   return std::min<std::size_t>(static_cast<std::size_t>(it - cumulative_.begin()), pieces_.size() - 1);
 }
 
-Vector2d Path::position(double s) const {
+Vector2d Path::raw_position(double s) const {
+  if (s < 0) return pieces_.front().p0 + s * pieces_.front().a;
+  const double total = length();
+  if (s > total) {
+    const Piece& pc = pieces_.back();
+    return raw_position(total) + (s - total) * (pc.arc ? pc.b : pc.a);
+  }
   const std::size_t k = piece_at(s);
   const Piece& pc = pieces_[k];
   const double u = std::clamp(s - (cumulative_[k] - pc.length), 0.0, pc.length);
@@ -79,7 +87,22 @@ Vector2d Path::position(double s) const {
   return pc.centre - pc.b * pc.radius * std::cos(phi) + pc.a * pc.radius * std::sin(phi);
 }
 
+Vector2d Path::position(double s) const {
+  if (transition_ <= 0) return raw_position(std::clamp(s, 0.0, length()));
+  // The mean of the polyline over [s - T/2, s + T/2] (Simpson's rule, 16 intervals: the polyline is
+  // smooth within a piece and C1 across pieces, so this is exact to well below a millimetre).
+  constexpr int kN = 16;
+  const double h = transition_ / kN, s0 = s - 0.5 * transition_;
+  Vector2d sum = raw_position(s0) + raw_position(s0 + transition_);
+  for (int i = 1; i < kN; ++i) sum += (i % 2 ? 4.0 : 2.0) * raw_position(s0 + i * h);
+  return sum / (3.0 * kN);
+}
+
 double Path::heading(double s) const {
+  if (transition_ > 0) {  // the derivative of the mean: the chord of the averaging window
+    const Vector2d d = raw_position(s + 0.5 * transition_) - raw_position(s - 0.5 * transition_);
+    return std::atan2(d.y(), d.x());
+  }
   const std::size_t k = piece_at(s);
   const Piece& pc = pieces_[k];
   Vector2d t = pc.a;

@@ -70,8 +70,8 @@ std::string OdometryStats::yaml() const {
   char buf[512];
   std::snprintf(buf, sizeof(buf),
                 "odometry: {scans: %zu, registered: %zu, too_few_points: %zu, not_converged: %zu, degenerate: %zu, "
-                "mean_iterations: %.2f, min_condition: %.4g}\n",
-                scans, registered, too_few_points, not_converged, degenerate,
+                "deskew_retries: %zu, mean_iterations: %.2f, min_condition: %.4g}\n",
+                scans, registered, too_few_points, not_converged, degenerate, deskew_retries,
                 registered + degenerate > 0 ? double(iterations) / double(registered + degenerate) : 0.0,
                 min_condition);
   return buf;
@@ -231,12 +231,13 @@ OdometryResult LidarOdometry::process(const PointCloud& points, double time_s, c
   const double dt = first ? 0.0 : time_s - times_.back();
   const Pose prediction = first ? initial_ : Pose(poses_.back() * se3_exp(velocity_ * dt));
 
-  // Vertical-angle correction and de-skewing with the predicted motion over the revolution.
+  // Vertical-angle correction, then per try: de-skewing with a motion over the revolution (first the
+  // prediction's), range filter and downsampling.
   auto t0 = Clock::now();
-  PointCloud scan = points;
+  PointCloud corrected = points;
   if (config_.vertical_correction_deg != 0.0) {
     const double th = config_.vertical_correction_deg * M_PI / 180.0, c = std::cos(th), s = std::sin(th);
-    for (PointXYZI& p : scan) {
+    for (PointXYZI& p : corrected) {
       const double x = p.x, y = p.y, z = p.z, rho = std::sqrt(x * x + y * y);
       if (rho < 1e-9) continue;
       p.x = static_cast<float>(x * c - s * x * z / rho);
@@ -244,30 +245,33 @@ OdometryResult LidarOdometry::process(const PointCloud& points, double time_s, c
       p.z = static_cast<float>(z * c + s * rho);
     }
   }
-  if (config_.deskew && !first) {
-    const Pose motion = se3_exp(velocity_ * config_.revolution_s);
-    if (times) {
-      mapping::deskew_scan(scan, *times, motion);
-    } else {
-      mapping::deskew_scan(scan, mapping::revolution_times_from_azimuth(scan), motion);
+  const bool deskew = config_.deskew && !first;
+  std::vector<float> azimuth_times;
+  if (deskew && !times) azimuth_times = mapping::revolution_times_from_azimuth(corrected);
+  const std::vector<float>& point_times = times ? *times : azimuth_times;
+  PointCloud scan;
+  std::vector<Eigen::Vector3d> dense, source;
+  const auto prepare = [&](const Vec6& velocity) {
+    auto t = Clock::now();
+    scan = corrected;
+    if (deskew) mapping::deskew_scan(scan, point_times, se3_exp(velocity * config_.revolution_s));
+    res.deskew_ms += ms_since(t);
+    t = Clock::now();
+    std::vector<Eigen::Vector3d> frame;
+    frame.reserve(scan.size());
+    const double r2lo = config_.min_range_m * config_.min_range_m, r2hi = config_.max_range_m * config_.max_range_m;
+    for (const PointXYZI& p : scan) {
+      const Eigen::Vector3d v(p.x, p.y, p.z);
+      const double r2 = v.squaredNorm();
+      if (v.allFinite() && r2 >= r2lo && r2 <= r2hi) frame.push_back(v);
     }
-  }
-  if (deskewed) *deskewed = scan;
+    dense = voxel_downsample(frame, 0.5 * config_.voxel_size_m);
+    source = voxel_downsample(dense, 1.5 * config_.voxel_size_m);
+    res.downsample_ms += ms_since(t);
+  };
   res.deskew_ms = ms_since(t0);
-
-  t0 = Clock::now();
-  std::vector<Eigen::Vector3d> frame;
-  frame.reserve(scan.size());
-  const double r2lo = config_.min_range_m * config_.min_range_m, r2hi = config_.max_range_m * config_.max_range_m;
-  for (const PointXYZI& p : scan) {
-    const Eigen::Vector3d v(p.x, p.y, p.z);
-    const double r2 = v.squaredNorm();
-    if (v.allFinite() && r2 >= r2lo && r2 <= r2hi) frame.push_back(v);
-  }
-  const std::vector<Eigen::Vector3d> dense = voxel_downsample(frame, 0.5 * config_.voxel_size_m);
-  const std::vector<Eigen::Vector3d> source = voxel_downsample(dense, 1.5 * config_.voxel_size_m);
+  prepare(velocity_);
   res.source_points = source.size();
-  res.downsample_ms = ms_since(t0);
 
   Pose pose = prediction;
   const double sigma = threshold();
@@ -287,9 +291,27 @@ OdometryResult LidarOdometry::process(const PointCloud& points, double time_s, c
     add_to_map = false;
   } else {
     t0 = Clock::now();
-    const IcpResult icp = register_scan(source, map_, prediction, 3.0 * sigma, sigma / 3.0, config_.max_iterations,
-                                        config_.convergence, config_.threads, config_.metric == "point_to_plane",
-                                        config_.degenerate_below);
+    const double prepared_ms = res.deskew_ms + res.downsample_ms;
+    IcpResult icp = register_scan(source, map_, prediction, 3.0 * sigma, sigma / 3.0, config_.max_iterations,
+                                  config_.convergence, config_.threads, config_.metric == "point_to_plane",
+                                  config_.degenerate_below);
+    // When the registered motion differs from the predicted one that de-skewed the scan (braking, a turn
+    // beginning), the scan is de-skewed again with the registered motion and registered again from there.
+    Vec6 used = velocity_;
+    for (int retry = 0; deskew && retry < config_.deskew_retries && icp.converged && icp.pose.matrix().allFinite();
+         ++retry) {
+      const Vec6 v = se3_log(poses_.back().inverse() * icp.pose) / dt;
+      const Pose change = se3_exp((v - used) * config_.revolution_s);
+      const double moved = change.translation().norm() +
+                           2.0 * config_.max_range_m * std::sin(0.5 * Eigen::AngleAxisd(change.rotation()).angle());
+      if (!v.allFinite() || moved < config_.deskew_retry_m) break;
+      used = v;
+      prepare(used);
+      icp = register_scan(source, map_, icp.pose, 3.0 * sigma, sigma / 3.0, config_.max_iterations, config_.convergence,
+                          config_.threads, config_.metric == "point_to_plane", config_.degenerate_below);
+      ++res.deskew_retries;
+    }
+    stats_.deskew_retries += static_cast<std::size_t>(res.deskew_retries);
     res.iterations = icp.iterations;
     res.correspondences = icp.correspondences;
     if (!icp.converged || !icp.pose.matrix().allFinite()) {
@@ -318,8 +340,9 @@ OdometryResult LidarOdometry::process(const PointCloud& points, double time_s, c
         ++model_samples_;
       }
     }
-    res.icp_ms = ms_since(t0);
+    res.icp_ms = ms_since(t0) - (res.deskew_ms + res.downsample_ms - prepared_ms);  // retries' preparation apart
   }
+  if (deskewed) *deskewed = scan;
 
   t0 = Clock::now();
   if (!pose.matrix().allFinite()) pose = prediction;  // never a non-finite pose

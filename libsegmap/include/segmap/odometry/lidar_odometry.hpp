@@ -34,6 +34,8 @@ struct LidarOdometryConfig {
   double min_range_m = 2.0;
   double max_range_m = 100.0;
   bool deskew = true;
+  int deskew_retries = 0;
+  double deskew_retry_m = 0.2;
   double revolution_s = 0.1;
   double initial_threshold_m = 2.0;
   double min_motion_m = 0.1;
@@ -68,6 +70,16 @@ struct LidarOdometryConfig {
     v.field("deskew", deskew,
             "De-skew each scan with the predicted motion over its revolution before registration (the map then "
             "holds de-skewed scans). Needed for raw spinning-LiDAR scans; off for scans already compensated.");
+    v.field("deskew_retries", deskew_retries,
+            "When the registered motion moves a point at max_range_m by more than deskew_retry_m over the "
+            "revolution against the motion the scan was de-skewed with (braking, a turn beginning: the constant "
+            "velocity was wrong), de-skew it again with the registered motion and register again, at most this "
+            "many times. 0 (KISS-ICP's single pass): with the yaw rate continuous, as a car's is, retries changed "
+            "nothing measurable on town-loops (docs/odometry.md); for sensors on platforms that jerk.",
+            {0, 10});
+    v.field("deskew_retry_m", deskew_retry_m,
+            "See deskew_retries [m]; 0.2: below it a retry re-de-skews with one registration's noise.",
+            {0.0, 100.0});
     v.field("revolution_s", revolution_s,
             "Duration of one revolution (one scan) of the sensor [s]; 0.1 for a 10 Hz spinning LiDAR (KITTI).",
             {1e-4, 10.0});
@@ -132,6 +144,7 @@ struct OdometryResult {
   /// Smallest over largest eigenvalue of the matched normals' information (1: every direction constrained).
   double condition = 1.0;
   int degenerate_directions = 0;
+  int deskew_retries = 0;  ///< de-skewed and registered again with the registered motion
   double deskew_ms = 0, downsample_ms = 0, icp_ms = 0, map_ms = 0;
   double total_ms() const { return deskew_ms + downsample_ms + icp_ms + map_ms; }
 };
@@ -141,7 +154,7 @@ struct OdometryStats {
   /// `scans` counts every scan, the first (which starts the map) too; `registered` the scans whose
   /// registration was trusted in every direction.
   std::size_t scans = 0, registered = 0, too_few_points = 0, not_converged = 0, degenerate = 0;
-  std::size_t iterations = 0;
+  std::size_t iterations = 0, deskew_retries = 0;
   double min_condition = 1.0;
   /// "odometry: {scans: .., registered: .., too_few_points: .., not_converged: .., degenerate: .., ...}\n"
   std::string yaml() const;

@@ -100,6 +100,7 @@ struct DriveConfig {
   double turn_speed_mps = 5.0;
   double accel_mps2 = 1.5;
   double turn_radius_m = 9.0;
+  double turn_transition_m = 8.0;
   double lane_offset_m = 1.75;
 
   template <class V>
@@ -118,6 +119,12 @@ struct DriveConfig {
     v.field("turn_speed_mps", turn_speed_mps, "Speed through turns [m/s].", {1, 40});
     v.field("accel_mps2", accel_mps2, "Acceleration and braking limit [m/s^2].", {0.1, 10});
     v.field("turn_radius_m", turn_radius_m, "Radius of the turns at intersections [m].", {2, 30});
+    v.field("turn_transition_m", turn_transition_m,
+            "Length over which the curvature ramps into and out of a turn [m]: the path is the lane's filleted "
+            "polyline averaged over this length, so the yaw rate changes continuously as a car's steering makes it "
+            "(at 5 m/s in turns, 8 m ramp it over 1.6 s). 0: the yaw rate jumps at a turn's ends, which no "
+            "constant-velocity motion model (de-skewing, odometry prediction) can follow.",
+            {0, 30});
     v.field("lane_offset_m", lane_offset_m, "Driving line right of the street centre [m].", {0, 10});
   }
 };

@@ -21,8 +21,11 @@ using Node = Eigen::Vector2i;
 class Path {
  public:
   /// Path through the intersections `route` (consecutive nodes adjacent in the grid), in the
-  /// lane `lane_offset` right of the street centre, turns filleted with `radius`.
-  static Path through(const StreetGrid& grid, const std::vector<Node>& route, double lane_offset, double radius);
+  /// lane `lane_offset` right of the street centre, turns filleted with `radius`. With `transition`
+  /// > 0 the path is that polyline averaged over `transition` metres of arc length, so that its
+  /// curvature ramps into and out of each turn (continuous, as a car's steering) instead of jumping.
+  static Path through(const StreetGrid& grid, const std::vector<Node>& route, double lane_offset, double radius,
+                      double transition = 0.0);
 
   double length() const { return cumulative_.empty() ? 0 : cumulative_.back(); }
   Eigen::Vector2d position(double s) const;
@@ -40,8 +43,11 @@ class Path {
     double length = 0, radius = 0;
     bool arc = false;
   };
+  /// The filleted polyline itself, continued straight beyond its ends.
+  Eigen::Vector2d raw_position(double s) const;
   std::vector<Piece> pieces_;
   std::vector<double> cumulative_;  // end arc length of each piece
+  double transition_ = 0;
 };
 
 /// Shortest legal route from `from` (arriving with direction `heading_in`, or -1 for none)

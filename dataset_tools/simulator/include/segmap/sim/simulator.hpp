@@ -29,7 +29,7 @@ struct ScanData {
 
 /// Identifies what the simulator's code generates; part of the resume stamp. Bump it with
 /// every change that changes the output for the same config.
-constexpr const char* kGeneratorVersion = "2.0";
+constexpr const char* kGeneratorVersion = "2.1";
 
 /// Seed of the drive, traffic and noise of `sequence` ("00", "01", ...; any text works).
 std::uint64_t drive_seed(const SimConfig& cfg, const std::string& sequence);
