@@ -61,6 +61,7 @@ int main(int argc, char** argv) {
       "";
 #endif
   bool no_plots = false;
+  std::string evaluate;
   app::add_common_options(cli, common);
   cli.add_option("--kitti", root, "KITTI dataset folder (holds sequences/, and poses/ for the errors); required");
   cli.add_option("--sequence", sequence, "Sequence id")->capture_default_str();
@@ -68,6 +69,9 @@ int main(int argc, char** argv) {
   app::add_shorthand(cli, common, "--max-scans", "max_scans", "Stop after this many scans (0: all)");
   cli.add_option("--plot-script", plot_script, "Plotting script")->capture_default_str();
   cli.add_flag("--no-plots", no_plots, "Write only the text and CSV outputs");
+  cli.add_option("--evaluate", evaluate,
+                 "Run no odometry: evaluate this KITTI poses file (another odometry's, or the simulator's odometry/XX.txt) "
+                 "against the ground truth, as the odometry's own results are (summary.yaml, errors_by_length.csv)");
 
   return app::run(cli, argc, argv, [&] {
     app::set_verbose(common.verbose);
@@ -88,6 +92,31 @@ int main(int argc, char** argv) {
                          std::to_string(seq.time(frames[i - 1])) + " s): times must increase");
     const fs::path outdir(out);
     io::require_writable_dir(outdir);
+    if (!evaluate.empty()) {
+      if (!seq.has_poses()) throw InputError(seq.poses_path().string() + ": no ground truth to evaluate against");
+      const PoseList cam = io::read_poses(evaluate);
+      PoseList gt, est;
+      for (std::size_t f : frames) {
+        if (f >= cam.size())
+          throw InputError(evaluate + ": " + std::to_string(cam.size()) + " poses, but the sequence has frame " +
+                           std::to_string(f));
+        gt.push_back(seq.pose_velo(f));
+        est.push_back(io::velo_pose_from_cam0(cam[f], seq.calibration().Tr));
+      }
+      const Pose align = gt.front() * est.front().inverse();  // the same first pose
+      for (Pose& p : est) p = align * p;
+      const auto pe = localization::position_errors(gt, est);
+      const auto ke = localization::kitti_errors(gt, est);
+      std::ostringstream summary;
+      char buf[256];
+      std::snprintf(buf, sizeof(buf), "evaluated: %s\nscans: %zu\nend_point_drift_m: %.4f\nmean_position_error_m: %.4f\n",
+                    evaluate.c_str(), frames.size(), pe.back(),
+                    std::accumulate(pe.begin(), pe.end(), 0.0) / double(pe.size()));
+      summary << buf << errors_yaml("kitti_errors", ke);
+      io::write_file_atomic(outdir / "summary.yaml", summary.str());
+      std::fputs(summary.str().c_str(), stdout);
+      return 0;
+    }
 
     // The first pose is the ground truth's where there is one (so that errors need no alignment), else identity.
     const bool have_gt = seq.has_poses();

@@ -4,7 +4,7 @@ segmap_add_test(test_odometry
   test_odometry_app.cpp
   analytic_world.cpp)
 target_include_directories(test_odometry PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-add_dependencies(test_odometry segmap-odometry)
+add_dependencies(test_odometry segmap-odometry segmap-localize)
 
 # Benchmark (not a test): the front end's ms a scan by phase; part of 'bench'.
 add_executable(bench_odometry bench_odometry.cpp)

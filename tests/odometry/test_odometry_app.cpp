@@ -89,3 +89,39 @@ TEST_CASE("segmap-odometry: bad input is a clear error before any work", "[odome
     CHECK(r.output.find("voxel_size_m") != std::string::npos);  // the suggestion
   }
 }
+
+TEST_CASE("segmap-localize --mode online runs the LiDAR odometry when the folder has no odometry file",
+          "[odometry][app]") {
+  test::TempDir tmp("segmap-localize-lidar");
+  const PoseList gt = write_street(tmp / "kitti");
+  const std::string app = test::app_path("segmap-localize") + " --kitti " + (tmp / "kitti").string() +
+                          " --sequence 00 --no-plots --no-viewer --set export_map=false";
+  SECTION("one drive: the default without an odometry file") {
+    const auto r = test::run_command(app + " --mode online --out " + (tmp / "one").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    const std::string summary = io::read_file(tmp / "one/summary.yaml");
+    CHECK(summary.find("odometry_source: lidar\n") != std::string::npos);
+    CHECK(summary.find("odometry: {scans: 25,") != std::string::npos);
+    CHECK(io::read_file(tmp / "one/timings.csv").find("odometry_ms") != std::string::npos);
+    // The odometry the system used is the front end's: close to the truth, not the truth itself.
+    const PoseList od = io::read_poses(tmp / "one/poses_odometry.txt");
+    REQUIRE(od.size() == gt.size());
+    const double end = (od.back().translation() - gt.back().translation()).norm();
+    CHECK(end < 0.3);
+    CHECK(end > 0.0);
+  }
+  SECTION("two robots, each with its own front end") {
+    const auto r = test::run_command(app + " --mode online --odometry lidar --robots 2 --out " + (tmp / "two").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    const std::string summary = io::read_file(tmp / "two/summary.yaml");
+    CHECK(summary.find("robot_0_odometry_source: lidar") != std::string::npos);
+    CHECK(summary.find("robot_1_odometry: {scans: 12,") != std::string::npos);
+  }
+  SECTION("map-query cannot place queries with it") {
+    const auto r = test::run_command(app + " --odometry lidar --mode map-query --out " + (tmp / "mq").string());
+    CHECK(r.exit_code == 1);
+    CHECK(r.output.find("--odometry lidar works with --mode online") != std::string::npos);
+  }
+}
