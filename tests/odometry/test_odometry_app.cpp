@@ -111,6 +111,14 @@ TEST_CASE("segmap-localize --mode online runs the LiDAR odometry when the folder
     CHECK(end < 0.3);
     CHECK(end > 0.0);
   }
+  SECTION("a folder of scans, calibration and times only") {
+    fs::remove(tmp / "kitti/poses/00.txt");
+    const auto r = test::run_command(app + " --mode online --out " + (tmp / "bare").string());
+    INFO(r.output);
+    REQUIRE(r.exit_code == 0);
+    CHECK(io::read_poses(tmp / "bare/poses_optimized.txt").size() == gt.size());
+    CHECK(io::read_file(tmp / "bare/summary.yaml").find("odometry: {scans: 25,") != std::string::npos);
+  }
   SECTION("two robots, each with its own front end") {
     const auto r = test::run_command(app + " --mode online --odometry lidar --robots 2 --out " + (tmp / "two").string());
     INFO(r.output);
