@@ -397,3 +397,34 @@ TEST_CASE("LidarOdometry on eleven consecutive real KITTI 00 scans agrees with t
   CHECK(worst_ref_r < 0.25);
   CHECK(worst_gt_t < 0.25);
 }
+
+TEST_CASE("LidarOdometry: de-skew retries follow an abrupt change of motion", "[odometry]") {
+  // 10 m/s straight, then at once a 0.6 rad/s turn (a yaw rate no car reaches in a tenth of a second, but
+  // a sensor on a robot arm or a jolt does): the constant-velocity prediction de-skews the first turning
+  // scans wrongly; with retries they are de-skewed again with the registered motion.
+  const AnalyticWorld world = AnalyticWorld::street(60, 6);
+  PoseList gt;
+  Pose T = sensor_start();
+  for (int k = 0; k < 30; ++k) {
+    gt.push_back(T);
+    T = T * se3_exp(twist(1.0, 0, 0, 0, 0, k < 15 ? 0.0 : 0.06));
+  }
+  LidarOdometryConfig cfg;
+  const auto worst_after_change = [&](int retries, std::size_t* count) {
+    cfg.deskew_retries = retries;
+    const DriveRun r = run_drive(world, gt, true, cfg);
+    *count = r.stats.deskew_retries;
+    double w = 0;
+    for (std::size_t k = 15; k < gt.size(); ++k) {
+      const Pose dg = gt[k - 1].inverse() * gt[k], de = r.estimate[k - 1].inverse() * r.estimate[k];
+      w = std::max(w, (dg.translation() - de.translation()).norm());
+    }
+    return w;
+  };
+  std::size_t none = 0, some = 0;
+  const double without = worst_after_change(0, &none), with = worst_after_change(2, &some);
+  INFO("worst step after the change: " << without << " m without retries, " << with << " m with " << some);
+  CHECK(none == 0);
+  CHECK(some > 0);
+  CHECK(with < 0.5 * without);
+}
