@@ -4,7 +4,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <sstream>
@@ -95,20 +94,6 @@ struct LocalizeRunConfig {
               "online mode (one drive): the browser viewer viewer/index.html (docs/viewer.md) and its level of detail.");
   }
 };
-
-
-void run_plots(const std::string& script, const fs::path& out) {
-  if (script.empty()) return;
-  if (!fs::exists(script)) {
-    app::warn("plot script " + script + " not found; the CSV files are written, plots skipped");
-    return;
-  }
-  // Debian's python3 has matplotlib; the one first on PATH may not.
-  const std::string py = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
-  const std::string cmd = py + " '" + script + "' '" + out.string() + "'";
-  if (std::system(cmd.c_str()) != 0)
-    app::warn("plotting failed (" + cmd + "); is python3-matplotlib installed? The CSV files are kept.");
-}
 
 }  // namespace
 
@@ -269,9 +254,7 @@ int main(int argc, char** argv) {
       opt.producer = "segmap-localize online, " + root + " sequence " + sequence;
       opt.viewer = cfg.viewer;
       app::DriveOdometry drive_odometry =
-          use_lidar ? app::DriveOdometry(cfg.odometry, gt_seq.needs_deskew(),
-                                         have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity())
-                    : app::DriveOdometry(drive);
+          odometry_choice.make(Pose::Identity(), have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity());
       summary << app::run_online(gt_seq, drive_odometry, frames, cfg.system, *describer, opt, outdir, csv, timings);
     }
 
@@ -284,7 +267,7 @@ int main(int argc, char** argv) {
     io::write_file_atomic(outdir / "timings.csv", timings_csv(timings));
     io::write_file_atomic(outdir / "summary.yaml", summary.str());
     std::fputs(summary.str().c_str(), stdout);
-    if (!no_plots) run_plots(plot_script, outdir);
+    if (!no_plots && !plot_script.empty()) app::run_python_script(plot_script, {outdir.string()});
     return 0;
   });
 }

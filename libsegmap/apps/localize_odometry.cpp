@@ -1,7 +1,6 @@
 #include "localize_odometry.hpp"
 
-#include <chrono>
-
+#include "segmap/common/timing.hpp"
 #include "segmap/mapping/scan_deskew.hpp"
 
 namespace segmap::app {
@@ -16,18 +15,18 @@ DriveOdometry::DriveOdometry(odometry::LidarOdometryConfig config, bool deskew, 
 
 Pose DriveOdometry::next(std::size_t frame, double time_s, PointCloud& points, double& ms) {
   ms = 0;
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
   if (!lidar_) {
     if (deskew_file_) {
       mapping::deskew_scan(points, mapping::revolution_times_from_azimuth(points), drive_->revolution_motion(frame));
-      ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      ms = ms_since(t0);
     }
     return rebase_ * drive_->pose_velo(frame);
   }
   PointCloud registered;
   const odometry::OdometryResult r = lidar_->process(points, time_s, nullptr, &registered);
   points.swap(registered);
-  ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  ms = ms_since(t0);
   return r.pose;
 }
 
@@ -37,12 +36,6 @@ std::string DriveOdometry::yaml() const {
            (deskew_file_ ? "true" : "false") + "\n";
   return std::string("odometry_source: lidar\nodometry_deskew: ") + (lidar_->config().deskew ? "true" : "false") +
          "\n" + lidar_->stats().yaml();
-}
-
-std::size_t DriveOdometry::failures() const {
-  if (!lidar_) return 0;
-  const auto& s = lidar_->stats();
-  return s.too_few_points + s.not_converged + s.degenerate;
 }
 
 }  // namespace segmap::app

@@ -29,8 +29,6 @@ class DriveOdometry {
   Pose next(std::size_t frame, double time_s, PointCloud& points, double& ms);
   /// "odometry_source: ...\n" and, with the front end, its failure counts (OdometryStats::yaml).
   std::string yaml() const;
-  /// Failures of the front end so far (zero with a file).
-  std::size_t failures() const;
 
  private:
   const io::KittiSequence* drive_ = nullptr;
@@ -44,6 +42,11 @@ struct OdometryChoice {
   const io::KittiSequence* file = nullptr;  ///< null: the LiDAR odometry
   odometry::LidarOdometryConfig lidar;
   bool deskew = false;  ///< the scans need de-skewing (KittiSequence::needs_deskew)
+  /// The odometry of one drive: the file's poses multiplied by `file_rebase`, or the front end started at
+  /// `lidar_start`.
+  DriveOdometry make(const Pose& file_rebase, const Pose& lidar_start) const {
+    return file ? DriveOdometry(*file, file_rebase) : DriveOdometry(lidar, deskew, lidar_start);
+  }
 };
 
 }  // namespace segmap::app

@@ -141,14 +141,10 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   // knows where another's frame is (the odometry file's frame is the first robot's; the LiDAR
   // odometry of the first robot starts at the ground truth's first pose, when there is one).
   std::vector<DriveOdometry> robot_odometry;
-  for (std::size_t r = 0; r < n_r; ++r) {
-    if (odometry_choice.file)
-      robot_odometry.emplace_back(*odometry_choice.file,
-                            r == 0 ? Pose::Identity() : odometry_choice.file->pose_velo(frames[r * per]).inverse());
-    else
-      robot_odometry.emplace_back(odometry_choice.lidar, odometry_choice.deskew,
-                                  r == 0 && have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity());
-  }
+  for (std::size_t r = 0; r < n_r; ++r)
+    robot_odometry.push_back(odometry_choice.make(
+        r == 0 || !odometry_choice.file ? Pose::Identity() : odometry_choice.file->pose_velo(frames[r * per]).inverse(),
+        r == 0 && have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity()));
   std::vector<PoseList> truth(n_r);
   std::size_t intra_gated = 0, inter_gated = 0, linked_scans = 0;
   app::Progress prog("robots", per, "steps");

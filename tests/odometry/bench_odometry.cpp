@@ -10,19 +10,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include "segmap/common/statistics.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/odometry/lidar_odometry.hpp"
 
 using namespace segmap;
-
-namespace {
-double median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  const std::size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App cli{"LiDAR odometry front end: ms a scan by phase", "bench_odometry"};

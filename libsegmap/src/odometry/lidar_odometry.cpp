@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <thread>
@@ -12,15 +11,13 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/common/pose_math.hpp"
+#include "segmap/common/timing.hpp"
 #include "segmap/config/fields.hpp"
 #include "segmap/mapping/scan_deskew.hpp"
 
 namespace segmap::odometry {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 using Vec6 = Eigen::Matrix<double, 6, 1>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
@@ -52,6 +49,12 @@ void for_chunks(std::size_t chunks, int threads, F&& f) {
 }
 
 constexpr std::size_t kChunk = 512;
+
+/// How far a motion moves a point at `range` (KISS-ICP's model error): its translation plus the chord the
+/// rotation sweeps at that range.
+double motion_extent(const Pose& motion, double range) {
+  return motion.translation().norm() + 2.0 * range * std::sin(0.5 * Eigen::AngleAxisd(motion.rotation()).angle());
+}
 
 }  // namespace
 
@@ -85,11 +88,10 @@ std::vector<Eigen::Vector3d> voxel_downsample(const std::vector<Eigen::Vector3d>
   std::vector<Eigen::Vector3d> out;
   out.reserve(points.size() / 4);
   const double inv = 1.0 / voxel_m;
-  constexpr double kLim = (1 << 20) - 2;
   for (const Eigen::Vector3d& p : points) {
-    const auto k = [&](double c) { return static_cast<std::int32_t>(std::clamp(std::floor(c * inv), -kLim, kLim)); };
     bool inserted = false;
-    seen.find_or_insert(k(p.x()), k(p.y()), k(p.z()), 0, inserted);
+    seen.find_or_insert(voxel_coordinate(p.x(), inv), voxel_coordinate(p.y(), inv), voxel_coordinate(p.z(), inv), 0,
+                        inserted);
     if (inserted) out.push_back(p);
   }
   return out;
@@ -278,17 +280,12 @@ OdometryResult LidarOdometry::process(const PointCloud& points, double time_s, c
   res.threshold_m = sigma;
   bool add_to_map = true;
   ++stats_.scans;
-  if (first || map_.num_points() == 0) {
-    res.status = OdometryStatus::kFirst;
-    if (source.size() < static_cast<std::size_t>(config_.min_points)) {
-      res.status = OdometryStatus::kTooFewPoints;
-      ++stats_.too_few_points;
-      add_to_map = false;
-    }
-  } else if (source.size() < static_cast<std::size_t>(config_.min_points)) {
+  if (source.size() < static_cast<std::size_t>(config_.min_points)) {
     res.status = OdometryStatus::kTooFewPoints;
     ++stats_.too_few_points;
     add_to_map = false;
+  } else if (first || map_.num_points() == 0) {
+    res.status = OdometryStatus::kFirst;
   } else {
     t0 = Clock::now();
     const double prepared_ms = res.deskew_ms + res.downsample_ms;
@@ -301,10 +298,9 @@ OdometryResult LidarOdometry::process(const PointCloud& points, double time_s, c
     for (int retry = 0; deskew && retry < config_.deskew_retries && icp.converged && icp.pose.matrix().allFinite();
          ++retry) {
       const Vec6 v = se3_log(poses_.back().inverse() * icp.pose) / dt;
-      const Pose change = se3_exp((v - used) * config_.revolution_s);
-      const double moved = change.translation().norm() +
-                           2.0 * config_.max_range_m * std::sin(0.5 * Eigen::AngleAxisd(change.rotation()).angle());
-      if (!v.allFinite() || moved < config_.deskew_retry_m) break;
+      if (!v.allFinite() ||
+          motion_extent(se3_exp((v - used) * config_.revolution_s), config_.max_range_m) < config_.deskew_retry_m)
+        break;
       used = v;
       prepare(used);
       icp = register_scan(source, map_, icp.pose, 3.0 * sigma, sigma / 3.0, config_.max_iterations, config_.convergence,
@@ -330,11 +326,8 @@ OdometryResult LidarOdometry::process(const PointCloud& points, double time_s, c
       }
       stats_.min_condition = std::min(stats_.min_condition, res.condition);
       if (res.status == OdometryStatus::kRegistered) ++stats_.registered;
-      // The adaptive threshold: how far registrations move from the prediction (KISS-ICP's model error:
-      // translation plus the displacement of a point at max range by the rotation).
-      const Pose dev = prediction.inverse() * pose;
-      const double angle = Eigen::AngleAxisd(dev.rotation()).angle();
-      const double err = dev.translation().norm() + 2.0 * config_.max_range_m * std::sin(0.5 * angle);
+      // The adaptive threshold: how far registrations move from the prediction.
+      const double err = motion_extent(prediction.inverse() * pose, config_.max_range_m);
       if (err > config_.min_motion_m) {
         model_sse_ += err * err;
         ++model_samples_;

@@ -21,12 +21,7 @@ VoxelPointMap::VoxelPointMap(double voxel_size_m, int max_points_per_voxel)
 }
 
 VoxelPointMap::Key VoxelPointMap::key_of(const Eigen::Vector3d& p) const {
-  // Beyond +-2^20 voxels the hash key wraps; clamp (such points are never near anything real).
-  constexpr double kLim = (1 << 20) - 2;
-  const auto k = [&](double c) {
-    return static_cast<std::int32_t>(std::clamp(std::floor(c * inv_voxel_), -kLim, kLim));
-  };
-  return {k(p.x()), k(p.y()), k(p.z())};
+  return {voxel_coordinate(p.x(), inv_voxel_), voxel_coordinate(p.y(), inv_voxel_), voxel_coordinate(p.z(), inv_voxel_)};
 }
 
 void VoxelPointMap::add(const std::vector<Eigen::Vector3d>& points) {

@@ -4,6 +4,8 @@
 // voxels that a ball of the query's maximum distance touches. Voxels far from the vehicle are
 // dropped, so its size stays bounded over a drive of any length.
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -13,6 +15,13 @@
 #include "segmap/mapping/voxel_hash_index.hpp"
 
 namespace segmap::odometry {
+
+/// Integer voxel coordinate of `c` for voxels of side 1 / `inv_voxel`, clamped within the hash key's
+/// +-2^20 (beyond it keys would wrap; such points are never near anything real).
+inline std::int32_t voxel_coordinate(double c, double inv_voxel) {
+  constexpr double kLim = (1 << 20) - 2;
+  return static_cast<std::int32_t>(std::clamp(std::floor(c * inv_voxel), -kLim, kLim));
+}
 
 class VoxelPointMap {
  public:
