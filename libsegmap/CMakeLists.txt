@@ -89,11 +89,13 @@ endif()
 target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 segmap_add_app(segmap-odometry apps/odometry.cpp)
 target_compile_definitions(segmap-odometry PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-segmap_add_app(segmap-eval apps/eval.cpp)
+segmap_add_app(segmap-eval apps/eval.cpp apps/eval_scan_pairs.cpp)
 target_link_libraries(segmap-eval PRIVATE segmap_cnn)
 target_compile_definitions(segmap-eval PRIVATE
-  SEGMAP_PLOT_EVAL_SCRIPT="${PROJECT_SOURCE_DIR}/experiments/plot_eval.py")
-install(PROGRAMS ${PROJECT_SOURCE_DIR}/experiments/plot_eval.py DESTINATION ${CMAKE_INSTALL_DATADIR}/segmap)
+  SEGMAP_PLOT_EVAL_SCRIPT="${PROJECT_SOURCE_DIR}/experiments/plot_eval.py"
+  SEGMAP_PLOT_SCAN_PAIRS_SCRIPT="${PROJECT_SOURCE_DIR}/experiments/plot_scan_pairs.py")
+install(PROGRAMS ${PROJECT_SOURCE_DIR}/experiments/plot_eval.py ${PROJECT_SOURCE_DIR}/experiments/plot_scan_pairs.py
+        DESTINATION ${CMAKE_INSTALL_DATADIR}/segmap)
 
 # --- install as a CMake package: find_package(segmap) gives segmap::segmap ---
 include(CMakePackageConfigHelpers)

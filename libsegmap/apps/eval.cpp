@@ -8,6 +8,7 @@
 #include <map>
 #include <sstream>
 
+#include "eval_scan_pairs.hpp"
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/common/error.hpp"
@@ -151,8 +152,18 @@ int main(int argc, char** argv) {
   app.add_option("--model", models, "NAME=model.pt, a TorchScript model exported by segmap-train (repeatable)");
   app.add_option("--baseline", baselines, "Handcrafted baseline to include: eigen (repeatable)");
   app.add_option("--out", out_dir, "Output folder")->capture_default_str();
+  app::ScanPairOptions scan_pairs;
+  auto* sp = app.add_subcommand("scan-pairs",
+                                "Retrieval between the segments of pairs of real scans with poses (a KITTI-layout "
+                                "folder): each side segmented as segmap-localize does, segments paired by centroid, "
+                                "each ranked among the other side's segments by descriptor distance");
+  app::add_scan_pair_options(*sp, scan_pairs);
 
   return app::run(app, argc, argv, [&] {
+    if (sp->parsed()) {
+      app::set_verbose(scan_pairs.common.verbose);
+      return app::run_scan_pairs(scan_pairs);
+    }
     app::set_verbose(common.verbose);
     EvalConfig cfg;
     if (app::load_or_print(common, cfg)) return 0;
