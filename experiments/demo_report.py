@@ -131,6 +131,21 @@ def main():
         ("ROC AUC, eigenvalue baseline", num(auc.get("eigen", {}).get("auc")), "eval/auc.csv", ""),
         ("median k at completeness 90-100 %, SegMap", num(median_k("segmap", 0.9), "%.1f"), "eval/kneighbours.csv", "about 1 order of magnitude below the baseline"),
         ("median k at completeness 90-100 %, eigen", num(median_k("eigen", 0.9), "%.1f"), "eval/kneighbours.csv", ""),
+    ]
+    real = {(r["descriptor"], r["class"]): r for r in read_csv(os.path.join(d, "eval-real", "scan_pairs_overall.csv"))}
+    if real:
+        pairs = read_csv(os.path.join(d, "eval-real", "scan_pairs.csv"))
+        n_pairs = len({(r["dataset"], r["sequence"], r["a"], r["b"]) for r in pairs})
+
+        def real_row(name):
+            r = real.get((name, "all"), {})
+            return "%s / %s / %s" % (num(r.get("top1")), num(r.get("top5")), num(r.get("median_rank"), "%.1f"))
+        rows += [
+            ("real KITTI scan pairs (%d pairs, %s queries): top-1 / top-5 / median rank, SegMap" % (n_pairs, real.get(("segmap", "all"), {}).get("queries", "-")),
+             real_row("segmap"), "eval-real/scan_pairs_overall.csv", ""),
+            ("real KITTI scan pairs: top-1 / top-5 / median rank, eigen", real_row("eigen"), "eval-real/scan_pairs_overall.csv", ""),
+        ]
+    rows += [
         ("classification accuracy (validation, train town)", num(last.get(acc_key)) if acc_key else "-", "runs/segmap/metrics.csv", "0.43 over 2500 classes"),
         ("reconstruction ratio (test drive, 64-d)", num(rec.get("segmap", {}).get("reconstruction_ratio")), "eval/reconstruction.csv", "0.91"),
         ("semantic head accuracy train / validation", "%s / %s" % (num(sem_train), num(sem_val)), "runs/segmap/semantic_metrics.csv", "0.89 / 0.85"),
@@ -185,6 +200,7 @@ def main():
         ("eval/roc.png", "ROC of descriptor distances (test drive): SegMap against the eigenvalue baseline"),
         ("eval/kneighbours.png", "Neighbours needed to retrieve the correct segment versus segment completeness (median, log scale)"),
         ("eval/kneighbours_box.png", "The same as box plots"),
+        ("eval-real/scan_pairs.png", "Real KITTI scan pairs: top-1 per pair and the ranks of the corresponding segments"),
         ("runs/segmap/loss.png", "Training: classification and scaled reconstruction loss"),
         ("loc/trajectory.png", "Test drive: ground truth, odometry, and with SegMap loop closures"),
         ("loc/position_error_cdf.png", "Online: position error CDF over the test drive, odometry against loop-closed"),
@@ -199,6 +215,10 @@ def main():
     if os.path.exists(summary):
         lines += ["## Descriptor evaluation (eval/summary.md)", ""]
         lines += [l.rstrip("\n") for l in open(summary) if not l.startswith("# ")]
+    real_md = os.path.join(d, "eval-real", "scan_pairs.md")
+    if os.path.exists(real_md):
+        lines += ["", "## Real KITTI scan pairs (eval-real/scan_pairs.md)", ""]
+        lines += [l.rstrip("\n") for l in open(real_md) if not l.startswith("# ")]
     plys = []
     for root, _, files in os.walk(d):
         plys += [os.path.relpath(os.path.join(root, f), d) for f in files if f.endswith(".ply")]

@@ -12,6 +12,8 @@
 # --force. --quick runs a tiny version (a couple of minutes), used by the test suite.
 # --kitti DIR runs the same on real KITTI (the folder of the official odometry download,
 # holding sequences/ and poses/): train on 05,06, test on 00, as in the paper.
+# When SEGMAP_KITTI_FIXTURES (and SEGMAP_KITTI_ODOMETRY) name the real KITTI extracts, the
+# descriptor is also scored on their scan pairs (segmap-eval scan-pairs) and the report says how.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$(pwd)
@@ -27,7 +29,7 @@ while [ $# -gt 0 ]; do
     --quick) QUICK=1; shift ;;
     --kitti) KITTI=$2; shift 2 ;;
     --no-build) BUILD=0; shift ;;
-    -h|--help) sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,16p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "demo: unknown option '$1' (try --help)" >&2; exit 2 ;;
   esac
 done
@@ -39,7 +41,7 @@ TIMES="$OUT/stage_times.csv"
 [ "$FORCE" = 1 ] && rm -f "$OUT"/.done-* "$TIMES"
 [ -f "$TIMES" ] || echo "stage,seconds" > "$TIMES"
 
-N_STAGES=8
+N_STAGES=9
 STAGE_NO=0
 # run_stage NAME DESCRIPTION COMMAND...: runs unless already done; records its wall time.
 run_stage() {
@@ -128,6 +130,20 @@ stage_eval() {
     --set box_plot=segmap,eigen "${EVAL_SET[@]}" --out "$OUT/eval"
 }
 
+# Real scans: the descriptor on the scan pairs of the real KITTI extracts (configs/eval/pairs-*.txt).
+real_pairs_args() {
+  REAL_PAIRS=()
+  [ -n "${SEGMAP_KITTI_FIXTURES:-}" ] && [ -d "$SEGMAP_KITTI_FIXTURES/sequences" ] &&
+    REAL_PAIRS+=(--kitti "$SEGMAP_KITTI_FIXTURES" --pairs configs/eval/pairs-kitti-fixtures.txt)
+  [ -n "${SEGMAP_KITTI_ODOMETRY:-}" ] && [ -d "$SEGMAP_KITTI_ODOMETRY/sequences" ] &&
+    REAL_PAIRS+=(--kitti "$SEGMAP_KITTI_ODOMETRY" --pairs configs/eval/pairs-kitti-odometry.txt)
+  return 0
+}
+stage_eval_real() {
+  "$BIN/segmap-eval" scan-pairs "${REAL_PAIRS[@]}" --model "segmap=$OUT/runs/segmap/model.pt" --baseline eigen \
+    --out "$OUT/eval-real"
+}
+
 stage_localize() {
   local kitti_dir="$OUT/sim/test" seq=00
   [ -n "$KITTI" ] && kitti_dir=$KITTI
@@ -163,6 +179,13 @@ fi
 run_stage extract "extract segments and ground-truth correspondences (HDF5)" stage_extract
 run_stage train "train the SegMap descriptor (SegMini, 480 steps) and its semantic head" stage_train
 run_stage eval "evaluate SegMap against the eigenvalue baseline (ROC, k-neighbours)" stage_eval
+real_pairs_args
+if [ ${#REAL_PAIRS[@]} -gt 0 ]; then
+  run_stage eval_real "score SegMap and the eigenvalue baseline on real KITTI scan pairs" stage_eval_real
+else
+  STAGE_NO=$((STAGE_NO + 1)); rm -f "$OUT/.done-eval_real"
+  echo; echo "=== [demo ${STAGE_NO}/${N_STAGES}] real KITTI scan pairs: skipped (set SEGMAP_KITTI_FIXTURES to the real extracts)"
+fi
 run_stage localize "online loop closure with pose-graph correction on the test drive" stage_localize
 run_stage localize_map_query "global localization on the test drive (map from its first scans, queries from the rest)" stage_localize_map_query
 run_stage report "write the report" stage_report
