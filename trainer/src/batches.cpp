@@ -27,7 +27,13 @@ void build_batch(const dataset::SegmentDataset& data, const std::vector<std::uin
     if (augment && augment->enabled) {
       const std::size_t g = first_index + i;
       std::mt19937_64 rng(mix_seed(sample_seed, g));
-      s = description::voxelize_segment(augment_points(obs.points, *augment, rng), pre, &out.voxels[i * cells]);
+      // The sensor effects come first, from their own streams; with all of them off augment_points gets the
+      // dataset's points and its generator alone decides the sample.
+      const bool sense = has_sensor_effects(*augment);
+      const auto sensed = sense ? augment_sensor_effects(obs.points, *augment, mix_seed(sample_seed, g, 0x5e45))
+                                : std::vector<Eigen::Vector3f>{};
+      s = description::voxelize_segment(augment_points(sense ? sensed : obs.points, *augment, rng), pre,
+                                        &out.voxels[i * cells]);
       if (draw_flip(*augment, mix_seed(sample_seed, g, 0xf11b))) rotate_grid_180(&out.voxels[i * cells], pre);
     } else {
       s = description::voxelize_segment(obs.points, pre, &out.voxels[i * cells]);

@@ -29,6 +29,7 @@ namespace segmap::trainer {
 
 void check_train_config(const TrainConfig& cfg) {
   description::check_preprocessing(cfg.preprocessing);
+  check_augmentation_config(cfg.augmentation);
   const auto& l = cfg.loss;
   if (cfg.epochs > 0 && l.classification_weight <= 0 && l.reconstruction_weight <= 0 && l.triplet_weight <= 0)
     throw ConfigError("every loss weight is 0 (loss.classification_weight, loss.reconstruction_weight, "

@@ -76,13 +76,26 @@ struct LossConfig {
   }
 };
 
-/// Applied to every training sample at every epoch, before voxelization.
+/// Applied to every training sample at every epoch, before voxelization. The sensor effects (jitter,
+/// resampling, scan lines, holes, ground remnants; trainer/augmentation.hpp) are off by default and run before
+/// removal, occlusion and rotation, each from its own seeded stream.
 struct AugmentationConfig {
   bool enabled = true;
   bool rotate = true;                   ///< random rotation about z
   double max_removed_fraction = 0.1;    ///< random removal of U[0, this] of the points
   double max_occluded_fraction = 0.5;   ///< points on one side of a random plane, U[0, this]
   double flip_probability = 0.0;        ///< rotate the aligned grid by 180 degrees about z
+  double jitter_sigma_m = 0.0;          ///< Gaussian noise per point and axis (0: off)
+  double resample_probability = 0.0;    ///< re-voxelize at U[0.1, max_resample_voxel_m] (0: off)
+  double max_resample_voxel_m = 0.3;
+  double scanline_probability = 0.0;    ///< keep only the rings of a virtual LiDAR (0: off)
+  double min_scanline_spacing_deg = 0.33;
+  double max_scanline_spacing_deg = 0.5;
+  double min_scanline_range_m = 5.0;
+  double max_scanline_range_m = 40.0;
+  int max_holes = 0;                    ///< remove the points in up to this many vertical cylinders (0: off)
+  double max_hole_radius_m = 0.5;
+  double ground_remnant_probability = 0.0;  ///< add a ground patch at the segment's bottom (0: off)
 
   template <class V>
   void visit(V& v) {
@@ -96,6 +109,50 @@ struct AugmentationConfig {
             "Rotate the aligned, voxelized segment by 180 degrees about the vertical axis with this probability: "
             "the alignment's flip rule decides by where the points are, and a segment seen from the other side "
             "of the street can come out flipped; this teaches the descriptor not to depend on it.",
+            {0.0, 1.0});
+    v.field("jitter_sigma_m", jitter_sigma_m,
+            "Sensor effects (this and the keys below; all off by default, applied in the order ground remnant, "
+            "holes, scan lines, resampling, jitter, before the removal, occlusion and rotation above). "
+            "Jitter: add Gaussian noise of this standard deviation [m] to every coordinate of every point "
+            "(range noise, mixed points at depth edges). 0: off.",
+            {0.0, 0.2});
+    v.field("resample_probability", resample_probability,
+            "With this probability re-voxelize the segment at a voxel side U[0.1, max_resample_voxel_m] on a "
+            "randomly shifted grid, one point per occupied voxel at the centroid of its points: the sparser look "
+            "of a segment seen from afar or in few scans. 0: off.",
+            {0.0, 1.0});
+    v.field("max_resample_voxel_m", max_resample_voxel_m, "Largest voxel side of the resampling [m].", {0.1, 1.0});
+    v.field("scanline_probability", scanline_probability,
+            "With this probability keep only the points on the rings of a virtual spinning LiDAR: a sensor "
+            "U[min_scanline_range_m, max_scanline_range_m] away horizontally from the segment's centroid in a "
+            "random direction, 1.73 m above its lowest point, with beams every U[min_scanline_spacing_deg, "
+            "max_scanline_spacing_deg] degrees of elevation at a random phase; a point is kept when a beam's cone "
+            "crosses the height of its 0.1 m map cell at the point's horizontal distance from the sensor (one "
+            "voxel per beam on a vertical surface; surfaces nearly parallel to a beam keep a wider band, as "
+            "nothing along the beam occludes). If no point is on a ring the segment is left "
+            "as it is. 0: off.",
+            {0.0, 1.0});
+    v.field("min_scanline_spacing_deg", min_scanline_spacing_deg,
+            "Smallest elevation step between the virtual LiDAR's beams [deg] (the HDL-64E: 1/3 in its upper "
+            "block, 1/2 in its lower one).", {0.05, 10.0});
+    v.field("max_scanline_spacing_deg", max_scanline_spacing_deg,
+            "Largest elevation step between the beams [deg] (at least min_scanline_spacing_deg).", {0.05, 10.0});
+    v.field("min_scanline_range_m", min_scanline_range_m,
+            "Smallest horizontal distance of the virtual LiDAR from the segment's centroid [m]; rings are more "
+            "than a voxel apart only beyond about 0.1 m / spacing (17 m at 1/3 degree).", {1.0, 200.0});
+    v.field("max_scanline_range_m", max_scanline_range_m,
+            "Largest horizontal distance of the virtual LiDAR [m] (at least min_scanline_range_m).", {1.0, 200.0});
+    v.field("max_holes", max_holes,
+            "Remove the points inside U{0, ..., this} vertical cylinders, each centred on a random point of the "
+            "segment with a radius U[0.1, max_hole_radius_m] (occlusion by poles, pedestrians, parked cars in "
+            "front). Holes that would remove every point are not cut. 0: off.",
+            {0, 16});
+    v.field("max_hole_radius_m", max_hole_radius_m, "Largest radius of a hole [m].", {0.1, 5.0});
+    v.field("ground_remnant_probability", ground_remnant_probability,
+            "With this probability add a patch of ground points next to the segment's bottom, as ground removal "
+            "leaves ground attached to objects: one point per free cell of the 0.1 m map lattice at the height of "
+            "the lowest point (+-0.02 m, and +-0.025 m horizontally), reaching U[0.3, 1.5] m beyond the footprint "
+            "(the points within 0.3 m of the lowest) on the side facing a random horizontal direction. 0: off.",
             {0.0, 1.0});
   }
 };
