@@ -19,6 +19,7 @@
 #include "segmap/evaluation/retrieval.hpp"
 #include "segmap/evaluation/roc.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/npy.hpp"
 
 using namespace segmap;
 namespace fs = std::filesystem;
@@ -230,18 +231,9 @@ int main(int argc, char** argv) {
             << "| --- | --- | --- | --- | --- | --- | --- |\n";
     for (const auto& r : runs) {
       if (cfg.write_descriptors) {
-        // NumPy .npy, version 1.0: magic, header length, a Python dict literal padded to 64 bytes, data.
-        std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': (" + std::to_string(r.desc.rows()) +
-                             ", " + std::to_string(r.desc.cols()) + "), }";
-        while ((10 + header.size() + 1) % 64 != 0) header += ' ';
-        header += '\n';
-        std::string bytes("\x93NUMPY\x01\x00", 8);
-        bytes += static_cast<char>(header.size() & 0xff);
-        bytes += static_cast<char>(header.size() >> 8);
-        bytes += header;
         const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows = r.desc;
-        bytes.append(reinterpret_cast<const char*>(rows.data()), sizeof(float) * static_cast<std::size_t>(rows.size()));
-        io::write_file_atomic(fs::path(out_dir) / ("descriptors-" + r.name + ".npy"), bytes);
+        io::write_npy_float32(fs::path(out_dir) / ("descriptors-" + r.name + ".npy"), rows.data(),
+                              std::size_t(rows.rows()), std::size_t(rows.cols()));
       }
       const auto pos_dist = evaluation::pair_distances(r.desc, pairs.positives);
       auto neg_dist = evaluation::pair_distances(r.desc, pairs.negatives);

@@ -15,6 +15,7 @@
 #include "segmap/evaluation/scan_pairs.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
+#include "segmap/io/npy.hpp"
 
 namespace segmap::app {
 
@@ -30,6 +31,7 @@ struct ScanPairEvalConfig {
   double pairs_within_m = 15.0;
   std::int32_t min_frame_gap = 1;
   bool labels = true;
+  bool write_descriptors = false;
   description::CnnDescriberConfig cnn;
   description::EigenDescriberConfig eigen;
 
@@ -47,6 +49,9 @@ struct ScanPairEvalConfig {
     v.field("min_frame_gap", min_frame_gap, "Without --pairs: frames of a pair at least this far apart in number.",
             {1, 100000000});
     v.field("labels", labels, "Read SemanticKITTI labels where present (the class of each query in the CSV).");
+    v.field("write_descriptors", write_descriptors,
+            "Write every segment's descriptor as OUT/descriptors-NAME.npy (float32, one row per line of "
+            "OUT/segments.csv: the span, segment id, size and centroid) for analysis with numpy.");
     v.section("cnn", cnn, "The TorchScript describer.");
     v.section("eigen", eigen, "The eigenvalue baseline: segmap-localize's 'eigen' descriptor.");
   }
@@ -273,6 +278,29 @@ int run_scan_pairs(const ScanPairOptions& o) {
      << overall.str() << "\n" << table.str();
   if (any_labels) md << "\nBy the query's class (SemanticKITTI labels): scan_pairs_overall.csv.\n";
   const fs::path out(o.out);
+  if (cfg.write_descriptors) {
+    std::string segments_csv = "dataset,sequence,span,segment,points,class,x,y,z\n";
+    for (std::size_t k = 0; k < describers.size(); ++k) {
+      std::vector<float> rows;
+      for (const auto& [key, side] : sides) {
+        const auto& m = side.descriptors[k];
+        for (Eigen::Index c = 0; c < m.cols(); ++c) rows.insert(rows.end(), m.col(c).data(), m.col(c).data() + m.rows());
+        if (k > 0) continue;
+        const auto& [d, id, span] = key;
+        for (std::size_t i = 0; i < side.segments.segments.size(); ++i) {
+          const auto& seg = side.segments.segments[i];
+          segments_csv += folder_name(o.kitti[d]) + "," + id + "," + span.text() + "," + std::to_string(seg.id) + "," +
+                          std::to_string(seg.points.size()) + "," +
+                          (side.segments.classes.empty() ? "" : segment_class_name(side.segments.classes[i])) + "," +
+                          fmt("%.3f", seg.centroid.x()) + "," + fmt("%.3f", seg.centroid.y()) + "," +
+                          fmt("%.3f", seg.centroid.z()) + "\n";
+        }
+      }
+      const std::size_t dim = std::size_t(describers[k].impl->dim());
+      io::write_npy_float32(out / ("descriptors-" + describers[k].name + ".npy"), rows.data(), rows.size() / dim, dim);
+    }
+    io::write_file_atomic(out / "segments.csv", segments_csv);
+  }
   io::write_file_atomic(out / "scan_pairs.csv", pairs_csv);
   io::write_file_atomic(out / "scan_pair_queries.csv", queries_csv);
   io::write_file_atomic(out / "scan_pairs_overall.csv", overall_csv);

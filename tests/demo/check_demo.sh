@@ -44,6 +44,18 @@ report = open(d + "/report.md").read()
 for fig in ("eval/roc.png", "eval/kneighbours.png", "runs/segmap/loss.png", "loc/trajectory.png", "loc/map.png"):
     assert fig in report, fig + " is not in report.md"
 assert "(loc/viewer/index.html)" in report, "report.md does not link the viewer"
+import os
+real = [k for k in rows if k.startswith("real KITTI scan pairs (")]
+if os.environ.get("SEGMAP_KITTI_FIXTURES"):
+    # e.g. "0.380 / 0.606 / 2.0": top-1, top-5 and median rank of SegMap on the real scan pairs
+    assert real, "SEGMAP_KITTI_FIXTURES is set but the report has no real scan-pair row"
+    top1, top5, rank = (float(x) for x in rows[real[0]].split(" / "))
+    assert 0.0 <= top1 <= top5 <= 1.0 and rank >= 1.0, "real scan-pair figures out of range: " + rows[real[0]]
+    assert "eval-real/scan_pairs.png" in report, "the real scan-pair plot is not in report.md"
+    print("demo --quick: real KITTI scan pairs, SegMap top-1 / top-5 / median rank: " + rows[real[0]])
+else:
+    assert not real, "a real scan-pair row without SEGMAP_KITTI_FIXTURES"
+    print("demo --quick: SEGMAP_KITTI_FIXTURES unset: no real scan-pair row (checked)")
 PY
 # A second run reuses every stage.
 if ! "$src/scripts/demo.sh" --quick --no-build --out "$out" > "$out/rerun.log" 2>&1; then

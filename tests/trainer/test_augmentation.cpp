@@ -1,4 +1,4 @@
-// The sensor-effect augmentations (jitter, resampling, scan lines, holes, ground remnants) against slow
+// The sensor-effect augmentations (visibility, jitter, resampling, scan lines, holes, ground remnants) against slow
 // oracles, their seeding, the defaults leaving the batches as they were, and their config keys.
 
 #include <catch2/catch.hpp>
@@ -262,6 +262,62 @@ TEST_CASE("a ground remnant is horizontal at the bottom, beyond the footprint on
   }
 }
 
+TEST_CASE("visibility keeps what a virtual sensor sees: the near faces, not the far ones", "[trainer][augmentation]") {
+  // A 2 x 1 x 1.5 m box centred on the origin in x-y, seen from 15 m along +x at sensor height.
+  const int nx = 20, ny = 10, nz = 15;
+  const Points box = lattice_box(nx, ny, nz, {-10, -5, 0}, 3);
+  const Eigen::Vector3d sensor(15.0, 0.0, 1.73);
+  const Points seen = visible_from(box, sensor);
+  REQUIRE(!seen.empty());
+  const std::set<std::tuple<float, float, float>> kept = [&] {
+    std::set<std::tuple<float, float, float>> k;
+    for (const auto& p : seen) k.insert({p.x(), p.y(), p.z()});
+    return k;
+  }();
+  std::size_t front = 0, back = 0;
+  for (const auto& p : box) {
+    const int i = int(std::floor(p.x() / kMapVoxelM)) + 10, j = int(std::floor(p.y() / kMapVoxelM)) + 5,
+              k = int(std::floor(p.z() / kMapVoxelM));
+    const bool is_kept = kept.count({p.x(), p.y(), p.z()}) > 0;
+    if (i == nx - 1) {  // the face towards the sensor
+      CHECK(is_kept);
+      ++front;
+    } else if (i == 0 && j >= 1 && j <= ny - 2 && k <= nz - 2) {  // the face behind the box
+      CHECK_FALSE(is_kept);
+      ++back;
+    }
+  }
+  CHECK(front == std::size_t(ny * nz));
+  CHECK(back == std::size_t((ny - 2) * (nz - 1)));
+  // Oracle for what stays: every point with no other point nearer to the sensor (by more than the
+  // tolerance) within 0.3 m of its line of sight is kept.
+  for (const auto& p : box) {
+    const Eigen::Vector3d v = p.cast<double>() - sensor;
+    bool clear = true;
+    for (const auto& q : box) {
+      const Eigen::Vector3d w = q.cast<double>() - sensor;
+      if (w.norm() >= v.norm() - kVisibilityToleranceM) continue;
+      if ((w - v.normalized() * w.dot(v.normalized())).norm() < 0.3) { clear = false; break; }
+    }
+    if (clear) CHECK(kept.count({p.x(), p.y(), p.z()}) == 1);
+  }
+  // A wall facing the sensor is seen whole.
+  Points wall;
+  for (int j = 0; j < 30; ++j)
+    for (int k = 0; k < 20; ++k) wall.push_back(Eigen::Vector3f(0.05f, (j - 15 + 0.5f) * 0.1f, (k + 0.5f) * 0.1f));
+  CHECK(visible_from(wall, sensor).size() == wall.size());
+  // Drawn from the configured ranges, 1.73 m above the lowest point.
+  AugmentationConfig cfg;
+  cfg.min_view_range_m = 8, cfg.max_view_range_m = 9;
+  std::mt19937_64 rng(5);
+  for (int t = 0; t < 20; ++t) {
+    const Eigen::Vector3d s = draw_viewpoint(box, cfg, rng);
+    CHECK(s.head<2>().norm() >= 8 - 0.01);
+    CHECK(s.head<2>().norm() <= 9 + 0.01);
+    CHECK(s.z() == Approx(1.73 + 0.05).margin(0.031));
+  }
+}
+
 TEST_CASE("sensor effects: off by default, seeded per sample, independent streams, never empty", "[trainer][augmentation]") {
   const auto in = car();
   AugmentationConfig defaults;
@@ -365,6 +421,7 @@ TEST_CASE("build_batch with sensor effects is a function of (seed, sample) only"
   cfg.augmentation.min_scanline_range_m = 20;
   cfg.augmentation.max_holes = 2;
   cfg.augmentation.ground_remnant_probability = 0.5;
+  cfg.augmentation.visibility_probability = 0.5;
   const auto& pre = cfg.preprocessing;
   const std::size_t cells = pre.cells();
   std::vector<std::uint32_t> obs;
@@ -376,6 +433,7 @@ TEST_CASE("build_batch with sensor effects is a function of (seed, sample) only"
   CHECK(a.scales == b.scales);
   auto off = cfg.augmentation;
   off.jitter_sigma_m = off.resample_probability = off.scanline_probability = off.ground_remnant_probability = 0;
+  off.visibility_probability = 0;
   off.max_holes = 0;
   build_batch(data, obs, pre, &off, 9, plain);
   CHECK(a.voxels != plain.voxels);
@@ -402,7 +460,8 @@ TEST_CASE("the sensor-effect keys are documented, range-checked and typo-checked
   for (const char* key : {"jitter_sigma_m: 0.0", "resample_probability: 0.0", "max_resample_voxel_m: 0.3",
                           "scanline_probability: 0.0", "min_scanline_spacing_deg: 0.33", "max_scanline_spacing_deg: 0.5",
                           "min_scanline_range_m: 5.0", "max_scanline_range_m: 40.0", "max_holes: 0",
-                          "max_hole_radius_m: 0.5", "ground_remnant_probability: 0.0"})
+                          "max_hole_radius_m: 0.5", "ground_remnant_probability: 0.0", "visibility_probability: 0.0",
+                          "min_view_range_m: 5.0", "max_view_range_m: 30.0"})
     CHECK_THAT(yaml, Contains(std::string("\n  ") + key + "\n"));
   CHECK_THAT(yaml, Contains("Range [0.0, 0.2]"));
   const auto load = [](const std::string& set) { return app::load_config<TrainConfig>("", {set}); };
@@ -414,7 +473,8 @@ TEST_CASE("the sensor-effect keys are documented, range-checked and typo-checked
                           "max_resample_voxel_m=0.05", "max_resample_voxel_m=2", "scanline_probability=-1",
                           "min_scanline_spacing_deg=0.01", "max_scanline_spacing_deg=20", "min_scanline_range_m=0.5",
                           "max_scanline_range_m=500", "max_holes=-1", "max_holes=17", "max_hole_radius_m=0.05",
-                          "ground_remnant_probability=2"}) {
+                          "ground_remnant_probability=2", "visibility_probability=1.5", "min_view_range_m=0.5",
+                          "max_view_range_m=300"}) {
     INFO(bad);
     CHECK_THROWS_WITH(load(std::string("augmentation.") + bad),
                       Contains("'augmentation." + std::string(bad).substr(0, std::string(bad).find('='))) &&
@@ -429,4 +489,7 @@ TEST_CASE("the sensor-effect keys are documented, range-checked and typo-checked
   cfg = test::tiny_config();
   cfg.augmentation.min_scanline_range_m = 50;
   CHECK_THROWS_WITH(check_train_config(cfg), Contains("augmentation.max_scanline_range_m"));
+  cfg = test::tiny_config();
+  cfg.augmentation.min_view_range_m = 40;
+  CHECK_THROWS_WITH(check_train_config(cfg), Contains("augmentation.max_view_range_m"));
 }

@@ -48,7 +48,7 @@ struct CellKeyHash {
 std::int64_t cell_of(double x, double side) { return static_cast<std::int64_t>(std::floor(x / side)); }
 
 // Seeds of the sensor effects' streams (mixed with the sample's seed).
-constexpr std::uint64_t kGroundStream = 0x6e0d, kHoleStream = 0x401e, kScanlineStream = 0x5ca1,
+constexpr std::uint64_t kVisibilityStream = 0x7151, kGroundStream = 0x6e0d, kHoleStream = 0x401e, kScanlineStream = 0x5ca1,
                         kResampleStream = 0x7e5a, kJitterStream = 0x717e;
 }  // namespace
 
@@ -112,7 +112,7 @@ bool draw_flip(const AugmentationConfig& cfg, std::uint64_t seed) {
 
 bool has_sensor_effects(const AugmentationConfig& cfg) {
   return cfg.jitter_sigma_m > 0 || cfg.resample_probability > 0 || cfg.scanline_probability > 0 ||
-         cfg.max_holes > 0 || cfg.ground_remnant_probability > 0;
+         cfg.max_holes > 0 || cfg.ground_remnant_probability > 0 || cfg.visibility_probability > 0;
 }
 
 void check_augmentation_config(const AugmentationConfig& cfg) {
@@ -120,6 +120,9 @@ void check_augmentation_config(const AugmentationConfig& cfg) {
     throw ConfigError("augmentation.min_scanline_spacing_deg (" + std::to_string(cfg.min_scanline_spacing_deg) +
                       ") is larger than augmentation.max_scanline_spacing_deg (" +
                       std::to_string(cfg.max_scanline_spacing_deg) + ")");
+  if (cfg.min_view_range_m > cfg.max_view_range_m)
+    throw ConfigError("augmentation.min_view_range_m (" + std::to_string(cfg.min_view_range_m) +
+                      ") is larger than augmentation.max_view_range_m (" + std::to_string(cfg.max_view_range_m) + ")");
   if (cfg.min_scanline_range_m > cfg.max_scanline_range_m)
     throw ConfigError("augmentation.min_scanline_range_m (" + std::to_string(cfg.min_scanline_range_m) +
                       ") is larger than augmentation.max_scanline_range_m (" +
@@ -153,6 +156,48 @@ std::vector<Eigen::Vector3f> resample_points(const std::vector<Eigen::Vector3f>&
   std::vector<Eigen::Vector3f> out(sum.size());
   for (std::size_t i = 0; i < sum.size(); ++i) out[i] = (sum[i] / static_cast<double>(count[i])).cast<float>();
   return out;
+}
+
+std::vector<Eigen::Vector3f> visible_from(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& viewpoint) {
+  if (points.empty()) return points;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : points) c += p.cast<double>();
+  c /= static_cast<double>(points.size());
+  const double bin = kVisibilityBinVoxels * kMapVoxelM / std::max(1.0, (c - viewpoint).norm());  // [rad]
+  struct Ray {
+    std::int64_t azimuth, elevation;
+    double range;
+  };
+  std::vector<Ray> rays(points.size());
+  std::unordered_map<CellKey, double, CellKeyHash> nearest;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Vector3d v = points[i].cast<double>() - viewpoint;
+    const double range = v.norm();
+    rays[i] = {cell_of(std::atan2(v.y(), v.x()), bin), cell_of(std::atan2(v.z(), v.head<2>().norm()), bin), range};
+    auto [it, fresh] = nearest.try_emplace(CellKey{rays[i].azimuth, rays[i].elevation, 0}, range);
+    if (!fresh) it->second = std::min(it->second, range);
+  }
+  std::vector<Eigen::Vector3f> kept;
+  kept.reserve(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i)
+    if (rays[i].range <= nearest.at(CellKey{rays[i].azimuth, rays[i].elevation, 0}) + kVisibilityToleranceM)
+      kept.push_back(points[i]);
+  return kept;
+}
+
+Eigen::Vector3d draw_viewpoint(const std::vector<Eigen::Vector3f>& points, const AugmentationConfig& cfg,
+                               std::mt19937_64& rng) {
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const auto& p : points) {
+    c += p.head<2>().cast<double>();
+    lowest = std::min(lowest, static_cast<double>(p.z()));
+  }
+  if (!points.empty()) c /= static_cast<double>(points.size());
+  if (points.empty()) lowest = 0;
+  const double range = uniform(rng, cfg.min_view_range_m, cfg.max_view_range_m);
+  const double dir = uniform(rng, -M_PI, M_PI);
+  return {c.x() + range * std::cos(dir), c.y() + range * std::sin(dir), lowest + kScanlineSensorHeightM};
 }
 
 ScanlinePattern draw_scanlines(const std::vector<Eigen::Vector3f>& points, const AugmentationConfig& cfg,
@@ -272,6 +317,10 @@ std::vector<Eigen::Vector3f> augment_sensor_effects(const std::vector<Eigen::Vec
                                                     const AugmentationConfig& cfg, std::uint64_t seed) {
   std::vector<Eigen::Vector3f> pts = points;
   if (pts.empty()) return pts;
+  if (cfg.visibility_probability > 0) {
+    std::mt19937_64 rng(mix_seed(seed, kVisibilityStream));
+    if (uniform(rng, 0.0, 1.0) < cfg.visibility_probability) pts = visible_from(pts, draw_viewpoint(pts, cfg, rng));
+  }
   if (cfg.ground_remnant_probability > 0) {
     std::mt19937_64 rng(mix_seed(seed, kGroundStream));
     if (uniform(rng, 0.0, 1.0) < cfg.ground_remnant_probability) {

@@ -45,6 +45,10 @@ inline constexpr double kMapVoxelM = 0.1;
 /// Height of the virtual LiDAR of the scan-line augmentation above the segment's lowest point (KITTI's
 /// documented sensor height).
 inline constexpr double kScanlineSensorHeightM = 1.73;
+/// Visibility: direction bins of this many map voxels at the segment's distance, and how much farther than
+/// the nearest point of its bin a point may be and still be seen (the thickness of a surface of voxels).
+inline constexpr double kVisibilityBinVoxels = 1.5;
+inline constexpr double kVisibilityToleranceM = 0.2;
 /// Ground remnants: points within this of the lowest point form the footprint; the patch reaches
 /// U[kMinGroundRemnantM, kMaxGroundRemnantM] beyond it.
 inline constexpr double kGroundFootprintBandM = 0.3;
@@ -70,6 +74,16 @@ struct ScanlinePattern {
 };
 /// The sensor U[min_scanline_range_m, max_scanline_range_m] from the centroid in x-y in a random direction and
 /// kScanlineSensorHeightM above the lowest point; spacing U[min, max] degrees, phase U[0, spacing).
+/// The points a sensor at `viewpoint` sees: each point's direction from it falls into a bin of
+/// kVisibilityBinVoxels map voxels at the segment centroid's distance (azimuth x elevation); a point
+/// stays when it is at most kVisibilityToleranceM farther than the nearest point of its bin. Never
+/// empty for a non-empty input.
+std::vector<Eigen::Vector3f> visible_from(const std::vector<Eigen::Vector3f>& points, const Eigen::Vector3d& viewpoint);
+/// A viewpoint U[min_view_range_m, max_view_range_m] from the centroid in x-y in a random direction,
+/// kScanlineSensorHeightM above the lowest point.
+Eigen::Vector3d draw_viewpoint(const std::vector<Eigen::Vector3f>& points, const AugmentationConfig& cfg,
+                               std::mt19937_64& rng);
+
 ScanlinePattern draw_scanlines(const std::vector<Eigen::Vector3f>& points, const AugmentationConfig& cfg,
                                std::mt19937_64& rng);
 /// The points whose map cell (floor(z / kMapVoxelM)) a beam's cone crosses at the point's horizontal distance d

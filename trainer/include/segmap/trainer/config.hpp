@@ -96,6 +96,9 @@ struct AugmentationConfig {
   int max_holes = 0;                    ///< remove the points in up to this many vertical cylinders (0: off)
   double max_hole_radius_m = 0.5;
   double ground_remnant_probability = 0.0;  ///< add a ground patch at the segment's bottom (0: off)
+  double visibility_probability = 0.0;  ///< keep only what a virtual sensor sees of the segment (0: off)
+  double min_view_range_m = 5.0;
+  double max_view_range_m = 30.0;
 
   template <class V>
   void visit(V& v) {
@@ -154,6 +157,18 @@ struct AugmentationConfig {
             "the lowest point (+-0.02 m, and +-0.025 m horizontally), reaching U[0.3, 1.5] m beyond the footprint "
             "(the points within 0.3 m of the lowest) on the side facing a random horizontal direction. 0: off.",
             {0.0, 1.0});
+    v.field("visibility_probability", visibility_probability,
+            "With this probability keep only the points a virtual sensor sees (applied first of the sensor "
+            "effects): a sensor U[min_view_range_m, max_view_range_m] away horizontally from the centroid in a "
+            "random direction, 1.73 m above the lowest point; per direction bin (about 1.5 map voxels wide at "
+            "the segment's distance) the points within 0.2 m of the nearest one stay. The observations of a "
+            "track grow by accumulation, each holding the last; this gives the views of one scan from "
+            "anywhere, which overlap only in part, as the segments of two single scans do. 0: off.",
+            {0.0, 1.0});
+    v.field("min_view_range_m", min_view_range_m, "Smallest horizontal distance of the virtual sensor [m].",
+            {1.0, 200.0});
+    v.field("max_view_range_m", max_view_range_m,
+            "Largest horizontal distance of the virtual sensor [m] (at least min_view_range_m).", {1.0, 200.0});
   }
 };
 
