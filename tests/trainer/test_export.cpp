@@ -113,6 +113,33 @@ TEST_CASE("exported model loaded by libsegmap gives the in-memory eval-mode outp
   }
 }
 
+TEST_CASE("the descriptor layer: ReLU or linear, unit length when normalized, in the exported model too",
+          "[trainer]") {
+  const auto data = test::synthetic_dataset(4, 3, 1);
+  std::vector<std::vector<Eigen::Vector3f>> segments;
+  for (const auto& o : data.observations) segments.push_back(o.points);
+  test::TempDir dir("segmap-export-descriptor");
+  for (const bool relu : {true, false})
+    for (const bool unit : {false, true}) {
+      auto cfg = test::tiny_config();
+      cfg.model.descriptor_relu = relu;
+      cfg.model.normalize_descriptor = unit;
+      auto m = trained_in_memory(cfg, data);
+      save_module(m, dir / "model.pt");
+      const description::CnnDescriber d(dir / "model.pt");
+      const auto desc = d.describe(segments);
+      INFO("relu " << relu << ", normalized " << unit);
+      REQUIRE(desc.allFinite());
+      if (relu) CHECK(desc.minCoeff() >= 0.0f);
+      else CHECK(desc.minCoeff() < 0.0f);  // a linear layer of random weights has negative outputs
+      for (Eigen::Index r = 0; r < desc.rows(); ++r) {
+        const float n = desc.row(r).norm();
+        if (unit) CHECK((n == Approx(1.0f).margin(1e-4) || n == 0.0f));
+        else CHECK(n != Approx(1.0f).margin(1e-3));
+      }
+    }
+}
+
 TEST_CASE("corrupt, foreign and mismatched model files are clear errors", "[trainer]") {
   const auto cfg = test::tiny_config();
   test::TempDir dir("segmap-badmodel");

@@ -23,7 +23,12 @@ def encode(self, x: Tensor, scales: Tensor) -> Tensor:
     h = torch.relu(torch.linear(h, self.fc1_w, self.fc1_b))
     h = torch.batch_norm(h, self.bn1_w, self.bn1_b, self.bn1_mean, self.bn1_var, self.training, 0.1, 1e-5, False)
     h = torch.dropout(h, self.dropout, self.training)
-    return torch.relu(torch.linear(h, self.fc2_w, self.fc2_b))
+    d = torch.linear(h, self.fc2_w, self.fc2_b)
+    if self.descriptor_relu:
+        d = torch.relu(d)
+    if self.normalize_descriptor:
+        d = d / torch.clamp(torch.sqrt(torch.sum(d * d, [1], True)), 1e-6)
+    return d
 
 def describe(self, x: Tensor, scales: Tensor) -> Tensor:
     return self.encode(x, scales)
@@ -81,6 +86,8 @@ torch::jit::Module build_model(const TrainConfig& cfg, int num_classes) {
   m.register_attribute("semantic_dropout", c10::FloatType::get(), mc.semantic_dropout);
   m.register_attribute("decoder_trained", c10::BoolType::get(), cfg.loss.reconstruction_weight > 0);
   m.register_attribute("semantic_trained", c10::BoolType::get(), false);
+  m.register_attribute("descriptor_relu", c10::BoolType::get(), mc.descriptor_relu);
+  m.register_attribute("normalize_descriptor", c10::BoolType::get(), mc.normalize_descriptor);
 
   auto param = [&](const std::string& name, at::Tensor t) {
     m.register_parameter(name, t.contiguous().set_requires_grad(true), false);
