@@ -32,6 +32,7 @@ struct ScanPairEvalConfig {
   std::int32_t min_frame_gap = 1;
   bool labels = true;
   bool write_descriptors = false;
+  bool l2_normalized = false;
   description::CnnDescriberConfig cnn;
   description::EigenDescriberConfig eigen;
 
@@ -52,6 +53,9 @@ struct ScanPairEvalConfig {
     v.field("write_descriptors", write_descriptors,
             "Write every segment's descriptor as OUT/descriptors-NAME.npy (float32, one row per line of "
             "OUT/segments.csv: the span, segment id, size and centroid) for analysis with numpy.");
+    v.field("l2_normalized", l2_normalized,
+            "Also score every CNN descriptor scaled to unit length, as NAME-l2: retrieval by direction only (a "
+            "zero descriptor stays zero).");
     v.section("cnn", cnn, "The TorchScript describer.");
     v.section("eigen", eigen, "The eigenvalue baseline: segmap-localize's 'eigen' descriptor.");
   }
@@ -59,8 +63,10 @@ struct ScanPairEvalConfig {
 
 struct Describer {
   std::string name;
-  std::unique_ptr<description::SegmentDescriber> impl;
+  std::unique_ptr<description::SegmentDescriber> impl;  // null: the unit-length copy of describer `source`
+  std::size_t source = 0;
   std::size_t nonfinite = 0;  // segments whose descriptor is not finite
+  int dim = 0;
 };
 
 std::string fmt(const char* f, double x) {
@@ -130,7 +136,9 @@ int run_scan_pairs(const ScanPairOptions& o) {
     if (eq == std::string::npos || eq == 0 || eq + 1 == m.size())
       throw ConfigError("--model " + m + ": expected NAME=FILE");
     describers.push_back({m.substr(0, eq), description::make_cnn_describer(m.substr(eq + 1), cfg.cnn)});
+    if (cfg.l2_normalized) describers.push_back({m.substr(0, eq) + "-l2", nullptr, describers.size() - 1});
   }
+  for (auto& d : describers) d.dim = d.impl ? d.impl->dim() : describers[d.source].impl->dim();
 
   // Open every folder and list every pair before any scan is read: a bad pair list fails at once.
   io::KittiReaderConfig kcfg;
@@ -185,8 +193,14 @@ int run_scan_pairs(const ScanPairOptions& o) {
     std::vector<const std::vector<Eigen::Vector3f>*> pts;
     for (const auto& s : side.segments.segments) pts.push_back(&s.points);
     for (auto& desc : describers) {
-      side.descriptors.push_back(pts.empty() ? recognition::DescriptorMatrix(desc.impl->dim(), 0)
-                                             : desc.impl->describe(pts));
+      if (!desc.impl) {  // unit length, a zero descriptor left as it is
+        recognition::DescriptorMatrix m = side.descriptors[desc.source];
+        for (Eigen::Index c = 0; c < m.cols(); ++c)
+          if (const float n = m.col(c).norm(); n > 0) m.col(c) /= n;
+        side.descriptors.push_back(std::move(m));
+      } else {
+        side.descriptors.push_back(pts.empty() ? recognition::DescriptorMatrix(desc.dim, 0) : desc.impl->describe(pts));
+      }
       const auto& m = side.descriptors.back();
       for (Eigen::Index c = 0; c < m.cols(); ++c) desc.nonfinite += !m.col(c).allFinite();
     }
@@ -296,7 +310,7 @@ int run_scan_pairs(const ScanPairOptions& o) {
                           fmt("%.3f", seg.centroid.z()) + "\n";
         }
       }
-      const std::size_t dim = std::size_t(describers[k].impl->dim());
+      const std::size_t dim = std::size_t(describers[k].dim);
       io::write_npy_float32(out / ("descriptors-" + describers[k].name + ".npy"), rows.data(), rows.size() / dim, dim);
     }
     io::write_file_atomic(out / "segments.csv", segments_csv);
