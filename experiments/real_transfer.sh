@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # Does the descriptor transfer to real scans? Each variant (training data, config, augmentations) is
 # trained with the demo's budget and scored side by side on the simulated test drive (segmap-eval:
-# ROC AUC, median k at completeness 90-100 % and 40-50 %) and on the real KITTI fixture scan pairs
-# (segmap-eval scan-pairs: top-1, top-5, median rank), with the eigenvalue baseline as the floor.
+# ROC AUC, median k at completeness 90-100 % and 40-50 %), on the same drive's single-scan pairs
+# (configs/eval/pairs-demo-test.txt: the real pairs' protocol on simulated scans) and on the real KITTI
+# fixture scan pairs (segmap-eval scan-pairs: top-1, top-5, median rank), with the eigenvalue baseline
+# as the floor.
 #
 #   experiments/real_transfer.sh OUT [--only NAME,NAME] [--list]
 #
@@ -15,6 +17,8 @@ cd "$(dirname "$0")/.."
 usage() { sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; }
 BIN=${SEGMAP_BUILD_DIR:-build}/bin
 DEMO=${DEMO:-demo-out}
+# Where the variants' own training files are (data=$RT_DATA/NAME.h5; experiments/real_transfer_data.sh makes them).
+RT_DATA=${RT_DATA:-$DEMO/data}
 OUT=""
 ONLY=""
 LIST=0
@@ -35,14 +39,30 @@ BUDGET="epochs=4 max_batches_per_epoch=120 max_val_samples=1000 semantic.epochs=
 VARIANTS=(
   "demo|configs/train/segmini-recipe.yaml|"
   "demo-seed2|configs/train/segmini-recipe.yaml|seed=2"
+  "ground|configs/train/segmini-recipe.yaml|augmentation.ground_remnant_probability=0.5"
+  "jitter|configs/train/segmini-recipe.yaml|augmentation.jitter_sigma_m=0.02"
+  "holes|configs/train/segmini-recipe.yaml|augmentation.max_holes=3"
+  "scanlines|configs/train/segmini-recipe.yaml|augmentation.scanline_probability=0.5 augmentation.min_scanline_range_m=15"
+  "resample|configs/train/segmini-recipe.yaml|augmentation.resample_probability=0.5 augmentation.max_resample_voxel_m=0.25"
+  "occlusion0.8|configs/train/segmini-recipe.yaml|augmentation.max_occluded_fraction=0.8"
+  "real|configs/train/segmini-real.yaml|"
+  "veg|configs/train/segmini-recipe.yaml|data=$RT_DATA/veg.h5"
+  "multi|configs/train/segmini-recipe.yaml|data=$RT_DATA/multi.h5"
+  "segmap-arch|configs/train/segmap.yaml|max_batches_per_epoch=60"
+  "visibility|configs/train/segmini-recipe.yaml|augmentation.visibility_probability=0.5"
+  "visibility1|configs/train/segmini-recipe.yaml|augmentation.visibility_probability=1"
+  "linear|configs/train/segmini-recipe.yaml|model.descriptor_relu=false"
+  "unit|configs/train/segmini-recipe.yaml|model.normalize_descriptor=true"
+  "linear-unit|configs/train/segmini-recipe.yaml|model.descriptor_relu=false model.normalize_descriptor=true"
+  "multi-x4|configs/train/segmini-recipe.yaml|data=$RT_DATA/multi.h5 max_batches_per_epoch=480"
 )
 if [ "$LIST" = 1 ]; then printf '%s\n' "${VARIANTS[@]}" | cut -d'|' -f1; exit 0; fi
 [ -n "$OUT" ] || { usage >&2; exit 2; }
 [ -n "${SEGMAP_KITTI_FIXTURES:-}" ] || { echo "real_transfer: set SEGMAP_KITTI_FIXTURES (../shared/kitti)" >&2; exit 2; }
-for f in "$DEMO/data/train.h5" "$DEMO/data/test.h5"; do
+for f in "$DEMO/data/train.h5" "$DEMO/data/test.h5" "$DEMO/sim/test/poses/00.txt"; do
   [ -f "$f" ] || { echo "real_transfer: $f is missing: run scripts/demo.sh first (or DEMO=DIR)" >&2; exit 2; }
 done
-mkdir -p "$OUT/runs" "$OUT/eval" "$OUT/real"
+mkdir -p "$OUT/runs" "$OUT/eval" "$OUT/real" "$OUT/simpairs"
 PAIRS=(--kitti "$SEGMAP_KITTI_FIXTURES" --pairs configs/eval/pairs-kitti-fixtures.txt)
 if [ -n "${SEGMAP_KITTI_ODOMETRY:-}" ]; then
   PAIRS+=(--kitti "$SEGMAP_KITTI_ODOMETRY" --pairs configs/eval/pairs-kitti-odometry.txt)
@@ -52,7 +72,7 @@ fi
 field() { awk -F, -v p="$2" -v c="$3" 'index($0, p) == 1 { print $c; exit }' "$1"; }
 
 CSV=$OUT/ablation.csv
-echo "variant,config,sets,train_seconds,sim_roc_auc,sim_median_k_complete,sim_median_k_40_50,real_queries,real_top1,real_top5,real_median_rank" > "$CSV.tmp"
+echo "variant,config,sets,train_seconds,sim_roc_auc,sim_median_k_complete,sim_median_k_40_50,sim_pairs_top1,real_queries,real_top1,real_top5,real_median_rank" > "$CSV.tmp.$$"
 for v in "${VARIANTS[@]}"; do
   IFS='|' read -r name config sets <<< "$v"
   if [ -n "$ONLY" ] && [[ ",$ONLY," != *",$name,"* ]]; then continue; fi
@@ -76,21 +96,27 @@ for v in "${VARIANTS[@]}"; do
     "$BIN/segmap-eval" scan-pairs "${PAIRS[@]}" --model "$name=$run/model.pt" --baseline eigen \
       --out "$OUT/real/$name" > /dev/null
   fi
+  if [ ! -f "$OUT/simpairs/$name/scan_pairs_overall.csv" ]; then
+    "$BIN/segmap-eval" scan-pairs --kitti "$DEMO/sim/test" --pairs configs/eval/pairs-demo-test.txt \
+      --model "$name=$run/model.pt" --baseline eigen --out "$OUT/simpairs/$name" > /dev/null
+  fi
   auc=$(field "$OUT/eval/$name/auc.csv" "$name," 2)
   kc=$(awk -F, -v n="$name" '$1 == n && $2 == "0.900" { print $5 }' "$OUT/eval/$name/kneighbours.csv")
   kp=$(awk -F, -v n="$name" '$1 == n && $2 == "0.400" { print $5 }' "$OUT/eval/$name/kneighbours.csv")
   o=$OUT/real/$name/scan_pairs_overall.csv
-  echo "$name,$config,$sets,$(cat "$run/.done"),$auc,$kc,$kp,$(field "$o" "$name,all," 3),$(field "$o" "$name,all," 5),$(field "$o" "$name,all," 6),$(field "$o" "$name,all," 4)" >> "$CSV.tmp"
+  sp=$(field "$OUT/simpairs/$name/scan_pairs_overall.csv" "$name,all," 5)
+  echo "$name,$config,$sets,$(cat "$run/.done"),$auc,$kc,$kp,$sp,$(field "$o" "$name,all," 3),$(field "$o" "$name,all," 5),$(field "$o" "$name,all," 6),$(field "$o" "$name,all," 4)" >> "$CSV.tmp.$$"
   echo "real_transfer: $name done" >&2
 done
 # The eigenvalue baseline's row, from any variant's real-pair run.
 o=$(ls "$OUT"/real/*/scan_pairs_overall.csv 2>/dev/null | head -1)
-[ -n "$o" ] && echo "eigen,,,0,,,,$(field "$o" "eigen,all," 3),$(field "$o" "eigen,all," 5),$(field "$o" "eigen,all," 6),$(field "$o" "eigen,all," 4)" >> "$CSV.tmp"
-mv "$CSV.tmp" "$CSV"
+so=$(ls "$OUT"/simpairs/*/scan_pairs_overall.csv 2>/dev/null | head -1)
+[ -n "$o" ] && echo "eigen,,,0,,,,$([ -n "$so" ] && field "$so" "eigen,all," 5),$(field "$o" "eigen,all," 3),$(field "$o" "eigen,all," 5),$(field "$o" "eigen,all," 6),$(field "$o" "eigen,all," 4)" >> "$CSV.tmp.$$"
+mv "$CSV.tmp.$$" "$CSV"
 {
-  echo "| variant | settings | sim ROC AUC | sim median k 90-100 % | sim median k 40-50 % | real queries | real top-1 | real top-5 | real median rank |"
-  echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
-  tail -n +2 "$CSV" | awk -F, '{ printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", $1, ($3 == "" ? "-" : $3), $5, $6, $7, $8, $9, $10, $11 }'
-} > "$OUT/ablation.md.tmp"
-mv "$OUT/ablation.md.tmp" "$OUT/ablation.md"
+  echo "| variant | settings | sim ROC AUC | sim median k 90-100 % | sim median k 40-50 % | sim scan pairs top-1 | real queries | real top-1 | real top-5 | real median rank |"
+  echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+  tail -n +2 "$CSV" | awk -F, '{ printf "| %s | %s | %s | %s | %s | %s | %s | %s | %s | %s |\n", $1, ($3 == "" ? "-" : $3), $5, $6, $7, $8, $9, $10, $11, $12 }'
+} > "$OUT/ablation.md.tmp.$$"
+mv "$OUT/ablation.md.tmp.$$" "$OUT/ablation.md"
 cat "$OUT/ablation.md"

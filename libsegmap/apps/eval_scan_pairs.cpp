@@ -1,5 +1,6 @@
 #include "eval_scan_pairs.hpp"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -222,6 +223,9 @@ int run_scan_pairs(const ScanPairOptions& o) {
   table << " |\n";
   std::vector<std::vector<evaluation::PairQuery>> all(describers.size());
   std::vector<std::map<SegmentClass, std::vector<evaluation::PairQuery>>> by_class(describers.size());
+  // By how much the two segments of a correspondence differ in size (points): a view of a part against the
+  // whole, or a segment the other scan splits or merges.
+  std::vector<std::array<std::vector<evaluation::PairQuery>, 2>> by_size(describers.size());
   std::size_t total_correspondences = 0;
   for (const auto& j : jobs) {
     const Side& a = sides.at({j.dataset, j.pair.sequence, j.pair.a});
@@ -255,6 +259,8 @@ int run_scan_pairs(const ScanPairOptions& o) {
                        (qs.segments.classes.empty() ? "" : segment_class_name(cls)) + "," + std::to_string(x.rank) +
                        "," + std::to_string(x.candidates) + "\n";
         if (!qs.segments.classes.empty()) by_class[k][cls].push_back(x);
+        const double np = double(ps.segments.segments[x.partner].points.size()), nq = double(seg.points.size());
+        by_size[k][std::max(np, nq) >= 2.0 * std::min(np, nq)].push_back(x);
       }
       all[k].insert(all[k].end(), q.begin(), q.end());
     }
@@ -264,6 +270,9 @@ int run_scan_pairs(const ScanPairOptions& o) {
   overall << "| descriptor | queries | top-1 | top-5 | median rank | chance top-1 | non-finite descriptors |\n"
           << "| --- | --- | --- | --- | --- | --- | --- |\n";
   std::string overall_csv = "descriptor,class,queries,median_rank,top1,top5,chance_top1\n";
+  std::ostringstream size_table;
+  size_table << "| descriptor | queries, sizes within 2x | top-1 | queries, sizes 2x or more apart | top-1 |\n"
+             << "| --- | --- | --- | --- | --- |\n";
   for (std::size_t k = 0; k < describers.size(); ++k) {
     const auto s = evaluation::summarize_ranks(all[k]);
     overall << "| " << describers[k].name << " | " << s.queries << " | " << fmt("%.3f", s.top1) << " | "
@@ -275,6 +284,11 @@ int run_scan_pairs(const ScanPairOptions& o) {
     };
     row("all", s);
     for (const auto& [cls, q] : by_class[k]) row(segment_class_name(cls), evaluation::summarize_ranks(q));
+    row("sizes-within-2x", evaluation::summarize_ranks(by_size[k][0]));
+    row("sizes-2x-apart", evaluation::summarize_ranks(by_size[k][1]));
+    const auto within = evaluation::summarize_ranks(by_size[k][0]), apart = evaluation::summarize_ranks(by_size[k][1]);
+    size_table << "| " << describers[k].name << " | " << within.queries << " | " << fmt("%.3f", within.top1) << " | "
+               << apart.queries << " | " << fmt("%.3f", apart.top1) << " |\n";
     if (describers[k].nonfinite)
       warn("descriptor '" + describers[k].name + "': " + std::to_string(describers[k].nonfinite) +
            " segments have a non-finite descriptor (ranked last as queries, counted against every partner)");
@@ -289,7 +303,9 @@ int run_scan_pairs(const ScanPairOptions& o) {
      << "mutual nearest neighbours within " << fmt("%g", cfg.segment_distance_m) << " m after the poses; each "
      << "correspondence is two queries, each segment ranked among the other side's segments by descriptor distance "
      << "(ties count against it; rank 1 is best).\n\n"
-     << overall.str() << "\n" << table.str();
+     << overall.str() << "\nBy how much the corresponding segments differ in size (points; 2x or more: a view of a part "
+     << "against the whole, or a segment the other side splits or merges):\n\n"
+     << size_table.str() << "\n" << table.str();
   if (any_labels) md << "\nBy the query's class (SemanticKITTI labels): scan_pairs_overall.csv.\n";
   const fs::path out(o.out);
   if (cfg.write_descriptors) {
