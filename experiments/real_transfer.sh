@@ -35,26 +35,29 @@ done
 # The demo's training budget (scripts/demo.sh): 4 x 120 batches of SegMini at the CPU recipe; no semantic head
 # (it is trained after the descriptor and does not change it).
 BUDGET="epochs=4 max_batches_per_epoch=120 max_val_samples=1000 semantic.epochs=0"
-# NAME | config | --set overrides (key=value, space separated; data=PATH: another training file)
+# NAME | config | --set overrides (key=value, space separated; data=PATH: another training file). The
+# descriptor layer is linear by default; the variants with model.descriptor_relu=true are the ReLU layer
+# of the original SegMap, as the demo trained it before.
 VARIANTS=(
-  "demo|configs/train/segmini-recipe.yaml|"
-  "demo-seed2|configs/train/segmini-recipe.yaml|seed=2"
-  "ground|configs/train/segmini-recipe.yaml|augmentation.ground_remnant_probability=0.5"
-  "jitter|configs/train/segmini-recipe.yaml|augmentation.jitter_sigma_m=0.02"
-  "holes|configs/train/segmini-recipe.yaml|augmentation.max_holes=3"
-  "scanlines|configs/train/segmini-recipe.yaml|augmentation.scanline_probability=0.5 augmentation.min_scanline_range_m=15"
-  "resample|configs/train/segmini-recipe.yaml|augmentation.resample_probability=0.5 augmentation.max_resample_voxel_m=0.25"
-  "occlusion0.8|configs/train/segmini-recipe.yaml|augmentation.max_occluded_fraction=0.8"
-  "real|configs/train/segmini-real.yaml|"
-  "veg|configs/train/segmini-recipe.yaml|data=$RT_DATA/veg.h5"
-  "multi|configs/train/segmini-recipe.yaml|data=$RT_DATA/multi.h5"
-  "segmap-arch|configs/train/segmap.yaml|max_batches_per_epoch=60"
-  "visibility|configs/train/segmini-recipe.yaml|augmentation.visibility_probability=0.5"
-  "visibility1|configs/train/segmini-recipe.yaml|augmentation.visibility_probability=1"
+  "demo|configs/train/segmini-recipe.yaml|model.descriptor_relu=true"
+  "demo-seed2|configs/train/segmini-recipe.yaml|model.descriptor_relu=true seed=2"
+  "ground|configs/train/segmini-recipe.yaml|model.descriptor_relu=true augmentation.ground_remnant_probability=0.5"
+  "jitter|configs/train/segmini-recipe.yaml|model.descriptor_relu=true augmentation.jitter_sigma_m=0.02"
+  "holes|configs/train/segmini-recipe.yaml|model.descriptor_relu=true augmentation.max_holes=3"
+  "scanlines|configs/train/segmini-recipe.yaml|model.descriptor_relu=true augmentation.scanline_probability=0.5 augmentation.min_scanline_range_m=15"
+  "resample|configs/train/segmini-recipe.yaml|model.descriptor_relu=true augmentation.resample_probability=0.5 augmentation.max_resample_voxel_m=0.25"
+  "occlusion0.8|configs/train/segmini-recipe.yaml|model.descriptor_relu=true augmentation.max_occluded_fraction=0.8"
+  "real|configs/train/segmini-real.yaml|model.descriptor_relu=true"
+  "veg|configs/train/segmini-recipe.yaml|model.descriptor_relu=true data=$RT_DATA/veg.h5"
+  "multi|configs/train/segmini-recipe.yaml|model.descriptor_relu=true data=$RT_DATA/multi.h5"
+  "segmap-arch|configs/train/segmap.yaml|model.descriptor_relu=true max_batches_per_epoch=60"
+  "visibility|configs/train/segmini-recipe.yaml|model.descriptor_relu=true augmentation.visibility_probability=0.5"
+  "visibility1|configs/train/segmini-recipe.yaml|model.descriptor_relu=true augmentation.visibility_probability=1"
   "linear|configs/train/segmini-recipe.yaml|model.descriptor_relu=false"
-  "unit|configs/train/segmini-recipe.yaml|model.normalize_descriptor=true"
+  "unit|configs/train/segmini-recipe.yaml|model.descriptor_relu=true model.normalize_descriptor=true"
   "linear-unit|configs/train/segmini-recipe.yaml|model.descriptor_relu=false model.normalize_descriptor=true"
-  "multi-x4|configs/train/segmini-recipe.yaml|data=$RT_DATA/multi.h5 max_batches_per_epoch=480"
+  "linear-seed2|configs/train/segmini-recipe.yaml|model.descriptor_relu=false seed=2"
+  "linear-multi|configs/train/segmini-recipe.yaml|model.descriptor_relu=false data=$RT_DATA/multi.h5"
 )
 if [ "$LIST" = 1 ]; then printf '%s\n' "${VARIANTS[@]}" | cut -d'|' -f1; exit 0; fi
 [ -n "$OUT" ] || { usage >&2; exit 2; }

@@ -17,6 +17,7 @@ model:
   decoder_channels: 32
   dropout: 0.5
   classifier_dropout: 0.35
+  descriptor_relu: true
 loss:
   classification_weight: 1.0
   reconstruction_weight: 200.0

@@ -184,6 +184,15 @@ TEST_CASE("corrupt, foreign and mismatched model files are clear errors", "[trai
   description::PreprocessingConfig other;  // 32 x 32 x 16
   CHECK_THROWS_AS(good.check_preprocessing_matches(other), ConfigError);
   CHECK_NOTHROW(good.check_preprocessing_matches(cfg.preprocessing));
+
+  // Weights of a model with another descriptor layer (init_model, --resume) are refused, naming the key.
+  auto relu_cfg = cfg;
+  relu_cfg.model.descriptor_relu = !cfg.model.descriptor_relu;
+  auto other_layer = build_model(relu_cfg, 3);
+  CHECK_THROWS_WITH(copy_weights(m, other_layer, "good.pt"),
+                    Catch::Contains("good.pt") && Catch::Contains("model.descriptor_relu"));
+  auto same = build_model(cfg, 3);
+  CHECK_NOTHROW(copy_weights(m, same, "good.pt"));
 }
 
 TEST_CASE("reconstruct_points puts the decoded grid back where the segment was", "[trainer]") {

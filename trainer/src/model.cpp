@@ -146,6 +146,17 @@ std::vector<at::Tensor> semantic_parameters(const torch::jit::Module& m) {
 
 void copy_weights(const torch::jit::Module& from, torch::jit::Module& to, const std::string& from_name) {
   at::NoGradGuard no_grad;
+  // The descriptor layer's form is code, not weights: the same weights give another descriptor under another
+  // form. Models written before these attributes existed had a ReLU and no normalization.
+  for (const auto& [key, before] : {std::pair<const char*, bool>{"descriptor_relu", true},
+                                    std::pair<const char*, bool>{"normalize_descriptor", false}}) {
+    const bool was = from.hasattr(key) ? from.attr(key).toBool() : before;
+    const bool is = to.attr(key).toBool();
+    if (was != is)
+      throw InputError(from_name + ": trained with model." + key + " = " + (was ? "true" : "false") +
+                       ", the configured network has " + (is ? "true" : "false") + ": set model." + key + ": " +
+                       (was ? "true" : "false") + " to use this model");
+  }
   auto copy_all = [&](auto src_list, auto dst_list, const char* what) {
     std::map<std::string, at::Tensor> src;
     for (const auto& s : src_list) src[s.name] = s.value;

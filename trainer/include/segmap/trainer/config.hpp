@@ -22,7 +22,7 @@ struct ModelConfig {
   double classifier_dropout = 0.35;
   int semantic_hidden = 64;
   double semantic_dropout = 0.5;
-  bool descriptor_relu = true;        ///< ReLU on the descriptor layer (the original SegMap's)
+  bool descriptor_relu = false;       ///< ReLU on the descriptor layer (the original SegMap's; off: linear)
   bool normalize_descriptor = false;  ///< the descriptor scaled to unit length, before every head
 
   template <class V>
@@ -41,8 +41,10 @@ struct ModelConfig {
     v.field("semantic_hidden", semantic_hidden, "Hidden width of the semantic head.", {1, 4096});
     v.field("semantic_dropout", semantic_dropout, "Dropout of the semantic head.", {0.0, 0.95});
     v.field("descriptor_relu", descriptor_relu,
-            "ReLU on the descriptor layer, as the original SegMap; false: a linear descriptor (no all-zero "
-            "descriptors, which a ReLU gives some segments and which are then indistinguishable).");
+            "ReLU on the descriptor layer, as the original SegMap (segmap-paper.yaml); false: a linear descriptor, "
+            "without the all-zero descriptors a ReLU gives some segments (indistinguishable from each other) and "
+            "with every dimension used by every segment: better on the simulated test drive and on real scan "
+            "pairs (docs/evaluation.md, \"Levers\").");
     v.field("normalize_descriptor", normalize_descriptor,
             "Scale the descriptor to unit length inside the model, before the losses and the heads: retrieval "
             "by direction only. The exported model's describe() returns the unit vector.");
