@@ -57,7 +57,6 @@ VARIANTS=(
   "unit|configs/train/segmini-recipe.yaml|model.descriptor_relu=true model.normalize_descriptor=true"
   "linear-unit|configs/train/segmini-recipe.yaml|model.descriptor_relu=false model.normalize_descriptor=true"
   "linear-seed2|configs/train/segmini-recipe.yaml|model.descriptor_relu=false seed=2"
-  "linear-multi|configs/train/segmini-recipe.yaml|model.descriptor_relu=false data=$RT_DATA/multi.h5"
 )
 if [ "$LIST" = 1 ]; then printf '%s\n' "${VARIANTS[@]}" | cut -d'|' -f1; exit 0; fi
 [ -n "$OUT" ] || { usage >&2; exit 2; }
