@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -74,14 +73,6 @@ std::string fmt(const char* f, double x) {
   char b[64];
   std::snprintf(b, sizeof b, f, x);
   return b;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot open the pair list");
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 // One side of a pair, segmented once however many pairs name it.
@@ -157,7 +148,7 @@ int run_scan_pairs(const ScanPairOptions& o) {
   for (std::size_t d = 0; d < o.kitti.size(); ++d) {
     std::vector<ScanPair> list;
     if (!o.pairs.empty()) {
-      list = evaluation::parse_scan_pairs(read_text(o.pairs[d]), o.pairs[d]);
+      list = evaluation::parse_scan_pairs(io::read_file(o.pairs[d]), o.pairs[d]);
     } else {
       const auto& seq = sequence_of(d, o.sequence);
       std::vector<std::size_t> frames;
@@ -284,9 +275,9 @@ int run_scan_pairs(const ScanPairOptions& o) {
     };
     row("all", s);
     for (const auto& [cls, q] : by_class[k]) row(segment_class_name(cls), evaluation::summarize_ranks(q));
-    row("sizes-within-2x", evaluation::summarize_ranks(by_size[k][0]));
-    row("sizes-2x-apart", evaluation::summarize_ranks(by_size[k][1]));
     const auto within = evaluation::summarize_ranks(by_size[k][0]), apart = evaluation::summarize_ranks(by_size[k][1]);
+    row("sizes-within-2x", within);
+    row("sizes-2x-apart", apart);
     size_table << "| " << describers[k].name << " | " << within.queries << " | " << fmt("%.3f", within.top1) << " | "
                << apart.queries << " | " << fmt("%.3f", apart.top1) << " |\n";
     if (describers[k].nonfinite)

@@ -47,6 +47,23 @@ struct CellKeyHash {
 
 std::int64_t cell_of(double x, double side) { return static_cast<std::int64_t>(std::floor(x / side)); }
 
+// A virtual sensor U[min_range, max_range] from the centroid in x-y in a random direction (range drawn
+// first), kScanlineSensorHeightM above the lowest point.
+Eigen::Vector3d draw_sensor(const std::vector<Eigen::Vector3f>& points, double min_range, double max_range,
+                            std::mt19937_64& rng) {
+  Eigen::Vector2d c = Eigen::Vector2d::Zero();
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const auto& p : points) {
+    c += p.head<2>().cast<double>();
+    lowest = std::min(lowest, static_cast<double>(p.z()));
+  }
+  if (!points.empty()) c /= static_cast<double>(points.size());
+  if (points.empty()) lowest = 0;
+  const double range = uniform(rng, min_range, max_range);
+  const double dir = uniform(rng, -M_PI, M_PI);
+  return {c.x() + range * std::cos(dir), c.y() + range * std::sin(dir), lowest + kScanlineSensorHeightM};
+}
+
 // Seeds of the sensor effects' streams (mixed with the sample's seed).
 constexpr std::uint64_t kVisibilityStream = 0x7151, kGroundStream = 0x6e0d, kHoleStream = 0x401e, kScanlineStream = 0x5ca1,
                         kResampleStream = 0x7e5a, kJitterStream = 0x717e;
@@ -187,33 +204,13 @@ std::vector<Eigen::Vector3f> visible_from(const std::vector<Eigen::Vector3f>& po
 
 Eigen::Vector3d draw_viewpoint(const std::vector<Eigen::Vector3f>& points, const AugmentationConfig& cfg,
                                std::mt19937_64& rng) {
-  Eigen::Vector2d c = Eigen::Vector2d::Zero();
-  double lowest = std::numeric_limits<double>::infinity();
-  for (const auto& p : points) {
-    c += p.head<2>().cast<double>();
-    lowest = std::min(lowest, static_cast<double>(p.z()));
-  }
-  if (!points.empty()) c /= static_cast<double>(points.size());
-  if (points.empty()) lowest = 0;
-  const double range = uniform(rng, cfg.min_view_range_m, cfg.max_view_range_m);
-  const double dir = uniform(rng, -M_PI, M_PI);
-  return {c.x() + range * std::cos(dir), c.y() + range * std::sin(dir), lowest + kScanlineSensorHeightM};
+  return draw_sensor(points, cfg.min_view_range_m, cfg.max_view_range_m, rng);
 }
 
 ScanlinePattern draw_scanlines(const std::vector<Eigen::Vector3f>& points, const AugmentationConfig& cfg,
                                std::mt19937_64& rng) {
-  Eigen::Vector2d c = Eigen::Vector2d::Zero();
-  double lowest = std::numeric_limits<double>::infinity();
-  for (const auto& p : points) {
-    c += p.head<2>().cast<double>();
-    lowest = std::min(lowest, static_cast<double>(p.z()));
-  }
-  if (!points.empty()) c /= static_cast<double>(points.size());
-  if (points.empty()) lowest = 0;
-  const double range = uniform(rng, cfg.min_scanline_range_m, cfg.max_scanline_range_m);
-  const double dir = uniform(rng, -M_PI, M_PI);
   ScanlinePattern s;
-  s.sensor = {c.x() + range * std::cos(dir), c.y() + range * std::sin(dir), lowest + kScanlineSensorHeightM};
+  s.sensor = draw_sensor(points, cfg.min_scanline_range_m, cfg.max_scanline_range_m, rng);
   s.spacing_rad = uniform(rng, cfg.min_scanline_spacing_deg, cfg.max_scanline_spacing_deg) * M_PI / 180.0;
   s.phase_rad = uniform(rng, 0.0, s.spacing_rad);
   return s;
