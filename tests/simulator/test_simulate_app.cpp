@@ -88,6 +88,30 @@ TEST_CASE("simulator: segmap-simulate writes a KITTI sequence the reader accepts
   CHECK(info.output.find("labels:         yes (40 of 40 scans)") != std::string::npos);
 }
 
+TEST_CASE("simulator: with output.town_frame two drives through one town share their ground-truth frame",
+          "[simulator][app]") {
+  test::TempDir dir("sim-town-frame");
+  // Sequence 00 and another drive (sequence 01, another variant's route) of the same town.
+  REQUIRE(simulate(dir.path(), "--set output.town_frame=true --set output.max_scans=10").exit_code == 0);
+  const auto r = test::run_command(test::app_path("segmap-simulate") + " --quiet --config " + kTiny + " --out " +
+                                   dir.path().string() + " --sequence 01 --set sensor.azimuth_steps=400 " +
+                                   "--set output.max_scans=10 --set output.town_frame=true --set drive.waypoints=\"1,1 0,1 0,0\"");
+  INFO(r.output);
+  REQUIRE(r.exit_code == 0);
+  for (const char* seq_id : {"00", "01"}) {
+    const auto seq = io::KittiSequence::open(dir.path(), seq_id);
+    auto cfg = app::load_config<sim::SimConfig>(kTiny, {"sensor.azimuth_steps=400", "output.max_scans=10"});
+    if (std::string(seq_id) == "01") cfg.drive.waypoints = "1,1 0,1 0,0";
+    sim::Simulator simulator(cfg, seq_id);
+    // The town's own coordinates: the simulator's poses as they are, not relative to the first scan.
+    for (std::size_t f : {0u, 9u})
+      CHECK((seq.pose_velo(f).matrix() - simulator.drive().poses[f].matrix()).norm() < 1e-6);
+    CHECK((seq.pose_cam0(0).matrix() - Eigen::Matrix4d::Identity()).norm() > 1.0);
+    const auto odo = io::read_poses(dir / ("odometry/" + std::string(seq_id) + ".txt"));
+    CHECK((odo[0].matrix() - seq.pose_cam0(0).matrix()).norm() < 1e-6);
+  }
+}
+
 TEST_CASE("simulator: same seed gives byte-identical output whatever the thread count", "[simulator][app]") {
   test::TempDir a("sim-a"), b("sim-b"), c("sim-c");
   REQUIRE(simulate(a.path(), "--set output.threads=2").exit_code == 0);

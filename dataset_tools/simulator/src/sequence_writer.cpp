@@ -107,15 +107,17 @@ WriteStats write_sequence(Simulator& sim, const fs::path& root, const std::strin
   const io::Calibration calib = kitti_calibration();
   writer.write_calibration(calib);
   writer.write_times(std::vector<double>(sim.drive().times.begin(), sim.drive().times.begin() + static_cast<std::ptrdiff_t>(n)));
-  // Like KITTI, poses are relative to the first scan: cam0's pose of scan 0 is the identity.
+  // Like KITTI, poses are relative to the first scan (cam0's pose of scan 0 is the identity), unless
+  // output.town_frame asks for the town's frame.
   PoseList cam0, odo_cam0;
   const PoseList odo = sim.odometry();
-  const Pose origin = n ? sim.drive().poses[0].inverse() : Pose::Identity();
+  const bool relative = n && !sim.config().output.town_frame;
+  const Pose origin = relative ? sim.drive().poses[0].inverse() : Pose::Identity();
   for (std::size_t k = 0; k < n; ++k) {
     cam0.push_back(io::cam0_pose_from_velo(origin * sim.drive().poses[k], calib.Tr));
     odo_cam0.push_back(io::cam0_pose_from_velo(origin * odo[k], calib.Tr));
   }
-  if (n) cam0[0] = odo_cam0[0] = Pose::Identity();  // exactly, not Tr Tr^-1 in floating point
+  if (relative) cam0[0] = odo_cam0[0] = Pose::Identity();  // exactly, not Tr Tr^-1 in floating point
   writer.write_poses(cam0);
   io::write_poses_file(odometry_path(root, sequence), odo_cam0);
 

@@ -193,12 +193,16 @@ struct OutputConfig {
   int threads = 2;
   int max_scans = 0;
   bool labels = true;
+  bool town_frame = false;
 
   template <class V>
   void visit(V& v) {
     v.field("threads", threads, "Ray-casting threads (the output does not depend on it).", {1, 64});
     v.field("max_scans", max_scans, "Write only the first N scans of the drive (0: all).", {0, 10000000});
     v.field("labels", labels, "Write SemanticKITTI labels/.");
+    v.field("town_frame", town_frame,
+            "Write poses/ and odometry/ in the town's frame instead of relative to the first scan (KITTI's "
+            "convention), so that every drive through one town has its ground truth in the same frame.");
   }
 };
 
