@@ -87,6 +87,8 @@ if(TARGET segmap_viewer_page)
 endif()
 # Where the plotting script lives (experiments/localize_plots.py); --plot-script overrides it.
 target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Map files from the command line: info, merge, subset, convert, export (localization/map_tools.hpp).
+segmap_add_app(segmap-map apps/map_tool.cpp)
 segmap_add_app(segmap-odometry apps/odometry.cpp)
 target_compile_definitions(segmap-odometry PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 segmap_add_app(segmap-eval apps/eval.cpp apps/eval_scan_pairs.cpp)

@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "segmap/description/isosurface.hpp"
+#include "segmap/io/semantic_classes.hpp"
 #include "segmap/segmentation/segment_export.hpp"
 
 namespace segmap::app {
@@ -71,7 +72,7 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
         if (meshes[i].triangles.empty()) continue;
         if (mesh.triangles.size() + meshes[i].triangles.size() > max_triangles) continue;
         description::append(mesh, meshes[i]);
-        colours.resize(mesh.vertices.size(), semantic_colour(map.entry(slots[i]).semantic_class));
+        colours.resize(mesh.vertices.size(), segment_class_colour(map.entry(slots[i]).semantic_class));
         ++meshed;
       }
       description::write_mesh_ply(outdir / "map_mesh.ply", mesh, colours);

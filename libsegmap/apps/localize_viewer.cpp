@@ -214,15 +214,6 @@ std::vector<std::uint32_t> lod_sample(std::size_t n, std::size_t k, std::uint64_
   return out;
 }
 
-std::array<std::uint8_t, 3> semantic_colour(int cls) {
-  switch (cls) {
-    case 0: return {110, 190, 90};   // other: green (vegetation, poles, signs)
-    case 1: return {220, 60, 50};    // vehicle: red
-    case 2: return {90, 130, 220};   // building: blue
-    default: return {170, 170, 170};
-  }
-}
-
 std::string base64_encode(const void* data, std::size_t size) {
   const auto* p = static_cast<const unsigned char*>(data);
   std::string out((size + 2) / 3 * 4, '=');
@@ -427,7 +418,7 @@ ViewerReport write_viewer(const ViewerScene& scene, const ViewerConfig& config, 
   // The semantic head's classes: names and colours (one palette with map_mesh.ply); index -1 the unknown.
   js += ",\"classes\":[";
   for (int cls = -1; cls <= 2; ++cls) {
-    const auto rgb = semantic_colour(cls);
+    const auto rgb = segment_class_colour(cls);
     js += std::string(cls > -1 ? "," : "") + "{\"name\":" +
           json_string(cls < 0 ? "unknown" : segment_class_name(static_cast<SegmentClass>(cls))) + ",\"colour\":[" +
           std::to_string(rgb[0]) + "," + std::to_string(rgb[1]) + "," + std::to_string(rgb[2]) + "]}";

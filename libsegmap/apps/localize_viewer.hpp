@@ -106,10 +106,6 @@ std::vector<std::size_t> lod_keep_counts(const std::vector<std::size_t>& counts,
 /// (seed, key) on every platform (selection sampling driven by splitmix64). k >= n gives all of them.
 std::vector<std::uint32_t> lod_sample(std::size_t n, std::size_t k, std::uint64_t seed, std::uint64_t key);
 
-/// Colour of a semantic head class (0 other: green, 1 vehicle: red, 2 building: blue; else grey), the same in
-/// map_mesh.ply and in the viewer (scene.js's `classes`).
-std::array<std::uint8_t, 3> semantic_colour(int cls);
-
 std::string base64_encode(const void* data, std::size_t size);
 /// Throws InputError on a character outside the alphabet or a bad length.
 std::vector<std::uint8_t> base64_decode(std::string_view text);

@@ -81,4 +81,19 @@ const char* segment_class_name(SegmentClass c) {
   return "other";
 }
 
+std::string segment_class_label(int semantic_class) {
+  if (semantic_class == -1) return "unknown";
+  if (semantic_class >= 0 && semantic_class <= 2) return segment_class_name(static_cast<SegmentClass>(semantic_class));
+  return "class " + std::to_string(semantic_class);
+}
+
+std::array<std::uint8_t, 3> segment_class_colour(int semantic_class) {
+  switch (semantic_class) {
+    case 0: return {110, 190, 90};   // other: green (vegetation, poles, signs)
+    case 1: return {220, 60, 50};    // vehicle: red
+    case 2: return {90, 130, 220};   // building: blue
+    default: return {170, 170, 170};
+  }
+}
+
 }  // namespace segmap

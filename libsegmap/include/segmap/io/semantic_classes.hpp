@@ -1,6 +1,7 @@
 #pragma once
 // SemanticKITTI semantic ids and the paper's three classes.
 
+#include <array>
 #include <cstdint>
 #include <string>
 
@@ -30,5 +31,10 @@ bool is_moving(std::uint16_t semantic_id);
 std::string semantic_name(std::uint16_t semantic_id);
 /// "other", "vehicle", "building".
 const char* segment_class_name(SegmentClass c);
+/// A segment's class as maps store it (-1 unknown, else a SegmentClass): "unknown", its name, or "class N".
+std::string segment_class_label(int semantic_class);
+/// Colour of a segment's class in exported clouds and the viewer: other green, vehicle red, building blue,
+/// unknown (or any other value) grey.
+std::array<std::uint8_t, 3> segment_class_colour(int semantic_class);
 
 }  // namespace segmap
