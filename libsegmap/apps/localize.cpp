@@ -18,6 +18,7 @@
 #include "segmap/localization/segmap_system.hpp"
 #include "segmap/localization/map_cloud.hpp"
 #include "segmap/localization/map_file.hpp"
+#include "segmap/localization/map_tools.hpp"
 #include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
 #include "localize_map_query.hpp"
@@ -109,6 +110,8 @@ int main(int argc, char** argv) {
 #else
       "";
 #endif
+  std::string placement, scan_context_out;
+  std::vector<std::string> scan_context_in;
   bool no_plots = false, map_points = false, no_viewer = false;
   int robots = 1;
   app::add_common_options(cli, common);
@@ -137,6 +140,16 @@ int main(int argc, char** argv) {
                  "map-query against a segment map segmented from this dense point cloud (.pcd or .ply, e.g. another "
                  "SLAM system's accumulated map; its frame is the world frame of the ground-truth poses) with the "
                  "run's segmentation settings: every scan is a query");
+  cli.add_option("--placement", placement,
+                 "map-query: x,y,z,yaw_deg, the rigid transform that places the drive's ground truth in the map's frame "
+                 "(the placement its town got in segmap-map merge; the map scans too when the map is built here)");
+  cli.add_option("--save-scan-context", scan_context_out,
+                 "map-query with --baseline scancontext: write the map scans' Scan Context database to this file, for "
+                 "later runs against a saved map (--scan-context)");
+  cli.add_option("--scan-context", scan_context_in,
+                 "map-query with --map and --baseline scancontext: a database of the map's scans (--save-scan-context), "
+                 "FILE or FILE@x,y,z,yaw_deg placed like its map in segmap-map merge; repeatable (Scan Context + ICP "
+                 "needs the map scans and does not run)");
   cli.add_option("--plot-script", plot_script, "Plotting script run with Debian's /usr/bin/python3")->capture_default_str();
   cli.add_flag("--no-plots", no_plots, "Write only the CSV and text outputs");
   cli.add_flag("--no-viewer", no_viewer, "Do not write viewer/ (the browser viewer; sets viewer.enabled=false)");
@@ -165,6 +178,9 @@ int main(int argc, char** argv) {
     if (!map_cloud.empty() && (robots > 1 || cfg.system.mode != "map-query"))
       throw ConfigError("--map-cloud works with --mode map-query only (every scan is a query against the prior cloud)");
     if (map_points && map_out.empty()) throw ConfigError("--map-points needs --save-map FILE");
+    if ((!placement.empty() || !scan_context_out.empty() || !scan_context_in.empty()) &&
+        (cfg.system.mode != "map-query" || robots > 1))
+      throw ConfigError("--placement, --save-scan-context and --scan-context work with --mode map-query (one robot)");
     if (map_points) cfg.system.map.keep_points = true;
     const fs::path outdir(out);
     io::require_writable_dir(outdir);
@@ -241,6 +257,9 @@ int main(int argc, char** argv) {
       opt.map_out = map_out;
       opt.map_points = map_points;
       opt.producer = "segmap-localize map-query, " + root + " sequence " + sequence;
+      if (!placement.empty()) opt.placement = localization::parse_placement(placement, "--placement").pose();
+      opt.scan_context_out = scan_context_out;
+      opt.scan_context_in = scan_context_in;
       summary << app::run_map_query(gt_seq, drive, frames, cfg.system, *describer, opt, outdir, csv, timings);
     } else {  // online loop closure
       app::OnlineRunOptions opt;

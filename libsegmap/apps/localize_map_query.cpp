@@ -16,6 +16,7 @@
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/point_cloud_file.hpp"
 #include "segmap/localization/map_file.hpp"
+#include "segmap/localization/map_tools.hpp"
 #include "localize_csv.hpp"
 
 namespace segmap::app {
@@ -59,8 +60,11 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
     localization::check_map_descriptor(opt.map_in, saved->descriptor, describer.signature());
     if (saved->scan_poses.empty())
       throw InputError(opt.map_in + ": the map file holds no scan poses; map-query evaluates revisits against them");
-    if (!opt.baseline.empty()) throw ConfigError("--baseline needs the map's scans; it does not run with --map");
+    if (!opt.baseline.empty() && opt.scan_context_in.empty())
+      throw ConfigError("--baseline needs the map's scans; with --map give their databases (--scan-context FILE)");
   }
+  if (!opt.scan_context_in.empty() && (opt.map_in.empty() || opt.baseline != "scancontext"))
+    throw ConfigError("--scan-context FILE goes with --map and --baseline scancontext (the map's scans are not read)");
   if (!gt_seq.has_poses())
     throw InputError("map-query needs ground-truth poses (poses/" + gt_seq.sequence() + ".txt) " +
                      (saved ? "to evaluate the queries" : "for the map"));
@@ -72,6 +76,12 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
                       "(--save-map FILE) to build a map only");
   localization::ScanContextDatabase sc(opt.scan_context);
   const bool with_sc = opt.baseline == "scancontext";
+  for (const std::string& spec : opt.scan_context_in) {
+    const auto [file, placement] = localization::parse_placed_path(spec);
+    localization::append_scan_context_database(file, placement.pose(), sc);
+  }
+  if (!opt.scan_context_out.empty() && (!with_sc || saved))
+    throw ConfigError("--save-scan-context needs --baseline scancontext and a map built from the drive's own map scans");
   // The queries are verified down to the precision-recall curve's lowest threshold; a query is
   // localized at the configured one. The clique and its pose do not depend on the threshold
   // (exact maximum clique), so every point of the curve is what a run at that threshold gives.
@@ -88,7 +98,7 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
       const std::size_t f = frames[i];
       // Placed with the true pose: de-skewed with the true motion when the scans need it.
       const io::Scan scan = gt_seq.read_scan_deskewed(f);
-      const Pose T = gt_seq.pose_velo(f);
+      const Pose T = opt.placement * gt_seq.pose_velo(f);
       system.process({&scan.points, &scan.labels, T, gt_seq.time(f), f, T});
       if (with_sc) sc.add(scan.points, T);
       prog.add();
@@ -102,14 +112,15 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
   const auto rep = map.size_report();
   summary << "map_scans: " << n_map << "\nmap_segments: " << map.size() << "\nmap_raw_points_kB: "
           << rep.raw_point_bytes / 1000.0 << "\nmap_descriptors_kB: " << rep.descriptor_bytes / 1000.0
-          << "\nmap_compression: " << rep.compression() << "\n"
-          << descriptor_storage_yaml(map);
+          << "\nmap_compression: " << rep.compression() << "\nmap_memory_bytes: " << map.memory_bytes()
+          << "\nmap_memory_bytes_per_segment: " << double(map.memory_bytes()) / double(std::max<std::size_t>(1, map.size()))
+          << "\n" << descriptor_storage_yaml(map);
   // Revisit classification: each query's true distance to the nearest map scan's true position,
   // and whether it drives the other way (heading against that scan's). A saved map brings the
   // poses of its scans.
   PoseList map_poses = saved ? saved->scan_poses : PoseList{}, query_poses;
   for (std::size_t i = 0; i < frames.size(); ++i)
-    (i < n_map ? map_poses : query_poses).push_back(gt_seq.pose_velo(frames[i]));
+    (i < n_map ? map_poses : query_poses).push_back(opt.placement * gt_seq.pose_velo(frames[i]));
   // A prior cloud has no map scans: every query counts as a revisit (the prior is taken to
   // cover the drive), so the revisit figures equal those over all queries.
   const PoseList revisit_poses = opt.map_cloud.empty() ? map_poses : query_poses;
@@ -117,10 +128,20 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
   else if (saved) summary << "map_file: " << opt.map_in << "\nmap_file_scans: " << map_poses.size() << "\n";
   if (!opt.map_out.empty())
     localization::save_map_file(opt.map_out, map, describer.signature(), map_poses, opt.map_points, opt.producer);
+  if (!opt.scan_context_out.empty()) localization::save_scan_context_database(opt.scan_context_out, sc);
+  if (with_sc && sc.size() == 0) throw ConfigError("--baseline scancontext: the database of map scans is empty");
   const std::vector<localization::QueryRevisit> revisits =
       localization::classify_revisits(revisit_poses, query_poses, opt.evaluation);
 
-  const bool with_sc_icp = with_sc && opt.scan_context.icp.enabled;
+  // ICP refines against the matched map scan, read from the drive: not when the map scans are a database.
+  const bool with_sc_icp = with_sc && opt.scan_context.icp.enabled && opt.scan_context_in.empty();
+  system.record_retrieval(true);
+  std::vector<localization::RetrievalHits> retrieval;
+  std::vector<std::uint8_t> retrieval_revisit;
+  std::ostringstream retrieval_csv;
+  retrieval_csv << "query_frame,revisit,segments,with_counterpart";
+  for (const std::size_t k : localization::kRetrievalK) retrieval_csv << ",hits_k" << k;
+  retrieval_csv << "\n";
   csv << "query_frame,method,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg,score,nearest_map_m,"
          "true_x,true_y,true_z,heading_difference_deg,opposite_direction\n";
   std::vector<localization::QueryOutcome> seg_out, sc_out, sci_out;
@@ -159,9 +180,25 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
         gt_seq.read_scan_deskewed(f, gt_seq.needs_deskew() ? drive.revolution_motion(f) : Pose::Identity());
     tm.io_ms = ms_since(t0);
     const Pose od = drive.pose_velo(f);
-    const Pose gt = gt_seq.pose_velo(f);
+    const Pose gt = opt.placement * gt_seq.pose_velo(f);
     const localization::ScanReport q = system.process({&scan.points, &scan.labels, od, gt_seq.time(f), f, gt});
     const localization::LocalizationResult& r = q.localization;
+    {
+      // Retrieval before verification: the query segments placed by the true pose against the map.
+      const Pose T_true_odom = gt * od.inverse();
+      std::vector<Eigen::Vector3d> placed;
+      std::vector<std::vector<std::uint32_t>> slots;
+      for (const auto& seg : r.retrieved) {
+        placed.push_back(T_true_odom * seg.centroid);
+        slots.push_back(seg.map_slots);
+      }
+      retrieval.push_back(localization::retrieval_hits(placed, slots, map, opt.evaluation.retrieval_counterpart_m));
+      retrieval_revisit.push_back(revisit.nearest.distance_m <= opt.evaluation.revisit_radius_m ? 1 : 0);
+      retrieval_csv << f << "," << int(retrieval_revisit.back()) << "," << retrieval.back().segments << ","
+                    << retrieval.back().with_counterpart;
+      for (const std::size_t h : retrieval.back().hits) retrieval_csv << "," << h;
+      retrieval_csv << "\n";
+    }
     tm.t = q.timings;
     attempts += r.attempted ? 1 : 0;
     seg_out.emplace_back();
@@ -218,7 +255,9 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
                 ev.revisit_radius_m, ev.revisit_radius_paper_m, ev.correct_within_m, ev.precise_within_m,
                 ev.opposite_heading_deg, n_queries, all.revisit, all.revisit_same, all.revisit_opposite,
                 all.revisit_paper, attempts);
-  summary << buf << verification_yaml(system.verification_stats());
+  summary << buf << verification_yaml(system.verification_stats())
+          << localization::retrieval_summary_yaml(retrieval, retrieval_revisit,
+                                                  static_cast<std::size_t>(system_config.localizer.knn), min_consistent);
   report("segmap", seg_out, min_consistent, ScoreOrder::kHigherAccepts,
          localization::clique_thresholds(seg_out, verified_down_to));
   if (with_sc) {
@@ -234,6 +273,7 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
               " accepted estimates have a non-finite position error: counted as non_finite_errors in "
               "summary.yaml, not as localized");
   io::write_file_atomic(outdir / "pr_curve.csv", pr);
+  io::write_file_atomic(outdir / "retrieval.csv", retrieval_csv.str());
   return summary.str();
 }
 

@@ -30,6 +30,10 @@ struct MapQueryRunOptions {
   std::string map_out;     ///< --save-map (empty: none)
   bool map_points = false; ///< --map-points
   std::string producer;    ///< the map file's free text
+  /// --placement: the drive's ground-truth frame in the map's frame (a map merged from several towns).
+  Pose placement = Pose::Identity();
+  std::string scan_context_out;                 ///< --save-scan-context: the map scans' Scan Context database
+  std::vector<std::string> scan_context_in;     ///< --scan-context FILE[@x,y,z,yaw_deg]: databases of a saved map's scans
 };
 
 /// Builds the map from the first map_scans of `frames` (ground truth from `gt_seq`), or takes the

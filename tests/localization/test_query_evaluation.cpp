@@ -8,6 +8,8 @@
 
 #include <catch2/catch.hpp>
 
+#include "segmap/common/error.hpp"
+#include "segmap/localization/map_tools.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
@@ -493,4 +495,75 @@ TEST_CASE("localization evaluation: Scan Context + ICP: a match from the other l
   const ScanContextRefinement bad = refine_match_icp(query, far, T_w_map, m.yaw_rad, sc.icp);
   CHECK_FALSE(bad.refined);
   CHECK((bad.T_w_query.translation() - db.estimated_pose(m).translation()).norm() < 1e-9);
+}
+
+TEST_CASE("retrieval recall counts a query segment's first true counterpart among its first k, as an oracle does",
+          "[localization][retrieval]") {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 60.0);
+  recognition::SegmentMapConfig mc;
+  mc.duplicate_distance_m = 0.0;  // keep every segment, also close ones
+  recognition::SegmentMap map(4, mc);
+  for (int i = 0; i < 300; ++i) {
+    recognition::MapSegment s;
+    s.id = static_cast<std::uint64_t>(i);
+    s.centroid = Eigen::Vector3d(u(rng), u(rng), u(rng) / 20.0);
+    map.insert(s, Eigen::VectorXf::Random(4));
+  }
+  std::vector<Eigen::Vector3d> placed;
+  std::vector<std::vector<std::uint32_t>> retrieved;
+  std::uniform_int_distribution<std::uint32_t> slot(0, static_cast<std::uint32_t>(map.slots() - 1));
+  for (int q = 0; q < 200; ++q) {
+    // Half the queries sit next to a map segment, the others anywhere (often with no counterpart).
+    placed.push_back(q % 2 ? map.centroid(slot(rng)) + Eigen::Vector3d(0.5, -0.3, 0.1)
+                           : Eigen::Vector3d(u(rng) * 2.0, u(rng), 0.0));
+    std::vector<std::uint32_t> r;
+    for (int k = 0; k < 70; ++k) r.push_back(slot(rng));
+    retrieved.push_back(r);
+  }
+  const double radius = 2.0;
+  const RetrievalHits h = retrieval_hits(placed, retrieved, map, radius);
+  // Oracle: every map segment's distance, the first retrieved one within the radius.
+  RetrievalHits o;
+  o.segments = placed.size();
+  for (std::size_t q = 0; q < placed.size(); ++q) {
+    bool any = false;
+    for (std::uint32_t s = 0; s < map.slots(); ++s) any = any || (map.centroid(s) - placed[q]).norm() <= radius;
+    if (!any) continue;
+    ++o.with_counterpart;
+    std::size_t first = retrieved[q].size();
+    for (std::size_t j = retrieved[q].size(); j-- > 0;)
+      if ((map.centroid(retrieved[q][j]) - placed[q]).norm() <= radius) first = j;
+    for (std::size_t i = 0; i < kRetrievalK.size(); ++i) o.hits[i] += first < kRetrievalK[i] ? 1 : 0;
+  }
+  CHECK(h.segments == o.segments);
+  CHECK(h.with_counterpart == o.with_counterpart);
+  CHECK(h.with_counterpart > 90);
+  CHECK(h.hits == o.hits);
+  CHECK(h.hits[0] <= h.hits[1]);
+
+  // The summary: scan recall needs min_consistent hits in one query; k above knn is not reported.
+  std::vector<RetrievalHits> queries(3);
+  queries[0].with_counterpart = 10, queries[0].hits = {2, 7, 8, 9};
+  queries[1].with_counterpart = 10, queries[1].hits = {1, 3, 7, 10};
+  queries[2].with_counterpart = 5, queries[2].hits = {5, 5, 5, 5};  // not a revisit
+  const std::string y = retrieval_summary_yaml(queries, {1, 1, 0}, 16, 7);
+  CHECK_THAT(y, Catch::Contains("revisit_queries: 2"));
+  CHECK_THAT(y, Catch::Contains("segment_recall_k8: 0.5000"));  // (7 + 3) / 20
+  CHECK_THAT(y, Catch::Contains("scan_recall_k8: 0.5000"));     // query 0 only
+  CHECK_THAT(y, Catch::Contains("scan_recall_k16: 1.0000"));
+  CHECK_THAT(y, !Catch::Contains("k64"));
+  CHECK_THAT(retrieval_summary_yaml({}, {}, 64, 7), Catch::Contains("scan_recall_k8: null"));
+  CHECK_THROWS_AS(retrieval_hits(placed, {}, map, radius), InputError);
+}
+
+TEST_CASE("a placement is x,y,z,yaw_deg, anything else an error naming it", "[localization][retrieval]") {
+  const Pose T = parse_placement("100,-20.5,3,90", "--placement").pose();
+  CHECK((T * Eigen::Vector3d(1, 0, 0) - Eigen::Vector3d(100, -19.5, 3)).norm() < 1e-12);
+  for (const char* bad : {"", "1,2,3", "1,2,3,4,5", "1,2,,4", "1,2,3,x", "1,2,3,nan", "1,2,3,4,", "1e8,0,0,0"})
+    CHECK_THROWS_WITH(parse_placement(bad, "--placement"), Catch::Contains("--placement"));
+  const auto [file, placement] = parse_placed_path("/no/such/map.db@10,0,0,45");
+  CHECK(file == "/no/such/map.db");
+  CHECK(placement.yaw_deg == 45.0);
+  CHECK(parse_placed_path("/no/such/map.db").first == "/no/such/map.db");
 }

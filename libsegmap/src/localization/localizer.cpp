@@ -197,6 +197,13 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
     }
   }
   const auto nn = map.knn(q, static_cast<std::size_t>(config_.knn), allowed);
+  if (record_retrieval_) {
+    out.retrieved.resize(nn.size());
+    for (std::size_t l = 0; l < nn.size(); ++l) {
+      out.retrieved[l].centroid = local_c[l];
+      for (const auto& n : nn[l]) out.retrieved[l].map_slots.push_back(n.index);
+    }
+  }
   // Map slots -> compact indices for the verifier.
   std::unordered_map<std::uint32_t, std::uint32_t> compact;
   recognition::Point3List map_c;

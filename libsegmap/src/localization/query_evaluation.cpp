@@ -225,4 +225,61 @@ std::string query_summary_yaml(const QuerySummary& s, const QueryEvaluationConfi
          ", median_yaw_error_deg: " + num(s.median_yaw_error_deg, "%.3f", "null") + "}\n";
 }
 
+RetrievalHits retrieval_hits(const std::vector<Eigen::Vector3d>& true_centroids,
+                             const std::vector<std::vector<std::uint32_t>>& retrieved,
+                             const recognition::SegmentMap& map, double radius_m) {
+  if (true_centroids.size() != retrieved.size())
+    throw InputError("retrieval_hits: " + std::to_string(true_centroids.size()) + " centroids for " +
+                     std::to_string(retrieved.size()) + " retrieved lists");
+  RetrievalHits h;
+  h.segments = retrieved.size();
+  for (std::size_t s = 0; s < retrieved.size(); ++s) {
+    std::vector<std::uint32_t> near = map.within(true_centroids[s], radius_m);
+    if (near.empty()) continue;
+    ++h.with_counterpart;
+    std::sort(near.begin(), near.end());
+    std::size_t rank = retrieved[s].size();  // of the first counterpart retrieved
+    for (std::size_t j = 0; j < retrieved[s].size(); ++j)
+      if (std::binary_search(near.begin(), near.end(), retrieved[s][j])) {
+        rank = j;
+        break;
+      }
+    for (std::size_t i = 0; i < kRetrievalK.size(); ++i) h.hits[i] += rank < kRetrievalK[i] ? 1 : 0;
+  }
+  return h;
+}
+
+std::string retrieval_summary_yaml(const std::vector<RetrievalHits>& queries, const std::vector<std::uint8_t>& revisit,
+                                   std::size_t knn, int min_consistent) {
+  if (queries.size() != revisit.size())
+    throw InputError("retrieval_summary_yaml: " + std::to_string(queries.size()) + " queries, " +
+                     std::to_string(revisit.size()) + " revisit flags");
+  std::size_t n_revisit = 0, segments = 0, with = 0;
+  std::array<std::size_t, kRetrievalK.size()> seg_hits{}, scan_hits{};
+  for (std::size_t q = 0; q < queries.size(); ++q) {
+    if (!revisit[q]) continue;
+    ++n_revisit;
+    segments += queries[q].segments;
+    with += queries[q].with_counterpart;
+    for (std::size_t i = 0; i < kRetrievalK.size(); ++i) {
+      seg_hits[i] += queries[q].hits[i];
+      scan_hits[i] += queries[q].hits[i] >= static_cast<std::size_t>(min_consistent) ? 1 : 0;
+    }
+  }
+  auto ratio = [](std::size_t a, std::size_t b) {
+    return num(b ? double(a) / double(b) : std::numeric_limits<double>::quiet_NaN(), "%.4f", "null");
+  };
+  std::string out = "retrieval:\n  revisit_queries: " + std::to_string(n_revisit) +
+                    "\n  query_segments: " + std::to_string(segments) +
+                    "\n  with_counterpart: " + std::to_string(with) +
+                    "\n  min_consistent: " + std::to_string(min_consistent) + "\n";
+  for (std::size_t i = 0; i < kRetrievalK.size(); ++i) {
+    if (kRetrievalK[i] > knn) continue;
+    const std::string k = std::to_string(kRetrievalK[i]);
+    out += "  segment_recall_k" + k + ": " + ratio(seg_hits[i], with) + "\n  scan_recall_k" + k + ": " +
+           ratio(scan_hits[i], n_revisit) + "\n";
+  }
+  return out;
+}
+
 }  // namespace segmap::localization

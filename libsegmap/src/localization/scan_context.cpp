@@ -2,12 +2,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <string>
 
 #include <Eigen/Geometry>
 
 #include <unordered_map>
 
 #include "segmap/common/error.hpp"
+#include "segmap/description/segment_describer.hpp"
+#include "segmap/io/atomic_file.hpp"
 #include "segmap/recognition/icp.hpp"
 
 namespace segmap::localization {
@@ -159,6 +163,93 @@ Pose ScanContextDatabase::estimated_pose(const ScanContextMatch& m) const {
   Pose p = poses_.at(m.map_index);
   p.linear() = p.linear() * Eigen::AngleAxisd(m.yaw_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
   return p;
+}
+
+namespace {
+constexpr char kScanContextMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'S', 'C'};
+constexpr std::uint32_t kScanContextVersion = 1;
+constexpr std::size_t kScanContextHeader = 8 + 4 + 4 + 4 + 8 + 8 + 8;
+
+template <class T>
+void append_bytes(std::string& s, const T& v) {
+  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
+}
+template <class T>
+T bytes_at(const std::string& s, std::size_t offset) {
+  T v;
+  std::memcpy(&v, s.data() + offset, sizeof(T));
+  return v;
+}
+}  // namespace
+
+void save_scan_context_database(const std::filesystem::path& path, const ScanContextDatabase& db) {
+  const ScanContextConfig& c = db.config();
+  std::string s(kScanContextMagic, sizeof(kScanContextMagic));
+  append_bytes(s, kScanContextVersion);
+  append_bytes(s, static_cast<std::uint32_t>(c.rings));
+  append_bytes(s, static_cast<std::uint32_t>(c.sectors));
+  append_bytes(s, c.max_range_m);
+  append_bytes(s, c.height_offset_m);
+  append_bytes(s, static_cast<std::uint64_t>(db.size()));
+  for (std::size_t i = 0; i < db.size(); ++i) {
+    const Pose& T = db.pose(i);
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 4; ++col) append_bytes(s, T.matrix()(r, col));
+    const ScanContextDescriptor& d = db.descriptor(i);
+    if (d.image.rows() != c.rings || d.image.cols() != c.sectors || d.ring_key.size() != c.rings)
+      throw OutputError(path.string() + ": scan " + std::to_string(i) + " has an image of another size than the "
+                        "database's config");
+    for (int r = 0; r < c.rings; ++r)
+      for (int col = 0; col < c.sectors; ++col) append_bytes(s, d.image(r, col));
+    for (int r = 0; r < c.rings; ++r) append_bytes(s, d.ring_key[r]);
+  }
+  append_bytes(s, description::fnv1a64(s.data(), s.size()));
+  io::write_file_atomic(path, s);
+}
+
+void append_scan_context_database(const std::filesystem::path& path, const Pose& placement, ScanContextDatabase& db) {
+  const std::string where = path.string() + ": ";
+  const std::string s = io::read_file(path);
+  if (s.size() < sizeof(kScanContextMagic) || std::memcmp(s.data(), kScanContextMagic, sizeof(kScanContextMagic)) != 0)
+    throw InputError(where + "not a Scan Context database (segmap-localize --save-scan-context)");
+  if (s.size() < kScanContextHeader + 8)
+    throw InputError(where + "truncated Scan Context database: " + std::to_string(s.size()) + " bytes, ends inside the header");
+  const auto version = bytes_at<std::uint32_t>(s, 8);
+  if (version != kScanContextVersion)
+    throw InputError(where + "Scan Context database version " + std::to_string(version) + "; this build reads version " +
+                     std::to_string(kScanContextVersion));
+  const auto rings = bytes_at<std::uint32_t>(s, 12), sectors = bytes_at<std::uint32_t>(s, 16);
+  const auto range = bytes_at<double>(s, 20), offset = bytes_at<double>(s, 28);
+  const auto scans = bytes_at<std::uint64_t>(s, 36);
+  const ScanContextConfig& c = db.config();
+  if (rings != static_cast<std::uint32_t>(c.rings) || sectors != static_cast<std::uint32_t>(c.sectors) ||
+      range != c.max_range_m || offset != c.height_offset_m)
+    throw InputError(where + "images of " + std::to_string(rings) + " rings x " + std::to_string(sectors) +
+                     " sectors, " + std::to_string(range) + " m, height offset " + std::to_string(offset) +
+                     " m; this run's scan_context makes " + std::to_string(c.rings) + " x " + std::to_string(c.sectors) +
+                     ", " + std::to_string(c.max_range_m) + " m, " + std::to_string(c.height_offset_m) + " m");
+  const std::size_t record = 96 + 4 * (std::size_t{rings} * sectors + rings);
+  if (scans > (s.size() - kScanContextHeader) / record || s.size() != kScanContextHeader + scans * record + 8)
+    throw InputError(where + (s.size() < kScanContextHeader + scans * record + 8 ? "truncated" : "corrupt") +
+                     " Scan Context database: " + std::to_string(s.size()) + " bytes for " + std::to_string(scans) +
+                     " scans (" + std::to_string(kScanContextHeader + scans * record + 8) + " expected)");
+  if (bytes_at<std::uint64_t>(s, s.size() - 8) != description::fnv1a64(s.data(), s.size() - 8))
+    throw InputError(where + "corrupt Scan Context database: checksum mismatch");
+  std::size_t at = kScanContextHeader;
+  for (std::uint64_t i = 0; i < scans; ++i) {
+    Pose T = Pose::Identity();
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 4; ++col, at += 8) T.matrix()(r, col) = bytes_at<double>(s, at);
+    ScanContextDescriptor d;
+    d.image.resize(rings, sectors);
+    for (std::uint32_t r = 0; r < rings; ++r)
+      for (std::uint32_t col = 0; col < sectors; ++col, at += 4) d.image(r, col) = bytes_at<float>(s, at);
+    d.ring_key.resize(rings);
+    for (std::uint32_t r = 0; r < rings; ++r, at += 4) d.ring_key[r] = bytes_at<float>(s, at);
+    if (!T.matrix().allFinite() || !d.image.allFinite() || !d.ring_key.allFinite())
+      throw InputError(where + "corrupt Scan Context database: non-finite value in scan " + std::to_string(i));
+    db.add(std::move(d), placement * T);
+  }
 }
 
 }  // namespace segmap::localization

@@ -94,6 +94,13 @@ struct LocalizationResult {
   /// Median frame of the matched map segments' described observations.
   std::uint64_t map_anchor_frame = 0;
   bool icp_refined = false;
+  /// With Localizer::record_retrieval(true): each query segment's centroid (odometry frame) and the
+  /// map slots retrieved for it, nearest first (an evaluation's view of retrieval; empty otherwise).
+  struct Retrieved {
+    Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+    std::vector<std::uint32_t> map_slots;
+  };
+  std::vector<Retrieved> retrieved;
 };
 
 /// Clique searches of the geometric verification, counted over a run.
@@ -147,6 +154,8 @@ class Localizer {
   const VerificationStats& verification_stats() const { return verification_stats_; }
   const segmentation::SegmentationPipeline& segmentation() const { return pipeline_; }
   const LocalizerConfig& config() const { return config_; }
+  /// Keep every query segment's retrieved map slots in LocalizationResult::retrieved (evaluation).
+  void record_retrieval(bool on) { record_retrieval_ = on; }
 
  private:
   struct LocalSegment {
@@ -181,6 +190,7 @@ class Localizer {
   description::SegmentDescriber* describer_;
   std::uint16_t source_;
   bool keep_points_;
+  bool record_retrieval_ = false;
   std::unordered_map<std::uint32_t, LocalSegment> local_;
   std::vector<DescribedSegment> completed_;
   ScanTimings timings_;

@@ -26,6 +26,7 @@
 //   precision_Xm    accepted estimates within X m of the truth / accepted estimates (1 m, 3 m)
 // An accepted estimate whose error is not finite is counted (`non_finite`) and not localized.
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -33,6 +34,7 @@
 #include <Eigen/Core>
 
 #include "segmap/common/types.hpp"
+#include "segmap/recognition/segment_map.hpp"
 
 namespace segmap::localization {
 
@@ -43,6 +45,7 @@ struct QueryEvaluationConfig {
   double precise_within_m = 1.0;
   int pr_min_consistent = 3;
   double opposite_heading_deg = 90.0;
+  double retrieval_counterpart_m = 2.0;
 
   template <class V>
   void visit(V& v) {
@@ -67,6 +70,10 @@ struct QueryEvaluationConfig {
             "A revisit query drives the opposite direction when its heading differs from its nearest map "
             "scan's by more than this, else the same direction [deg].",
             {0.0, 180.0});
+    v.field("retrieval_counterpart_m", retrieval_counterpart_m,
+            "Retrieval recall: a map segment is a query segment's counterpart when its centroid lies within "
+            "this of the query segment's centroid placed by the true pose [m].",
+            {0.0, 1e6});
   }
 };
 
@@ -152,6 +159,30 @@ std::vector<double> distance_thresholds(double configured, double step = 0.005);
 /// CSV header and rows of a curve (method, threshold, counts, precision, recalls; empty cells for NaN).
 std::string pr_curve_csv_header(const QueryEvaluationConfig& config);
 std::string pr_curve_csv_rows(const std::string& method, const std::vector<QuerySummary>& curve);
+/// Retrieval recall: whether retrieval (before verification) put a query segment's true counterpart
+/// among its first k candidates, for the k of kRetrievalK.
+///   counterpart   a map segment whose centroid lies within `radius_m` of the query segment's centroid
+///                 placed by the query's true pose
+///   segment recall@k   query segments with a counterpart among their first k retrieved / query segments
+///                 with a counterpart in the map
+///   scan recall@k      revisit queries with at least `min_consistent` such segments / revisit queries
+///                 (what verification needs to find the pose)
+inline constexpr std::array<std::size_t, 4> kRetrievalK = {1, 8, 16, 64};
+struct RetrievalHits {
+  std::size_t segments = 0;          ///< query segments retrieved for
+  std::size_t with_counterpart = 0;  ///< of which the map holds a counterpart
+  std::array<std::size_t, kRetrievalK.size()> hits{};  ///< of those, a counterpart among the first kRetrievalK[i]
+};
+/// `true_centroids[s]`: query segment s placed by the true pose in the map's frame; `retrieved[s]`:
+/// its retrieved map slots, nearest first. Throws InputError when the sizes differ.
+RetrievalHits retrieval_hits(const std::vector<Eigen::Vector3d>& true_centroids,
+                             const std::vector<std::vector<std::uint32_t>>& retrieved,
+                             const recognition::SegmentMap& map, double radius_m);
+/// The `retrieval:` block of summary.yaml over the queries flagged in `revisit`: segment and scan
+/// recall at each k up to `knn` (the candidates a segment gets), NaN as null.
+std::string retrieval_summary_yaml(const std::vector<RetrievalHits>& queries, const std::vector<std::uint8_t>& revisit,
+                                   std::size_t knn, int min_consistent);
+
 /// A one-line YAML flow map of a summary (NaN as null); precision keys are named by the config's
 /// distances (precision_1m, precision_3m by default).
 std::string query_summary_yaml(const QuerySummary& s, const QueryEvaluationConfig& config);

@@ -8,6 +8,7 @@
 // return the pose of a map scan (corrected by the yaw of the best shift).
 
 #include <cstdint>
+#include <filesystem>
 #include <vector>
 
 #include <Eigen/Core>
@@ -114,6 +115,7 @@ class ScanContextDatabase {
   std::size_t add(ScanContextDescriptor descriptor, const Pose& T_w_sensor);
   std::size_t size() const { return poses_.size(); }
   const Pose& pose(std::size_t i) const { return poses_[i]; }
+  const ScanContextDescriptor& descriptor(std::size_t i) const { return descriptors_[i]; }
   /// Best map scan for the query; found only when its distance is within max_distance.
   /// `allowed` (one flag per map scan, optional) excludes scans.
   ScanContextMatch query(const ScanContextDescriptor& q, const std::vector<std::uint8_t>& allowed = {}) const;
@@ -126,5 +128,17 @@ class ScanContextDatabase {
   std::vector<ScanContextDescriptor> descriptors_;
   PoseList poses_;
 };
+
+/// A database of map scans as a file, so that Scan Context can query maps whose scans are gone (the
+/// maps of many towns): magic "SEGMAPSC", u32 version 1, u32 rings, u32 sectors, f64 max_range_m, f64
+/// height_offset_m, u64 scans; per scan its pose (3 x 4 row-major f64), the image (rings x sectors f32,
+/// row-major) and the ring key (rings f32); u64 FNV-1a 64 of every byte before it. Little endian;
+/// written atomically (temporary file + rename). Throws OutputError naming the file.
+void save_scan_context_database(const std::filesystem::path& path, const ScanContextDatabase& db);
+/// Adds the scans of a saved database to `db`, each pose placed by `placement` (placement * pose).
+/// Throws InputError naming the file: not a database, another version, truncated or too long, checksum
+/// mismatch, a non-finite value, or images made with other rings, sectors, range or height offset than
+/// db's config.
+void append_scan_context_database(const std::filesystem::path& path, const Pose& placement, ScanContextDatabase& db);
 
 }  // namespace segmap::localization

@@ -133,6 +133,10 @@ class SegMapSystem {
   const SegMapSystemConfig& config() const { return config_; }
   bool online() const { return online_; }
   const recognition::SegmentMap& map() const { return map_; }
+  /// map-query: the queries' results carry their retrieved map slots (LocalizationResult::retrieved).
+  void record_retrieval(bool on) {
+    if (query_) query_->record_retrieval(on);
+  }
   /// Online: the pose graph and its estimate of every scan processed, in order.
   const LoopCloser& loop_closer() const { return closer_; }
   PoseList poses() const { return closer_.poses(); }
