@@ -7,17 +7,19 @@ segmap_add_test(test_localization
   test_segmap_system.cpp
   test_multi_robot.cpp
   test_map_file.cpp
+  test_map_tool.cpp
   test_map_cloud.cpp
   test_kitti_fixtures.cpp
   test_localize_app.cpp
   test_query_evaluation.cpp
   test_statistics_and_gate.cpp
   test_localization_script.cpp
+  test_city_script.cpp
   synthetic_drive.cpp
   # test_map_cloud.cpp writes its clouds with PCL (pcl_io, pcl_common: not PCL_LIBRARIES).
-  # test_localize_app.cpp parses the summaries with yaml-cpp.
+  # test_localize_app.cpp parses the summaries with yaml-cpp, test_map_tool.cpp segmap-map info's output.
   LIBS segmap_pcl pcl_io pcl_common yaml-cpp)
-add_dependencies(test_localization segmap-localize)
+add_dependencies(test_localization segmap-localize segmap-map segmap-simulate)
 # Map files holding a FAISS index: only when CMake found FAISS (issue #18).
 if(SEGMAP_HAVE_FAISS)
   target_sources(test_localization PRIVATE test_map_file_faiss.cpp)
