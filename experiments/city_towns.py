@@ -15,6 +15,7 @@ town's frame like the map drive (output.town_frame):
            10 s with probability 0.3 each, as configs/sim/tiny-day2.yaml)
 and OUTDIR/towns.csv: town, seed, blocks, placement x,y,z,yaw_deg in the city (towns 2 km apart on a
 grid of five columns, each turned by its own yaw), whether it has query drives.
+Query drives stop after 400 scans (80 s; --quick: 120).
 --quick: tiny two-block towns and short drives (the test suite's small city).
 """
 import csv
@@ -53,7 +54,7 @@ def town(index, quick):
         bx, by = 2, 1
         world = {"blocks_x": bx, "blocks_y": by, "block_min_m": 60, "block_max_m": 70, "margin_m": 30}
     else:
-        bx, by = rnd.choice([(3, 3), (4, 3), (3, 4), (4, 4)])
+        bx, by = rnd.choice([(4, 3), (4, 4), (5, 4), (4, 5)])
         lo = rnd.randint(60, 90)
         world = {
             "blocks_x": bx,
@@ -111,11 +112,11 @@ def main():
                 if loop[0] == loop[1]:
                     loop = [(0, 1), (bx, 1), (bx, by - 1), (0, by - 1), (0, 1)]
             write_yaml(os.path.join(d, "q1.yaml"), seed, world, fmt(loop + loop[::-1][1:]), 1,
-                       max_scans=120 if quick else 0)
+                       max_scans=120 if quick else 400)
             day2 = [(0, 0), (bx, 0), (bx, by), (0, by), (0, 0)] if not quick else [(1, 0), (2, 0), (2, 1), (1, 1), (1, 0), (0, 0)]
             write_yaml(os.path.join(d, "q2.yaml"), seed, world, fmt(day2), 2,
                        traffic={"change_period_s": 10, "parked_vanish_prob": 0.3, "parked_move_prob": 0.3},
-                       max_scans=120 if quick else 0)
+                       max_scans=120 if quick else 400)
         x, y = (t % 5) * 2000.0, (t // 5) * 2000.0
         rows.append([f"t{t:02d}", seed, f"{bx}x{by}", f"{x:g},{y:g},0,{(t * 47) % 360}", int(queries)])
     tmp = os.path.join(out, "towns.csv.tmp")
