@@ -70,10 +70,11 @@ def main():
     out = sys.argv[1]
     table = []
     for cfg_dir in sorted(glob.glob(os.path.join(out, "runs", "s*-*-*"))):
-        m = re.match(r"s(\d+)-(\w+)-(\w+)$", os.path.basename(cfg_dir))
+        m = re.match(r"s(\d+)-(\w+)-(\w+)(?:-k(\d+))?$", os.path.basename(cfg_dir))
         if not m:
             continue
         size, desc, index = int(m.group(1)), m.group(2), m.group(3)
+        knn = int(m.group(4)) if m.group(4) else 64  # configs/localize/sim.yaml's localizer.knn
         runs = sorted(d for d in glob.glob(os.path.join(cfg_dir, "*")) if os.path.isdir(d) and not d.endswith(".part"))
         if not runs:
             continue
@@ -84,7 +85,7 @@ def main():
             tim += rows(os.path.join(run, "timings.csv"))
             summaries.append(read_summary_yaml(os.path.join(run, "summary.yaml")))
         s0 = summaries[0]
-        base = {"size": size, "index": index, "runs": len(runs),
+        base = {"size": size, "index": index, "knn": knn, "runs": len(runs),
                 "map_segments": max(int(float(s.get("map_segments", 0))) for s in summaries),
                 "memory_bytes_per_segment": float(s0.get("map_memory_bytes_per_segment", "nan"))}
         row = dict(base, method=desc, **score(loc, "segmap"))
@@ -107,7 +108,7 @@ def main():
             table.append(sc)
     if not table:
         sys.exit("city_report.py: no finished runs under %s/runs" % out)
-    cols = ["size", "method", "index", "runs", "map_segments", "queries", "revisit_queries", "localized",
+    cols = ["size", "method", "index", "knn", "runs", "map_segments", "queries", "revisit_queries", "localized",
             "recall_revisit", "recall_same", "recall_opposite", "precision_3m", "localized_elsewhere",
             "non_finite_errors", "scan_retrieval_k8", "scan_retrieval_k16", "scan_retrieval_k64",
             "segment_retrieval_k8", "segment_retrieval_k16", "segment_retrieval_k64", "median_query_ms",
@@ -126,12 +127,12 @@ def main():
           "`experiments/city_scale.sh %s` (columns: `city.csv`; definitions: docs/evaluation.md, \"A city of towns\")." % out, "",
           "Towns: " + ", ".join("%s (seed %s, %s blocks)" % (t["town"], t["seed"], t["blocks"]) for t in towns) + "; "
           "query drives in " + ", ".join(t["town"] for t in towns if t["queries"] == "1") + ".", ""]
-    show = ["size", "method", "index", "map_segments", "revisit_queries", "recall_revisit", "recall_same",
+    show = ["size", "method", "index", "knn", "map_segments", "revisit_queries", "recall_revisit", "recall_same",
             "recall_opposite", "precision_3m", "localized_elsewhere", "scan_retrieval_k8", "scan_retrieval_k16",
             "scan_retrieval_k64", "segment_retrieval_k16", "median_query_ms", "memory_bytes_per_segment"]
     md.append("| " + " | ".join(show) + " |")
     md.append("|" + "---|" * len(show))
-    for r in sorted(table, key=lambda r: (r["size"], r["method"], str(r["index"]))):
+    for r in sorted(table, key=lambda r: (r["size"], r["method"], str(r["index"]), r["knn"])):
         md.append("| " + " | ".join(fmt(r.get(c, "")) for c in show) + " |")
     md += ["", "![recall against map size](city_recall.png)", "", "![time against map size](city_time.png)", ""]
     tmp = os.path.join(out, "report.md.tmp")
@@ -144,12 +145,15 @@ def main():
     import matplotlib.pyplot as plt
     curves = {}
     for r in table:
-        curves.setdefault((r["method"], r["index"]), []).append(r)
+        if r["method"] == "scancontext" and r["knn"] != 64:
+            continue  # the same Scan Context queries again
+        curves.setdefault((r["method"], r["index"], r["knn"]), []).append(r)
     for key, fname in (("recall_revisit", "city_recall.png"), ("median_query_ms", "city_time.png")):
         fig, ax = plt.subplots(figsize=(6.4, 4.2))
-        for (method, index), rs in sorted(curves.items(), key=lambda kv: str(kv[0])):
+        for (method, index, knn), rs in sorted(curves.items(), key=lambda kv: str(kv[0])):
             rs = sorted(rs, key=lambda r: r["size"])
-            ax.plot([r["size"] for r in rs], [r[key] for r in rs], "o-", label="%s (%s)" % (method, index))
+            label = "%s (%s)" % (method, index) if method == "scancontext" else "%s (%s, k %d)" % (method, index, knn)
+            ax.plot([r["size"] for r in rs], [r[key] for r in rs], "o-", label=label)
         ax.set_xscale("log")
         ax.set_xlabel("towns in the map")
         ax.set_ylabel("recall over revisit queries (within 3 m)" if key == "recall_revisit" else "median time a query [ms]")

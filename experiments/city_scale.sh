@@ -2,7 +2,7 @@
 # Global localization in a map of many towns (docs/evaluation.md, "A city of towns").
 #
 #   experiments/city_scale.sh OUT [--towns N] [--sizes "1 5 20"] [--faiss-sizes "20"] [--model M.pt]
-#                             [--query-scans N] [--keep-scans] [--quick]
+#                             [--query-scans N] [--knn "128 ..."] [--knn-sizes "1 20"] [--keep-scans] [--quick]
 #
 # 1. experiments/city_towns.py writes N town configs (seeds 1000 + i, none of which trained the model;
 #    blocks, streets, buildings, vegetation and parked cars drawn per town) with map drives through every
@@ -15,7 +15,9 @@
 # 3. For each size S of --sizes: the maps of the first S towns merged into one (segmap-map merge, each town
 #    placed by its placement in towns.csv; S = 1: each query town against its own map), and every query drive
 #    localized against it (segmap-localize --map --placement) with the exact index, with FAISS IVF for the sizes
-#    of --faiss-sizes, and Scan Context over the databases of the same towns' map scans.
+#    of --faiss-sizes, and Scan Context over the databases of the same towns' map scans. --knn: also with
+#    these candidates a segment (localizer.knn; the config's is 64), at the sizes of --knn-sizes (default: the
+#    smallest and the largest), with the exact index and, at the sizes of --faiss-sizes, FAISS.
 # 4. experiments/city_report.py OUT: OUT/report.md, city.csv (one row a run), city_recall.png, city_time.png.
 #
 # Resumable: a finished step (its output file present) is not redone; a killed run goes on where it stopped.
@@ -32,6 +34,8 @@ OUT=""
 TOWNS=20
 SIZES="1 5 20"
 FAISS_SIZES=""
+KNN=""
+KNN_SIZES=""
 MODEL="$ROOT/demo-out/runs/segmap/model.pt"
 QUERY_SCANS=0
 KEEP_SCANS=0
@@ -41,11 +45,13 @@ while [ $# -gt 0 ]; do
     --towns) TOWNS=$2; shift 2 ;;
     --sizes) SIZES=$2; shift 2 ;;
     --faiss-sizes) FAISS_SIZES=$2; shift 2 ;;
+    --knn) KNN=$2; shift 2 ;;
+    --knn-sizes) KNN_SIZES=$2; shift 2 ;;
     --model) MODEL=$2; shift 2 ;;
     --query-scans) QUERY_SCANS=$2; shift 2 ;;
     --keep-scans) KEEP_SCANS=1; shift ;;
     --quick) QUICK=1; shift ;;
-    -h|--help) sed -n 2,27p "$0"; exit 0 ;;
+    -h|--help) sed -n '2,/^set -euo pipefail/{/^set/!p}' "$0"; exit 0 ;;
     -*) echo "city_scale.sh: unknown option $1" >&2; exit 2 ;;
     *) [ -z "$OUT" ] || { echo "city_scale.sh: one OUT folder, got '$OUT' and '$1'" >&2; exit 2; }; OUT=$1; shift ;;
   esac
@@ -56,6 +62,7 @@ if [ "$QUICK" = 1 ]; then
   SIZES="1 3"
 fi
 [ -z "$FAISS_SIZES" ] && FAISS_SIZES=${SIZES##* }  # the largest size
+[ -z "$KNN_SIZES" ] && KNN_SIZES="${SIZES%% *} ${SIZES##* }"  # the smallest and the largest
 for tool in segmap-simulate segmap-localize; do
   [ -x "$BIN/$tool" ] || { echo "city_scale.sh: $BIN/$tool is missing (scripts/build.sh)" >&2; exit 1; }
 done
@@ -85,6 +92,7 @@ town_field() {  # town index, column (1 town, 4 placement, 5 queries)
 
 # --- 2. towns ------------------------------------------------------------------------------------------
 t0=$(date +%s)
+built=0
 for ((t = 0; t < TOWNS; t++)); do
   name=$(town_field "$t" 1)
   dir=$OUT/towns/$name
@@ -108,10 +116,12 @@ for ((t = 0; t < TOWNS; t++)); do
     fi
     [ "$KEEP_SCANS" = 1 ] || rm -rf "$kitti/sequences/00/velodyne" "$kitti/sequences/00/labels"
     touch "$dir/done"
+    built=$((built + 1))
   fi
   now=$(date +%s)
-  rate=$(( (now - t0) / (t + 1) ))
-  echo "city_scale: town $((t + 1))/$TOWNS ($name) ready; $((now - t0)) s so far, ETA $(( rate * (TOWNS - t - 1) )) s" >&2
+  eta="ETA $(( (now - t0) / (built > 0 ? built : 1) * (TOWNS - t - 1) )) s"
+  [ "$built" = 0 ] && eta="built before"
+  echo "city_scale: town $((t + 1))/$TOWNS ($name) ready; $((now - t0)) s so far, $eta" >&2
 done
 
 # --- 3. city maps and queries --------------------------------------------------------------------------
@@ -127,8 +137,16 @@ for s in $SIZES; do
       done
       "$BIN/segmap-map" merge --out "$OUT/maps/city$s-$d.map" "${inputs[@]}"
     fi
+    # Runs: exact, FAISS at the sizes of --faiss-sizes, with each --knn at the sizes of --knn-sizes (both indexes).
     indexes="exact"
-    for f in $FAISS_SIZES; do [ "$f" = "$s" ] && indexes="exact faiss"; done
+    for f in $FAISS_SIZES; do [ "$f" = "$s" ] && indexes="$indexes faiss"; done
+    for f in $KNN_SIZES; do
+      [ "$f" = "$s" ] || continue
+      for k in $KNN; do
+        indexes="$indexes exact-k$k"
+        for g in $FAISS_SIZES; do [ "$g" = "$s" ] && indexes="$indexes faiss-k$k"; done
+      done
+    done
     for index in $indexes; do
       for t in "${query_towns[@]}"; do
         [ "$s" = 1 ] || [ "$t" -lt "$s" ] || continue  # size 1: every query town against its own map
@@ -145,13 +163,14 @@ for s in $SIZES; do
           run=$OUT/runs/s$s-$d-$index/$name-q$q
           [ -f "$run/summary.yaml" ] && continue
           extra=()
-          if [ "$index" = faiss ]; then
+          if [ "${index%%-k*}" = faiss ]; then
             # FAISS IVF-SQ8 from the first segment on, about 64 segments a list (at most 1024 lists).
             segments=$("$BIN/segmap-map" info "$map" | sed -n 's/^ *segments: *\([0-9]*\).*/\1/p' | head -1)
             nlist=$(( segments / 64 )); [ "$nlist" -lt 16 ] && nlist=16; [ "$nlist" -gt 1024 ] && nlist=1024
             extra+=(--set map.index.type=faiss-ivf --set map.index.exact_below=256 --set map.index.nlist="$nlist")
           fi
           [ "$QUERY_SCANS" -gt 0 ] && extra+=(--set max_scans="$QUERY_SCANS")
+          [ "${index#*-k}" != "$index" ] && extra+=(--set localizer.knn="${index#*-k}")
           if [ "$d" = eigen ] && [ "$index" = exact ]; then  # Scan Context once a size
             extra+=(--baseline scancontext)
             for db in "${dbs[@]}"; do extra+=(--scan-context "$db"); done
