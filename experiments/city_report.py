@@ -103,6 +103,7 @@ def main():
         if any(x["method"] == "scancontext" for x in loc):
             sc = dict(base, method="scancontext", index="brute force", **score(loc, "scancontext"))
             sc["map_segments"] = ""
+            sc["knn"] = ""
             sc["memory_bytes_per_segment"] = ""
             sc["median_query_ms"] = median([float(x["baseline_ms"]) for x in tim])
             table.append(sc)
@@ -132,7 +133,7 @@ def main():
             "scan_retrieval_k64", "segment_retrieval_k16", "median_query_ms", "memory_bytes_per_segment"]
     md.append("| " + " | ".join(show) + " |")
     md.append("|" + "---|" * len(show))
-    for r in sorted(table, key=lambda r: (r["size"], r["method"], str(r["index"]), r["knn"])):
+    for r in sorted(table, key=lambda r: (r["size"], r["method"], str(r["index"]), str(r["knn"]))):
         md.append("| " + " | ".join(fmt(r.get(c, "")) for c in show) + " |")
     md += ["", "![recall against map size](city_recall.png)", "", "![time against map size](city_time.png)", ""]
     tmp = os.path.join(out, "report.md.tmp")
@@ -145,14 +146,12 @@ def main():
     import matplotlib.pyplot as plt
     curves = {}
     for r in table:
-        if r["method"] == "scancontext" and r["knn"] != 64:
-            continue  # the same Scan Context queries again
         curves.setdefault((r["method"], r["index"], r["knn"]), []).append(r)
     for key, fname in (("recall_revisit", "city_recall.png"), ("median_query_ms", "city_time.png")):
         fig, ax = plt.subplots(figsize=(6.4, 4.2))
         for (method, index, knn), rs in sorted(curves.items(), key=lambda kv: str(kv[0])):
             rs = sorted(rs, key=lambda r: r["size"])
-            label = "%s (%s)" % (method, index) if method == "scancontext" else "%s (%s, k %d)" % (method, index, knn)
+            label = "%s (%s)" % (method, index) if method == "scancontext" else "%s (%s, k %s)" % (method, index, knn)
             ax.plot([r["size"] for r in rs], [r[key] for r in rs], "o-", label=label)
         ax.set_xscale("log")
         ax.set_xlabel("towns in the map")
