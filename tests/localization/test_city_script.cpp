@@ -3,25 +3,21 @@
 // town's map and against the merged city, with the exact index and FAISS, and Scan Context over every
 // town's map scans), checked from its report and its runs' own files.
 #include <algorithm>
-#include <fstream>
 #include <set>
 #include <sstream>
 
 #include <catch2/catch.hpp>
 
+#include "segmap/io/atomic_file.hpp"
 #include "test_support.hpp"
 
 using namespace segmap;
 namespace fs = std::filesystem;
 
 namespace {
-std::string read(const fs::path& p) {
-  std::ifstream f(p);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
 std::vector<std::vector<std::string>> csv_rows(const fs::path& p) {
   std::vector<std::vector<std::string>> rows;
-  std::istringstream in(read(p));
+  std::istringstream in(io::read_file(p));
   for (std::string line; std::getline(in, line);) {
     std::vector<std::string> cells;
     std::stringstream ls(line);
@@ -41,7 +37,7 @@ TEST_CASE("experiments/city_scale.sh --quick localizes the query drives of three
   const auto r = test::run_command(cmd);
   INFO(r.output);
   REQUIRE(r.exit_code == 0);
-  const std::string report = read(out / "report.md");
+  const std::string report = io::read_file(out / "report.md");
   INFO(report);
   CHECK(fs::exists(out / "city_recall.png"));
   CHECK(fs::exists(out / "city_time.png"));

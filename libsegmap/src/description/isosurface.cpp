@@ -7,6 +7,7 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/binary.hpp"
 
 namespace segmap::description {
 
@@ -247,12 +248,6 @@ class Extractor {
   Mesh mesh_;
 };
 
-template <class T>
-void put(std::string& out, T value) {
-  char buf[sizeof(T)];
-  std::memcpy(buf, &value, sizeof(T));  // little-endian host (x86-64, arm64)
-  out.append(buf, sizeof(T));
-}
 
 std::string ply(const Mesh& mesh, const std::vector<std::array<std::uint8_t, 3>>& colours) {
   std::string out =
@@ -266,14 +261,14 @@ std::string ply(const Mesh& mesh, const std::vector<std::array<std::uint8_t, 3>>
   for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
     const auto& v = mesh.vertices[i];
     const auto& rgb = colours.empty() ? grey : colours[i];
-    put(out, v.x());
-    put(out, v.y());
-    put(out, v.z());
-    for (std::uint8_t c : rgb) put(out, c);
+    io::append_bytes(out, v.x());
+    io::append_bytes(out, v.y());
+    io::append_bytes(out, v.z());
+    for (std::uint8_t c : rgb) io::append_bytes(out, c);
   }
   for (const auto& t : mesh.triangles) {
-    put(out, std::uint8_t{3});
-    for (std::uint32_t v : t) put(out, v);
+    io::append_bytes(out, std::uint8_t{3});
+    for (std::uint32_t v : t) io::append_bytes(out, v);
   }
   return out;
 }

@@ -7,6 +7,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/common/pose_math.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/binary.hpp"
 
 namespace segmap::localization {
 
@@ -22,12 +23,8 @@ constexpr std::uint8_t kStorageFloat = 0, kStorageInt8 = 1, kStorageFaiss = 2;
 // Version 3's index part, after the records: u8 kind, u64 bytes, the bytes.
 constexpr std::uint8_t kIndexNone = 0, kIndexFaissIvfSq8 = 1;
 
-template <class T>
-void put(std::string& s, const T& v) {
-  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
 void put_string(std::string& s, const std::string& v) {
-  put(s, static_cast<std::uint32_t>(v.size()));
+  io::append_bytes(s, static_cast<std::uint32_t>(v.size()));
   s += v;
 }
 
@@ -92,49 +89,49 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
     faiss_blob = map.index().removed() == 0 ? map.index().faiss_blob() : map.index().subset(live).faiss_blob();
   }
   std::string header;
-  put(header, static_cast<std::uint32_t>(d.dim));
-  put(header, static_cast<std::uint64_t>(map.size()));
-  put(header, static_cast<std::uint64_t>(scan_poses.size()));
-  put(header, static_cast<std::uint8_t>(with_points ? 1 : 0));
-  put(header, static_cast<std::uint8_t>(d.has_preprocessing ? 1 : 0));
-  put(header, static_cast<std::uint8_t>(d.preprocessing.align ? 1 : 0));
-  put(header, static_cast<std::uint8_t>(faiss ? kStorageFaiss : int8 ? kStorageInt8 : kStorageFloat));
-  put(header, static_cast<std::int32_t>(d.preprocessing.grid_x));
-  put(header, static_cast<std::int32_t>(d.preprocessing.grid_y));
-  put(header, static_cast<std::int32_t>(d.preprocessing.grid_z));
-  put(header, d.preprocessing.min_voxel_m);
-  put(header, d.model_hash);
+  io::append_bytes(header, static_cast<std::uint32_t>(d.dim));
+  io::append_bytes(header, static_cast<std::uint64_t>(map.size()));
+  io::append_bytes(header, static_cast<std::uint64_t>(scan_poses.size()));
+  io::append_bytes(header, static_cast<std::uint8_t>(with_points ? 1 : 0));
+  io::append_bytes(header, static_cast<std::uint8_t>(d.has_preprocessing ? 1 : 0));
+  io::append_bytes(header, static_cast<std::uint8_t>(d.preprocessing.align ? 1 : 0));
+  io::append_bytes(header, static_cast<std::uint8_t>(faiss ? kStorageFaiss : int8 ? kStorageInt8 : kStorageFloat));
+  io::append_bytes(header, static_cast<std::int32_t>(d.preprocessing.grid_x));
+  io::append_bytes(header, static_cast<std::int32_t>(d.preprocessing.grid_y));
+  io::append_bytes(header, static_cast<std::int32_t>(d.preprocessing.grid_z));
+  io::append_bytes(header, d.preprocessing.min_voxel_m);
+  io::append_bytes(header, d.model_hash);
   put_string(header, d.kind);
   put_string(header, d.parameters);
   put_string(header, producer);
 
   std::string s(kMagic, sizeof(kMagic));
-  put(s, kMapFileVersion);
-  put(s, static_cast<std::uint32_t>(header.size()));
+  io::append_bytes(s, kMapFileVersion);
+  io::append_bytes(s, static_cast<std::uint32_t>(header.size()));
   s += header;
   if (int8) {
     const recognition::DescriptorQuantiser& q = index.quantiser();
     s.append(reinterpret_cast<const char*>(q.scale.data()), sizeof(float) * std::size_t(d.dim));
     s.append(reinterpret_cast<const char*>(q.zero.data()), sizeof(float) * std::size_t(d.dim));
-    put(s, static_cast<std::uint64_t>(index.values_clamped()));
+    io::append_bytes(s, static_cast<std::uint64_t>(index.values_clamped()));
   }
   for (const Pose& p : scan_poses)
     for (int r = 0; r < 3; ++r)
-      for (int c = 0; c < 4; ++c) put(s, p.matrix()(r, c));
+      for (int c = 0; c < 4; ++c) io::append_bytes(s, p.matrix()(r, c));
   std::vector<std::int8_t> codes(static_cast<std::size_t>(d.dim));
   for (std::uint32_t i = 0; i < map.slots(); ++i) {
     if (!map.alive(i)) continue;
     const recognition::MapEntry e = map.entry(i);
     const std::vector<Eigen::Vector3f>& e_points = map.points(i);
-    put(s, e.id);
-    for (int k = 0; k < 3; ++k) put(s, e.centroid[k]);
-    put(s, e.frame);
-    put(s, e.time);
-    put(s, e.semantic_class);
-    put(s, e.source);
-    put(s, e.num_points);
+    io::append_bytes(s, e.id);
+    for (int k = 0; k < 3; ++k) io::append_bytes(s, e.centroid[k]);
+    io::append_bytes(s, e.frame);
+    io::append_bytes(s, e.time);
+    io::append_bytes(s, e.semantic_class);
+    io::append_bytes(s, e.source);
+    io::append_bytes(s, e.num_points);
     const std::uint32_t stored = with_points ? static_cast<std::uint32_t>(e_points.size()) : 0;
-    put(s, stored);
+    io::append_bytes(s, stored);
     if (faiss) {
       // in the index part
     } else if (int8) {
@@ -146,10 +143,10 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
     }
     for (std::uint32_t k = 0; k < stored; ++k) s.append(reinterpret_cast<const char*>(e_points[k].data()), 12);
   }
-  put(s, faiss ? kIndexFaissIvfSq8 : kIndexNone);
-  put(s, static_cast<std::uint64_t>(faiss_blob.size()));
+  io::append_bytes(s, faiss ? kIndexFaissIvfSq8 : kIndexNone);
+  io::append_bytes(s, static_cast<std::uint64_t>(faiss_blob.size()));
   s.append(reinterpret_cast<const char*>(faiss_blob.data()), faiss_blob.size());
-  put(s, description::fnv1a64(s.data(), s.size()));
+  io::append_bytes(s, description::fnv1a64(s.data(), s.size()));
   io::write_file_atomic(path, s);
 }
 

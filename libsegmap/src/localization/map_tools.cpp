@@ -3,13 +3,14 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <sstream>
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <sstream>
 
 #include "segmap/common/error.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/binary.hpp"
 #include "segmap/io/semantic_classes.hpp"
 #include "segmap/segmentation/segment_export.hpp"
 
@@ -85,12 +86,6 @@ std::string point_text(const Eigen::Vector3d& p) {
   return "[" + shortest(p.x()) + "," + shortest(p.y()) + "," + shortest(p.z()) + "]";
 }
 
-template <class T>
-void put(std::string& out, T value) {
-  char buf[sizeof(T)];
-  std::memcpy(buf, &value, sizeof(T));  // little-endian host (x86-64, arm64)
-  out.append(buf, sizeof(T));
-}
 
 }  // namespace
 
@@ -306,11 +301,11 @@ void write_centroids_ply(const std::filesystem::path& path, const recognition::S
   for (std::uint32_t slot = 0; slot < map.slots(); ++slot) {
     if (!map.alive(slot)) continue;
     const recognition::MapEntry e = map.entry(slot);
-    for (int k = 0; k < 3; ++k) put(out, static_cast<float>(e.centroid[k]));
-    for (std::uint8_t c : segment_class_colour(e.semantic_class)) put(out, c);
-    put(out, e.semantic_class);
-    put(out, e.source);
-    put(out, static_cast<std::uint32_t>(e.id));
+    for (int k = 0; k < 3; ++k) io::append_bytes(out, static_cast<float>(e.centroid[k]));
+    for (std::uint8_t c : segment_class_colour(e.semantic_class)) io::append_bytes(out, c);
+    io::append_bytes(out, e.semantic_class);
+    io::append_bytes(out, e.source);
+    io::append_bytes(out, static_cast<std::uint32_t>(e.id));
   }
   io::write_file_atomic(path, out);
 }

@@ -12,6 +12,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/description/segment_describer.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/binary.hpp"
 #include "segmap/recognition/icp.hpp"
 
 namespace segmap::localization {
@@ -170,16 +171,8 @@ constexpr char kScanContextMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'S', 'C'};
 constexpr std::uint32_t kScanContextVersion = 1;
 constexpr std::size_t kScanContextHeader = 8 + 4 + 4 + 4 + 8 + 8 + 8;
 
-template <class T>
-void append_bytes(std::string& s, const T& v) {
-  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-template <class T>
-T bytes_at(const std::string& s, std::size_t offset) {
-  T v;
-  std::memcpy(&v, s.data() + offset, sizeof(T));
-  return v;
-}
+using io::append_bytes;
+using io::bytes_at;
 }  // namespace
 
 void save_scan_context_database(const std::filesystem::path& path, const ScanContextDatabase& db) {

@@ -8,6 +8,7 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/binary.hpp"
 
 namespace segmap::recognition {
 
@@ -18,13 +19,8 @@ constexpr std::uint32_t kVersion = 1;
 constexpr std::size_t kRecordHeader = 8 + 24 + 8 + 8 + 2 + 2 + 4;
 
 template <class T>
-void put(std::string& s, const T& v) {
-  s.append(reinterpret_cast<const char*>(&v), sizeof(T));
-}
-template <class T>
 T get(const std::string& s, std::size_t& off) {
-  T v;
-  std::memcpy(&v, s.data() + off, sizeof(T));
+  const T v = io::bytes_at<T>(s, off);
   off += sizeof(T);
   return v;
 }
@@ -242,19 +238,19 @@ std::size_t SegmentMap::memory_bytes() const {
 void SegmentMap::save(const std::filesystem::path& path) const {
   std::string s;
   s.append(kMagic, sizeof(kMagic));
-  put(s, kVersion);
-  put(s, static_cast<std::uint32_t>(index_.dim()));
-  put(s, static_cast<std::uint64_t>(live_));
+  io::append_bytes(s, kVersion);
+  io::append_bytes(s, static_cast<std::uint32_t>(index_.dim()));
+  io::append_bytes(s, static_cast<std::uint64_t>(live_));
   for (std::uint32_t i = 0; i < slots(); ++i) {
     if (!alive_[i]) continue;
     const MapEntry e = entry(i);
-    put(s, e.id);
-    for (int d = 0; d < 3; ++d) put(s, e.centroid[d]);
-    put(s, e.frame);
-    put(s, e.time);
-    put(s, e.semantic_class);
-    put(s, e.source);
-    put(s, e.num_points);
+    io::append_bytes(s, e.id);
+    for (int d = 0; d < 3; ++d) io::append_bytes(s, e.centroid[d]);
+    io::append_bytes(s, e.frame);
+    io::append_bytes(s, e.time);
+    io::append_bytes(s, e.semantic_class);
+    io::append_bytes(s, e.source);
+    io::append_bytes(s, e.num_points);
     const auto desc = index_.descriptor(static_cast<std::uint32_t>(i));
     s.append(reinterpret_cast<const char*>(desc.data()), sizeof(float) * static_cast<std::size_t>(desc.size()));
   }

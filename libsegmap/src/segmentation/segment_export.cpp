@@ -8,6 +8,7 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/binary.hpp"
 
 namespace segmap::segmentation {
 
@@ -36,12 +37,6 @@ std::array<std::uint8_t, 3> segment_color(std::uint32_t id) {
 
 namespace {
 
-template <class T>
-void put(std::string& out, T value) {
-  char buf[sizeof(T)];
-  std::memcpy(buf, &value, sizeof(T));  // little-endian host (x86-64, arm64)
-  out.append(buf, sizeof(T));
-}
 
 std::size_t count_points(const std::vector<ExportSegment>& segments) {
   std::size_t n = 0;
@@ -61,13 +56,13 @@ std::string ply(const std::vector<ExportSegment>& segments) {
   for (const auto& s : segments) {
     const auto rgb = segment_color(s.id);
     for (const auto& p : s.points) {
-      put(out, p.x());
-      put(out, p.y());
-      put(out, p.z());
-      put(out, rgb[0]);
-      put(out, rgb[1]);
-      put(out, rgb[2]);
-      put(out, s.id);
+      io::append_bytes(out, p.x());
+      io::append_bytes(out, p.y());
+      io::append_bytes(out, p.z());
+      io::append_bytes(out, rgb[0]);
+      io::append_bytes(out, rgb[1]);
+      io::append_bytes(out, rgb[2]);
+      io::append_bytes(out, s.id);
     }
   }
   return out;
@@ -84,11 +79,11 @@ std::string pcd(const std::vector<ExportSegment>& segments) {
     const auto c = segment_color(s.id);
     const std::uint32_t rgb = (static_cast<std::uint32_t>(c[0]) << 16) | (static_cast<std::uint32_t>(c[1]) << 8) | c[2];
     for (const auto& p : s.points) {
-      put(out, p.x());
-      put(out, p.y());
-      put(out, p.z());
-      put(out, rgb);
-      put(out, s.id);
+      io::append_bytes(out, p.x());
+      io::append_bytes(out, p.y());
+      io::append_bytes(out, p.z());
+      io::append_bytes(out, rgb);
+      io::append_bytes(out, s.id);
     }
   }
   return out;
