@@ -31,6 +31,52 @@ if(SEGMAP_WITH_FAISS)
     message(STATUS "FAISS not found: approximate map index disabled (map.index: exact)")
   endif()
 endif()
+# ROS 1 (optional; scripts/install-deps.sh --ros installs Debian's packages): segmap_rosbag (bags as scan
+# sources, io/rosbag_source.hpp) and the ROS node. Debian's ROS libraries ship no usable CMake or
+# pkg-config files for rosbag_storage (its .pc names pluginlib, which has none), so they are found one
+# by one here into the interface target segmap_ros_deps. -DSEGMAP_WITH_ROS=OFF ignores an installed ROS.
+option(SEGMAP_WITH_ROS "Build the ROS 1 bag reader and node when Debian's ROS packages are installed" ON)
+set(SEGMAP_HAVE_ROS OFF)
+if(SEGMAP_WITH_ROS)
+  find_path(SEGMAP_ROS_INCLUDE_DIR rosbag/bag.h)
+  find_path(SEGMAP_ROS_MSGS_INCLUDE_DIR sensor_msgs/PointCloud2.h)
+
+  set(_segmap_ros_libs rosbag_storage roscpp roscpp_serialization rostime cpp_common rosconsole
+                       console_bridge roslz4 xmlrpcpp tf2 tf2_ros)
+  set(_segmap_ros_found TRUE)
+  # rosbag/bag.h includes pluginlib's headers, and they include class_loader's, ament_index_cpp's,
+  # rcutils' and rcpputils': Debian puts each one folder deeper (/usr/include/NAME/NAME/...).
+  set(SEGMAP_ROS_NESTED_INCLUDE_DIRS)
+  foreach(_p pluginlib class_loader ament_index_cpp rcutils rcpputils)
+    find_path(SEGMAP_ROS_NESTED_${_p} ${_p} PATH_SUFFIXES ${_p} NO_CMAKE_PATH NO_CMAKE_ENVIRONMENT_PATH)
+    if(SEGMAP_ROS_NESTED_${_p} AND IS_DIRECTORY ${SEGMAP_ROS_NESTED_${_p}}/${_p})
+      list(APPEND SEGMAP_ROS_NESTED_INCLUDE_DIRS ${SEGMAP_ROS_NESTED_${_p}})
+    else()
+      set(_segmap_ros_found FALSE)
+    endif()
+  endforeach()
+  set(SEGMAP_ROS_LIBRARIES)
+  foreach(_l ${_segmap_ros_libs})
+    find_library(SEGMAP_ROS_LIB_${_l} ${_l})
+    if(SEGMAP_ROS_LIB_${_l})
+      list(APPEND SEGMAP_ROS_LIBRARIES ${SEGMAP_ROS_LIB_${_l}})
+    else()
+      set(_segmap_ros_found FALSE)
+    endif()
+  endforeach()
+  find_package(Boost QUIET COMPONENTS filesystem system thread chrono regex)
+  if(SEGMAP_ROS_INCLUDE_DIR AND SEGMAP_ROS_MSGS_INCLUDE_DIR AND _segmap_ros_found AND Boost_FOUND)
+    set(SEGMAP_HAVE_ROS ON)
+    add_library(segmap_ros_deps INTERFACE)
+    target_include_directories(segmap_ros_deps SYSTEM INTERFACE ${SEGMAP_ROS_INCLUDE_DIR} ${SEGMAP_ROS_MSGS_INCLUDE_DIR}
+                               ${SEGMAP_ROS_NESTED_INCLUDE_DIRS})
+    target_link_libraries(segmap_ros_deps INTERFACE ${SEGMAP_ROS_LIBRARIES} Boost::filesystem Boost::system
+                          Boost::thread Boost::chrono Boost::regex)
+    message(STATUS "ROS 1 found (${SEGMAP_ROS_INCLUDE_DIR}): bag sources and segmap_node enabled")
+  else()
+    message(STATUS "ROS 1 not found: no bag sources, no segmap_node (scripts/install-deps.sh --ros installs them)")
+  endif()
+endif()
 if(SEGMAP_BUILD_DATASET_TOOLS)
   find_package(embree 3 REQUIRED)   # target: embree
 endif()

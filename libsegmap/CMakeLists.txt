@@ -6,7 +6,7 @@
 # segmap_app, and src/cnn, which is segmap_cnn, below). A new file needs no edit here;
 # re-run cmake (CONFIGURE_DEPENDS). src/pcl is segmap_pcl, below.
 file(GLOB_RECURSE SEGMAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn|pcl)/")
+list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn|pcl|rosbag|source)/")
 # src/recognition/faiss_ivf.cpp: the FAISS backend of recognition/approximate_index.hpp, compiled
 # only when FAISS was found (cmake/SegmapDependencies.cmake, optional; issue #18).
 list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/recognition/faiss_ivf\\.cpp$")
@@ -59,11 +59,34 @@ set_target_properties(segmap_pcl PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME pcl)
 
+# segmap_rosbag: ROS 1 bags as scan sources and bag writing (io/rosbag_source.hpp), built when ROS 1
+# is installed (cmake/SegmapDependencies.cmake). A library of its own so that only the programs that
+# read bags load rosbag; no ROS header is in its public header.
+file(GLOB SEGMAP_ROSBAG_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/rosbag/*.cpp)
+if(SEGMAP_HAVE_ROS AND SEGMAP_ROSBAG_SOURCES)
+  add_library(segmap_rosbag SHARED ${SEGMAP_ROSBAG_SOURCES})
+  add_library(segmap::rosbag ALIAS segmap_rosbag)
+  target_link_libraries(segmap_rosbag PUBLIC segmap PRIVATE segmap_ros_deps segmap_warnings)
+  set_target_properties(segmap_rosbag PROPERTIES
+    VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+    EXPORT_NAME rosbag)
+endif()
+
 add_library(segmap_app STATIC
   src/app/cli.cpp
   src/app/progress.cpp
   src/app/yaml_config.cpp)
 target_link_libraries(segmap_app PUBLIC segmap yaml-cpp CLI11::CLI11 PRIVATE segmap_warnings)
+
+# segmap_source: the options that choose a drive's scans (app/scan_source.hpp: a KITTI folder, a folder
+# of scan files, a bag), for the programs that read drives. Links segmap_pcl (PCD/PLY scans) and, when
+# ROS was found, segmap_rosbag.
+add_library(segmap_source STATIC src/source/scan_source.cpp)
+target_link_libraries(segmap_source PUBLIC segmap_app segmap_pcl PRIVATE segmap_warnings)
+if(TARGET segmap_rosbag)
+  target_link_libraries(segmap_source PUBLIC segmap_rosbag)
+  target_compile_definitions(segmap_source PRIVATE SEGMAP_HAVE_ROSBAG)
+endif()
 
 # segmap_add_app(NAME source...) : an executable linked with segmap_app, installed.
 function(segmap_add_app name)
@@ -75,11 +98,19 @@ function(segmap_add_app name)
 endfunction()
 
 segmap_add_app(segmap-kitti-info apps/kitti_info.cpp)
+target_link_libraries(segmap-kitti-info PRIVATE segmap_source)
+# Drives between layouts: KITTI folder, folder of PCD scans, ROS 1 bag (app/scan_source.hpp).
+segmap_add_app(segmap-convert apps/convert.cpp)
+target_link_libraries(segmap-convert PRIVATE segmap_source)
+if(TARGET segmap_rosbag)
+  target_compile_definitions(segmap-convert PRIVATE SEGMAP_HAVE_ROSBAG)
+endif()
 segmap_add_app(segmap-segment apps/segment.cpp)
+target_link_libraries(segmap-segment PRIVATE segmap_source)
 segmap_add_app(segmap-localize apps/localize.cpp apps/localize_online.cpp apps/localize_map_query.cpp
                apps/localize_map_export.cpp apps/localize_robots.cpp apps/localize_timing.cpp
                apps/localize_viewer.cpp apps/localize_odometry.cpp)
-target_link_libraries(segmap-localize PRIVATE segmap_cnn segmap_pcl)
+target_link_libraries(segmap-localize PRIVATE segmap_cnn segmap_pcl segmap_source)
 # The browser viewer's page (viewer/CMakeLists.txt, docs/viewer.md): built with segmap-localize when three.js is there.
 add_subdirectory(viewer)
 if(TARGET segmap_viewer_page)
@@ -90,6 +121,7 @@ target_compile_definitions(segmap-localize PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_
 # Map files from the command line: info, merge, subset, convert, export (localization/map_tools.hpp).
 segmap_add_app(segmap-map apps/map_tool.cpp)
 segmap_add_app(segmap-odometry apps/odometry.cpp)
+target_link_libraries(segmap-odometry PRIVATE segmap_source)
 target_compile_definitions(segmap-odometry PRIVATE SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 segmap_add_app(segmap-eval apps/eval.cpp apps/eval_scan_pairs.cpp)
 target_link_libraries(segmap-eval PRIVATE segmap_cnn)

@@ -10,4 +10,4 @@ target_link_libraries(segmap_dataset_tools PUBLIC segmap PRIVATE Qhull::qhullcpp
 target_link_libraries(segmap_dataset_tools PUBLIC segmap_app)
 
 segmap_add_app(segmap-dataset dataset_app.cpp)
-target_link_libraries(segmap-dataset PRIVATE segmap_dataset_tools)
+target_link_libraries(segmap-dataset PRIVATE segmap_dataset_tools segmap_source)

@@ -9,12 +9,14 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
 #include "dataset_merge.hpp"
 #include "extraction.hpp"
 #include "segmap/app/cli.hpp"
+#include "segmap/app/scan_source.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/segmentation/segment_export.hpp"
@@ -57,13 +59,18 @@ fs::path part_path(const fs::path& out, const std::string& seq) {
   return out.string() + ".parts/" + seq + ".h5";
 }
 
-int extract(const app::CommonOptions& common, const std::string& root, const std::string& sequences,
+int extract(const app::CommonOptions& common, app::ScanSourceOptions source, const std::string& sequences,
             const std::string& out, const std::string& report) {
   tools::ExtractionConfig cfg;
   if (app::load_or_print(common, cfg)) return 0;
-  if (root.empty()) throw ConfigError("extract: --kitti DIR is required");
+  const std::string& root = source.kitti;
+  if (root.empty() && source.scans.empty() && source.bag.empty())
+    throw ConfigError("extract: --kitti DIR (with --sequences), --scans DIR or --bag FILE is required");
   if (out.empty()) throw ConfigError("extract: --out FILE.h5 is required");
-  const auto seqs = split_list(sequences);
+  // A folder of scans or a bag is one drive, named after the folder or the bag.
+  std::optional<io::KittiSequence> drive;
+  if (root.empty()) drive = app::open_scan_source(source, tools::reader_config(cfg));
+  const auto seqs = drive ? std::vector<std::string>{drive->sequence()} : split_list(sequences);
   if (seqs.empty()) throw ConfigError("extract: --sequences needs at least one id, e.g. 00,05");
   const std::string config_yaml = app::to_yaml(cfg);
 
@@ -81,9 +88,11 @@ int extract(const app::CommonOptions& common, const std::string& root, const std
       } catch (const InputError&) {
       }
     }
-    const auto seq = io::KittiSequence::open(root, s, tools::reader_config(cfg));
+    if (!drive) source.sequence = s;
+    const auto seq = drive ? *drive : app::open_scan_source(source, tools::reader_config(cfg));
     app::Progress bar("extract " + s, seq.frames().size(), "scans");
-    auto d = tools::extract_sequence(seq, fs::absolute(root).string(), cfg, [&](std::size_t done, std::size_t total) {
+    const std::string origin = drive ? fs::absolute(seq.sequence_dir()).string() : fs::absolute(root).string();
+    auto d = tools::extract_sequence(seq, origin, cfg, [&](std::size_t done, std::size_t total) {
       (void)total;
       bar.set(done);
     });
@@ -188,18 +197,21 @@ int export_ply(const std::string& file, std::int64_t track, const std::string& s
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Segment datasets with ground-truth correspondences, from KITTI-format sequences, in HDF5.",
+  CLI::App app{"Segment datasets with ground-truth correspondences, from KITTI sequences, folders of scans or bags, "
+               "in HDF5.",
                "segmap-dataset"};
   app.require_subcommand(1);
   app::CommonOptions common;
-  std::string root, sequences = "00", out, report, file, seq_name;
+  app::ScanSourceOptions source;
+  std::string sequences = "00", out, report, file, seq_name;
   std::vector<std::string> inputs;
   std::int64_t segment = -1;
 
   auto* ex = app.add_subcommand("extract", "Run segmentation over sequences, compute ground truth, write HDF5");
   app::add_common_options(*ex, common);
-  ex->add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/)");
-  ex->add_option("--sequences", sequences, "Comma-separated sequence ids")->capture_default_str();
+  ex->add_option("--kitti", source.kitti, "KITTI dataset folder (holds sequences/ and poses/)");
+  ex->add_option("--sequences", sequences, "With --kitti: comma-separated sequence ids")->capture_default_str();
+  app::add_scan_source_options(*ex, source, "", /*kitti_options=*/false);
   ex->add_option("--out", out, "Output HDF5 file");
   ex->add_option("--report", report, "Also write the ground-truth quality table (CSV) here");
 
@@ -222,7 +234,7 @@ int main(int argc, char** argv) {
 
   return app::run(app, argc, argv, [&] {
     app::set_verbose(common.verbose);
-    if (ex->parsed()) return extract(common, root, sequences, out, report);
+    if (ex->parsed()) return extract(common, source, sequences, out, report);
     if (in->parsed()) return info(file);
     if (mg->parsed()) return merge(inputs, out);
     if (sl->parsed()) {

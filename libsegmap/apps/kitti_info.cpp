@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "segmap/app/cli.hpp"
+#include "segmap/app/scan_source.hpp"
 #include "segmap/io/kitti.hpp"
 
 using namespace segmap;
@@ -33,21 +34,19 @@ double trajectory_length(const PoseList& poses) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Summarise a KITTI odometry sequence (scans, poses, labels) and check its files.",
+  CLI::App app{"Summarise a drive (a KITTI odometry sequence, a folder of scans or a bag: scans, poses, times, labels) "
+               "and check its files.",
                "segmap-kitti-info"};
   app::CommonOptions common;
-  std::string root, sequence = "00";
+  app::ScanSourceOptions source;
   app::add_common_options(app, common);
-  app.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
-  app.add_option("--sequence", sequence, "Sequence id, e.g. 00")->capture_default_str();
+  app::add_scan_source_options(app, source);
 
   return app::run(app, argc, argv, [&] {
     app::set_verbose(common.verbose);
     io::KittiReaderConfig cfg;
     if (app::load_or_print(common, cfg)) return 0;
-    if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
-
-    const auto seq = io::KittiSequence::open(root, sequence, cfg);
+    const auto seq = app::open_scan_source(source, cfg);
     const auto& frames = seq.frames();
     const auto first = seq.read_scan(frames.front());
     if (first.dropped_nonfinite)
@@ -57,20 +56,22 @@ int main(int argc, char** argv) {
     const auto problems = seq.scan_problems();  // the 0-byte files of the whole sequence, the first scan's NaNs
     if (problems.empty_files) app::warn(problems.messages().front());
 
-    std::printf("sequence:       %s (%s)\n", sequence.c_str(), seq.sequence_dir().c_str());
+    std::printf("sequence:       %s (%s)\n", seq.sequence().c_str(), seq.sequence_dir().c_str());
     std::printf("scan files:     %zu (frames %s)\n", frames.size(), frame_ranges(frames).c_str());
     if (seq.has_poses()) {
       std::printf("poses:          %zu (%s)\n", seq.num_poses(), seq.poses_path().c_str());
       std::printf("trajectory:     %.1f m over all poses\n", trajectory_length(seq.poses_cam0()));
     } else {
-      std::printf("poses:          none (%s not found)\n", seq.poses_path().c_str());
+      std::printf("poses:          none (%s)\n", source.is_kitti() ? (seq.poses_path().string() + " not found").c_str()
+                                                                : "no trajectory given");
     }
-    std::printf("times:          %s\n", seq.has_times() ? "times.txt" : "none (10 Hz assumed)");
+    std::printf("times:          %s\n", seq.has_times() ? seq.times_path().c_str() : "none (10 Hz assumed)");
     std::printf("first scan:     frame %zu, %zu points\n", frames.front(), first.points.size());
     std::size_t labelled = 0;
     for (std::size_t f : frames) labelled += seq.has_label_file(f) ? 1 : 0;
     std::printf("labels:         %s (%zu of %zu scans)\n", labelled ? "yes" : "no", labelled, frames.size());
-    std::printf("calibration:    Tr%s\n", seq.calibration().P ? " and P0..P3" : " only");
+    if (source.is_kitti()) std::printf("calibration:    Tr%s\n", seq.calibration().P ? " and P0..P3" : " only");
+    else std::printf("calibration:    none (poses are the sensor's)\n");
     std::printf("motion:         %s (motion_compensated: %s)\n",
                 seq.needs_deskew() ? "not compensated: the programs de-skew each scan with the motion of the poses"
                                    : "compensated: the programs use the scans as they are",

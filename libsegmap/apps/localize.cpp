@@ -1,5 +1,5 @@
 // segmap-localize: segment-based global localization (map-then-query) and online loop
-// closure with pose-graph correction on a KITTI-format sequence, with an optional Scan
+// closure with pose-graph correction on a drive (a KITTI sequence, a folder of scans or a bag), with an optional Scan
 // Context baseline on the same queries.
 
 #include <chrono>
@@ -9,6 +9,7 @@
 #include <sstream>
 #include <optional>
 
+#include "segmap/app/scan_source.hpp"
 #include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/common/timing.hpp"
 #include "segmap/app/cli.hpp"
@@ -103,7 +104,8 @@ int main(int argc, char** argv) {
                "with a pose graph; optionally against the Scan Context baseline on the same queries.",
                "segmap-localize"};
   app::CommonOptions common;
-  std::string root, sequence = "00", model, out, baseline, odometry, map_out, map_in, map_cloud;
+  app::ScanSourceOptions source;
+  std::string model, out, baseline, odometry, map_out, map_in, map_cloud;
   std::string plot_script =
 #ifdef SEGMAP_SOURCE_DIR
       std::string(SEGMAP_SOURCE_DIR) + "/experiments/localize_plots.py";
@@ -115,17 +117,20 @@ int main(int argc, char** argv) {
   bool no_plots = false, map_points = false, no_viewer = false;
   int robots = 1;
   app::add_common_options(cli, common);
-  cli.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
-  cli.add_option("--sequence", sequence, "Sequence id")->capture_default_str();
+  app::add_scan_source_options(cli, source,
+                               "KITTI dataset folder (holds sequences/ and poses/). The drive's own poses (poses/<seq>.txt, "
+                               "--trajectory, a bag's --odometry-topic or --tf-frame) are its ground truth, unless "
+                               "--odometry source");
   cli.add_option("--model", model, "TorchScript model from segmap-train (implies --descriptor cnn)");
   app::add_shorthand(cli, common, "--descriptor", "descriptor", "eigen or cnn (overrides the config's 'descriptor')");
   app::add_shorthand(cli, common, "--mode", "mode", "map-query or online (overrides the config's 'mode')");
   cli.add_option("--out", out, "Output folder; required");
   cli.add_option("--baseline", baseline, "Also run a scan-descriptor baseline on the same queries: scancontext");
   cli.add_option("--odometry", odometry,
-                 "'lidar' (online: LiDAR odometry from the scans, run in the same loop; config section 'odometry') or "
-                 "a KITTI poses file of the drive's odometry. Online default: <kitti>/odometry/<seq>.txt if present, "
-                 "else lidar; map-query default: ground truth for the queries too");
+                 "'lidar' (online: LiDAR odometry from the scans, run in the same loop; config section 'odometry'), "
+                 "'source' (the drive's own poses are its odometry, e.g. a bag's --odometry-topic; there is no ground "
+                 "truth then) or a KITTI poses file of the drive's odometry. Online default: <kitti>/odometry/<seq>.txt "
+                 "if present, else lidar; map-query default: ground truth for the queries too");
   cli.add_option("--save-map", map_out,
                  "Write the final segment map to this map file (docs/localization.md, \"Map files\"): map-query the "
                  "map of the map scans, online the loop-closed map");
@@ -166,7 +171,6 @@ int main(int argc, char** argv) {
     if (!model.empty()) common.overrides.insert(common.overrides.begin(), "descriptor=cnn");
     if (no_viewer) common.overrides.push_back("viewer.enabled=false");
     if (app::load_or_print(common, cfg)) return 0;
-    if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
     if (out.empty()) throw ConfigError("--out DIR is required");
     if (!baseline.empty() && baseline != "scancontext")
       throw ConfigError("--baseline '" + baseline + "' is unknown; the one available is: scancontext");
@@ -189,7 +193,13 @@ int main(int argc, char** argv) {
         cfg.descriptor == "cnn" ? description::make_cnn_describer(model, cfg.cnn)
                                 : description::make_eigen_describer(cfg.eigen);
 
-    const auto gt_seq = io::KittiSequence::open(root, sequence);
+    const bool source_odometry = odometry == "source";
+    io::KittiSequence opened = app::open_scan_source(source);
+    if (source_odometry && !opened.has_poses())
+      throw InputError(source.describe() + ": --odometry source, but the drive has no poses (--trajectory, "
+                       "--odometry-topic or --tf-frame gives them)");
+    const io::KittiSequence gt_seq = source_odometry ? opened.without_poses() : opened;
+    const std::string sequence = gt_seq.sequence();
     std::vector<std::size_t> frames;
     for (std::size_t i = 0; i < gt_seq.frames().size(); i += static_cast<std::size_t>(cfg.scan_stride))
       frames.push_back(gt_seq.frames()[i]);
@@ -202,23 +212,25 @@ int main(int argc, char** argv) {
     if (lidar && cfg.system.mode != "online")
       throw ConfigError("--odometry lidar works with --mode online (map-query places its queries with a poses file "
                         "or the ground truth)");
-    std::string odom_file = lidar ? "" : odometry;
+    std::string odom_file = lidar || source_odometry ? "" : odometry;
     bool use_lidar = lidar;
-    if (odom_file.empty() && !lidar && cfg.system.mode == "online") {
-      const fs::path def = fs::path(root) / "odometry" / (sequence + ".txt");
-      if (fs::exists(def)) odom_file = def.string();
+    if (odom_file.empty() && !lidar && !source_odometry && cfg.system.mode == "online") {
+      const fs::path def = fs::path(source.kitti) / "odometry" / (sequence + ".txt");
+      if (source.is_kitti() && fs::exists(def)) odom_file = def.string();
       else use_lidar = true;
     }
     std::unique_ptr<io::KittiSequence> odom_seq;
-    if (!odom_file.empty()) {
+    if (source_odometry) {
+      odom_seq = std::make_unique<io::KittiSequence>(std::move(opened));
+    } else if (!odom_file.empty()) {
       io::KittiReaderConfig rc;
       rc.poses_file = odom_file;
-      odom_seq = std::make_unique<io::KittiSequence>(io::KittiSequence::open(root, sequence, rc));
+      odom_seq = std::make_unique<io::KittiSequence>(app::open_scan_source(source, rc));
     }
     const io::KittiSequence& drive = odom_seq ? *odom_seq : gt_seq;
     if (!use_lidar && !drive.has_poses())
-      throw InputError(gt_seq.sequence_dir().string() + ": no poses (poses/" + sequence +
-                       ".txt) and no --odometry: map-query needs a pose per scan");
+      throw InputError(source.describe() + ": no poses and no --odometry: map-query needs a pose per scan "
+                       "(a KITTI folder's poses/<seq>.txt, --trajectory, --odometry-topic or --tf-frame)");
     app::OdometryChoice odometry_choice;
     odometry_choice.file = use_lidar ? nullptr : &drive;
     odometry_choice.lidar = cfg.odometry;
@@ -243,7 +255,7 @@ int main(int argc, char** argv) {
                                         cfg.evaluation.correct_within_m, *describer, outdir, csv, timings, map_out,
                                         map_points, std::move(prior));
     } else if (robots > 1) {
-      if (!have_gt) throw InputError("--robots needs ground-truth poses (poses/" + sequence + ".txt)");
+      if (!have_gt) throw InputError(source.describe() + ": --robots needs ground-truth poses");
       summary << app::run_robots(robots, gt_seq, frames, cfg.system.localizer, cfg.system.segmentation,
                                  cfg.system.map, *describer, map_out, csv, timings);
     } else if (cfg.system.mode == "map-query") {
@@ -256,7 +268,7 @@ int main(int argc, char** argv) {
       opt.baseline = baseline;
       opt.map_out = map_out;
       opt.map_points = map_points;
-      opt.producer = "segmap-localize map-query, " + root + " sequence " + sequence;
+      opt.producer = "segmap-localize map-query, " + source.describe();
       if (!placement.empty()) opt.placement = localization::parse_placement(placement, "--placement").pose();
       opt.scan_context_out = scan_context_out;
       opt.scan_context_in = scan_context_in;
@@ -270,7 +282,7 @@ int main(int argc, char** argv) {
       opt.mesh_max_triangles = static_cast<std::size_t>(cfg.mesh_max_triangles);
       opt.map_out = map_out;
       opt.map_points = map_points;
-      opt.producer = "segmap-localize online, " + root + " sequence " + sequence;
+      opt.producer = "segmap-localize online, " + source.describe();
       opt.viewer = cfg.viewer;
       app::DriveOdometry drive_odometry =
           odometry_choice.make(Pose::Identity(), have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity());

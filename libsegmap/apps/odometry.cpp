@@ -14,6 +14,7 @@
 #include "segmap/common/pose_math.hpp"
 #include "segmap/common/statistics.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/app/scan_source.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/localization/trajectory_errors.hpp"
 #include "segmap/odometry/lidar_odometry.hpp"
@@ -49,12 +50,13 @@ std::string errors_yaml(const char* name, const localization::KittiErrors& e) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App cli{"LiDAR odometry of a KITTI-format sequence from its scans alone: scan-to-map ICP against a local "
+  CLI::App cli{"LiDAR odometry of a drive (KITTI sequence, scan folder or bag) from its scans alone: scan-to-map ICP against a local "
                "voxel map (KISS-ICP's recipe). Writes the trajectory as a KITTI poses file and, with ground truth, "
                "the KITTI devkit's errors and plots.",
                "segmap-odometry"};
   app::CommonOptions common;
-  std::string root, sequence = "00", out, plot_script =
+  app::ScanSourceOptions source;
+  std::string out, plot_script =
 #ifdef SEGMAP_SOURCE_DIR
       std::string(SEGMAP_SOURCE_DIR) + "/experiments/odometry_plots.py";
 #else
@@ -63,8 +65,9 @@ int main(int argc, char** argv) {
   bool no_plots = false;
   std::string evaluate;
   app::add_common_options(cli, common);
-  cli.add_option("--kitti", root, "KITTI dataset folder (holds sequences/, and poses/ for the errors); required");
-  cli.add_option("--sequence", sequence, "Sequence id")->capture_default_str();
+  app::add_scan_source_options(cli, source,
+                               "KITTI dataset folder (holds sequences/, and poses/ for the errors; a drive's own poses "
+                               "from --trajectory or a bag's --odometry-topic are the ground truth likewise)");
   cli.add_option("--out", out, "Output folder; required");
   app::add_shorthand(cli, common, "--max-scans", "max_scans", "Stop after this many scans (0: all)");
   cli.add_option("--plot-script", plot_script, "Plotting script")->capture_default_str();
@@ -77,16 +80,15 @@ int main(int argc, char** argv) {
     app::set_verbose(common.verbose);
     OdometryRunConfig cfg;
     if (app::load_or_print(common, cfg)) return 0;
-    if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
     if (out.empty()) throw ConfigError("--out DIR is required");
-    const auto seq = io::KittiSequence::open(root, sequence, cfg.reader);
+    const auto seq = app::open_scan_source(source, cfg.reader);
     std::vector<std::size_t> frames = seq.frames();
     if (cfg.max_scans > 0 && frames.size() > static_cast<std::size_t>(cfg.max_scans))
       frames.resize(static_cast<std::size_t>(cfg.max_scans));
     if (frames.empty()) throw InputError(seq.sequence_dir().string() + ": no scans");
     for (std::size_t i = 1; i < frames.size(); ++i)  // before any work: the odometry needs increasing times
       if (!(seq.time(frames[i]) > seq.time(frames[i - 1])))
-        throw InputError((seq.sequence_dir() / "times.txt").string() + ": the time of frame " +
+        throw InputError(seq.times_path().string() + ": the time of frame " +
                          std::to_string(frames[i]) + " (" + std::to_string(seq.time(frames[i])) +
                          " s) does not follow frame " + std::to_string(frames[i - 1]) + "'s (" +
                          std::to_string(seq.time(frames[i - 1])) + " s): times must increase");
@@ -175,7 +177,7 @@ int main(int argc, char** argv) {
     PoseList est_cam;
     for (const Pose& p : odo.poses()) est_cam.push_back(io::cam0_pose_from_velo(p, Tr));
     std::ostringstream summary;
-    summary << "sequence: " << sequence << "\nscans: " << frames.size() << "\ndeskew: " << (ocfg.deskew ? "true" : "false")
+    summary << "sequence: " << seq.sequence() << "\nscans: " << frames.size() << "\ndeskew: " << (ocfg.deskew ? "true" : "false")
             << "\nmetric: " << ocfg.metric << "\n" << odo.stats().yaml();
     char buf[512];
     std::snprintf(buf, sizeof(buf),
@@ -215,7 +217,7 @@ int main(int argc, char** argv) {
       app::warn(std::to_string(st.too_few_points) + " scans with too few points, " + std::to_string(st.not_converged) +
                 " registrations that did not converge and " + std::to_string(st.degenerate) +
                 " degenerate ones coasted on the prediction (odometry.csv, column status)");
-    io::write_poses_file(outdir / (sequence + ".txt"), est_cam);
+    io::write_poses_file(outdir / (seq.sequence() + ".txt"), est_cam);
     io::write_file_atomic(outdir / "odometry.csv", csv.str());
     io::write_file_atomic(outdir / "summary.yaml", summary.str());
     std::fputs(summary.str().c_str(), stdout);

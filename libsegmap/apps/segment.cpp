@@ -1,4 +1,4 @@
-// segmap-segment: runs the segmentation pipeline over a KITTI-format sequence, prints the
+// segmap-segment: runs the segmentation pipeline over a drive (app/scan_source.hpp), prints the
 // segments and the time of every scan, and exports the segments as PLY/PCD.
 
 #include <algorithm>
@@ -10,6 +10,7 @@
 #include "segmap/app/cli.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/common/statistics.hpp"
+#include "segmap/app/scan_source.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/segmentation/pipeline.hpp"
 #include "segmap/segmentation/segment_export.hpp"
@@ -29,28 +30,29 @@ void add_last_observations(const std::vector<Track>& tracks, std::vector<ExportS
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Segment a KITTI-format sequence incrementally: per scan, the ground is removed, the local map "
+  CLI::App app{"Segment a drive (a KITTI sequence, a folder of scans or a bag) incrementally: per scan, the ground is removed, the local map "
                "updated and its new voxels segmented. Prints segment counts and times per scan; exports "
                "segments coloured by id.",
                "segmap-segment"};
   app::CommonOptions common;
-  std::string root, sequence = "00", out, scans_dir, poses_file;
+  app::ScanSourceOptions source;
+  std::string out, scans_dir, poses_file;
   std::string motion_compensated = io::KittiReaderConfig{}.motion_compensated;
   std::size_t first = 0, count = 0;
   int repeat = 1;
   bool quiet = false, no_labels = false;
   app::add_common_options(app, common);
-  app.add_option("--kitti", root, "KITTI dataset folder (holds sequences/ and poses/); required");
-  app.add_option("--sequence", sequence, "Sequence id, e.g. 00")->capture_default_str();
+  app::add_scan_source_options(app, source);
   app.add_option("--out", out,
                  "Write the last observation of every track of the sequence to this .ply or .pcd file");
   app.add_option("--scans-out", scans_dir,
                  "Write the reportable segments after every scan to DIR/NNNNNN.ply");
-  app.add_option("--poses", poses_file, "Poses file instead of <kitti>/poses/<sequence>.txt");
+  app.add_option("--poses", poses_file, "Poses file (KITTI format, one a scan) instead of the drive's own (<kitti>/poses/<sequence>.txt, "
+                 "--trajectory, the bag's odometry)");
   app.add_option("--motion-compensated", motion_compensated,
                  "Whether the scans are motion-compensated (auto | yes | no; auto: a segmap-simulate sequence whose run "
-                 "stamp says sensor.motion_distortion: true is not, and its scans are de-skewed with the motion of "
-                 "the poses; any other is)")
+                 "stamp says sensor.motion_distortion: true is not, nor are scans with per-point times (a bag's or a "
+                 "folder's raw sweeps), and they are de-skewed with the motion of the poses; any other is)")
       ->capture_default_str()
       ->check(CLI::IsMember({"auto", "yes", "no"}));
   app.add_option("--first", first, "First frame to process (default: the first present)");
@@ -65,11 +67,10 @@ int main(int argc, char** argv) {
     app::set_verbose(common.verbose);
     SegmentationPipelineConfig cfg;
     if (app::load_or_print(common, cfg)) return 0;
-    if (root.empty()) throw ConfigError("--kitti DIR is required (the folder that holds sequences/)");
     io::KittiReaderConfig kcfg;
     kcfg.poses_file = poses_file;
     kcfg.motion_compensated = motion_compensated;
-    const auto seq = io::KittiSequence::open(root, sequence, kcfg);
+    const auto seq = app::open_scan_source(source, kcfg);
     if (!seq.has_poses())
       throw InputError(seq.poses_path().string() + ": no poses; segmentation needs the pose of every scan");
     std::vector<std::size_t> frames;

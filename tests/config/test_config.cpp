@@ -178,7 +178,7 @@ TEST_CASE("an app's --print-config output is a config file it accepts", "[config
   CHECK_THAT(typo.output, Contains("segmap-kitti-info: error:") && Contains("did you mean 'drop_nonfinite'"));
   const auto missing = test::run_command(app);
   CHECK(missing.exit_code == 1);
-  CHECK_THAT(missing.output, Contains("--kitti DIR is required"));
+  CHECK_THAT(missing.output, Contains("no scans given: use --kitti DIR, --scans DIR or --bag FILE"));
   const auto help = test::run_command(app + " --help");
   CHECK(help.exit_code == 0);
   CHECK_THAT(help.output, Contains("--config") && Contains("--verbose") && Contains("--print-config"));

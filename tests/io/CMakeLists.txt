@@ -1,3 +1,7 @@
 segmap_add_test(test_io test_kitti.cpp test_kitti_deskew.cpp test_kitti_fixtures.cpp test_semantic_classes.cpp
+  test_point_cloud2.cpp
   LIBS nanoflann::nanoflann)
 add_dependencies(test_io segmap-kitti-info)
+# Folders of scan files, trajectory files, the command-line choice of a source, segmap-convert.
+segmap_add_test(test_scan_sources test_scan_sources.cpp LIBS segmap_source pcl_io pcl_common)
+add_dependencies(test_scan_sources segmap-convert)

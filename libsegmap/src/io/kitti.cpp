@@ -296,6 +296,7 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
   s.calib_ = read_calibration(s.dir_ / "calib.txt");
 
   const fs::path times_path = s.dir_ / "times.txt";
+  s.times_path_ = times_path;
   if (fs::exists(times_path)) {
     s.times_ = read_times(times_path);
     if (s.frames_.back() >= s.times_.size())
@@ -326,6 +327,54 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
   return s;
 }
 
+KittiSequence KittiSequence::from_source(SourceDescription src, const KittiReaderConfig& config) {
+  if (!src.reader) throw std::logic_error("KittiSequence::from_source: a source without a reader");
+  KittiSequence s;
+  s.problems_ = std::make_shared<ProblemCounter>();
+  s.reader_ = std::move(src.reader);
+  s.sequence_ = src.sequence;
+  s.config_ = config;
+  s.dir_ = src.location;
+  if (src.frames == 0) throw InputError(src.location.string() + ": no scans");
+  for (std::size_t f = 0; f < src.frames; ++f) s.frames_.push_back(f);
+  for (std::size_t f : src.empty_frames)
+    if (s.problems_->p.empty_files++ == 0) s.problems_->p.first_empty = s.reader_->name(f);
+  if (config.motion_compensated == "no") {
+    s.needs_deskew_ = true;
+  } else if (config.motion_compensated == "auto") {
+    s.needs_deskew_ = src.has_point_times;
+  } else if (config.motion_compensated != "yes") {
+    throw ConfigError("motion_compensated = '" + config.motion_compensated + "' is not one of: auto yes no");
+  }
+  s.times_path_ = src.times_origin.empty() ? src.location : src.times_origin;
+  s.times_ = std::move(src.times);
+  if (!s.times_.empty()) {
+    if (s.times_.size() < src.frames)
+      throw InputError(s.times_path_.string() + ": " + std::to_string(s.times_.size()) + " times for " +
+                       std::to_string(src.frames) + " scans");
+    for (std::size_t i = 0; i < s.times_.size(); ++i) {
+      if (!std::isfinite(s.times_[i]))
+        throw InputError(s.times_path_.string() + ": the time of scan " + std::to_string(i) + " is not finite");
+      if (i > 0 && !(s.times_[i] > s.times_[i - 1]))
+        throw InputError(s.times_path_.string() + ": the time of scan " + std::to_string(i) + " (" +
+                         std::to_string(s.times_[i]) + " s) is not after the one before (" +
+                         std::to_string(s.times_[i - 1]) + " s): times must increase");
+    }
+  }
+  if (!config.poses_file.empty()) {
+    s.poses_path_ = config.poses_file;
+    if (!fs::exists(s.poses_path_)) throw InputError(s.poses_path_.string() + ": poses file not found");
+    s.poses_cam0_ = read_poses(s.poses_path_);
+  } else {
+    s.poses_path_ = src.poses_origin.empty() ? src.location : src.poses_origin;
+    s.poses_cam0_ = std::move(src.poses);
+  }
+  if (!s.poses_cam0_.empty() && s.poses_cam0_.size() < src.frames)
+    throw InputError(s.poses_path_.string() + ": " + std::to_string(s.poses_cam0_.size()) + " poses for " +
+                     std::to_string(src.frames) + " scans");
+  return s;
+}
+
 std::optional<bool> simulated_motion_distortion(const fs::path& stamp) {
   const auto lines = read_lines(stamp);
   bool in_sensor = false;
@@ -353,6 +402,12 @@ std::optional<bool> simulated_motion_distortion(const fs::path& stamp) {
   return std::nullopt;
 }
 
+KittiSequence KittiSequence::without_poses() const {
+  KittiSequence s = *this;
+  s.poses_cam0_.clear();
+  return s;
+}
+
 const Pose& KittiSequence::pose_cam0(std::size_t frame) const {
   if (frame >= poses_cam0_.size())
     throw InputError(poses_path_.string() + ": no pose for frame " + std::to_string(frame) + " (" +
@@ -367,11 +422,12 @@ Pose KittiSequence::pose_velo(std::size_t frame) const {
 double KittiSequence::time(std::size_t frame) const {
   if (times_.empty()) return 0.1 * static_cast<double>(frame);
   if (frame >= times_.size())
-    throw InputError((dir_ / "times.txt").string() + ": no time for frame " + std::to_string(frame));
+    throw InputError(times_path_.string() + ": no time for frame " + std::to_string(frame));
   return times_[frame];
 }
 
 fs::path KittiSequence::scan_path(std::size_t frame) const {
+  if (reader_) return fs::path(reader_->name(frame));
   return dir_ / "velodyne" / (frame_name(frame) + ".bin");
 }
 fs::path KittiSequence::label_path(std::size_t frame) const {
@@ -385,7 +441,19 @@ Scan KittiSequence::read_scan(std::size_t frame, bool with_labels) const {
   Scan scan;
   scan.frame = frame;
   const fs::path bin = scan_path(frame);
-  scan.points = read_velodyne_bin(bin);
+  if (reader_) {
+    if (!std::binary_search(frames_.begin(), frames_.end(), frame))
+      throw InputError(dir_.string() + ": no scan " + std::to_string(frame) + " (" + std::to_string(frames_.size()) +
+                       " scans)");
+    RawScan raw = reader_->read(frame);
+    scan.points = std::move(raw.points);
+    scan.point_times = std::move(raw.point_times);
+    if (!scan.point_times.empty() && scan.point_times.size() != scan.points.size())
+      throw std::logic_error(bin.string() + ": the reader gave " + std::to_string(scan.point_times.size()) +
+                             " point times for " + std::to_string(scan.points.size()) + " points");
+  } else {
+    scan.points = read_velodyne_bin(bin);
+  }
   scan.records_in_file = scan.points.size();
   if (with_labels && has_label_file(frame)) {
     scan.labels = read_labels(label_path(frame));
@@ -401,16 +469,19 @@ Scan KittiSequence::read_scan(std::size_t frame, bool with_labels) const {
     if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && std::isfinite(p.intensity)) {
       scan.points[out] = p;
       if (!scan.labels.empty()) scan.labels[out] = scan.labels[i];
+      if (!scan.point_times.empty()) scan.point_times[out] = scan.point_times[i];
       ++out;
     } else {
       if (!config_.drop_nonfinite)
-        throw InputError(bin.string() + ": non-finite point at byte offset " +
-                         std::to_string(i * kRecordBytes));
+        throw InputError(bin.string() + (reader_ ? ": non-finite point " + std::to_string(i)
+                                                 : ": non-finite point at byte offset " +
+                                                       std::to_string(i * kRecordBytes)));
       if (scan.dropped_nonfinite++ == 0) scan.first_nonfinite_offset = i * kRecordBytes;
     }
   }
   scan.points.resize(out);
   if (!scan.labels.empty()) scan.labels.resize(out);
+  if (!scan.point_times.empty()) scan.point_times.resize(out);
   if (scan.dropped_nonfinite > 0 && problems_) {
     std::lock_guard<std::mutex> lock(problems_->mutex);
     ScanProblems& p = problems_->p;

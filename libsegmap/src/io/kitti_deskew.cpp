@@ -2,6 +2,8 @@
 // read_scan_deskewed). A file of its own so that the readers alone (kitti.cpp, which the fuzz targets
 // compile) do not need the mapping code.
 
+#include <algorithm>
+
 #include "segmap/common/error.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/mapping/scan_deskew.hpp"
@@ -20,7 +22,7 @@ Pose KittiSequence::revolution_motion(std::size_t frame) const {
   if (a == b) return Pose::Identity();
   const double ta = time(a), tb = time(b);
   if (!(tb > ta))
-    throw InputError((dir_ / "times.txt").string() + ": frames " + std::to_string(a) + " and " +
+    throw InputError(times_path_.string() + ": frames " + std::to_string(a) + " and " +
                      std::to_string(b) + " have times " + std::to_string(ta) + " and " + std::to_string(tb) +
                      " s; times must increase to give the motion of scan " + frame_name(frame));
   const Pose Ta = a == frame ? T : pose_velo(a), Tb = b == frame ? T : pose_velo(b);
@@ -34,8 +36,18 @@ Scan KittiSequence::read_scan_deskewed(std::size_t frame, bool with_labels) cons
 
 Scan KittiSequence::read_scan_deskewed(std::size_t frame, const Pose& motion, bool with_labels) const {
   Scan scan = read_scan(frame, with_labels);
-  if (needs_deskew_)
+  if (!needs_deskew_) return scan;
+  if (scan.point_times.empty()) {
     mapping::deskew_scan(scan.points, mapping::revolution_times_from_azimuth(scan.points), motion);
+  } else {
+    // The scan's own times: the first return starts the revolution, the last ends it.
+    const auto [lo, hi] = std::minmax_element(scan.point_times.begin(), scan.point_times.end());
+    const float t0 = *lo, span = *hi - *lo;
+    std::vector<float> tau(scan.point_times.size(), 0.5f);
+    if (span > 0.0f)
+      for (std::size_t i = 0; i < tau.size(); ++i) tau[i] = (scan.point_times[i] - t0) / span;
+    mapping::deskew_scan(scan.points, tau, motion);
+  }
   return scan;
 }
 

@@ -17,7 +17,10 @@
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
+#include <unistd.h>
+
 #include "segmap/common/error.hpp"
+#include "segmap/io/point_cloud2.hpp"
 
 namespace segmap::io {
 
@@ -61,41 +64,51 @@ std::string header_problem(const fs::path& path, const std::string& format) {
   return "not a PCD file (no DATA line in its header)";
 }
 
-}  // namespace
+// The file's extension as a format ("pcd" or "ply"); throws on anything else.
+std::string point_cloud_format(const fs::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  if (ext == ".pcd") return "pcd";
+  if (ext == ".ply") return "ply";
+  throw InputError(path.string() + ": unknown point cloud extension '" + path.extension().string() +
+                   "' (expected .pcd or .ply)");
+}
 
-PointCloudFile read_point_cloud_file(const fs::path& path, bool drop_non_finite) {
+// Reads the file into PCL's field-described blob, with every check that does not depend on the fields.
+pcl::PCLPointCloud2 load_blob(const fs::path& path, const std::string& format) {
   const std::string name = path.string();
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);
   if (ec || !fs::exists(st)) throw InputError(name + ": no such file");
   if (!fs::is_regular_file(st)) throw InputError(name + ": not a regular file");
-  std::string ext = path.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  PointCloudFile out;
-  if (ext == ".pcd") out.format = "pcd";
-  else if (ext == ".ply") out.format = "ply";
-  else
-    throw InputError(name + ": unknown point cloud extension '" + path.extension().string() +
-                     "' (expected .pcd or .ply)");
-
-  if (const std::string p = header_problem(path, out.format); !p.empty())
-    throw InputError(name + ": corrupt " + out.format + " file: " + p);
+  if (const std::string p = header_problem(path, format); !p.empty())
+    throw InputError(name + ": corrupt " + format + " file: " + p);
   pcl::PCLPointCloud2 blob;
   int rc = -1;
   try {
     QuietPcl quiet;
-    rc = out.format == "pcd" ? pcl::io::loadPCDFile(name, blob) : pcl::io::loadPLYFile(name, blob);
+    rc = format == "pcd" ? pcl::io::loadPCDFile(name, blob) : pcl::io::loadPLYFile(name, blob);
   } catch (const std::exception& e) {
-    throw InputError(name + ": unreadable " + out.format + " file (" + e.what() + ")");
+    throw InputError(name + ": unreadable " + format + " file (" + e.what() + ")");
   }
   if (rc < 0)
-    throw InputError(name + ": unreadable or corrupt " + out.format + " file (PCL's reader failed, code " +
+    throw InputError(name + ": unreadable or corrupt " + format + " file (PCL's reader failed, code " +
                      std::to_string(rc) + "; truncated?)");
   // The fields' data must be all there (a PLY reader may stop early without failing).
   const std::size_t expected = std::size_t(blob.width) * blob.height * blob.point_step;
   if (blob.data.size() < expected)
-    throw InputError(name + ": corrupt " + out.format + " file (" + std::to_string(blob.data.size()) + " bytes of point "
+    throw InputError(name + ": corrupt " + format + " file (" + std::to_string(blob.data.size()) + " bytes of point "
                      "data for " + std::to_string(std::size_t(blob.width) * blob.height) + " points; truncated?)");
+  return blob;
+}
+
+}  // namespace
+
+PointCloudFile read_point_cloud_file(const fs::path& path, bool drop_non_finite) {
+  const std::string name = path.string();
+  PointCloudFile out;
+  out.format = point_cloud_format(path);
+  pcl::PCLPointCloud2 blob = load_blob(path, out.format);
   for (const char* f : {"x", "y", "z"})
     if (pcl::getFieldIndex(blob, f) < 0)
       throw InputError(name + ": the " + out.format + " file has no field '" + f + "' (needs x, y, z)");
@@ -120,6 +133,63 @@ PointCloudFile read_point_cloud_file(const fs::path& path, bool drop_non_finite)
     throw InputError(name + ": no finite point (all " + std::to_string(cloud.size()) +
                      " points have a NaN or infinite coordinate)");
   return out;
+}
+
+RawScan read_point_cloud_scan(const fs::path& path) {
+  const std::string format = point_cloud_format(path);
+  const pcl::PCLPointCloud2 blob = load_blob(path, format);
+  PointCloud2View view;
+  view.height = blob.height;
+  view.width = blob.width;
+  view.point_step = blob.point_step;
+  view.row_step = blob.row_step;
+  view.is_bigendian = blob.is_bigendian;
+  for (const pcl::PCLPointField& f : blob.fields)
+    view.fields.push_back({f.name, f.offset, f.datatype, f.count});
+  view.data = blob.data.data();
+  // PCL's readers may leave padding after the last row; only height * row_step bytes are points.
+  view.data_size = std::min<std::size_t>(blob.data.size(), std::size_t(blob.height) * blob.row_step);
+  return decode_point_cloud2(view, path.string());
+}
+
+void write_pcd_scan(const fs::path& path, const PointCloud& points, const std::vector<float>& point_times) {
+  const EncodedPointCloud2 enc = encode_point_cloud2(points, point_times);
+  pcl::PCLPointCloud2 blob;
+  blob.height = 1;
+  blob.width = static_cast<std::uint32_t>(points.size());
+  blob.point_step = enc.point_step;
+  blob.row_step = enc.point_step * blob.width;
+  blob.is_bigendian = false;
+  blob.is_dense = false;
+  for (const PointField2& f : enc.fields) {
+    pcl::PCLPointField pf;
+    pf.name = f.name;
+    pf.offset = f.offset;
+    pf.datatype = f.datatype;
+    pf.count = f.count;
+    blob.fields.push_back(pf);
+  }
+  blob.data = enc.data;
+  // PCL writes the file itself; it goes to a temporary name in the same folder and is renamed.
+  const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
+  int rc = -1;
+  {
+    QuietPcl quiet;
+    pcl::PCDWriter writer;
+    rc = writer.writeBinary(tmp.string(), blob);
+  }
+  std::error_code ec;
+  if (rc < 0) {
+    fs::remove(tmp, ec);
+    throw OutputError(path.string() + ": cannot write the PCD file (PCL's writer failed, code " + std::to_string(rc) +
+                      "; disk full or folder not writable?)");
+  }
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(tmp, ignored);
+    throw OutputError(path.string() + ": cannot rename " + tmp.filename().string() + " into place: " + ec.message());
+  }
 }
 
 }  // namespace segmap::io

@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "segmap/common/types.hpp"
+#include "segmap/io/scan_source.hpp"
 
 namespace segmap::io {
 
@@ -76,6 +77,8 @@ struct Scan {
   PointCloud points;
   /// One per point when the frame has a label file, else empty.
   std::vector<PointLabel> labels;
+  /// Per-point time in seconds (only differences count) when the source has them, else empty.
+  std::vector<float> point_times;
   /// Records in the .bin file, before dropping non-finite ones.
   std::size_t records_in_file = 0;
   /// Non-finite returns dropped, and the byte offset of the first one.
@@ -121,9 +124,19 @@ class KittiSequence {
   /// or a frame beyond the poses or times.
   static KittiSequence open(const fs::path& root, const std::string& sequence,
                             const KittiReaderConfig& config = {});
+  /// A sequence from another source (io/scan_source.hpp): a folder of scan files, a bag. Its
+  /// calibration is the identity, so pose_cam0 == pose_velo == the source's sensor pose. The
+  /// config applies as for a KITTI folder: poses_file replaces the source's poses (a KITTI poses
+  /// file, one line per frame), non-finite returns are dropped or refused, and motion_compensated
+  /// auto means: compensated unless the scans carry per-point times (a driver's raw sweeps).
+  /// Throws InputError naming the source on a poses or times list shorter than its frames.
+  static KittiSequence from_source(SourceDescription source, const KittiReaderConfig& config = {});
 
   const std::string& sequence() const { return sequence_; }
   const fs::path& sequence_dir() const { return dir_; }
+  /// A copy without poses (its scans, times and problem counts shared): a drive whose own poses are
+  /// its odometry, not a ground truth.
+  KittiSequence without_poses() const;
   /// Frame indices of the scans present, ascending.
   const std::vector<std::size_t>& frames() const { return frames_; }
   const Calibration& calibration() const { return calib_; }
@@ -137,6 +150,8 @@ class KittiSequence {
   /// Velodyne pose in the world: inv(Tr) * P_frame * Tr.
   Pose pose_velo(std::size_t frame) const;
 
+  /// Where the times come from (times.txt, or what the source names).
+  const fs::path& times_path() const { return times_path_; }
   /// True when times.txt exists; otherwise time(frame) = 0.1 * frame.
   bool has_times() const { return !times_.empty(); }
   double time(std::size_t frame) const;
@@ -145,6 +160,7 @@ class KittiSequence {
   bool has_labels() const { return has_labels_; }
   bool has_label_file(std::size_t frame) const;
 
+  /// The scan's file, or for another source the name its reader gives the frame (for messages).
   fs::path scan_path(std::size_t frame) const;
   fs::path label_path(std::size_t frame) const;
 
@@ -168,6 +184,8 @@ class KittiSequence {
 
   /// read_scan, then, when needs_deskew(), every point moved into the sensor frame of the scan's pose
   /// (mapping::deskew_scan) with revolution_motion(frame): for scans placed with this sequence's poses.
+  /// A point's revolution fraction comes from its azimuth, or, when the scan has per-point times,
+  /// from them: (t - t_min) / (t_max - t_min), one revolution a scan with its pose at the middle.
   Scan read_scan_deskewed(std::size_t frame, bool with_labels = true) const;
   /// The same with the motion given, e.g. another sequence's revolution_motion(frame) when the scans are
   /// placed with that sequence's poses (an odometry); when !needs_deskew() the motion is not used.
@@ -180,9 +198,11 @@ class KittiSequence {
   KittiSequence() = default;
   struct ProblemCounter;
   std::shared_ptr<ProblemCounter> problems_;
+  std::shared_ptr<const ScanReader> reader_;  ///< set for a sequence from another source
   std::string sequence_;
   fs::path dir_;
   fs::path poses_path_;
+  fs::path times_path_;
   KittiReaderConfig config_;
   std::vector<std::size_t> frames_;
   Calibration calib_;
