@@ -36,6 +36,8 @@ endif()
 # pkg-config files for rosbag_storage (its .pc names pluginlib, which has none), so they are found one
 # by one here into the interface target segmap_ros_deps. -DSEGMAP_WITH_ROS=OFF ignores an installed ROS.
 option(SEGMAP_WITH_ROS "Build the ROS 1 bag reader and node when Debian's ROS packages are installed" ON)
+# scripts/test.sh sets it: there a missing ROS is an install step that failed, not a choice.
+option(SEGMAP_REQUIRE_ROS "Fail the configuration when ROS 1 is not found" OFF)
 set(SEGMAP_HAVE_ROS OFF)
 if(SEGMAP_WITH_ROS)
   find_path(SEGMAP_ROS_INCLUDE_DIR rosbag/bag.h)
@@ -76,6 +78,10 @@ if(SEGMAP_WITH_ROS)
   else()
     message(STATUS "ROS 1 not found: no bag sources, no segmap_node (scripts/install-deps.sh --ros installs them)")
   endif()
+endif()
+if(SEGMAP_REQUIRE_ROS AND NOT SEGMAP_HAVE_ROS)
+  message(FATAL_ERROR "SEGMAP_REQUIRE_ROS: ROS 1 not found (rosbag/bag.h, sensor_msgs/PointCloud2.h, the ROS libraries): "
+                      "scripts/install-deps.sh --ros installs them")
 endif()
 if(SEGMAP_BUILD_DATASET_TOOLS)
   find_package(embree 3 REQUIRED)   # target: embree

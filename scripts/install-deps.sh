@@ -2,14 +2,22 @@
 # Installs everything segmap needs from Debian 12's packages. Idempotent, and
 # silent when everything is already there. Needs root (or sudo).
 #
-#   scripts/install-deps.sh [--viewer-tests]   --viewer-tests: also Chromium, for the browser viewer's headless
-#                                              tests (tests/viewer; scripts/test.sh passes it, so CI has it)
+#   scripts/install-deps.sh [--viewer-tests] [--ros] [--rviz]
+#     --viewer-tests: also Chromium, for the browser viewer's headless tests (tests/viewer)
+#     --ros:          also Debian's ROS 1 (roscpp, rosbag, tf2, the message packages, rosmaster): bags as scan
+#                     sources (--bag), segmap-convert --to bag, segmap_node and their tests (docs/ros.md)
+#     --rviz:         also rviz, to watch segmap_node (implies --ros)
+#   scripts/test.sh passes --viewer-tests --ros, so CI has both.
 set -euo pipefail
 VIEWER_TESTS=0
+ROS=0
+RVIZ=0
 for a in "$@"; do
   case "$a" in
     --viewer-tests) VIEWER_TESTS=1 ;;
-    *) echo "install-deps: unknown option '$a' (known: --viewer-tests)" >&2; exit 2 ;;
+    --ros) ROS=1 ;;
+    --rviz) ROS=1; RVIZ=1 ;;
+    *) echo "install-deps: unknown option '$a' (known: --viewer-tests --ros --rviz)" >&2; exit 2 ;;
   esac
 done
 
@@ -33,6 +41,14 @@ PACKAGES=(
 )
 # The viewer's headless-browser tests: Debian's Chromium (WebGL on the CPU through its SwiftShader).
 [ "$VIEWER_TESTS" = 1 ] && PACKAGES+=(chromium)
+# ROS 1 (Debian 12 packages ROS Noetic's core): the libraries and headers segmap_rosbag and segmap_node build
+# against, and the tools their tests run (rosmaster, rosbag).
+[ "$ROS" = 1 ] && PACKAGES+=(
+  libroscpp-dev librosbag-storage-dev libtf2-ros-dev
+  libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev libtf2-msgs-dev libstd-srvs-dev
+  python3-rosmaster python3-rosbag python3-roslaunch python3-rostopic
+)
+[ "$RVIZ" = 1 ] && PACKAGES+=(rviz)
 
 missing=()
 for p in "${PACKAGES[@]}"; do

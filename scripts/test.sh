@@ -28,8 +28,10 @@ if [ "${1:-}" = --sanitize ]; then
     SELECT=(-L sanitize-ci)
   fi
 fi
-scripts/install-deps.sh --viewer-tests  # with Chromium: the browser viewer's headless tests (tests/viewer)
-scripts/build.sh "${BUILD_ARGS[@]}"
+# With Chromium (the browser viewer's headless tests, tests/viewer) and ROS 1 (bags, segmap_node: tests/rosbag,
+# tests/ros), which the build then requires, so that a missing package fails here instead of skipping those tests.
+scripts/install-deps.sh --viewer-tests --ros
+scripts/build.sh -DSEGMAP_REQUIRE_ROS=ON "${BUILD_ARGS[@]}"
 (cd "${SEGMAP_BUILD_DIR:-build}" && ctest --output-on-failure -j "$(nproc)" "${SELECT[@]}" "$@")
 if [ $# -eq 0 ] && [ "${SEGMAP_TEST_FUZZ:-1}" != 0 ]; then  # not with a ctest selection
   scripts/fuzz.sh all --ci
