@@ -37,7 +37,6 @@ int main(int argc, char** argv) {
   app::CommonOptions common;
   app::ScanSourceOptions source;
   std::string out, scans_dir, poses_file;
-  std::string motion_compensated = io::KittiReaderConfig{}.motion_compensated;
   std::size_t first = 0, count = 0;
   int repeat = 1;
   bool quiet = false, no_labels = false;
@@ -49,12 +48,6 @@ int main(int argc, char** argv) {
                  "Write the reportable segments after every scan to DIR/NNNNNN.ply");
   app.add_option("--poses", poses_file, "Poses file (KITTI format, one a scan) instead of the drive's own (<kitti>/poses/<sequence>.txt, "
                  "--trajectory, the bag's odometry)");
-  app.add_option("--motion-compensated", motion_compensated,
-                 "Whether the scans are motion-compensated (auto | yes | no; auto: a segmap-simulate sequence whose run "
-                 "stamp says sensor.motion_distortion: true is not, nor are scans with per-point times (a bag's or a "
-                 "folder's raw sweeps), and they are de-skewed with the motion of the poses; any other is)")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"auto", "yes", "no"}));
   app.add_option("--first", first, "First frame to process (default: the first present)");
   app.add_option("--count", count, "Number of scans to process (default: all)");
   app.add_option("--repeat", repeat,
@@ -69,7 +62,6 @@ int main(int argc, char** argv) {
     if (app::load_or_print(common, cfg)) return 0;
     io::KittiReaderConfig kcfg;
     kcfg.poses_file = poses_file;
-    kcfg.motion_compensated = motion_compensated;
     const auto seq = app::open_scan_source(source, kcfg);
     if (!seq.has_poses())
       throw InputError(seq.poses_path().string() + ": no poses; segmentation needs the pose of every scan");
@@ -133,7 +125,7 @@ int main(int argc, char** argv) {
                 frames.size(), repeat, tracks / runs, observations / runs, merges / runs);
     if (seq.needs_deskew())
       std::printf("scans de-skewed with the motion of their poses (not motion-compensated: --motion-compensated %s)\n",
-                  motion_compensated.c_str());
+                  source.motion_compensated.empty() ? "auto" : source.motion_compensated.c_str());
     std::printf("time per scan [ms]: median %.1f, p10 %.1f, p90 %.1f, max %.1f, mean %.1f\n",
                 percentile(times, 0.5), percentile(times, 0.1), percentile(times, 0.9),
                 *std::max_element(times.begin(), times.end()),

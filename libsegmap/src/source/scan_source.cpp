@@ -45,6 +45,12 @@ void add_scan_source_options(CLI::App& cli, ScanSourceOptions& o, const std::str
                  "With --bag and no --odometry-topic: the sensor poses from the bag's /tf, the cloud's frame in this "
                  "fixed frame (e.g. odom)")
       ->group(g);
+  cli.add_option("--motion-compensated", o.motion_compensated,
+                 "Whether the scans are motion-compensated: auto (a segmap-simulate sequence whose run stamp says "
+                 "sensor.motion_distortion: true is not, nor are scans with per-point times, e.g. a bag's raw sweeps; "
+                 "any other is), yes or no (de-skewed with the motion of the poses). Default: the config's, auto")
+      ->check(CLI::IsMember({"auto", "yes", "no"}))
+      ->group(g);
   cli.add_option("--time-unit", o.time_unit,
                  "With --bag: unit of the clouds' per-point time field (auto: integers ns, floats s; s ms us ns)")
       ->capture_default_str()
@@ -59,7 +65,9 @@ bool bag_sources_available() {
 #endif
 }
 
-io::KittiSequence open_scan_source(const ScanSourceOptions& o, const io::KittiReaderConfig& config) {
+io::KittiSequence open_scan_source(const ScanSourceOptions& o, const io::KittiReaderConfig& reader_config) {
+  io::KittiReaderConfig config = reader_config;
+  if (!o.motion_compensated.empty()) config.motion_compensated = o.motion_compensated;
   const int given = int(!o.kitti.empty()) + int(!o.scans.empty()) + int(!o.bag.empty());
   if (given == 0) throw ConfigError("no scans given: use --kitti DIR, --scans DIR or --bag FILE --topic T");
   if (given > 1) throw ConfigError("give one of --kitti, --scans and --bag, not several");

@@ -9,6 +9,8 @@
 //   --bag FILE --topic T [--odometry-topic T | --tf-frame F] [--time-unit U]
 //                                                    a ROS 1 bag (io/rosbag_source.hpp; when built with ROS)
 //
+// and, for any of them, --motion-compensated auto|yes|no (KittiReaderConfig::motion_compensated).
+//
 // Library segmap_source (links segmap_pcl, and segmap_rosbag when ROS is installed).
 
 #include <string>
@@ -23,6 +25,8 @@ struct ScanSourceOptions {
   std::string kitti, sequence = "00";
   std::string scans, trajectory, trajectory_format = "auto", times;
   std::string bag, topic, odometry_topic, tf_frame, time_unit = "auto";
+  /// --motion-compensated: auto, yes or no; empty: the reader config's (KittiReaderConfig::motion_compensated).
+  std::string motion_compensated;
 
   bool is_kitti() const { return !kitti.empty(); }
   /// "KITTI /data sequence 00", "scan folder /data/scans", "bag /data/drive.bag topic /points".
@@ -37,8 +41,8 @@ void add_scan_source_options(CLI::App& cli, ScanSourceOptions& opts, const std::
 
 /// Opens the drive the options name. Throws ConfigError when none or several sources are given,
 /// or options of one source are given with another (--topic without --bag, ...), or --bag in a build
-/// without ROS; the readers' InputErrors otherwise. For a KITTI folder, `config` is passed as is; for
-/// the others through KittiSequence::from_source.
+/// without ROS; the readers' InputErrors otherwise. `config` goes to the reader (KittiSequence::open or
+/// from_source), its motion_compensated replaced by --motion-compensated when that was given.
 io::KittiSequence open_scan_source(const ScanSourceOptions& opts, const io::KittiReaderConfig& config = {});
 
 /// Whether this build reads bags.
