@@ -131,6 +131,9 @@ int main(int argc, char** argv) {
       if (seq.has_poses()) io::write_poses_file(outp / "trajectory.txt", velodyne_poses(seq));
     }
     for (const std::string& m : seq.scan_problems().messages()) app::warn(m);
+    if (seq.needs_deskew() && seq.read_scan(frames.front(), false).point_times.empty())
+      app::warn("the scans are not motion-compensated and the output does not say so (it has no per-point times): "
+                "read it with --motion-compensated no");
     std::printf("converted %zu scans of %s to %s %s%s\n", frames.size(), source.describe().c_str(), to.c_str(),
                 out.c_str(), seq.has_poses() ? " (with poses)" : " (no poses)");
     if (dropped) std::printf("non-finite returns dropped: %zu\n", dropped);

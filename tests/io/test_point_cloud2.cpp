@@ -158,7 +158,7 @@ TEST_CASE("decode_point_cloud2 per-point times in their units", "[point_cloud2]"
     for (std::uint32_t i = 0; i < 4; ++i) cloud.set(0, i, "t", t_ns[i]);
     const RawScan s = decode_point_cloud2(cloud.view, "test");
     REQUIRE(s.point_times.size() == 4);
-    for (std::size_t i = 0; i < 4; ++i) CHECK(s.point_times[i] == Approx((t_ns[i] - t_ns[0]) * 1e-9).epsilon(1e-6));
+    for (std::size_t i = 0; i < 4; ++i) CHECK(s.point_times[i] == Approx(t_ns[i] * 1e-9).epsilon(1e-6));  // offsets kept
   }
   SECTION("float32 'time' in seconds (Velodyne), auto") {
     Cloud cloud(1, 4, 20, 80, {{"x", 0, dt(FT::kFloat32), 1}, {"y", 4, dt(FT::kFloat32), 1},
@@ -168,16 +168,21 @@ TEST_CASE("decode_point_cloud2 per-point times in their units", "[point_cloud2]"
     for (std::uint32_t i = 0; i < 4; ++i) cloud.set(0, i, "time", t[i]);
     const RawScan s = decode_point_cloud2(cloud.view, "test");
     REQUIRE(s.point_times.size() == 4);
-    for (std::size_t i = 0; i < 4; ++i)
-      CHECK(s.point_times[i] == static_cast<float>(static_cast<double>(t[i]) - static_cast<double>(t[0])));
+    for (std::size_t i = 0; i < 4; ++i) CHECK(s.point_times[i] == t[i]);  // relative to the stamp already
   }
   SECTION("float64 'timestamp' in absolute seconds (Hesai) keeps its differences") {
     Cloud cloud(1, 4, 24, 96, {{"x", 0, dt(FT::kFloat32), 1}, {"y", 4, dt(FT::kFloat32), 1},
                                {"z", 8, dt(FT::kFloat32), 1}, {"timestamp", 16, dt(FT::kFloat64), 1}});
     for (std::uint32_t i = 0; i < 4; ++i) cloud.set(0, i, "timestamp", 1.7e9 + t_ns[i] * 1e-9);
+    // Without a stamp: relative to the first point.
     const RawScan s = decode_point_cloud2(cloud.view, "test");
     REQUIRE(s.point_times.size() == 4);
-    for (std::size_t i = 0; i < 4; ++i) CHECK(s.point_times[i] == Approx((t_ns[i] - t_ns[0]) * 1e-9).margin(1e-6));
+    for (std::size_t i = 0; i < 4; ++i) CHECK(s.point_times[i] == Approx((t_ns[i] - t_ns[0]) * 1e-9).margin(1e-6).epsilon(0));
+    // With the message's stamp: relative to it.
+    PointCloud2Options o;
+    o.stamp_s = 1.7e9 + 0.05;
+    const RawScan r = decode_point_cloud2(cloud.view, "test", o);
+    for (std::size_t i = 0; i < 4; ++i) CHECK(r.point_times[i] == Approx(t_ns[i] * 1e-9 - 0.05).margin(1e-6).epsilon(0));
   }
   SECTION("time_unit us on a uint32 'offset_time'") {
     Cloud cloud(1, 4, 16, 64, {{"x", 0, dt(FT::kFloat32), 1}, {"y", 4, dt(FT::kFloat32), 1},

@@ -218,7 +218,7 @@ TEST_CASE("PCD and PLY scans are read by field name, with any datatype, intensit
     CHECK(s0.points[i].x == a[i].x);  // float -> double -> float is exact
     CHECK(s0.points[i].z == a[i].z);
     CHECK(s0.points[i].intensity == float(i % 256));
-    CHECK(s0.point_times[i] == Approx(0.25e-3 * double(i)).margin(1e-9));  // ns, relative to the first point
+    CHECK(s0.point_times[i] == Approx(1e-3 + 0.25e-3 * double(i)).margin(1e-9));  // ns offsets, as seconds
   }
   const auto s1 = seq.read_scan(1);
   REQUIRE(s1.points.size() == b.size());
@@ -241,7 +241,7 @@ TEST_CASE("PCD and PLY scans are read by field name, with any datatype, intensit
   CHECK(back.point_times == s0.point_times);
 }
 
-TEST_CASE("per-point times de-skew a scan like the azimuth does for a sweep that starts behind", "[scan_folder]") {
+TEST_CASE("per-point times de-skew a scan like the azimuth does for the same sweep", "[scan_folder]") {
   // One revolution of points on a circle; their times follow the project's azimuth convention, so
   // de-skewing with the times must equal de-skewing with the azimuth.
   TempDir d;
@@ -251,7 +251,7 @@ TEST_CASE("per-point times de-skew a scan like the azimuth does for a sweep that
     const double tau = (i + 0.5) / 360.0;                 // revolution fraction
     const double az = M_PI * (1.0 - 2.0 * tau);           // tau = 0.5 (1 - az / pi)
     pc.push_back({float(10 * std::cos(az)), float(10 * std::sin(az)), 0.5f, 0.f});
-    times.push_back(float(0.1 * tau));
+    times.push_back(float(0.1 * (tau - 0.5)));  // relative to the scan's time, the middle of the revolution
   }
   fs::create_directories(d / "scans");
   io::write_pcd_scan(d / "scans/000000.pcd", pc, times);
@@ -279,7 +279,7 @@ TEST_CASE("per-point times de-skew a scan like the azimuth does for a sweep that
     moved = std::max(moved, double(std::abs(by_times.points[i].x - pc[i].x)));
   }
   CHECK(moved > 0.4);    // de-skewing moved the points (1 m a revolution: up to 0.5 m)
-  CHECK(worst < 0.01);   // both time sources agree to within a 1/360 revolution step
+  CHECK(worst < 1e-4);   // the same fractions, up to float rounding
 }
 
 TEST_CASE("a folder's bad inputs are refused at open, naming the file", "[scan_folder]") {

@@ -29,6 +29,22 @@ Pose KittiSequence::revolution_motion(std::size_t frame) const {
   return mapping::revolution_motion(Ta, Tb, tb - ta, (tb - ta) / static_cast<double>(b - a));
 }
 
+double KittiSequence::revolution_period(std::size_t frame) const {
+  const std::size_t n = frames_.empty() ? 0 : frames_.back() + 1;
+  auto usable = [&](std::size_t f) {
+    return f < n && std::binary_search(frames_.begin(), frames_.end(), f) && (times_.empty() || f < times_.size());
+  };
+  const std::size_t a = frame > 0 && usable(frame - 1) ? frame - 1 : frame;
+  const std::size_t b = usable(frame + 1) ? frame + 1 : frame;
+  if (a == b) return 0.1;
+  const double dt = (time(b) - time(a)) / static_cast<double>(b - a);
+  if (!(dt > 0))
+    throw InputError(times_path_.string() + ": frames " + std::to_string(a) + " and " + std::to_string(b) +
+                     " have times " + std::to_string(time(a)) + " and " + std::to_string(time(b)) +
+                     " s; times must increase to give the scan period of scan " + frame_name(frame));
+  return dt;
+}
+
 Scan KittiSequence::read_scan_deskewed(std::size_t frame, bool with_labels) const {
   if (!needs_deskew_) return read_scan(frame, with_labels);
   return read_scan_deskewed(frame, revolution_motion(frame), with_labels);
@@ -40,12 +56,11 @@ Scan KittiSequence::read_scan_deskewed(std::size_t frame, const Pose& motion, bo
   if (scan.point_times.empty()) {
     mapping::deskew_scan(scan.points, mapping::revolution_times_from_azimuth(scan.points), motion);
   } else {
-    // The scan's own times: the first return starts the revolution, the last ends it.
-    const auto [lo, hi] = std::minmax_element(scan.point_times.begin(), scan.point_times.end());
-    const float t0 = *lo, span = *hi - *lo;
-    std::vector<float> tau(scan.point_times.size(), 0.5f);
-    if (span > 0.0f)
-      for (std::size_t i = 0; i < tau.size(); ++i) tau[i] = (scan.point_times[i] - t0) / span;
+    // The scan's own times, relative to the instant of its pose (the middle of the revolution).
+    const double period = revolution_period(frame);
+    std::vector<float> tau(scan.point_times.size());
+    for (std::size_t i = 0; i < tau.size(); ++i)
+      tau[i] = static_cast<float>(0.5 + static_cast<double>(scan.point_times[i]) / period);
     mapping::deskew_scan(scan.points, tau, motion);
   }
   return scan;

@@ -1,5 +1,6 @@
 #include "segmap/io/point_cloud2.hpp"
 
+#include <cmath>
 #include <cstring>
 #include <optional>
 
@@ -112,9 +113,11 @@ RawScan decode_point_cloud2(const PointCloud2View& cloud, const std::string& whe
   out.no_intensity = !intensity;
   out.points.resize(n);
   if (time) out.point_times.resize(n);
-  // Times as offsets from the first point's, so that absolute stamps (Hesai's timestamp, in seconds
-  // since 1970) keep their precision in float.
-  double t_first = 0.0;
+  // Absolute times (seconds since 1970) are made relative to the stamp, in double, before they become
+  // float; offsets are kept as they are.
+  constexpr double kAbsoluteAboveS = 1e6;
+  double t_origin = 0.0;
+  bool origin_known = false;
   std::size_t k = 0;
   for (std::uint32_t r = 0; r < cloud.height; ++r) {
     const std::uint8_t* row = cloud.data + static_cast<std::size_t>(r) * cloud.row_step;
@@ -127,8 +130,11 @@ RawScan decode_point_cloud2(const PointCloud2View& cloud, const std::string& whe
       q.intensity = intensity ? static_cast<float>(read_value(p + intensity->offset, intensity->datatype)) : 0.0f;
       if (time) {
         const double t = read_value(p + time->offset, time->datatype) * time_scale;
-        if (k == 0) t_first = t;
-        out.point_times[k] = static_cast<float>(t - t_first);
+        if (!origin_known) {
+          if (std::abs(t) > kAbsoluteAboveS) t_origin = std::isfinite(options.stamp_s) ? options.stamp_s : t;
+          origin_known = true;
+        }
+        out.point_times[k] = static_cast<float>(t - t_origin);
       }
     }
   }

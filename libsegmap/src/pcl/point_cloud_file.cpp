@@ -135,7 +135,7 @@ PointCloudFile read_point_cloud_file(const fs::path& path, bool drop_non_finite)
   return out;
 }
 
-RawScan read_point_cloud_scan(const fs::path& path) {
+RawScan read_point_cloud_scan(const fs::path& path, const PointCloud2Options& options) {
   const std::string format = point_cloud_format(path);
   const pcl::PCLPointCloud2 blob = load_blob(path, format);
   PointCloud2View view;
@@ -149,7 +149,7 @@ RawScan read_point_cloud_scan(const fs::path& path) {
   view.data = blob.data.data();
   // PCL's readers may leave padding after the last row; only height * row_step bytes are points.
   view.data_size = std::min<std::size_t>(blob.data.size(), std::size_t(blob.height) * blob.row_step);
-  return decode_point_cloud2(view, path.string());
+  return decode_point_cloud2(view, path.string(), options);
 }
 
 void write_pcd_scan(const fs::path& path, const PointCloud& points, const std::vector<float>& point_times) {

@@ -25,7 +25,8 @@ std::string lower_extension(const fs::path& p) {
 
 class FolderReader : public ScanReader {
  public:
-  explicit FolderReader(std::vector<fs::path> files) : files_(std::move(files)) {}
+  FolderReader(std::vector<fs::path> files, std::vector<double> times)
+      : files_(std::move(files)), times_(std::move(times)) {}
   RawScan read(std::size_t frame) const override {
     const fs::path& f = files_.at(frame);
     if (lower_extension(f) == ".bin") {
@@ -35,12 +36,15 @@ class FolderReader : public ScanReader {
     }
     std::error_code ec;
     if (fs::file_size(f, ec) == 0 && !ec) return RawScan{};
-    return read_point_cloud_scan(f);
+    PointCloud2Options options;  // absolute per-point times are made relative to the scan's time
+    if (frame < times_.size()) options.stamp_s = times_[frame];
+    return read_point_cloud_scan(f, options);
   }
   std::string name(std::size_t frame) const override { return files_.at(frame).string(); }
 
  private:
   std::vector<fs::path> files_;
+  std::vector<double> times_;
 };
 
 }  // namespace
@@ -105,7 +109,7 @@ SourceDescription open_scan_folder(const fs::path& folder, const ScanFolderConfi
     check_count(config.times, d.times.size(), "times");
     d.times_origin = config.times;
   }
-  d.reader = std::make_shared<FolderReader>(std::move(files));
+  d.reader = std::make_shared<FolderReader>(std::move(files), d.times);
   return d;
 }
 

@@ -77,7 +77,7 @@ struct Scan {
   PointCloud points;
   /// One per point when the frame has a label file, else empty.
   std::vector<PointLabel> labels;
-  /// Per-point time in seconds (only differences count) when the source has them, else empty.
+  /// Per-point time in seconds relative to the scan's time (RawScan::point_times), else empty.
   std::vector<float> point_times;
   /// Records in the .bin file, before dropping non-finite ones.
   std::size_t records_in_file = 0;
@@ -181,11 +181,17 @@ class KittiSequence {
   /// scan a revolution, so the revolution lasts their mean time step. The identity for a sequence of
   /// a single pose. Throws InputError without poses, beyond them, or when the times do not increase.
   Pose revolution_motion(std::size_t frame) const;
+  /// The scan period at `frame`: the mean time step of the frames revolution_motion uses (0.1 s
+  /// for a sequence of a single frame).
+  double revolution_period(std::size_t frame) const;
 
   /// read_scan, then, when needs_deskew(), every point moved into the sensor frame of the scan's pose
   /// (mapping::deskew_scan) with revolution_motion(frame): for scans placed with this sequence's poses.
   /// A point's revolution fraction comes from its azimuth, or, when the scan has per-point times,
-  /// from them: (t - t_min) / (t_max - t_min), one revolution a scan with its pose at the middle.
+  /// from them: 0.5 + t / T, t relative to the scan's time (the instant of its pose, the middle of
+  /// the revolution in the azimuth convention) and T the scan period (the mean time step of the
+  /// neighbouring frames, as in revolution_motion). A driver that stamps the end of its sweep gives
+  /// times in [-T, 0], fractions in [-0.5, 0.5]: the returns are moved from where the sensor was.
   Scan read_scan_deskewed(std::size_t frame, bool with_labels = true) const;
   /// The same with the motion given, e.g. another sequence's revolution_motion(frame) when the scans are
   /// placed with that sequence's poses (an odometry); when !needs_deskew() the motion is not used.

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,11 @@ struct PointCloud2Options {
   /// Unit of the per-point time field: auto (an integer field is in nanoseconds, a floating-point one
   /// in seconds: Ouster's and Livox's t / offset_time against Velodyne's time), s, ms, us or ns.
   std::string time_unit = "auto";
+  /// The cloud's header stamp in seconds (NaN: unknown). Per-point times are returned relative to
+  /// it: as they are when they are offsets (every driver's time / t / offset_time), minus the stamp
+  /// when they are absolute (above 1e6 s once in seconds: Hesai's timestamp, seconds since 1970),
+  /// or, absolute without a stamp, minus the first point's.
+  double stamp_s = std::numeric_limits<double>::quiet_NaN();
 };
 
 /// Names tried, in order, for the per-point time (the first present is used).
@@ -49,7 +55,7 @@ inline const std::vector<std::string>& point_time_field_names() {
 
 /// The points of a PointCloud2: x, y, z required (any numeric datatype, count 1), intensity when
 /// present (else 0 and RawScan::no_intensity), per-point time when one of point_time_field_names()
-/// is present (RawScan::point_times, seconds). Throws InputError starting with `where` on a missing
+/// is present (RawScan::point_times, seconds relative to options.stamp_s, see there). Throws InputError starting with `where` on a missing
 /// x/y/z (naming it), a field beyond point_step, an unknown datatype, big-endian data on this
 /// little-endian machine, a data size that is not height * row_step, or a row_step below
 /// width * point_step. Non-finite values are passed on (the sequence reader drops and counts them).

@@ -13,6 +13,7 @@
 
 #include <Eigen/Core>
 
+#include "segmap/io/point_cloud2.hpp"
 #include "segmap/io/scan_source.hpp"
 
 namespace segmap::io {
@@ -34,8 +35,9 @@ PointCloudFile read_point_cloud_file(const std::filesystem::path& path, bool dro
 /// A scan stored as a .pcd or .ply file (a folder of scans, io/scan_folder.hpp): every point with
 /// x, y, z, intensity when the file has it, per-point time when it has one of
 /// point_time_field_names() (io/point_cloud2.hpp's rules: fields by name, any datatype). Nothing is
-/// dropped. Throws InputError naming the file: missing, not a regular file, corrupt, no x/y/z.
-RawScan read_point_cloud_scan(const std::filesystem::path& path);
+/// dropped; per-point times relative to `options.stamp_s` (io/point_cloud2.hpp). Throws InputError
+/// naming the file: missing, not a regular file, corrupt, no x/y/z.
+RawScan read_point_cloud_scan(const std::filesystem::path& path, const PointCloud2Options& options = {});
 
 /// Writes a scan as a binary PCD file (x y z intensity float32, time float32 seconds when
 /// `point_times` is not empty), through a temporary file renamed into place. Throws OutputError.

@@ -30,13 +30,32 @@ struct BagSourceConfig {
   std::string time_unit = "auto";
 };
 
-/// Indexes the bag (one pass over the topic's message headers and, for poses, the odometry / tf
-/// messages); scans are decoded on demand. Frames are the topic's messages in stamp order; times
-/// are their header stamps minus the first (seconds). Throws InputError naming the bag: not a
-/// readable bag (missing, truncated, not a bag), no messages on the topic (listing the topics the
-/// bag has), the topic not PointCloud2, stamps that do not increase, a scan outside the odometry's
-/// time span or without a tf path to the fixed frame, an odometry child frame not linked to the
-/// cloud's frame.
+/// Indexes the bag (one pass over the topic's messages, reading each cloud's header and layout but
+/// not its points, and, for poses, over the odometry / tf messages); scans are decoded on demand,
+/// each read copying its one message out of the bag (the reader is thread-safe: reads share the
+/// bag under a mutex and decode outside it).
+///
+/// Frames are the topic's messages in the bag's order, whose header stamps must strictly increase
+/// (so they are also in stamp order); times are their header stamps minus the first (seconds, to
+/// the nanosecond). A topic named without its leading '/' is found; frame ids are compared without
+/// leading '/' (tf's old style).
+///
+/// Poses: with `odometry_topic`, the odometry (nav_msgs/Odometry, its messages' stamps strictly
+/// increasing and all of one frame_id and child_frame_id) interpolated at each scan's stamp, linear in
+/// the translation and slerp in the rotation; a scan at most half a scan period (the median stamp step)
+/// beyond the first or last odometry message takes that message's pose, one further away is an error.
+/// When the clouds' frame is not the odometry's child frame, the static transform between them from
+/// /tf_static is appended. With `tf_fixed_frame`, every /tf and /tf_static transform of the bag in one
+/// tf2::BufferCore, looked up at each scan's stamp (tf2 interpolates; it does not extrapolate). Neither:
+/// no poses. Both: ConfigError.
+///
+/// Throws InputError naming the bag (and the message or scan) for: a missing file or one that is not
+/// a readable bag (not a bag, truncated, unindexed), the topic absent (listing the topics the bag has)
+/// or of another type (naming it), no messages on it, a cloud layout decode_point_cloud2 refuses (its
+/// message, checked at open), stamps that do not increase (naming both), a scan outside the odometry's
+/// time span or without a tf path to the fixed frame, an odometry child frame /tf_static does not link
+/// to the clouds' frame, a pose or transform that is not rigid. ConfigError: no topic, an unknown
+/// time_unit, both pose sources.
 SourceDescription open_bag_source(const fs::path& bag, const BagSourceConfig& config);
 
 struct BagWriteConfig {
@@ -48,8 +67,13 @@ struct BagWriteConfig {
   double start_time_s = 1.0e9;             ///< stamp of time 0 (ROS times must be positive)
 };
 
-/// Writes every frame of `seq` (its scans with per-point times when it has them, its times, its
-/// velodyne poses when it has them) to a bag, atomically (a temporary file renamed over `bag`).
+/// Writes every frame of `seq` (its scans, labels not read, with per-point times when it has them, as
+/// PointCloud2 in encode_point_cloud2's layout; its times as header stamps start_time_s + time(frame),
+/// to the nanosecond; its velodyne poses when it has them, as nav_msgs/Odometry and on /tf) to a bag
+/// of uncompressed chunks, atomically: `<bag>.tmp-<pid>`, renamed over `bag` when complete, removed on
+/// any error. The bag's frame k (its k-th scan message) is seq.frames()[k]. Throws ConfigError on an
+/// unusable config, InputError from reading `seq` (or times that do not increase to the nanosecond),
+/// OutputError naming the bag when it cannot be written.
 void write_bag(const fs::path& bag, const KittiSequence& seq, const BagWriteConfig& config = {});
 
 }  // namespace segmap::io

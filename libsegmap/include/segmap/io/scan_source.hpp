@@ -25,8 +25,9 @@ namespace fs = std::filesystem;
 /// The returns of one frame as a source stores them, before anything is dropped.
 struct RawScan {
   PointCloud points;
-  /// Per-point time in seconds, relative to any instant of the scan (only differences are used),
-  /// when the source has them (PointCloud2's time field); else empty.
+  /// Per-point time in seconds relative to the scan's time (its stamp, the instant of its pose) when
+  /// the source has them (PointCloud2's time field); else empty. A point at time t was measured from
+  /// the sensor pose of instant scan time + t (de-skewing, KittiSequence::read_scan_deskewed).
   std::vector<float> point_times;
   /// The scan had no intensity (it reads as 0 in `points`).
   bool no_intensity = false;
