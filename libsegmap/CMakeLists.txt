@@ -70,6 +70,9 @@ if(SEGMAP_HAVE_ROS AND SEGMAP_ROSBAG_SOURCES)
   set_target_properties(segmap_rosbag PROPERTIES
     VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
     EXPORT_NAME rosbag)
+  # Installed for the programs that link it (not exported to find_package(segmap): the ROS libraries it
+  # needs are found by this project's own search, cmake/SegmapDependencies.cmake).
+  install(TARGETS segmap_rosbag LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endif()
 
 add_library(segmap_app STATIC

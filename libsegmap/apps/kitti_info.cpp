@@ -57,7 +57,8 @@ int main(int argc, char** argv) {
     if (problems.empty_files) app::warn(problems.messages().front());
 
     std::printf("sequence:       %s (%s)\n", seq.sequence().c_str(), seq.sequence_dir().c_str());
-    std::printf("scan files:     %zu (frames %s)\n", frames.size(), frame_ranges(frames).c_str());
+    std::printf("%s%zu (frames %s)\n", source.bag.empty() ? "scan files:     " : "scans:          ", frames.size(),
+                frame_ranges(frames).c_str());
     if (seq.has_poses()) {
       std::printf("poses:          %zu (%s)\n", seq.num_poses(), seq.poses_path().c_str());
       std::printf("trajectory:     %.1f m over all poses\n", trajectory_length(seq.poses_cam0()));
