@@ -152,3 +152,4 @@ write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/segmapConfigVersion
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/segmapConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/segmapConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/segmap)
+add_subdirectory(ros)

@@ -22,6 +22,7 @@
 #include "segmap/localization/map_tools.hpp"
 #include "segmap/localization/query_evaluation.hpp"
 #include "segmap/localization/scan_context.hpp"
+#include "localize_config.hpp"
 #include "localize_map_query.hpp"
 #include "localize_odometry.hpp"
 #include "localize_online.hpp"
@@ -35,72 +36,8 @@ using segmap::app::timing_summary;
 using segmap::app::timings_csv;
 namespace fs = std::filesystem;
 
-namespace {
-
-// The system's keys (mode, map_scans, correct_map, segmentation, localizer, map, loop_closure,
-// pose_graph) sit at the top level, as before the system was a library component.
-struct LocalizeRunConfig {
-  localization::SegMapSystemConfig system;
-  int scan_stride = 1;
-  int max_scans = 0;
-  bool export_map = true;
-  double reconstruction_threshold = 0.0;
-  int mesh_max_triangles = 3000000;
-  std::string descriptor = "eigen";
-  description::EigenDescriberConfig eigen;
-  description::CnnDescriberConfig cnn;
-  localization::ScanContextConfig scan_context;
-  localization::QueryEvaluationConfig evaluation;
-  localization::MapCloudConfig map_cloud;
-  localization::InterRobotConfig multi_robot;
-  app::ViewerConfig viewer;
-  odometry::LidarOdometryConfig odometry;
-
-  template <class V>
-  void visit(V& v) {
-    system.visit(v);
-    v.section("odometry", odometry,
-              "online mode with --odometry lidar (the default without an odometry file): the LiDAR odometry front "
-              "end (docs/odometry.md).");
-    v.field("scan_stride", scan_stride, "Use every n-th scan of the sequence.", {1, 1000});
-    v.field("max_scans", max_scans, "Stop after this many scans in total (0: all).", {0, 100000000});
-    v.field("export_map", export_map,
-            "online mode: write map.ply (the segment map's points, moved by the pose-graph correction) and, with a "
-            "CNN that has a decoder, map_reconstruction.ply (the map decoded from its descriptors). Keeps the "
-            "map segments' points in memory.");
-    v.field("reconstruction_threshold", reconstruction_threshold,
-            "map_reconstruction.ply: a decoded cell is occupied above this probability; 0 keeps, per segment, as "
-            "many of the most probable cells as the segment occupies (robust while the decoder's probabilities are "
-            "not calibrated: the demo's briefly trained model puts no cell above 0.5).",
-            {0.0, 1.0});
-    v.field("mesh_max_triangles", mesh_max_triangles,
-            "map_mesh.ply (the decoded map as a mesh, coloured by semantic class): at most this many triangles, "
-            "the largest segments first (about 13 bytes each, plus 15 per vertex; a briefly trained decoder "
-            "gives some 20 triangles per decoded cell); 0: no mesh.",
-            {0, 1000000000});
-    v.choice("descriptor", descriptor, {"eigen", "cnn"},
-             "Segment descriptor: eigenvalue features (no model) or the TorchScript CNN (--model).");
-    v.section("eigen", eigen, "Eigenvalue descriptor.");
-    v.section("cnn", cnn, "CNN descriptor (LibTorch).");
-    v.section("scan_context", scan_context, "Scan Context baseline (--baseline scancontext).");
-    v.section("evaluation", evaluation,
-              "map-query: revisit queries, recall, precision and the precision-recall curve (pr_curve.csv); "
-              "online: revisit scans.");
-    v.section("map_cloud", map_cloud,
-              "--map-cloud: segmenting a dense prior map cloud into a segment map (docs/localization.md, \"Prior "
-              "dense maps\").");
-    v.section("multi_robot", multi_robot,
-              "--robots N with mode online: inter-robot constraints of the joint pose graph (docs/localization.md, "
-              "\"Multi-robot\").");
-    v.section("viewer", viewer,
-              "online mode (one drive): the browser viewer viewer/index.html (docs/viewer.md) and its level of detail.");
-  }
-};
-
-}  // namespace
-
 int main(int argc, char** argv) {
-  CLI::App cli{"Localize a KITTI-format drive against a segment map (map-then-query) or close loops online "
+  CLI::App cli{"Localize a drive (KITTI folder, scan folder or bag) against a segment map (map-then-query) or close loops online "
                "with a pose graph; optionally against the Scan Context baseline on the same queries.",
                "segmap-localize"};
   app::CommonOptions common;
@@ -167,7 +104,7 @@ int main(int argc, char** argv) {
 
   return app::run(cli, argc, argv, [&] {
     app::set_verbose(common.verbose);
-    LocalizeRunConfig cfg;
+    app::LocalizeRunConfig cfg;
     if (!model.empty()) common.overrides.insert(common.overrides.begin(), "descriptor=cnn");
     if (no_viewer) common.overrides.push_back("viewer.enabled=false");
     if (app::load_or_print(common, cfg)) return 0;
