@@ -5,7 +5,7 @@ if(TARGET segmap-dataset AND TARGET segmap-simulate AND TARGET segmap-eval)
   target_compile_definitions(test_bad_input PRIVATE SEGMAP_SIM_TINY="${CMAKE_BINARY_DIR}/test-data/sim-tiny"
                                                     SEGMAP_DATASET_TINY="${CMAKE_BINARY_DIR}/test-data/tiny.h5")
   add_dependencies(test_bad_input segmap-dataset segmap-simulate segmap-eval segmap-localize segmap-kitti-info
-                   segmap-segment)
+                   segmap-segment segmap-convert)
   if(TARGET segmap-train)  # not in the sanitizer build (scripts/test.sh --sanitize)
     add_dependencies(test_bad_input segmap-train)
     target_compile_definitions(test_bad_input PRIVATE SEGMAP_HAVE_TRAIN=1)

@@ -232,3 +232,103 @@ TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_in
   for (const auto& e : fs::directory_iterator(t.path()))
     CHECK(e.path().filename().string().find(".tmp-") == std::string::npos);  // the temporary file is gone
 }
+
+TEST_CASE("bad input: broken scan folders and bags are refused by every program that reads drives, before any output",
+          "[bad_input][app][sources]") {
+  test::TempDir t("segmap-bad-sources");
+  const fs::path drive = t / "drive";
+  copy_drive(drive);
+  // A folder of the drive's scans with its velodyne poses (a trajectory in KITTI's format) and times.
+  const auto seq = io::KittiSequence::open(drive, "00");
+  auto make_folder = [&](const fs::path& dir) {
+    fs::create_directories(dir / "scans");
+    PoseList poses;
+    for (std::size_t f : seq.frames()) {
+      fs::copy_file(seq.scan_path(f), dir / "scans" / (io::frame_name(f) + ".bin"));
+      poses.push_back(seq.pose_velo(f));
+    }
+    io::write_poses_file(dir / "trajectory.txt", poses);
+    std::string times;
+    for (std::size_t f : seq.frames()) times += std::to_string(seq.time(f)) + "\n";
+    test::write_text(dir / "times.txt", times);  // one a scan (the drive's times.txt goes on beyond them)
+  };
+  auto folder_args = [](const fs::path& dir) {
+    return "--scans " + (dir / "scans").string() + " --trajectory " + (dir / "trajectory.txt").string() + " --times " +
+           (dir / "times.txt").string();
+  };
+  make_folder(t / "good");
+  REQUIRE(run("segmap-kitti-info", folder_args(t / "good")).r.exit_code == 0);
+
+  // Every program that reads a drive, on the same source arguments; none may leave its output.
+  auto refused_everywhere = [&](const std::string& source, const std::string& needle) {
+    check_refused(run("segmap-kitti-info", source), needle);
+    const fs::path h5 = t / "out.h5";
+    check_refused(run("segmap-dataset", "extract " + source + " --config " SEGMAP_SOURCE_DIR "/configs/dataset/sim.yaml --out " +
+                                            h5.string()),
+                  needle);
+    CHECK_FALSE(fs::exists(h5));
+    check_refused(run("segmap-segment", source + " --quiet"), needle);
+    const fs::path loc = t / "loc";
+    check_refused(run("segmap-localize", source + " --descriptor eigen --config " SEGMAP_SOURCE_DIR
+                                                  "/configs/localize/sim.yaml --mode online --out " + loc.string()),
+                  needle);
+    CHECK_FALSE(fs::exists(loc / "summary.yaml"));
+  };
+
+  SECTION("a folder with a scan's name") {
+    make_folder(t / "d1");
+    fs::create_directories(t / "d1/scans/000099.bin");
+    refused_everywhere(folder_args(t / "d1"), "000099.bin: has a scan's extension but is not a regular file");
+  }
+  SECTION("a truncated .bin in a folder") {
+    make_folder(t / "d2");
+    fs::resize_file(t / "d2/scans/000004.bin", 16 * 10 + 3);
+    refused_everywhere(folder_args(t / "d2"), "000004.bin: size 163 bytes is not a multiple of 16");
+  }
+  SECTION("a trajectory shorter than the folder") {
+    make_folder(t / "d3");
+    std::istringstream in(io::read_file(t / "d3/trajectory.txt"));
+    std::string out, l;
+    for (int i = 0; i < 20 && std::getline(in, l); ++i) out += l + "\n";
+    test::write_text(t / "d3/trajectory.txt", out);
+    refused_everywhere(folder_args(t / "d3"), "trajectory.txt: 20 poses for the 25 scans");
+  }
+  SECTION("times that go backwards") {
+    make_folder(t / "d4");
+    replace_line(t / "d4/times.txt", 6, "0.01");
+    refused_everywhere(folder_args(t / "d4"), "times.txt: the time of scan 5");
+  }
+  SECTION("a trajectory line that is not a pose") {
+    make_folder(t / "d5");
+    replace_line(t / "d5/trajectory.txt", 3, "1 2 3 4 5 6 7");
+    refused_everywhere(folder_args(t / "d5"), "trajectory.txt:3: expected 12 numbers");
+  }
+  SECTION("options of one source with another") {
+    refused_everywhere("--kitti " + drive.string() + " --topic /points", "--topic works with --bag only");
+    refused_everywhere("--kitti " + drive.string() + " " + folder_args(t / "good"), "give one of --kitti, --scans and --bag");
+  }
+  SECTION("broken bags") {
+    const fs::path bag = t / "drive.bag";
+    const auto made = run("segmap-convert", "--kitti " + drive.string() + " --to bag --out " + bag.string());
+    if (made.r.exit_code != 0 && made.r.output.find("writes no bags") != std::string::npos) {
+      WARN("this build has no ROS 1: the bag cases are skipped (scripts/test.sh builds with ROS)");
+      return;
+    }
+    INFO(made.r.output);
+    REQUIRE(made.r.exit_code == 0);
+    const std::string ok = "--bag " + bag.string() + " --topic /points --odometry-topic /odom";
+    REQUIRE(run("segmap-kitti-info", ok).r.exit_code == 0);
+    refused_everywhere("--bag " + bag.string() + " --topic /velodyne_points --odometry-topic /odom",
+                       "drive.bag: no topic /velodyne_points (");
+    refused_everywhere("--bag " + bag.string() + " --topic /odom", "drive.bag: topic /odom holds nav_msgs/Odometry messages");
+    const fs::path half = t / "half.bag";
+    {
+      const std::string bytes = io::read_file(bag);
+      test::write_text(half, bytes.substr(0, bytes.size() / 2));
+    }
+    refused_everywhere("--bag " + half.string() + " --topic /points", "half.bag: not a readable ROS 1 bag");
+    refused_everywhere("--bag " + (t / "drive.bag.missing").string() + " --topic /points", "drive.bag.missing: no such file");
+    test::write_text(t / "text.bag", "this is not a bag\n");
+    refused_everywhere("--bag " + (t / "text.bag").string() + " --topic /points", "text.bag: not a readable ROS 1 bag");
+  }
+}
