@@ -19,7 +19,7 @@ usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; }
 [ $# -ge 1 ] || { usage; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 
-TARGETS=(scan labels poses calib times yaml dataset map)
+TARGETS=(scan labels poses calib times yaml dataset map trajectory cloud2)
 MODE=fuzz
 case "$1" in
   --replay) MODE=replay; SELECTED=() ;;

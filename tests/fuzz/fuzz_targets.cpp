@@ -14,6 +14,8 @@
 #include "segmap/dataset/segment_dataset.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
+#include "segmap/io/point_cloud2.hpp"
+#include "segmap/io/trajectory_file.hpp"
 #include "segmap/localization/map_file.hpp"
 #include "segmap/localization/segmap_system.hpp"
 
@@ -160,6 +162,63 @@ void target_times(const std::uint8_t* data, std::size_t size) {
   });
 }
 
+void target_trajectory(const std::uint8_t* data, std::size_t size) {
+  const fs::path file = scratch() / "trajectory.txt";
+  write_bytes(file, data, size);
+  expect_clean("trajectory", file.string(), [&] {
+    const io::TrajectoryFile t = io::read_trajectory(file);
+    require("trajectory", !t.poses.empty(), "a trajectory without poses passed");
+    for (const Pose& p : t.poses) require("trajectory", rigid(p), "a pose that is not a rigid transform passed");
+    for (std::size_t i = 0; i < t.times.size(); ++i)
+      require("trajectory", std::isfinite(t.times[i]) && (i == 0 || t.times[i] > t.times[i - 1]),
+              "TUM times that are not finite and increasing passed");
+    require("trajectory", t.times.empty() || t.times.size() == t.poses.size(), "a time count other than the poses'");
+  });
+}
+
+// A PointCloud2 layout and its bytes: the first 4 bytes give the field count (at most 8), then
+// 12 bytes a field (offset, datatype, count, a one-letter name from "xyzitTr"), then height, width,
+// point_step, row_step (uint16 each) and a stamp byte; the rest is the data.
+void target_cloud2(const std::uint8_t* data, std::size_t size) {
+  const std::string where = "cloud2-input";
+  std::size_t at = 0;
+  auto take = [&](std::size_t n) -> std::uint32_t {
+    std::uint32_t v = 0;
+    for (std::size_t k = 0; k < n && at < size; ++k, ++at) v |= std::uint32_t(data[at]) << (8 * k);
+    return v;
+  };
+  io::PointCloud2View view;
+  const std::uint32_t fields = take(4) % 9;
+  static const char* names[] = {"x", "y", "z", "intensity", "time", "t", "ring"};
+  for (std::uint32_t f = 0; f < fields; ++f) {
+    io::PointField2 pf;
+    pf.offset = take(4) % 64;
+    pf.datatype = std::uint8_t(take(2) % 10);
+    pf.count = take(2) % 3;
+    pf.name = names[take(4) % 7];
+    view.fields.push_back(pf);
+  }
+  view.height = take(2) % 8;
+  view.width = take(2);
+  view.point_step = take(2) % 80;
+  view.row_step = take(2);
+  io::PointCloud2Options options;
+  if (take(1) % 2) options.stamp_s = 1.7e9;
+  view.data = data + std::min(at, size);
+  view.data_size = size - std::min(at, size);
+  try {
+    const io::RawScan s = io::decode_point_cloud2(view, where, options);
+    require("cloud2", s.points.size() == std::size_t(view.height) * view.width, "a point count other than height x width");
+    require("cloud2", s.point_times.empty() || s.point_times.size() == s.points.size(), "point times not one a point");
+  } catch (const Error& e) {
+    const std::string m = e.what();
+    if (m.rfind(where + ": ", 0) != 0 || m.find('\n') != std::string::npos)
+      fail("cloud2", "an error that does not start with the cloud's name on one line: " + m);
+  } catch (const std::exception& e) {
+    fail("cloud2", std::string("an exception that is not a segmap::Error: ") + e.what());
+  }
+}
+
 // The YAML loader with the largest config struct (SegMapSystemConfig: nested sections, choices,
 // numbers, flags). What loads must write back to YAML that loads to the same config.
 void target_yaml(const std::uint8_t* data, std::size_t size) {
@@ -232,6 +291,8 @@ const std::vector<Target>& targets() {
       {"yaml", "app::load_labelled_config<SegMapSystemConfig>, a YAML config", target_yaml},
       {"dataset", "dataset::read_hdf5, a segment dataset", target_dataset},
       {"map", "localization::load_map_file, a segment map file", target_map},
+      {"trajectory", "io::read_trajectory, a KITTI or TUM trajectory", target_trajectory},
+      {"cloud2", "io::decode_point_cloud2, a PointCloud2 layout and data", target_cloud2},
   };
   return all;
 }
@@ -268,6 +329,34 @@ std::size_t write_seeds(const fs::path& dir) {
   put("times", "five.txt", io::read_file(kitti / "sequences/00/times.txt"));
   w.write_poses({Pose::Identity(), pose_at(0.5, 1, 2, 0.1), pose_at(-2.0, -40, 3.5, 1e-3), pose_at(3.1, 1e4, -1e4, 2)});
   put("poses", "four.txt", io::read_file(kitti / "poses/00.txt"));
+
+  put("trajectory", "kitti.txt", io::read_file(kitti / "poses/00.txt"));
+  put("trajectory", "tum.txt",
+      "# timestamp tx ty tz qx qy qz qw\n1.5 0 0 0 0 0 0 1\n1.6 1 2 3 0 0 0.7071067811865476 0.7071067811865476\n");
+  {
+    // x y z intensity float32 and a uint32 time over 3 points, in target_cloud2's encoding.
+    std::string c;
+    auto u = [&](std::uint32_t v, int n) { for (int k = 0; k < n; ++k) c.push_back(char((v >> (8 * k)) & 0xff)); };
+    u(5, 4);
+    const std::uint32_t name_index[] = {0, 1, 2, 3, 5};
+    for (std::uint32_t f = 0; f < 5; ++f) {
+      u(4 * f, 4);
+      u(f == 4 ? 6 : 7, 2);
+      u(1, 2);
+      u(name_index[f], 4);
+    }
+    u(1, 2);
+    u(3, 2);
+    u(20, 2);
+    u(60, 2);
+    u(0, 1);
+    for (int p = 0; p < 3; ++p) {
+      const float v[4] = {1.5f * p, -2.0f, 0.25f, 7.0f};
+      c.append(reinterpret_cast<const char*>(v), 16);
+      u(1000u * p, 4);
+    }
+    put("cloud2", "xyzit.bin", c);
+  }
 
   PointCloud scan = ring_scan();
   put("scan", "ring.bin", bytes_of(scan.data(), scan.size() * sizeof(PointXYZI)));

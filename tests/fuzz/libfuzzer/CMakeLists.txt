@@ -31,6 +31,8 @@ add_link_options(${SANITIZE})
 # The readers, straight from libsegmap's sources (instrumented for coverage), and the targets.
 add_library(segmap_fuzz_readers STATIC
   ${ROOT}/libsegmap/src/io/kitti.cpp
+  ${ROOT}/libsegmap/src/io/point_cloud2.cpp
+  ${ROOT}/libsegmap/src/io/trajectory_file.cpp
   ${ROOT}/libsegmap/src/io/atomic_file.cpp
   ${ROOT}/libsegmap/src/io/semantic_classes.cpp
   ${ROOT}/libsegmap/src/dataset/dataset_hdf5.cpp
@@ -51,7 +53,7 @@ target_compile_options(segmap_fuzz_readers PRIVATE -fsanitize=fuzzer-no-link)
 target_include_directories(segmap_fuzz_readers PUBLIC ${ROOT}/libsegmap/include ${ROOT}/tests/fuzz)
 target_link_libraries(segmap_fuzz_readers PUBLIC Eigen3::Eigen nanoflann::nanoflann yaml-cpp hdf5::hdf5_cpp hdf5::hdf5)
 
-set(SEGMAP_FUZZ_TARGETS scan labels poses calib times yaml dataset map)
+set(SEGMAP_FUZZ_TARGETS scan labels poses calib times yaml dataset map trajectory cloud2)
 foreach(t ${SEGMAP_FUZZ_TARGETS})
   add_executable(fuzz_${t} ${ROOT}/tests/fuzz/libfuzzer_main.cpp)
   target_compile_definitions(fuzz_${t} PRIVATE SEGMAP_FUZZ_TARGET="${t}")
