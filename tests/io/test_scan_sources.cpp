@@ -348,6 +348,8 @@ TEST_CASE("trajectory files: errors name the file and line", "[scan_folder]") {
   CHECK_THAT(error_of([&] { io::read_trajectory(d / "e.txt"); }), Contains("e.txt:1: 5 numbers: neither KITTI"));
   write_text(d / "f.txt", "# only a comment\n");
   CHECK_THAT(error_of([&] { io::read_trajectory(d / "f.txt"); }), Contains("f.txt: no poses"));
+  write_text(d / "h.txt", "1.5 0 1e30 0 0 0 0 1\n");  // found by fuzzing: TUM poses are checked like KITTI's
+  CHECK_THAT(error_of([&] { io::read_trajectory(d / "h.txt"); }), Contains("h.txt:1: the pose is not a rigid transform"));
   write_text(d / "g.txt", "1 0 0 0 0 1 0 0 0 0 1 nan\n");
   CHECK_THAT(error_of([&] { io::read_trajectory(d / "g.txt"); }), Contains("g.txt:1: a value is not finite"));
 }

@@ -77,6 +77,8 @@ TrajectoryFile read_trajectory(const fs::path& path, const std::string& format) 
       q.normalize();
       T.linear() = q.toRotationMatrix();
       T.translation() = Eigen::Vector3d(v[1], v[2], v[3]);
+      const std::string problem = rigid_transform_problem(T.matrix().topRows<3>());
+      if (!problem.empty()) throw InputError(at + ": the pose is not a rigid transform: " + problem);
       if (!out.times.empty() && !(v[0] > out.times.back()))
         throw InputError(at + ": time " + std::to_string(v[0]) + " s is not after the line before's (" +
                          std::to_string(out.times.back()) + " s): times must increase");
