@@ -5,6 +5,7 @@
 // per-robot and joint trajectory errors.
 #include "localize_robots.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -147,6 +148,9 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
         r == 0 && have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity()));
   std::vector<PoseList> truth(n_r);
   std::size_t intra_gated = 0, inter_gated = 0, linked_scans = 0;
+  // Bandwidth, as map-query's table: descriptors described (new, grown, completed) at 4 bytes a value + 36, and
+  // the completed segments that entered the map (what segmap_node sends on ~segments_out, docs/ros.md).
+  std::size_t described = 0, inserted = 0;
   app::Progress prog("robots", per, "steps");
   for (std::size_t step = 0; step < per; ++step) {
     for (std::size_t r = 0; r < n_r; ++r) {
@@ -167,6 +171,8 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
       intra_gated += rep.intra_gated ? 1 : 0;
       inter_gated += rep.inter_gated;
       linked_scans += rep.linked ? 1 : 0;
+      described += rep.timings.described_segments;
+      inserted += rep.segments_inserted;
       tm.t = rep.timings;
       tm.pose_graph_ms = rep.pose_graph_ms;
       timings.push_back(tm);
@@ -225,6 +231,18 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   s << "]\nmap_segments: " << sys.map_segments() << "\nmap_segments_per_robot: [";
   for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << sys.map(r + off).size();
   s << "]\n" << verification_yaml(sys.verification_stats());
+  {
+    const double secs = std::max(1e-9, gt_seq.time(frames[per - 1]) - gt_seq.time(frames[0]));
+    const double per_value = 4.0 * describer.dim() + 36.0;
+    char bw[512];
+    std::snprintf(bw, sizeof(bw),
+                  "bandwidth_kB_per_s: {descriptors: %.4f, descriptors_int8: %.4f, map_segments: %.4f}\n"
+                  "bandwidth_counts: {playback_s: %.3f, described_segments: %zu, map_segments_inserted: %zu, "
+                  "bytes_per_descriptor: %.0f}\n",
+                  described * per_value / 1000.0 / secs, described * (describer.dim() + 36.0) / 1000.0 / secs,
+                  inserted * per_value / 1000.0 / secs, secs, described, inserted, per_value);
+    s << bw;
+  }
   if (!map_out.empty()) {
     std::size_t left_out = 0;
     const recognition::SegmentMap joint = sys.joint_map(system.map, &left_out);

@@ -12,6 +12,10 @@ if(SEGMAP_HAVE_ROS)
   segmap_add_app(segmap_node segmap_node.cpp node_support.cpp)
   target_link_libraries(segmap_node PRIVATE segmap_cnn segmap_ros_deps)
   target_include_directories(segmap_node SYSTEM PRIVATE ${SEGMAP_ROS_NODE_MSGS_INCLUDE_DIR})
+  # segmap_map_node: the central node of robots on separate machines (docs/ros.md, "Robots on separate machines").
+  segmap_add_app(segmap_map_node segmap_map_node.cpp)
+  target_link_libraries(segmap_map_node PRIVATE segmap_cnn segmap_ros_deps)
+  target_include_directories(segmap_map_node SYSTEM PRIVATE ${SEGMAP_ROS_NODE_MSGS_INCLUDE_DIR})
 
   # The ROS package roslaunch needs to find the node (`roslaunch segmap_ros segmap.launch`, with this folder on
   # ROS_PACKAGE_PATH): package.xml, the node as lib/segmap_node, launch/, rviz/ and config/ (segmap-localize's
@@ -39,6 +43,7 @@ if(SEGMAP_HAVE_ROS)
     file(CREATE_LINK ${_f} ${_pkg}/${_sub}/${_name} SYMBOLIC)
   endforeach()
   file(CREATE_LINK ${CMAKE_BINARY_DIR}/bin/segmap_node ${_pkg}/lib/segmap_node SYMBOLIC)
+  file(CREATE_LINK ${CMAKE_BINARY_DIR}/bin/segmap_map_node ${_pkg}/lib/segmap_map_node SYMBOLIC)
 
   set(_share ${CMAKE_INSTALL_DATADIR}/segmap_ros)
   install(FILES ${_pkg}/package.xml DESTINATION ${_share})

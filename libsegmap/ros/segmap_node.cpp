@@ -11,6 +11,7 @@
 // SIGINT / SIGTERM or roscpp's shutdown, then closes the queue, lets the worker finish the clouds already
 // queued, calls finish(), publishes the final state, writes the CSV files and exits 0.
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -44,10 +45,13 @@
 #include "segmap/localization/map_file.hpp"
 #include "segmap/localization/segmap_system.hpp"
 #include "segmap/mapping/scan_deskew.hpp"
+#include <unordered_map>
+#include <unordered_set>
 #include "segmap/odometry/lidar_odometry.hpp"
 #include "node_config.hpp"
 #include "node_support.hpp"
 #include "ros_convert.hpp"
+#include "segment_messages.hpp"
 
 namespace fs = std::filesystem;
 using namespace segmap;
@@ -92,7 +96,8 @@ struct Params {
   std::string map_frame = "map", odom_frame = "odom", map_file = "segmap.map";
   std::string final_path_csv, final_closures_csv, deskew = "auto", time_unit = "auto";
   std::vector<std::string> overrides;
-  bool map_points = false, save_map_on_exit = false, publish_odom_tf = true;
+  bool map_points = false, save_map_on_exit = false, publish_odom_tf = true, publish_segments = false;
+  int robot_id = 0;
   int queue_size = 10, map_cloud_max_points = 2000000;
   double pose_timeout_s = 0.5, map_publish_period_s = 2.0, reconstruction_period_s = 10.0;
 };
@@ -116,6 +121,8 @@ Params read_params(ros::NodeHandle& pnh) {
   pnh.param("map_points", p.map_points, p.map_points);
   pnh.param("save_map_on_exit", p.save_map_on_exit, p.save_map_on_exit);
   pnh.param("publish_odom_tf", p.publish_odom_tf, p.publish_odom_tf);
+  pnh.param("publish_segments", p.publish_segments, p.publish_segments);
+  pnh.param("robot_id", p.robot_id, p.robot_id);
   pnh.param("queue_size", p.queue_size, p.queue_size);
   pnh.param("pose_timeout", p.pose_timeout_s, p.pose_timeout_s);
   pnh.param("map_publish_period", p.map_publish_period_s, p.map_publish_period_s);
@@ -148,6 +155,7 @@ Params read_params(ros::NodeHandle& pnh) {
   if (!(p.reconstruction_period_s > 0 && p.reconstruction_period_s <= 36000))
     throw FatalError("~reconstruction_period must be in (0, 36000] s");
   if (p.map_cloud_max_points < 1) throw FatalError("~map_cloud_max_points must be at least 1");
+  if (p.robot_id < 0 || p.robot_id > 65535) throw FatalError("~robot_id must be in [0, 65535]");
   if (p.map_frame.empty() || p.odom_frame.empty() || p.map_frame == p.odom_frame)
     throw FatalError("~map_frame and ~odom_frame must be two different, non-empty frames");
   return p;
@@ -182,6 +190,13 @@ class SegMapNode {
     closures_pub_ = pnh_.advertise<visualization_msgs::MarkerArray>("loop_closures", 2, true);
     segments_pub_ = pnh_.advertise<visualization_msgs::MarkerArray>("segments", 2, true);
     map_cloud_pub_ = pnh_.advertise<sensor_msgs::PointCloud2>("map_cloud", 1, true);
+    if (p_.publish_segments)  // a subscriber that connects is logged (a map node misses what was sent before)
+      segments_out_pub_ = pnh_.advertise<sensor_msgs::PointCloud2>(
+          "segments_out", 1000,
+          [](const ros::SingleSubscriberPublisher& s) {
+            ROS_INFO_STREAM("segmap_node: ~segments_out: subscriber " << s.getSubscriberName() << " connected");
+          },
+          ros::SubscriberStatusCallback(), ros::VoidConstPtr(), false);
     if (describer_->can_reconstruct())
       reconstruction_pub_ = pnh_.advertise<sensor_msgs::PointCloud2>("map_reconstruction", 1, true);
 
@@ -413,11 +428,14 @@ class SegMapNode {
 
     localization::ScanReport rep;
     PoseList est;
+    std::vector<SegmentRecord> new_segments;
     {
       std::lock_guard<std::mutex> lock(system_mutex_);
       rep = system_->process({&points, nullptr, *T_odom, time, job.frame, std::nullopt});
       stamps_.push_back(msg.header.stamp);
       frames_.push_back(job.frame);
+      index_of_frame_[job.frame] = frames_.size() - 1;
+      if (p_.publish_segments && rep.segments_inserted > 0) new_segments = take_new_segments(rep.segments_inserted);
       if (rep.closure.added) {
         Closure c;
         c.node = rep.node, c.anchor_node = rep.closure.anchor_node, c.frame = job.frame, c.anchor_frame = rep.anchor_frame;
@@ -427,9 +445,58 @@ class SegMapNode {
       if (rep.segments_inserted || rep.segments_moved || rep.closure.optimized) map_dirty_ = true;
     }
     ++processed_;
+    if (!new_segments.empty()) {
+      // ~segments_out: the segments this scan added to the map, one segment cloud (segment_messages.hpp).
+      const io::EncodedPointCloud2 enc = encode_segment_cloud(new_segments, describer_->dim());
+      sensor_msgs::PointCloud2 out;
+      out.header.stamp = msg.header.stamp;
+      out.header.frame_id = p_.odom_frame;
+      out.height = 1;
+      out.width = static_cast<std::uint32_t>(new_segments.size());
+      for (const auto& f : enc.fields) {
+        sensor_msgs::PointField pf;
+        pf.name = f.name, pf.offset = f.offset, pf.datatype = f.datatype, pf.count = f.count;
+        out.fields.push_back(pf);
+      }
+      out.is_bigendian = false;
+      out.point_step = enc.point_step;
+      out.row_step = enc.point_step * out.width;
+      out.data = enc.data;
+      out.is_dense = true;
+      segments_out_pub_.publish(out);
+      segments_published_ += new_segments.size();
+    }
     publish_state(rep.closure.added || rep.closure.optimized);
     ROS_INFO_THROTTLE(10.0, "segmap_node: %zu scans, %zu loop closures, %zu map segments, %zu clouds dropped",
                       processed_.load(), closures_.size(), system_->map().size(), dropped_.load());
+  }
+
+  /// The `count` segments the last process() inserted into the map (the newest live slots whose ids were not
+  /// handed out before: an insert appends, and a compaction keeps the order), with their describing scan's
+  /// odometry pose. Under system_mutex_.
+  std::vector<SegmentRecord> take_new_segments(std::size_t count) {
+    const recognition::SegmentMap& map = system_->map();
+    const PoseList& od = system_->odometry();
+    std::vector<SegmentRecord> out;
+    for (std::size_t s = map.slots(); s-- > 0 && out.size() < count;) {
+      const auto slot = static_cast<std::uint32_t>(s);
+      if (!map.alive(slot) || published_ids_.count(map.id(slot))) continue;
+      const recognition::MapEntry e = map.entry(slot);
+      SegmentRecord r;
+      r.centroid = e.centroid.cast<float>();
+      r.id = e.id;
+      r.frame = static_cast<std::uint32_t>(e.frame);
+      r.time = e.time;
+      const auto it = index_of_frame_.find(static_cast<std::size_t>(e.frame));
+      r.T_odom_sensor = it != index_of_frame_.end() && it->second < od.size() ? od[it->second] : od.back();
+      r.robot = static_cast<std::uint16_t>(p_.robot_id);
+      r.semantic_class = e.semantic_class;
+      r.descriptor = map.descriptor(slot);
+      published_ids_.insert(e.id);
+      out.push_back(std::move(r));
+    }
+    std::reverse(out.begin(), out.end());
+    return out;
   }
 
   // --- publishing ---
@@ -638,6 +705,7 @@ class SegMapNode {
       << ", refused clouds " << bad_clouds_.load() << ", refused odometry " << bad_odometry_.load()
       << ", non-finite returns dropped " << nonfinite_.load() << "; loop closures " << closures_.size()
       << ", map segments " << system_->map().size();
+    if (p_.publish_segments) s << ", segments published " << segments_published_.load();
     return s.str();
   }
 
@@ -674,17 +742,19 @@ class SegMapNode {
   std::vector<ros::Time> stamps_;
   std::vector<std::size_t> frames_;
   std::vector<Closure> closures_;
+  std::unordered_map<std::size_t, std::size_t> index_of_frame_;  ///< frame -> scan index
+  std::unordered_set<std::uint64_t> published_ids_;            ///< segments sent on ~segments_out
   bool finished_ = false;
 
   std::atomic<bool> map_dirty_{false}, fatal_{false};
   std::atomic<std::size_t> received_{0}, accepted_{0}, processed_{0}, dropped_{0}, no_pose_{0}, out_of_order_{0},
-      bad_clouds_{0}, bad_odometry_{0}, nonfinite_{0};
+      bad_clouds_{0}, bad_odometry_{0}, nonfinite_{0}, segments_published_{0};
   bool max_scans_warned_ = false;
   // Map timer state (slow thread, then main after it stopped).
   bool stale_cloud_ = true, stale_reconstruction_ = true;
   ros::WallTime last_reconstruction_;
 
-  ros::Publisher path_pub_, closures_pub_, segments_pub_, map_cloud_pub_, reconstruction_pub_;
+  ros::Publisher path_pub_, closures_pub_, segments_pub_, map_cloud_pub_, reconstruction_pub_, segments_out_pub_;
   ros::Subscriber cloud_sub_, odom_sub_;
   ros::CallbackQueue slow_queue_;
   ros::ServiceServer save_srv_;

@@ -289,7 +289,10 @@ TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", 
     CHECK(sum.find("  - {robot: 1, linked: ") != std::string::npos);
     CHECK(sum.find("mean_position_error_m_joint: {odometry: ") != std::string::npos);
     CHECK(sum.find("closures_wrong: {beyond_m: 3, ") != std::string::npos);
-    CHECK(sum.find("bandwidth_kB_per_s") == std::string::npos);  // not the map-query multi-robot run
+    // Not the map-query multi-robot run (whose table starts with local_clouds): online's own bandwidth keys.
+    CHECK(sum.find("bandwidth_kB_per_s: {descriptors: ") != std::string::npos);
+    CHECK(sum.find("local_clouds") == std::string::npos);
+    CHECK(y["bandwidth_counts"]["map_segments_inserted"].as<int>() > 0);
     // Every constraint is one row of localizations.csv, and the summary counts them by kind.
     std::smatch m;
     REQUIRE(std::regex_search(sum, m, std::regex("loop_closures_intra: ([0-9]+)\n")));
