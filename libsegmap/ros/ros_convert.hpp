@@ -73,14 +73,13 @@ inline io::PointCloud2View view_of(const sensor_msgs::PointCloud2& m) {
   return v;
 }
 
-/// A PointCloud2 of segmap's layout (io::encode_point_cloud2: x y z intensity float32 [time]).
-inline sensor_msgs::PointCloud2 to_cloud_msg(const PointCloud& points, const std::string& frame_id,
-                                             const std::vector<float>& point_times = {}) {
-  io::EncodedPointCloud2 e = io::encode_point_cloud2(points, point_times);
+/// A PointCloud2 of one row of `width` points in an encoded layout (io/point_cloud2.hpp's, or the
+/// segment and constraint clouds of segment_messages.hpp).
+inline sensor_msgs::PointCloud2 to_cloud_msg(io::EncodedPointCloud2 e, std::uint32_t width, const std::string& frame_id) {
   sensor_msgs::PointCloud2 m;
   m.header.frame_id = frame_id;
   m.height = 1;
-  m.width = static_cast<std::uint32_t>(points.size());
+  m.width = width;
   for (const auto& f : e.fields) {
     sensor_msgs::PointField pf;
     pf.name = f.name, pf.offset = f.offset, pf.datatype = f.datatype, pf.count = f.count;
@@ -92,6 +91,12 @@ inline sensor_msgs::PointCloud2 to_cloud_msg(const PointCloud& points, const std
   m.data = std::move(e.data);
   m.is_dense = true;
   return m;
+}
+
+/// A PointCloud2 of segmap's layout (io::encode_point_cloud2: x y z intensity float32 [time]).
+inline sensor_msgs::PointCloud2 to_cloud_msg(const PointCloud& points, const std::string& frame_id,
+                                             const std::vector<float>& point_times = {}) {
+  return to_cloud_msg(io::encode_point_cloud2(points, point_times), static_cast<std::uint32_t>(points.size()), frame_id);
 }
 
 }  // namespace segmap::ros_node

@@ -364,17 +364,8 @@ class MapNode {
     ConstraintRecord wire = x.c;  // robots by their ~robot_id on the wire (indices here)
     wire.robot_a = static_cast<std::uint16_t>(robots_[x.c.robot_a].id);
     wire.robot_b = static_cast<std::uint16_t>(robots_[x.c.robot_b].id);
-    const io::EncodedPointCloud2 enc = encode_constraint_cloud({wire});
-    sensor_msgs::PointCloud2 m;
+    sensor_msgs::PointCloud2 m = to_cloud_msg(encode_constraint_cloud({wire}), 1, robots_[x.c.robot_a].frame);
     m.header.stamp = x.stamp;
-    m.header.frame_id = robots_[x.c.robot_a].frame;
-    m.height = 1, m.width = 1;
-    for (const auto& f : enc.fields) {
-      sensor_msgs::PointField pf;
-      pf.name = f.name, pf.offset = f.offset, pf.datatype = f.datatype, pf.count = f.count;
-      m.fields.push_back(pf);
-    }
-    m.point_step = enc.point_step, m.row_step = enc.point_step, m.data = enc.data, m.is_dense = true;
     constraints_pub_.publish(m);
     // Markers: a line per constraint, from the anchor scan to the query scan, in robot_a's frame.
     visualization_msgs::MarkerArray arr;
@@ -560,16 +551,8 @@ int main(int argc, char** argv) {
   std::unique_ptr<MapNode> node;
   try {
     Params p = read_params(pnh);
-    std::vector<app::Override> overrides;
-    if (!p.model.empty()) overrides.push_back({"descriptor=cnn", "~model"});
-    for (const std::string& o : p.overrides) overrides.push_back({o, "~set " + o});
-    overrides.push_back({"mode=online", "segmap_map_node (always online)"});
-    if (!fs::is_regular_file(p.config)) throw FatalError("~config '" + one_line(p.config) + "': no such file");
-    NodeRunConfig cfg = app::load_labelled_config<NodeRunConfig>(p.config, overrides);
-    if (cfg.descriptor == "cnn" && p.model.empty()) throw FatalError("descriptor cnn needs ~model (a TorchScript model.pt)");
-    std::unique_ptr<description::SegmentDescriber> describer =
-        cfg.descriptor == "cnn" ? description::make_cnn_describer(p.model, cfg.cnn)
-                                : description::make_eigen_describer(cfg.eigen);
+    NodeRunConfig cfg = load_node_config(p.config, p.model, p.overrides, "segmap_map_node");
+    std::unique_ptr<description::SegmentDescriber> describer = make_node_describer(cfg, p.model);
     node = std::make_unique<MapNode>(nh, pnh, std::move(p), std::move(cfg), std::move(describer));
   } catch (const std::exception& e) {
     ROS_FATAL_STREAM("segmap_map_node: " << one_line(e.what()));

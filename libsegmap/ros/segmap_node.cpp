@@ -447,22 +447,9 @@ class SegMapNode {
     ++processed_;
     if (!new_segments.empty()) {
       // ~segments_out: the segments this scan added to the map, one segment cloud (segment_messages.hpp).
-      const io::EncodedPointCloud2 enc = encode_segment_cloud(new_segments, describer_->dim());
-      sensor_msgs::PointCloud2 out;
+      sensor_msgs::PointCloud2 out = to_cloud_msg(encode_segment_cloud(new_segments, describer_->dim()),
+                                                  static_cast<std::uint32_t>(new_segments.size()), p_.odom_frame);
       out.header.stamp = msg.header.stamp;
-      out.header.frame_id = p_.odom_frame;
-      out.height = 1;
-      out.width = static_cast<std::uint32_t>(new_segments.size());
-      for (const auto& f : enc.fields) {
-        sensor_msgs::PointField pf;
-        pf.name = f.name, pf.offset = f.offset, pf.datatype = f.datatype, pf.count = f.count;
-        out.fields.push_back(pf);
-      }
-      out.is_bigendian = false;
-      out.point_step = enc.point_step;
-      out.row_step = enc.point_step * out.width;
-      out.data = enc.data;
-      out.is_dense = true;
       segments_out_pub_.publish(out);
       segments_published_ += new_segments.size();
     }
@@ -777,17 +764,9 @@ int main(int argc, char** argv) {
   std::unique_ptr<SegMapNode> node;
   try {
     Params p = read_params(pnh);
-    std::vector<app::Override> overrides;
-    if (!p.model.empty()) overrides.push_back({"descriptor=cnn", "~model"});
-    for (const std::string& o : p.overrides) overrides.push_back({o, "~set " + o});
-    overrides.push_back({"mode=online", "segmap_node (always online)"});
-    if (!fs::is_regular_file(p.config)) throw FatalError("~config '" + one_line(p.config) + "': no such file");
-    NodeRunConfig cfg = app::load_labelled_config<NodeRunConfig>(p.config, overrides);
-    if (cfg.descriptor == "cnn" && p.model.empty()) throw FatalError("descriptor cnn needs ~model (a TorchScript model.pt)");
+    NodeRunConfig cfg = load_node_config(p.config, p.model, p.overrides, "segmap_node");
     if (p.map_points && !cfg.export_map) throw FatalError("~map_points needs export_map: true (the map keeps its points)");
-    std::unique_ptr<description::SegmentDescriber> describer =
-        cfg.descriptor == "cnn" ? description::make_cnn_describer(p.model, cfg.cnn)
-                                : description::make_eigen_describer(cfg.eigen);
+    std::unique_ptr<description::SegmentDescriber> describer = make_node_describer(cfg, p.model);
     node = std::make_unique<SegMapNode>(nh, pnh, std::move(p), std::move(cfg), std::move(describer));
   } catch (const std::exception& e) {
     ROS_FATAL_STREAM("segmap_node: " << one_line(e.what()));
