@@ -155,6 +155,13 @@ int info(const std::string& file) {
 int merge(const std::vector<std::string>& inputs, const std::string& out) {
   if (inputs.size() < 2) throw ConfigError("merge: give at least two input files");
   if (out.empty()) throw ConfigError("merge: --out FILE.h5 is required");
+  for (std::size_t i = 0; i < inputs.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) {
+      std::error_code ec;
+      if (inputs[i] == inputs[j] || fs::equivalent(inputs[i], inputs[j], ec))
+        throw ConfigError(inputs[i] + ": is given twice to merge (as input " + std::to_string(j + 1) + " and " +
+                          std::to_string(i + 1) + "): the files of a merge are distinct datasets");
+    }
   std::vector<dataset::SegmentDataset> parts;
   for (const auto& f : inputs) parts.push_back(dataset::read_hdf5(f));
   const auto m = tools::merge_datasets(parts);
@@ -212,7 +219,8 @@ int main(int argc, char** argv) {
   ex->add_option("--kitti", source.kitti, "KITTI dataset folder (holds sequences/ and poses/)");
   ex->add_option("--sequences", sequences, "With --kitti: comma-separated sequence ids")->capture_default_str();
   app::add_scan_source_options(*ex, source, "", /*kitti_options=*/false);
-  ex->add_option("--out", out, "Output HDF5 file");
+  ex->add_option("--out", out, "Output HDF5 file")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   ex->add_option("--report", report, "Also write the ground-truth quality table (CSV) here");
 
   auto* in = app.add_subcommand("info", "Counts and schema of a dataset file");
@@ -220,7 +228,8 @@ int main(int argc, char** argv) {
 
   auto* mg = app.add_subcommand("merge", "Concatenate dataset files");
   mg->add_option("inputs", inputs, "Input HDF5 files")->required();
-  mg->add_option("--out", out, "Output HDF5 file")->required();
+  mg->add_option("--out", out, "Output HDF5 file")->required()
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
 
   auto* sl = app.add_subcommand("seal", "Give trusted dataset files the checksum block that readers require "
                                         "(files of another writer or of segmap before the block; edited files)");
@@ -230,7 +239,8 @@ int main(int argc, char** argv) {
   ep->add_option("file", file, "HDF5 dataset")->required();
   ep->add_option("--segment", segment, "Track id")->required();
   ep->add_option("--sequence", seq_name, "Sequence name (default: the first)");
-  ep->add_option("--out", out, "Output PLY file (default: segment_<ID>.ply)");
+  ep->add_option("--out", out, "Output PLY file (default: segment_<ID>.ply)")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
 
   return app::run(app, argc, argv, [&] {
     app::set_verbose(common.verbose);

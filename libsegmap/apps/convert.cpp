@@ -54,7 +54,8 @@ int main(int argc, char** argv) {
                  "pcd (OUT/NNNNNN.pcd, OUT/trajectory.txt in KITTI format, OUT/times.txt) or bag (OUT a .bag file)")
       ->required()
       ->check(CLI::IsMember({"kitti", "pcd", "bag"}));
-  cli.add_option("--out", out, "Output folder (kitti, pcd) or bag file (bag)")->required();
+  cli.add_option("--out", out, "Output folder (kitti, pcd) or bag file (bag)")->required()
+      ->check(segmap::app::output_check(segmap::io::OutputKind::Either));
   cli.add_option("--out-sequence", out_sequence, "--to kitti: the sequence id to write")->capture_default_str();
 #ifdef SEGMAP_HAVE_ROSBAG
   io::BagWriteConfig bag_cfg;

@@ -152,7 +152,8 @@ int main(int argc, char** argv) {
   app.add_option("--data", data_file, "Dataset file (segmap-dataset extract), e.g. the test drive");
   app.add_option("--model", models, "NAME=model.pt, a TorchScript model exported by segmap-train (repeatable)");
   app.add_option("--baseline", baselines, "Handcrafted baseline to include: eigen (repeatable)");
-  app.add_option("--out", out_dir, "Output folder")->capture_default_str();
+  app.add_option("--out", out_dir, "Output folder")->capture_default_str()
+      ->check(segmap::app::output_check(segmap::io::OutputKind::Folder));
   app::ScanPairOptions scan_pairs;
   auto* sp = app.add_subcommand("scan-pairs",
                                 "Retrieval between the segments of pairs of real scans with poses (a KITTI-layout "

@@ -105,7 +105,8 @@ void add_scan_pair_options(CLI::App& sub, ScanPairOptions& o) {
   sub.add_option("--sequence", o.sequence, "Without --pairs: the sequence")->capture_default_str();
   sub.add_option("--model", o.models, "NAME=model.pt, a TorchScript model exported by segmap-train (repeatable)");
   sub.add_option("--baseline", o.baselines, "Handcrafted baseline to include: eigen (repeatable)");
-  sub.add_option("--out", o.out, "Output folder")->capture_default_str();
+  sub.add_option("--out", o.out, "Output folder")->capture_default_str()
+      ->check(segmap::app::output_check(segmap::io::OutputKind::Folder));
 }
 
 int run_scan_pairs(const ScanPairOptions& o) {

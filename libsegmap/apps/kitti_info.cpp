@@ -2,6 +2,7 @@
 
 #include <cstdio>
 
+#include "segmap/app/progress.hpp"
 #include "segmap/app/cli.hpp"
 #include "segmap/app/scan_source.hpp"
 #include "segmap/io/kitti.hpp"
@@ -48,13 +49,21 @@ int main(int argc, char** argv) {
     if (app::load_or_print(common, cfg)) return 0;
     const auto seq = app::open_scan_source(source, cfg);
     const auto& frames = seq.frames();
-    const auto first = seq.read_scan(frames.front());
-    if (first.dropped_nonfinite)
-      app::warn(seq.scan_path(frames.front()).string() + ": dropped " +
-                std::to_string(first.dropped_nonfinite) + " non-finite points (first at byte offset " +
-                std::to_string(first.first_nonfinite_offset) + ")");
-    const auto problems = seq.scan_problems();  // the 0-byte files of the whole sequence, the first scan's NaNs
-    if (problems.empty_files) app::warn(problems.messages().front());
+    // Every scan is read, so that what the other programs would count and warn about is reported here.
+    io::Scan first;
+    std::size_t points = 0;
+    {
+      app::Progress progress("reading scans", frames.size(), "scans", frames.size() > 200);
+      for (std::size_t k = 0; k < frames.size(); ++k) {
+        io::Scan scan = seq.read_scan(frames[k]);
+        points += scan.points.size();
+        if (k == 0) first = std::move(scan);
+        progress.add();
+      }
+      progress.finish();
+    }
+    const auto problems = seq.scan_problems();
+    for (const std::string& m : problems.messages()) app::warn("sequence " + seq.sequence() + ": " + m);
 
     std::printf("sequence:       %s (%s)\n", seq.sequence().c_str(), seq.sequence_dir().c_str());
     std::printf("%s%zu (frames %s)\n", source.bag.empty() ? "scan files:     " : "scans:          ", frames.size(),
@@ -68,6 +77,8 @@ int main(int argc, char** argv) {
     }
     std::printf("times:          %s\n", seq.has_times() ? seq.times_path().c_str() : "none (10 Hz assumed)");
     std::printf("first scan:     frame %zu, %zu points\n", frames.front(), first.points.size());
+    std::printf("points:         %zu in all scans (%.0f a scan)\n", points, double(points) / double(frames.size()));
+    std::printf("%s", problems.yaml().c_str());
     std::size_t labelled = 0;
     for (std::size_t f : frames) labelled += seq.has_label_file(f) ? 1 : 0;
     std::printf("labels:         %s (%zu of %zu scans)\n", labelled ? "yes" : "no", labelled, frames.size());

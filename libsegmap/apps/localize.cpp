@@ -61,7 +61,8 @@ int main(int argc, char** argv) {
   cli.add_option("--model", model, "TorchScript model from segmap-train (implies --descriptor cnn)");
   app::add_shorthand(cli, common, "--descriptor", "descriptor", "eigen or cnn (overrides the config's 'descriptor')");
   app::add_shorthand(cli, common, "--mode", "mode", "map-query or online (overrides the config's 'mode')");
-  cli.add_option("--out", out, "Output folder; required");
+  cli.add_option("--out", out, "Output folder; required")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::Folder));
   cli.add_option("--baseline", baseline, "Also run a scan-descriptor baseline on the same queries: scancontext");
   cli.add_option("--odometry", odometry,
                  "'lidar' (online: LiDAR odometry from the scans, run in the same loop; config section 'odometry'), "
@@ -70,7 +71,8 @@ int main(int argc, char** argv) {
                  "if present, else lidar; map-query default: ground truth for the queries too");
   cli.add_option("--save-map", map_out,
                  "Write the final segment map to this map file (docs/localization.md, \"Map files\"): map-query the "
-                 "map of the map scans, online the loop-closed map");
+                 "map of the map scans, online the loop-closed map")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   cli.add_flag("--map-points", map_points,
                "With --save-map: store the segments' points too (12 bytes a point; sets map.keep_points)");
   cli.add_option("--map", map_in,
@@ -87,7 +89,8 @@ int main(int argc, char** argv) {
                  "(the placement its town got in segmap-map merge; the map scans too when the map is built here)");
   cli.add_option("--save-scan-context", scan_context_out,
                  "map-query with --baseline scancontext: write the map scans' Scan Context database to this file, for "
-                 "later runs against a saved map (--scan-context)");
+                 "later runs against a saved map (--scan-context)")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   cli.add_option("--scan-context", scan_context_in,
                  "map-query with --map and --baseline scancontext: a database of the map's scans (--save-scan-context), "
                  "FILE or FILE@x,y,z,yaw_deg placed like its map in segmap-map merge; repeatable (Scan Context + ICP "

@@ -145,7 +145,7 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
   csv << "query_frame,method,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg,score,nearest_map_m,"
          "true_x,true_y,true_z,heading_difference_deg,opposite_direction\n";
   std::vector<localization::QueryOutcome> seg_out, sc_out, sci_out;
-  std::size_t attempts = 0, n_queries = 0, sc_refined = 0;
+  std::size_t attempts = 0, n_queries = 0, n_empty = 0, sc_refined = 0;
   auto row = [&](std::size_t f, const char* method, bool localized, const Pose* est, const Pose& gt,
                  double inliers, double score, const localization::QueryRevisit& rv,
                  localization::QueryOutcome& o) {
@@ -169,7 +169,7 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
     }
   };
   app::Progress prog("queries", frames.size() - n_map, "scans");
-  for (std::size_t i = n_map; i < frames.size(); ++i, ++n_queries) {
+  for (std::size_t i = n_map; i < frames.size(); ++i) {
     const std::size_t f = frames[i];
     const localization::QueryRevisit& revisit = revisits[i - n_map];
     Timing tm;
@@ -183,6 +183,14 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
     const Pose gt = opt.placement * gt_seq.pose_velo(f);
     const localization::ScanReport q = system.process({&scan.points, &scan.labels, od, gt_seq.time(f), f, gt});
     const localization::LocalizationResult& r = q.localization;
+    if (q.empty_scan) {  // nothing to localize: not a query that can be scored (summary: empty_scan_queries)
+      ++n_empty;
+      tm.t = q.timings;
+      timings.push_back(tm);
+      prog.add();
+      continue;
+    }
+    ++n_queries;
     {
       // Retrieval before verification: the query segments placed by the true pose against the map.
       const Pose T_true_odom = gt * od.inverse();
@@ -251,10 +259,10 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
                 "evaluation: {revisit_radius_m: %g, revisit_radius_paper_m: %g, correct_within_m: %g, "
                 "precise_within_m: %g, opposite_heading_deg: %g}\nqueries: %zu\nrevisit_queries: %zu\n"
                 "revisit_queries_same: %zu\nrevisit_queries_opposite: %zu\nrevisit_queries_paper: %zu\n"
-                "attempted: %zu\n",
+                "empty_scan_queries: %zu\nattempted: %zu\n",
                 ev.revisit_radius_m, ev.revisit_radius_paper_m, ev.correct_within_m, ev.precise_within_m,
                 ev.opposite_heading_deg, n_queries, all.revisit, all.revisit_same, all.revisit_opposite,
-                all.revisit_paper, attempts);
+                all.revisit_paper, n_empty, attempts);
   summary << buf << verification_yaml(system.verification_stats())
           << localization::retrieval_summary_yaml(retrieval, retrieval_revisit,
                                                   static_cast<std::size_t>(system_config.localizer.knn), min_consistent);

@@ -193,14 +193,16 @@ int main(int argc, char** argv) {
                  "Input map files, each FILE or FILE@x,y,z,yaw_deg (rotation by yaw about z, then the shift; applied "
                  "to its centroids, points and scan poses)")
       ->required();
-  mg->add_option("--out", out, "Output map file")->required();
+  mg->add_option("--out", out, "Output map file")->required()
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   mg->add_option("--storage", storage, storage_help + " (default: f32 when an input is f32, else the first input's)");
   mg->add_option("--nlist", nlist, nlist_help)->check(CLI::PositiveNumber);
   mg->add_flag("--drop-points", drop_points, "Do not store the segments' points (kept when every input stores them)");
 
   auto* sb = app.add_subcommand("subset", "Keep the segments in a box, a time interval, of some sources");
   sb->add_option("map", in, "Input map file")->required();
-  sb->add_option("--out", out, "Output map file")->required();
+  sb->add_option("--out", out, "Output map file")->required()
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   sb->add_option("--box", sub.box, "xmin,ymin,zmin,xmax,ymax,zmax: centroids inside (bounds included); also the scan "
                                    "poses kept");
   sb->add_option("--time", sub.time, "t0,t1: segments observed in [t0, t1] s");
@@ -210,16 +212,19 @@ int main(int argc, char** argv) {
 
   auto* cv = app.add_subcommand("convert", "Store a map's descriptors in another storage");
   cv->add_option("map", in, "Input map file")->required();
-  cv->add_option("--out", out, "Output map file")->required();
+  cv->add_option("--out", out, "Output map file")->required()
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   cv->add_option("--storage", storage, storage_help)->required();
   cv->add_option("--nlist", nlist, nlist_help)->check(CLI::PositiveNumber);
 
   auto* ex = app.add_subcommand("export", "Write a map's segments as a PLY point cloud or a CSV table");
   ex->add_option("map", in, "Input map file")->required();
   auto* ply_opt = ex->add_option("--ply", ply, "PLY of the centroids (class, source, colour by class), or with --points "
-                                               "of the stored points (colour by segment)");
+                                               "of the stored points (colour by segment)")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   auto* csv_opt = ex->add_option("--csv", csv, "CSV, one row per segment: id,x,y,z,frame,time,class,source,num_points,"
-                                               "d0..d{D-1}");
+                                               "d0..d{D-1}")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   ex->add_flag("--points", points, "--ply: the segments' stored points instead of their centroids")->needs(ply_opt);
   ply_opt->excludes(csv_opt);
 

@@ -68,7 +68,8 @@ int main(int argc, char** argv) {
   app::add_scan_source_options(cli, source,
                                "KITTI dataset folder (holds sequences/, and poses/ for the errors; a drive's own poses "
                                "from --trajectory or a bag's --odometry-topic are the ground truth likewise)");
-  cli.add_option("--out", out, "Output folder; required");
+  cli.add_option("--out", out, "Output folder; required")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::Folder));
   app::add_shorthand(cli, common, "--max-scans", "max_scans", "Stop after this many scans (0: all)");
   cli.add_option("--plot-script", plot_script, "Plotting script")->capture_default_str();
   cli.add_flag("--no-plots", no_plots, "Write only the text and CSV outputs");

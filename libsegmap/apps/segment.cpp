@@ -43,9 +43,11 @@ int main(int argc, char** argv) {
   app::add_common_options(app, common);
   app::add_scan_source_options(app, source);
   app.add_option("--out", out,
-                 "Write the last observation of every track of the sequence to this .ply or .pcd file");
+                 "Write the last observation of every track of the sequence to this .ply or .pcd file")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::File));
   app.add_option("--scans-out", scans_dir,
-                 "Write the reportable segments after every scan to DIR/NNNNNN.ply");
+                 "Write the reportable segments after every scan to DIR/NNNNNN.ply")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::Folder));
   app.add_option("--poses", poses_file, "Poses file (KITTI format, one a scan) instead of the drive's own (<kitti>/poses/<sequence>.txt, "
                  "--trajectory, the bag's odometry)");
   app.add_option("--first", first, "First frame to process (default: the first present)");

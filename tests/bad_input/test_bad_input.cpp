@@ -154,9 +154,9 @@ TEST_CASE("bad input: a distorted drive whose times do not increase cannot be de
   REQUIRE(io::KittiSequence::open(d, "00").needs_deskew());
   replace_line(d / "sequences/00/times.txt", 7, "0.3");  // frame 6 before frame 4
   const fs::path out = t / "out.h5";
-  check_refused(run("segmap-dataset", extract_args(d, out)), "times.txt: frames 4 and 6 have times");
+  check_refused(run("segmap-dataset", extract_args(d, out)), "times.txt:7: time 0.3 s is not after line 6's");
   CHECK_FALSE(fs::exists(out));
-  check_refused(run("segmap-segment", "--quiet --kitti " + d.string()), "times.txt: frames 4 and 6 have times");
+  check_refused(run("segmap-segment", "--quiet --kitti " + d.string()), "times must increase");
 }
 
 TEST_CASE("bad input: empty and all-NaN scans are read as empty, warned and counted in the summary", "[bad_input][app]") {
@@ -181,6 +181,18 @@ TEST_CASE("bad input: empty and all-NaN scans are read as empty, warned and coun
   REQUIRE(loc.r.exit_code == 0);
   CHECK_THAT(io::read_file(t / "loc/summary.yaml"),
              Contains("scan_problems: {empty_files: 1, all_nonfinite_scans: 1, scans_with_nonfinite: 1"));
+  // As queries (map-query, the first 3 scans the map): neither is scored; they are reported apart.
+  const auto mq = run("segmap-localize", "--kitti " + d.string() + " --descriptor eigen --config " SEGMAP_SOURCE_DIR
+                                         "/configs/localize/sim.yaml --mode map-query --set map_scans=3 --no-plots --out " +
+                                             (t / "mq").string());
+  INFO(mq.r.output);
+  REQUIRE(mq.r.exit_code == 0);
+  const std::string summary = io::read_file(t / "mq/summary.yaml");
+  CHECK_THAT(summary, Contains("\nqueries: 20\n") && Contains("\nempty_scan_queries: 2\n"));
+  const std::string csv = io::read_file(t / "mq/localizations.csv");
+  CHECK(csv.find("\n4,segmap,") == std::string::npos);
+  CHECK(csv.find("\n11,segmap,") == std::string::npos);
+  CHECK(csv.find("\n12,segmap,") != std::string::npos);
 }
 
 TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_input][app]") {
@@ -227,8 +239,10 @@ TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_in
                 "--mode sideways: config key 'mode' = 'sideways' is not one of");
   // An output path that is a folder: the real reason.
   fs::create_directories(t / "taken.h5");
-  check_refused(run("segmap-dataset", "merge " SEGMAP_DATASET_TINY " " SEGMAP_DATASET_TINY " --out " + (t / "taken.h5").string()),
-                "taken.h5: cannot rename the temporary file into place: it is an existing folder");
+  const auto taken = run("segmap-dataset", "merge " SEGMAP_DATASET_TINY " --out " + (t / "taken.h5").string());
+  INFO(taken.r.output);
+  CHECK(taken.r.exit_code == 2);  // a bad command line: refused when it is parsed
+  CHECK_THAT(taken.r.output, Contains("taken.h5: the output path is an existing folder, not a file"));
   for (const auto& e : fs::directory_iterator(t.path()))
     CHECK(e.path().filename().string().find(".tmp-") == std::string::npos);  // the temporary file is gone
 }
@@ -296,7 +310,7 @@ TEST_CASE("bad input: broken scan folders and bags are refused by every program 
   SECTION("times that go backwards") {
     make_folder(t / "d4");
     replace_line(t / "d4/times.txt", 6, "0.01");
-    refused_everywhere(folder_args(t / "d4"), "times.txt: the time of scan 5");
+    refused_everywhere(folder_args(t / "d4"), "times.txt:6: time 0.01 s is not after line 5's 0.4 s: times must increase");
   }
   SECTION("a trajectory line that is not a pose") {
     make_folder(t / "d5");

@@ -130,7 +130,7 @@ TEST_CASE("corrupt, truncated, foreign and wrong-version files give clear errors
   }
   CHECK_THROWS_WITH(read_hdf5(dir / "flip.h5"), Contains("flip.h5: corrupt dataset: checksum mismatch"));
   CHECK_THROWS_WITH(read_hdf5(dir / "cut.h5"), Contains("cut.h5: truncated or extended dataset"));
-  CHECK_THROWS_WITH(read_hdf5(dir / "missing.h5"), Contains("missing.h5: dataset file not found"));
+  CHECK_THROWS_WITH(read_hdf5(dir / "missing.h5"), Contains("missing.h5: no such file"));
   // Unwritable output.
   test::write_text(dir / "blocker", "x");
   CHECK_THROWS_AS(write_hdf5(dir / "blocker" / "d.h5", random_dataset(3)), OutputError);

@@ -22,7 +22,12 @@ TEST_CASE("segmap-dataset info, merge and export-ply on the tiny dataset", "[dat
   CHECK_THAT(info.output, Contains("schema version:  1") && Contains("correspondences") && Contains("total"));
 
   test::TempDir t;
-  const auto merged = test::run_command(app + " merge " SEGMAP_DATASET_TINY " " SEGMAP_DATASET_TINY " --out " +
+  fs::copy_file(SEGMAP_DATASET_TINY, t / "copy.h5");  // the same file twice is refused: a merge joins distinct files
+  const auto same = test::run_command(app + " merge " SEGMAP_DATASET_TINY " " SEGMAP_DATASET_TINY " --out " +
+                                      (t / "m.h5").string());
+  CHECK(same.exit_code == 1);
+  CHECK_THAT(same.output, Contains("tiny.h5: is given twice to merge"));
+  const auto merged = test::run_command(app + " merge " SEGMAP_DATASET_TINY " " + (t / "copy.h5").string() + " --out " +
                                         (t / "m.h5").string());
   INFO(merged.output);
   REQUIRE(merged.exit_code == 0);

@@ -95,7 +95,7 @@ TEST_CASE("segmap-eval rejects bad arguments with one clear line", "[evaluation]
   CHECK_THAT(r.output, Contains("nothing to evaluate"));
   r = test::run_command(app + " --data /nonexistent.h5 --baseline eigen");
   CHECK(r.exit_code == 1);
-  CHECK_THAT(r.output, Contains("/nonexistent.h5: dataset file not found"));
+  CHECK_THAT(r.output, Contains("/nonexistent.h5: no such file"));
   r = test::run_command(app + " --data " SEGMAP_DATASET_TINY " --model broken --out /tmp/x");
   CHECK(r.exit_code == 1);
   CHECK_THAT(r.output, Contains("expected NAME=FILE"));

@@ -153,13 +153,23 @@ TEST_CASE("a scan whose size is not a multiple of 16 is an error naming the file
 TEST_CASE("a label file whose count differs from its scan is an error naming both files", "[io]") {
   Generated g;
   const fs::path label = g.seq() / "labels" / "000001.label";
-  fs::resize_file(label, fs::file_size(label) - 8);
+  const auto size = fs::file_size(label);
+  // Checked at open, before any scan is read.
+  fs::resize_file(label, size - 8);
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"),
+                    Contains("000001.label") && Contains("000001.bin") && Contains("labels for the"));
+  fs::resize_file(label, size - 9);
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"), Contains("000001.label") && Contains("multiple of 4"));
+  // A label file that changes after open: read_scan names both files.
+  fs::resize_file(label, size);
   const auto seq = io::KittiSequence::open(g.dir.path(), "07");
-  CHECK_THROWS_WITH(seq.read_scan(1), Contains("000001.label") && Contains("000001.bin") &&
-                                          Contains("labels but"));
+  fs::resize_file(label, size - 8);
+  CHECK_THROWS_WITH(seq.read_scan(1), Contains("000001.label") && Contains("000001.bin") && Contains("labels for the"));
   CHECK_NOTHROW(seq.read_scan(1, /*with_labels=*/false));
-  fs::resize_file(label, fs::file_size(label) - 1);
-  CHECK_THROWS_WITH(seq.read_scan(1), Contains("000001.label") && Contains("multiple of 4"));
+  // A label file that is a folder.
+  fs::remove(label);
+  fs::create_directories(label);
+  CHECK_THROWS_WITH(io::KittiSequence::open(g.dir.path(), "07"), Contains("000001.label") && Contains("not a regular file"));
 }
 
 TEST_CASE("poses: a malformed line names file and line, too few poses is an error", "[io]") {

@@ -7,6 +7,7 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/common/pose_math.hpp"
+#include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/mapping/scan_deskew.hpp"
 #include "test_support.hpp"
@@ -136,10 +137,12 @@ TEST_CASE("the revolution motion from the poses of a constant-velocity drive is 
   ConstantVelocity one(1, 0.1, {0});
   CHECK(io::KittiSequence::open(one.dir.path(), "00").revolution_motion(0).isApprox(Pose::Identity()));
 
-  // Times that do not increase: an error naming times.txt.
+  // Times that do not increase: an error naming times.txt and its line, when the sequence is opened.
+  const std::string good_times = io::read_file(cv.seq() / "times.txt");
   write_text(cv.seq() / "times.txt", "0\n0.1\n0.2\n0.3\n0.2\n0.5\n0.6\n0.7\n");
-  const auto stalled = io::KittiSequence::open(cv.dir.path(), "00");
-  CHECK_THROWS_WITH(stalled.revolution_motion(3), Contains("times.txt") && Contains("times must increase"));
+  CHECK_THROWS_WITH(io::KittiSequence::open(cv.dir.path(), "00"),
+                    Contains("times.txt:5: time 0.2 s is not after line 4's 0.3 s: times must increase"));
+  write_text(cv.seq() / "times.txt", good_times);
 
   // Without poses the motion is unknown.
   fs::remove(cv.dir.path() / "poses" / "00.txt");

@@ -299,7 +299,7 @@ TEST_CASE("a folder's bad inputs are refused at open, naming the file", "[scan_f
   fc = {};
   fc.times = (d / "times.txt").string();
   CHECK_THAT(error_of([&] { io::KittiSequence::from_source(io::open_scan_folder(d / "scans", fc)); }),
-             Contains("times.txt: the time of scan 2") && Contains("times must increase"));
+             Contains("times.txt:3: time 0.1 s is not after line 2's 0.1 s: times must increase"));
   CHECK_THAT(error_of([&] { io::open_scan_folder(d / "nope"); }), Contains("nope: no such folder"));
   fs::create_directories(d / "empty");
   CHECK_THAT(error_of([&] { io::open_scan_folder(d / "empty"); }), Contains("no scan files"));

@@ -352,7 +352,7 @@ TEST_CASE("segmap-map refuses other descriptors, bad inputs and outputs, empty s
       const auto r = segmap_map(cmd);
       INFO(cmd << "\n" << r.output);
       CHECK(r.exit_code != 0);
-      CHECK(r.output.find((m.tmp / "folder.map").string() + ": is a folder") != std::string::npos);
+      CHECK(r.output.find((m.tmp / "folder.map").string() + ": the output path is an existing folder") != std::string::npos);
     }
   }
   SECTION("an empty subset names the file and the filters") {

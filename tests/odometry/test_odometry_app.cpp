@@ -80,8 +80,8 @@ TEST_CASE("segmap-odometry: bad input is a clear error before any work", "[odome
   SECTION("an output path that is a file") {
     test::write_text(tmp / "file", "x");
     const auto r = test::run_command(app + " --out " + (tmp / "file").string());
-    CHECK(r.exit_code == 1);
-    CHECK(r.output.find("file") != std::string::npos);
+    CHECK(r.exit_code == 2);  // a bad command line, refused when it is parsed
+    CHECK(r.output.find("file: the output folder is a regular file, not a folder") != std::string::npos);
   }
   SECTION("a typo in a config key") {
     const auto r = test::run_command(app + " --set odometry.voxel_size=1 --out " + (tmp / "out").string());

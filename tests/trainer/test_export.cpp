@@ -147,7 +147,7 @@ TEST_CASE("corrupt, foreign and mismatched model files are clear errors", "[trai
   m.train(false);
   save_module(m, dir / "good.pt");
 
-  CHECK_THROWS_WITH(description::CnnDescriber(dir / "missing.pt"), Catch::Contains("not found"));
+  CHECK_THROWS_WITH(description::CnnDescriber(dir / "missing.pt"), Catch::Contains("missing.pt: no such file"));
 
   test::write_text(dir / "garbage.pt", "this is not a model\n");
   CHECK_THROWS_AS(description::CnnDescriber(dir / "garbage.pt"), InputError);

@@ -95,7 +95,8 @@ int main(int argc, char** argv) {
   cli.add_option("--data", data_path, "Training dataset (HDF5 from segmap-dataset); required");
   cli.add_option("--val", val_path,
                  "Validation dataset; default: the observations of --data whose split is validation");
-  cli.add_option("--out", out_dir, "Run folder (metrics.csv, loss.png, checkpoints/, model.pt); required");
+  cli.add_option("--out", out_dir, "Run folder (metrics.csv, loss.png, checkpoints/, model.pt); required")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::Folder));
   cli.add_flag("--resume", resume, "Continue the run in --out from its last checkpoint");
   app::add_shorthand(cli, common, "--epochs", "epochs", "Shorthand for --set epochs=N");
   app::add_shorthand(cli, common, "--batch-size", "batch_size", "Shorthand for --set batch_size=N");

@@ -7,6 +7,7 @@
 #include <numeric>
 #include <unordered_map>
 
+#include "segmap/config/fields.hpp"
 #include "segmap/common/error.hpp"
 
 namespace segmap::trainer {
@@ -133,17 +134,10 @@ bool has_sensor_effects(const AugmentationConfig& cfg) {
 }
 
 void check_augmentation_config(const AugmentationConfig& cfg) {
-  if (cfg.min_scanline_spacing_deg > cfg.max_scanline_spacing_deg)
-    throw ConfigError("augmentation.min_scanline_spacing_deg (" + std::to_string(cfg.min_scanline_spacing_deg) +
-                      ") is larger than augmentation.max_scanline_spacing_deg (" +
-                      std::to_string(cfg.max_scanline_spacing_deg) + ")");
-  if (cfg.min_view_range_m > cfg.max_view_range_m)
-    throw ConfigError("augmentation.min_view_range_m (" + std::to_string(cfg.min_view_range_m) +
-                      ") is larger than augmentation.max_view_range_m (" + std::to_string(cfg.max_view_range_m) + ")");
-  if (cfg.min_scanline_range_m > cfg.max_scanline_range_m)
-    throw ConfigError("augmentation.min_scanline_range_m (" + std::to_string(cfg.min_scanline_range_m) +
-                      ") is larger than augmentation.max_scanline_range_m (" +
-                      std::to_string(cfg.max_scanline_range_m) + ")");
+  AugmentationConfig copy = cfg;
+  segmap::config::Validator v("augmentation.");  // messages name the keys as a config file has them
+  copy.visit(v);
+  v.check_relations(copy);
 }
 
 std::vector<Eigen::Vector3f> jitter_points(const std::vector<Eigen::Vector3f>& points, double sigma_m,

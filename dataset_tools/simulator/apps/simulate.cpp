@@ -22,7 +22,8 @@ int main(int argc, char** argv) {
   std::string out, sequence = "00";
   bool force = false, quiet = false;
   app::add_common_options(app, common);
-  app.add_option("--out", out, "Output folder (gets sequences/, poses/, odometry/); required");
+  app.add_option("--out", out, "Output folder (gets sequences/, poses/, odometry/); required")
+      ->check(segmap::app::output_check(segmap::io::OutputKind::Folder));
   app.add_option("--sequence", sequence, "Sequence id; each id is another drive through the same town")->capture_default_str();
   app::add_shorthand(app, common, "--seed", "seed", "Seed of the town (shorthand for --set seed=N)");
   app.add_flag("--force", force, "Regenerate every scan even when a finished or interrupted run of the same config is there");

@@ -112,8 +112,10 @@ World generate_world(const WorldConfig& config, std::uint64_t seed) {
   w.terrain.amplitude = config.terrain_amplitude_m;
   w.terrain.wavelength = config.terrain_wavelength_m;
   for (double& p : w.terrain.phase) p = rng.uniform(0, 2 * M_PI);
-  const double lo = std::min(config.block_min_m, config.block_max_m);
-  const double hi = std::max(config.block_min_m, config.block_max_m);
+  const double lo = config.block_min_m, hi = config.block_max_m;
+  if (!(lo <= hi))
+    throw ConfigError("world.block_min_m (" + std::to_string(lo) + ") is above world.block_max_m (" +
+                      std::to_string(hi) + ")");
   w.grid.xs.push_back(0);
   for (int i = 0; i < config.blocks_x; ++i) w.grid.xs.push_back(w.grid.xs.back() + rng.uniform(lo, hi));
   w.grid.ys.push_back(0);

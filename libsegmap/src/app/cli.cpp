@@ -35,6 +35,11 @@ CLI::Option* add_shorthand(CLI::App& app, CommonOptions& opts, const std::string
   return sh.option;
 }
 
+CLI::Validator output_check(io::OutputKind kind) {
+  return CLI::Validator([kind](std::string& path) { return io::output_path_problem(path, kind); },
+                        kind == io::OutputKind::Folder ? "OUTPUT FOLDER" : "OUTPUT");
+}
+
 std::vector<Override> overrides_of(const CommonOptions& opts) {
   std::vector<Override> out;
   for (const std::string& o : opts.overrides) out.push_back({o, "--set " + o});
@@ -48,7 +53,29 @@ int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body) 
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help, --help-all
+    // One line on stderr, as for every other error; exit 2 for bad usage.
+    std::string msg = e.what();
+    const auto subs = app.get_subcommands([](const CLI::App*) { return true; });
+    if (!subs.empty() && app.get_require_subcommand_min() > 0 && app.get_subcommands().empty()) {
+      std::vector<std::string> names;
+      std::string list;
+      for (const CLI::App* sub : subs) {
+        names.push_back(sub->get_name());
+        list += " " + sub->get_name();
+      }
+      const std::string first = argc > 1 ? argv[1] : "";
+      if (first.empty() || first[0] == '-') {
+        msg = "a subcommand is required, one of:" + list;
+      } else if (std::find(names.begin(), names.end(), first) == names.end()) {
+        msg = "unknown subcommand '" + printable(first) + "'";
+        const std::string near = closest_key(first, names);
+        if (!near.empty()) msg += " (did you mean '" + near + "'?)";
+        msg += "; the subcommands:" + list;
+      }
+    }
+    std::cerr << app.get_name() << ": error: " << one_line(msg) << " (run with --help for usage)" << std::endl;
+    return 2;
   }
   try {
     return body();

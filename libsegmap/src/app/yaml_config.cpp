@@ -1,6 +1,7 @@
 #include "segmap/app/yaml_config.hpp"
 
 #include <algorithm>
+#include <set>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -64,20 +65,6 @@ std::string quote_yaml(const std::string& s) {
   return out + "\"";
 }
 
-std::string printable(const std::string& s, std::size_t max) {
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (const char ch : s) {
-    if (out.size() >= max) return out + "...";
-    const auto c = static_cast<unsigned char>(ch);
-    if (c == '\n') out += "\\n";
-    else if (c == '\t') out += "\\t";
-    else if (c < 0x20 || c == 0x7f) out += std::string("\\x") + hex[c >> 4] + hex[c & 15];
-    else out += ch;
-  }
-  return out;
-}
-
 std::string yaml_where(const std::string& source, const YAML::Node& node) {
   const YAML::Mark m = node.Mark();
   if (m.line >= 0 && source.rfind("--", 0) != 0)  // a file, not a command-line flag
@@ -87,8 +74,12 @@ std::string yaml_where(const std::string& source, const YAML::Node& node) {
 
 void YamlReader::finish() const {
   if (!node_ || !node_.IsMap()) return;
+  std::set<std::string> seen;
   for (const auto& kv : node_) {
     const std::string key = kv.first.Scalar();
+    if (!seen.insert(key).second)  // yaml-cpp keeps both entries and reads the first
+      throw ConfigError(yaml_where(source_, kv.first) + ": duplicate config key '" + prefix_ + printable(key) +
+                        "' (a key may appear once in a mapping)");
     if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
     std::string msg = yaml_where(source_, kv.first) + ": unknown config key '" + prefix_ + printable(key) + "'";
     const std::string near = closest_key(key, known_);

@@ -9,6 +9,7 @@
 #include <ATen/Parallel.h>
 #include <torch/script.h>
 
+#include "segmap/io/atomic_file.hpp"
 #include "segmap/common/allocator.hpp"
 #include "segmap/common/error.hpp"
 
@@ -52,7 +53,7 @@ CnnDescriber::CnnDescriber(const std::filesystem::path& model, const CnnDescribe
   auto& im = *impl_;
   im.cfg = cfg;
   im.source = model.string();
-  if (!std::filesystem::exists(model)) throw InputError(im.source + ": model file not found");
+  io::require_regular_file(model);
   try {
     im.module = torch::jit::load(im.source);
   } catch (const std::exception& e) {

@@ -447,7 +447,7 @@ void write_hdf5(const fs::path& path, const SegmentDataset& data) {
 
 SegmentDataset read_hdf5(const fs::path& path) {
   H5::Exception::dontPrint();
-  if (!fs::exists(path)) throw InputError(path.string() + ": dataset file not found");
+  io::require_regular_file(path);
   check_block(path);
   try {
     return read_file(path);

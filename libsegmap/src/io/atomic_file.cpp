@@ -80,6 +80,8 @@ std::string write_failure_hint(const fs::path& path) {
 
 void require_writable_dir(const fs::path& dir) {
   std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec))
+    throw OutputError(dir.string() + ": the output folder is " + file_kind(dir) + ", not a folder");
   fs::create_directories(dir, ec);
   if (ec) throw OutputError(dir.string() + ": cannot create the output folder: " + ec.message());
   if (!fs::is_directory(dir)) throw OutputError(dir.string() + ": the output path is not a folder");
@@ -108,7 +110,58 @@ void write_file_atomic(const fs::path& path, const void* data, std::size_t size)
   rename_into_place(tmp, path);
 }
 
+std::string file_kind(const fs::path& path) {
+  std::error_code ec;
+  const auto st = fs::symlink_status(path, ec);
+  if (ec || st.type() == fs::file_type::not_found) return "missing";
+  if (st.type() == fs::file_type::symlink && !fs::exists(path, ec)) return "a broken link";
+  switch (fs::status(path, ec).type()) {
+    case fs::file_type::regular: return "a regular file";
+    case fs::file_type::directory: return "a folder";
+    case fs::file_type::block:
+    case fs::file_type::character: return "a device";
+    case fs::file_type::fifo: return "a pipe";
+    case fs::file_type::socket: return "a socket";
+    default: return "not a file";
+  }
+}
+
+void require_regular_file(const fs::path& path) {
+  std::error_code ec;
+  if (fs::is_regular_file(path, ec)) return;
+  const std::string kind = file_kind(path);
+  if (kind == "missing") throw InputError(path.string() + ": no such file");
+  throw InputError(path.string() + ": is not a regular file (" + kind + ")");
+}
+
+std::string output_path_problem(const fs::path& path, OutputKind kind) {
+  std::error_code ec;
+  if (path.empty()) return "an empty output path";
+  if (kind == OutputKind::File && fs::is_directory(path, ec))
+    return path.string() + ": the output path is an existing folder, not a file";
+  if (kind == OutputKind::Folder && fs::exists(path, ec) && !fs::is_directory(path, ec))
+    return path.string() + ": the output folder is " + file_kind(path) + ", not a folder";
+  // The nearest folder that exists must be writable; the missing ones below it are made when written.
+  fs::path dir = fs::exists(path, ec) && fs::is_directory(path, ec) ? path
+                 : path.has_parent_path()                          ? path.parent_path()
+                                                                   : fs::path(".");
+  while (!fs::exists(dir, ec) && dir.has_parent_path() && dir.parent_path() != dir) dir = dir.parent_path();
+  if (!fs::is_directory(dir, ec))
+    return path.string() + ": cannot make the output there: " + dir.string() + " is " + file_kind(dir) +
+           ", not a folder";
+  if (::access(dir.c_str(), W_OK | X_OK) != 0)
+    return path.string() + ": no permission to write the output in " + dir.string() + " (" + std::strerror(errno) +
+           ")";
+  return {};
+}
+
+void require_writable_file(const fs::path& path) {
+  const std::string problem = output_path_problem(path, OutputKind::File);
+  if (!problem.empty()) throw OutputError(problem);
+}
+
 std::string read_file(const fs::path& path) {
+  require_regular_file(path);
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string() + ": cannot open: " + std::strerror(errno));
   std::ostringstream ss;

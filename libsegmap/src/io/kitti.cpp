@@ -12,6 +12,7 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/common/pose_math.hpp"
+#include "segmap/common/printable.hpp"
 #include "segmap/io/atomic_file.hpp"
 
 namespace segmap::io {
@@ -38,6 +39,12 @@ bool parse_numbers(const std::string& text, std::vector<double>& out, std::strin
   return true;
 }
 
+std::string format_seconds(double t) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.9g", t);
+  return buf;
+}
+
 std::string where(const fs::path& file, std::size_t line) {
   return file.string() + ":" + std::to_string(line);
 }
@@ -54,6 +61,7 @@ bool all_finite(const std::vector<double>& v) {
 }
 
 std::vector<std::string> read_lines(const fs::path& path) {
+  require_regular_file(path);
   std::ifstream in(path);
   if (!in) throw InputError(path.string() + ": cannot open: " + std::strerror(errno));
   std::vector<std::string> lines;
@@ -80,6 +88,17 @@ std::string format_row(const Eigen::Matrix<double, 3, 4>& m) {
     }
   return s;
 }
+
+// True when there is an entry of that name, also a link that leads nowhere.
+bool entry_exists(const fs::path& p) {
+  std::error_code ec;
+  const auto t = fs::symlink_status(p, ec).type();
+  return t != fs::file_type::not_found && t != fs::file_type::none;
+}
+
+// A return farther than this from the sensor is not a LiDAR's (the longest-range ones reach about
+// 1 km): it is dropped and counted, as non-finite ones are.
+constexpr float kMaxReturnM = 1e4f;
 
 // Frame index of "NNNNNN.ext", or nullopt for anything else.
 std::optional<std::size_t> frame_of(const fs::path& p, const char* ext) {
@@ -112,18 +131,18 @@ Calibration read_calibration(const fs::path& path) {
     if (line.find_first_not_of(" \t") == std::string::npos) continue;
     const auto colon = line.find(':');
     if (colon == std::string::npos)
-      throw InputError(where(path, i + 1) + ": expected 'KEY: 12 numbers', got '" + line + "'");
+      throw InputError(where(path, i + 1) + ": expected 'KEY: 12 numbers', got '" + printable(line, 60) + "'");
     std::string key = line.substr(0, colon);
     key.erase(0, key.find_first_not_of(" \t"));
     key.erase(key.find_last_not_of(" \t") + 1);
     if (!parse_numbers(line.substr(colon + 1), v, bad))
-      throw InputError(where(path, i + 1) + ": '" + bad + "' is not a number");
+      throw InputError(where(path, i + 1) + ": '" + printable(bad, 40) + "' is not a number");
     const bool is_p = key.size() == 2 && key[0] == 'P' && key[1] >= '0' && key[1] <= '3';
     if (key != "Tr" && !is_p) continue;  // other keys (e.g. Tr_imu_velo) are not ours
     if (v.size() != 12)
-      throw InputError(where(path, i + 1) + ": " + key + " needs 12 numbers, found " +
+      throw InputError(where(path, i + 1) + ": " + printable(key) + " needs 12 numbers, found " +
                        std::to_string(v.size()));
-    if (!all_finite(v)) throw InputError(where(path, i + 1) + ": " + key + " has a non-finite value");
+    if (!all_finite(v)) throw InputError(where(path, i + 1) + ": " + printable(key) + " has a non-finite value");
     if (key == "Tr") {
       calib.Tr = pose_from_12(v);
       const std::string problem = rigid_transform_problem(calib.Tr.matrix().topRows<3>());
@@ -148,7 +167,7 @@ PoseList read_poses(const fs::path& path) {
   std::string bad;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     if (!parse_numbers(lines[i], v, bad))
-      throw InputError(where(path, i + 1) + ": '" + bad + "' is not a number");
+      throw InputError(where(path, i + 1) + ": '" + printable(bad, 40) + "' is not a number");
     if (v.size() != 12)
       throw InputError(where(path, i + 1) + ": expected 12 numbers (a 3x4 pose), found " +
                        std::to_string(v.size()));
@@ -168,9 +187,12 @@ std::vector<double> read_times(const fs::path& path) {
   std::string bad;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     if (!parse_numbers(lines[i], v, bad))
-      throw InputError(where(path, i + 1) + ": '" + bad + "' is not a number");
+      throw InputError(where(path, i + 1) + ": '" + printable(bad, 40) + "' is not a number");
     if (v.size() != 1 || !std::isfinite(v[0]))
       throw InputError(where(path, i + 1) + ": expected one finite time in seconds");
+    if (!times.empty() && !(v[0] > times.back()))
+      throw InputError(where(path, i + 1) + ": time " + format_seconds(v[0]) + " s is not after line " +
+                       std::to_string(i) + "'s " + format_seconds(times.back()) + " s: times must increase");
     times.push_back(v[0]);
   }
   return times;
@@ -227,8 +249,11 @@ std::vector<std::string> ScanProblems::messages() const {
     out.push_back(std::to_string(empty_files) + " scan file(s) are empty (0 bytes; first " + first_empty +
                   "): read as scans without points");
   if (all_nonfinite)
-    out.push_back(std::to_string(all_nonfinite) + " scan(s) have no finite return (first " + first_all_nonfinite +
-                  "): read as scans without points");
+    out.push_back(std::to_string(all_nonfinite) + " scan(s) have no finite return within 10 km (first " +
+                  first_all_nonfinite + "): read as scans without points");
+  if (scans_with_far)
+    out.push_back(std::to_string(far_points) + " returns beyond 10 km of the sensor dropped from " +
+                  std::to_string(scans_with_far) + " scan(s) (first " + first_far + ")");
   if (scans_with_nonfinite)
     out.push_back(std::to_string(nonfinite_points) + " non-finite returns dropped from " +
                   std::to_string(scans_with_nonfinite) + " scan(s) (first " + first_nonfinite + ")");
@@ -239,7 +264,9 @@ std::string ScanProblems::yaml() const {
   return "scan_problems: {empty_files: " + std::to_string(empty_files) +
          ", all_nonfinite_scans: " + std::to_string(all_nonfinite) +
          ", scans_with_nonfinite: " + std::to_string(scans_with_nonfinite) +
-         ", nonfinite_points: " + std::to_string(nonfinite_points) + "}\n";
+         ", nonfinite_points: " + std::to_string(nonfinite_points) +
+         ", scans_with_far_returns: " + std::to_string(scans_with_far) + ", far_returns: " + std::to_string(far_points) +
+         "}\n";
 }
 
 ScanProblems KittiSequence::scan_problems() const {
@@ -265,17 +292,23 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
 
   // Index scans by file name; check every size now (a stat per file) so that a
   // truncated scan fails at open, naming the file, instead of halfway through a run.
+  std::vector<std::pair<std::size_t, std::uintmax_t>> scan_sizes;  // (frame, bytes)
   for (const auto& entry : fs::directory_iterator(velo)) {
     const auto frame = frame_of(entry.path(), ".bin");
-    if (!frame || !entry.is_regular_file()) continue;
+    if (!frame) continue;
+    if (!entry.is_regular_file())
+      throw InputError(entry.path().string() + ": named like a scan but is not a regular file (" +
+                       file_kind(entry.path()) + ")");
     const auto size = entry.file_size();
     if (size % kRecordBytes != 0)
       throw InputError(entry.path().string() + ": size " + std::to_string(size) +
                        " bytes is not a multiple of 16 (truncated scan?)");
     s.frames_.push_back(*frame);
+    scan_sizes.push_back({*frame, size});
     if (size == 0 && s.problems_->p.empty_files++ == 0) s.problems_->p.first_empty = entry.path().string();
   }
   std::sort(s.frames_.begin(), s.frames_.end());
+  std::sort(scan_sizes.begin(), scan_sizes.end());
   if (s.frames_.empty()) throw InputError(velo.string() + ": no NNNNNN.bin scans");
   if (!config.accept_partial_simulation && fs::exists(s.dir_ / kSimulateStampFile) &&
       !fs::exists(s.dir_ / kSimulateDoneFile))
@@ -297,7 +330,7 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
 
   const fs::path times_path = s.dir_ / "times.txt";
   s.times_path_ = times_path;
-  if (fs::exists(times_path)) {
+  if (entry_exists(times_path)) {  // a broken link is an error of read_times, not a missing file
     s.times_ = read_times(times_path);
     if (s.frames_.back() >= s.times_.size())
       throw InputError(times_path.string() + ": has " + std::to_string(s.times_.size()) +
@@ -309,7 +342,7 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
                                             : fs::path(config.poses_file);
   if (!config.poses_file.empty() && !fs::exists(s.poses_path_))
     throw InputError(s.poses_path_.string() + ": poses file not found");
-  if (fs::exists(s.poses_path_)) {
+  if (entry_exists(s.poses_path_)) {
     s.poses_cam0_ = read_poses(s.poses_path_);
     if (s.frames_.back() >= s.poses_cam0_.size())
       throw InputError(s.poses_path_.string() + ": has " + std::to_string(s.poses_cam0_.size()) +
@@ -317,13 +350,27 @@ KittiSequence KittiSequence::open(const fs::path& root, const std::string& seque
                        std::to_string(s.frames_.back() + 1));
   }
 
+  // Every label file: a regular file of one uint32 for each record of its scan (labels of frames without
+  // a scan, as in an extract of some frames, are not read).
   const fs::path labels = s.dir_ / "labels";
   if (fs::is_directory(labels))
-    for (const auto& entry : fs::directory_iterator(labels))
-      if (frame_of(entry.path(), ".label")) {
-        s.has_labels_ = true;
-        break;
-      }
+    for (const auto& entry : fs::directory_iterator(labels)) {
+      const auto frame = frame_of(entry.path(), ".label");
+      if (!frame) continue;
+      if (!entry.is_regular_file())
+        throw InputError(entry.path().string() + ": named like a label file but is not a regular file (" +
+                         file_kind(entry.path()) + ")");
+      const auto size = entry.file_size();
+      if (size % 4 != 0)
+        throw InputError(entry.path().string() + ": size " + std::to_string(size) +
+                         " bytes is not a multiple of 4 (truncated label file?)");
+      s.has_labels_ = true;
+      const auto scan = std::lower_bound(scan_sizes.begin(), scan_sizes.end(), std::make_pair(*frame, std::uintmax_t{0}));
+      if (scan != scan_sizes.end() && scan->first == *frame && size / 4 != scan->second / kRecordBytes)
+        throw InputError(entry.path().string() + ": " + std::to_string(size / 4) + " labels for the " +
+                         std::to_string(scan->second / kRecordBytes) + " records of " +
+                         (velo / (frame_name(*frame) + ".bin")).string());
+    }
   return s;
 }
 
@@ -393,11 +440,8 @@ std::optional<bool> simulated_motion_distortion(const fs::path& stamp) {
     value.erase(value.find_last_not_of(" \t") + 1);
     if (value == "true") return true;
     if (value == "false") return false;
-    // Echoed on one line: printable characters only, cut short.
-    if (value.size() > 40) value = value.substr(0, 40) + "...";
-    for (char& c : value)
-      if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) c = '?';
-    throw InputError(where(stamp, i + 1) + ": sensor.motion_distortion is '" + value + "', expected true or false");
+    throw InputError(where(stamp, i + 1) + ": sensor.motion_distortion is '" + printable(value, 40) +
+                     "', expected true or false");
   }
   return std::nullopt;
 }
@@ -457,16 +501,19 @@ Scan KittiSequence::read_scan(std::size_t frame, bool with_labels) const {
   scan.records_in_file = scan.points.size();
   if (with_labels && has_label_file(frame)) {
     scan.labels = read_labels(label_path(frame));
-    if (scan.labels.size() != scan.points.size())
+    if (scan.labels.size() != scan.points.size())  // changed since open
       throw InputError(label_path(frame).string() + ": " + std::to_string(scan.labels.size()) +
-                       " labels but " + bin.string() + " has " + std::to_string(scan.points.size()) +
-                       " points");
+                       " labels for the " + std::to_string(scan.points.size()) + " records of " + bin.string());
   }
-  // Drop non-finite returns, keeping labels aligned.
-  std::size_t out = 0;
+  // Drop non-finite returns and returns beyond kMaxReturnM, keeping labels aligned.
+  std::size_t out = 0, far = 0;
   for (std::size_t i = 0; i < scan.points.size(); ++i) {
     const PointXYZI& p = scan.points[i];
     if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && std::isfinite(p.intensity)) {
+      if (!(std::abs(p.x) <= kMaxReturnM && std::abs(p.y) <= kMaxReturnM && std::abs(p.z) <= kMaxReturnM)) {
+        ++far;
+        continue;
+      }
       scan.points[out] = p;
       if (!scan.labels.empty()) scan.labels[out] = scan.labels[i];
       if (!scan.point_times.empty()) scan.point_times[out] = scan.point_times[i];
@@ -482,11 +529,18 @@ Scan KittiSequence::read_scan(std::size_t frame, bool with_labels) const {
   scan.points.resize(out);
   if (!scan.labels.empty()) scan.labels.resize(out);
   if (!scan.point_times.empty()) scan.point_times.resize(out);
-  if (scan.dropped_nonfinite > 0 && problems_) {
+  scan.dropped_far = far;
+  if ((scan.dropped_nonfinite > 0 || far > 0) && problems_) {
     std::lock_guard<std::mutex> lock(problems_->mutex);
     ScanProblems& p = problems_->p;
-    if (p.scans_with_nonfinite++ == 0) p.first_nonfinite = bin.string();
-    p.nonfinite_points += scan.dropped_nonfinite;
+    if (scan.dropped_nonfinite > 0) {
+      if (p.scans_with_nonfinite++ == 0) p.first_nonfinite = bin.string();
+      p.nonfinite_points += scan.dropped_nonfinite;
+    }
+    if (far > 0) {
+      if (p.scans_with_far++ == 0) p.first_far = bin.string();
+      p.far_points += far;
+    }
     if (out == 0 && p.all_nonfinite++ == 0) p.first_all_nonfinite = bin.string();
   }
   return scan;

@@ -1,3 +1,4 @@
+#include "segmap/common/printable.hpp"
 #include "segmap/io/point_cloud2.hpp"
 
 #include <cmath>
@@ -50,12 +51,6 @@ double read_value(const std::uint8_t* p, std::uint8_t datatype) {
   return 0.0;
 }
 
-std::string printable(const std::string& s) {
-  std::string out = s.size() > 40 ? s.substr(0, 40) + "..." : s;
-  for (char& c : out)
-    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) c = '?';
-  return out;
-}
 
 }  // namespace
 

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "segmap/io/atomic_file.hpp"
+#include "segmap/common/printable.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/common/pose_math.hpp"
 #include "segmap/io/kitti.hpp"
@@ -19,8 +21,7 @@ TrajectoryFile read_trajectory(const fs::path& path, const std::string& format) 
   if (format != "auto" && format != "kitti" && format != "tum")
     throw ConfigError("trajectory format '" + format + "' is not one of: auto kitti tum");
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw InputError(path.string() + ": trajectory file not found");
-  if (!fs::is_regular_file(path, ec)) throw InputError(path.string() + ": not a regular file");
+  io::require_regular_file(path);
   std::ifstream in(path);
   if (!in) throw InputError(path.string() + ": cannot open: " + std::strerror(errno));
   TrajectoryFile out;
@@ -45,7 +46,7 @@ TrajectoryFile read_trajectory(const fs::path& path, const std::string& format) 
         if (tok.size() > 40) tok = tok.substr(0, 40) + "...";
         for (char& c : tok)
           if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) c = '?';
-        throw InputError(at + ": '" + tok + "' is not a number");
+        throw InputError(at + ": '" + printable(tok, 40) + "' is not a number");
       }
       v.push_back(x);
     }

@@ -131,6 +131,7 @@ ScanReport SegMapSystem::process(const ScanInput& in) {
   ScanReport rep;
   rep.index = scans_++;
   rep.frame = in.frame;
+  rep.empty_scan = in.points->empty();
 
   if (!online_) {
     const bool is_map = rep.index < static_cast<std::size_t>(config_.map_scans);
@@ -147,7 +148,7 @@ ScanReport SegMapSystem::process(const ScanInput& in) {
     finish_map();
     rep.role = ScanRole::kQuery;
     query_->process(*in.points, labels, in.T_odom_sensor, in.time, in.frame);
-    rep.localization = query_->localize(map_, in.time, /*time_filter=*/false);
+    if (!rep.empty_scan) rep.localization = query_->localize(map_, in.time, /*time_filter=*/false);
     rep.timings = query_->timings();
     const auto& r = rep.localization;
     rep.localized =
@@ -172,7 +173,7 @@ ScanReport SegMapSystem::process(const ScanInput& in) {
   rep.segments_inserted = insert_completed(*mapper_, config_.correct_map);
   rep.map_update_ms = ms_since(t0);
 
-  rep.localization = mapper_->localize(map_, in.time, /*time_filter=*/true);
+  if (!rep.empty_scan) rep.localization = mapper_->localize(map_, in.time, /*time_filter=*/true);
   rep.timings = mapper_->timings();
   rep.localized = rep.localization.accepted;
   rep.closure = closer_.close(rep.localization, config_.correct_map);

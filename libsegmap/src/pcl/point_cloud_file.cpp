@@ -19,6 +19,7 @@
 
 #include <unistd.h>
 
+#include "segmap/io/atomic_file.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/io/point_cloud2.hpp"
 
@@ -77,10 +78,7 @@ std::string point_cloud_format(const fs::path& path) {
 // Reads the file into PCL's field-described blob, with every check that does not depend on the fields.
 pcl::PCLPointCloud2 load_blob(const fs::path& path, const std::string& format) {
   const std::string name = path.string();
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (ec || !fs::exists(st)) throw InputError(name + ": no such file");
-  if (!fs::is_regular_file(st)) throw InputError(name + ": not a regular file");
+  io::require_regular_file(path);
   if (const std::string p = header_problem(path, format); !p.empty())
     throw InputError(name + ": corrupt " + format + " file: " + p);
   pcl::PCLPointCloud2 blob;

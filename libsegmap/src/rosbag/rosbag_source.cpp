@@ -13,6 +13,7 @@
 // written here), LZ4 would cost CPU on every write and on every read of a scan, and an uncompressed
 // bag is read by every ROS 1 tool and version.
 
+#include "segmap/common/printable.hpp"
 #include "segmap/io/rosbag_source.hpp"
 
 #include <algorithm>
@@ -64,13 +65,6 @@ std::string one_line(const std::string& s) {
   return out;
 }
 
-/// A name from the bag (topic, frame, type) echoed in a message: printable, cut short.
-std::string printable(const std::string& s) {
-  std::string out = s.size() > 80 ? s.substr(0, 80) + "..." : s;
-  for (char& c : out)
-    if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) c = '?';
-  return out;
-}
 
 std::string stamp_text(const ros::Time& t) {
   char buf[40];
@@ -602,10 +596,7 @@ SourceDescription BagOpener::open() {
   if (!config_.tf_fixed_frame.empty() && frame_id(config_.tf_fixed_frame).empty())
     throw ConfigError("bag source " + name_ + ": tf_fixed_frame '" + printable(config_.tf_fixed_frame) +
                       "' names no frame");
-  std::error_code ec;
-  const auto status = fs::status(path_, ec);
-  if (!fs::exists(status)) fail("no such file");
-  if (!fs::is_regular_file(status)) fail("not a file");
+  io::require_regular_file(path_);
 
   auto bag = std::make_unique<rosbag::Bag>();
   try {

@@ -33,12 +33,7 @@ SegmentationPipeline::SegmentationPipeline(const SegmentationPipelineConfig& con
     : config_(config),
       map_((config::validate(config), config.local_map)),
       segmenter_(make_segmenter(config)),
-      ground_(config.ground_removal) {
-  if (config_.tracks.min_segment_points > config_.tracks.max_segment_points)
-    throw ConfigError("tracks.min_segment_points (" + std::to_string(config_.tracks.min_segment_points) +
-                      ") is larger than tracks.max_segment_points (" +
-                      std::to_string(config_.tracks.max_segment_points) + ")");
-}
+      ground_(config.ground_removal) {}
 
 SegmentationPipeline::~SegmentationPipeline() = default;
 SegmentationPipeline::SegmentationPipeline(SegmentationPipeline&&) noexcept = default;

@@ -31,6 +31,7 @@ add_link_options(${SANITIZE})
 # The readers, straight from libsegmap's sources (instrumented for coverage), and the targets.
 add_library(segmap_fuzz_readers STATIC
   ${ROOT}/libsegmap/src/io/kitti.cpp
+  ${ROOT}/libsegmap/src/common/printable.cpp
   ${ROOT}/libsegmap/src/io/point_cloud2.cpp
   ${ROOT}/libsegmap/src/io/trajectory_file.cpp
   ${ROOT}/libsegmap/src/io/atomic_file.cpp

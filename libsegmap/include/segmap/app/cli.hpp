@@ -11,6 +11,7 @@
 #include <CLI/CLI.hpp>
 
 #include "segmap/app/yaml_config.hpp"
+#include "segmap/io/atomic_file.hpp"
 
 namespace segmap::app {
 
@@ -36,12 +37,16 @@ void add_common_options(CLI::App& app, CommonOptions& opts);
 CLI::Option* add_shorthand(CLI::App& app, CommonOptions& opts, const std::string& flag, const std::string& key,
                            const std::string& help);
 
+/// CLI11 check of an output option (`->check(app::output_check(io::OutputKind::File))`): when the command
+/// line is parsed, before any input is read, the path must be writable (io::output_path_problem).
+CLI::Validator output_check(io::OutputKind kind);
+
 /// The --set overrides, then the shorthand flags given, as labelled overrides.
 std::vector<Override> overrides_of(const CommonOptions& opts);
 
-/// Parses the command line and runs `body`. Usage errors print CLI11's message
-/// (exit 2 for bad usage, 0 for --help); any exception becomes one line
-/// "<app>: error: <message>" on stderr and exit code 1.
+/// Parses the command line and runs `body`. Bad usage (an unknown option or subcommand, a missing
+/// value) is one line "<app>: error: <message> (run with --help for usage)" on stderr and exit code 2;
+/// --help exits 0; any exception of `body` becomes one line "<app>: error: <message>" and exit code 1.
 int run(CLI::App& app, int argc, char** argv, const std::function<int()>& body);
 
 /// Loads the config of type S from the common options; with --print-config

@@ -17,9 +17,17 @@
 
 #include <CLI/CLI.hpp>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/io/kitti.hpp"
 
 namespace segmap::app {
+
+/// What a command line must satisfy, checked before anything is read (policy::Invariant).
+inline constexpr policy::Invariant kCommandLineInvariants[] = {
+    {"cli.known", "every option and subcommand is one the program has, with a value of its type", policy::Treatment::Error, "unknown|requires|expected|is not|File does not exist|Directory does not exist|is actually a", "app::run"},
+    {"cli.subcommand", "a program with subcommands gets one it has", policy::Treatment::Error, "subcommand", "app::run"},
+    {"cli.source", "one scan source, and only its own options", policy::Treatment::Error, "give one of|works with|no scans given|needs --topic|choose one", "app::open_scan_source"},
+};
 
 struct ScanSourceOptions {
   std::string kitti, sequence = "00";

@@ -15,6 +15,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "segmap/common/error.hpp"
+#include "segmap/common/printable.hpp"
 #include "segmap/config/fields.hpp"
 
 namespace segmap::app {
@@ -27,9 +28,8 @@ std::string format_double(double x);
 std::string quote_yaml(const std::string& s);
 /// "file: line N" for a node that has a position, else "file".
 std::string yaml_where(const std::string& source, const YAML::Node& node);
-/// `s` as it may appear inside a one-line message: control characters escaped (\n, \t, \xNN), cut
-/// to `max` bytes with "..." (keys and values echoed from a config file can be anything).
-std::string printable(const std::string& s, std::size_t max = 80);
+/// Keys and values echoed from a config file can be anything: segmap::printable escapes them.
+using segmap::printable;
 
 /// Reads fields of a config struct from a YAML mapping.
 class YamlReader {

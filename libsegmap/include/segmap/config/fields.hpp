@@ -20,11 +20,78 @@
 #include <sstream>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "segmap/common/error.hpp"
+#include "segmap/common/input_policy.hpp"
 
 namespace segmap::config {
+
+/// What a YAML config file and every --set or shorthand flag must satisfy (policy::Invariant).
+inline constexpr policy::Invariant kConfigInvariants[] = {
+    {"config.yaml", "the file parses as YAML and is a mapping of key: value", policy::Treatment::Error,
+     "YAML syntax error|must be a mapping|config file not found|cannot read config file|File does not exist|is actually a directory", "app::load_yaml_file"},
+    {"config.known_key", "every key is a field of the program's config", policy::Treatment::Error,
+     "unknown config key", "app::YamlReader::finish"},
+    {"config.unique_key", "a key appears once in its mapping", policy::Treatment::Error, "duplicate config key",
+     "app::YamlReader::finish"},
+    {"config.type", "every value has its field's type (a number, an integer, true or false, one value, a mapping)",
+     policy::Treatment::Error, "must be", "app::YamlReader"},
+    {"config.range", "every number lies in its field's documented range (NaN never does), every choice is one of its options",
+     policy::Treatment::Error, "is out of range|is not one of", "config::Validator"},
+    {"config.relations", "related fields are ordered (`min_*` at most `max_*`, ...)", policy::Treatment::Error,
+     "is above|must be below|is too large|puts the car off the road|needs", "config::Relations (a struct's `relations`)"},
+};
+
+/// Invariants between fields of one config struct. A struct that has them lists them in
+///
+///   template <class R> void relations(R& r) const { r.ordered("block_min_m", block_min_m, "block_max_m", block_max_m); }
+///
+/// and the Validator checks them after the fields' ranges; a breach is a ConfigError naming the key
+/// that must change, so that the loader reports the file and line (or --set) that set it.
+class Relations {
+ public:
+  explicit Relations(std::string prefix) : prefix_(std::move(prefix)) {}
+  /// `lo_key` <= `hi_key`.
+  template <class T>
+  void ordered(const char* lo_key, T lo, const char* hi_key, T hi) const {
+    if (!(lo <= hi)) {
+      std::ostringstream os;
+      os << "config key '" << prefix_ << lo_key << "' = ";
+      put(os, lo);
+      os << " is above '" << prefix_ << hi_key << "' = ";
+      put(os, hi);
+      os << ": it must be at most that";
+      throw ConfigError(os.str());
+    }
+  }
+  /// `ok`, else "config key '<key>' = <value> <what>".
+  template <class T>
+  void require(bool ok, const char* key, T value, const std::string& what) const {
+    if (!ok) {
+      std::ostringstream os;
+      os << "config key '" << prefix_ << key << "' = ";
+      put(os, value);
+      os << " " << what;
+      throw ConfigError(os.str());
+    }
+  }
+
+ private:
+  template <class T>
+  static void put(std::ostream& os, const T& v) {
+    if constexpr (std::is_arithmetic_v<T>) os << +v;
+    else os << "'" << v << "'";
+  }
+  std::string prefix_;
+};
+
+template <class S, class = void>
+struct has_relations : std::false_type {};
+template <class S>
+struct has_relations<S, std::void_t<decltype(std::declval<const S&>().relations(std::declval<Relations&>()))>>
+    : std::true_type {};
 
 /// Closed interval of valid values of a numeric field.
 struct Range {
@@ -65,6 +132,15 @@ class Validator {
   void section(const char* key, S& sub, const char* /*doc*/) {
     Validator v(prefix_ + key + ".");
     sub.visit(v);
+    v.check_relations(sub);
+  }
+
+  template <class S>
+  void check_relations(const S& s) const {
+    if constexpr (has_relations<S>::value) {
+      Relations r(prefix_);
+      s.relations(r);
+    }
   }
 
  private:
@@ -77,6 +153,7 @@ void validate(const S& cfg) {
   S copy = cfg;
   Validator v;
   copy.visit(v);
+  v.check_relations(copy);
 }
 
 }  // namespace segmap::config

@@ -9,10 +9,21 @@
 #include <string>
 #include <vector>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/common/types.hpp"
 #include "segmap/io/semantic_classes.hpp"
 
 namespace segmap::dataset {
+
+/// What a segment dataset (HDF5) must satisfy, checked by dataset::read_hdf5 before HDF5 parses it and then table by table (policy::Invariant).
+inline constexpr policy::Invariant kDatasetInvariants[] = {
+    {"dataset.signature", "it is a segmap dataset: segmap's checksum block and an HDF5 signature", policy::Treatment::Error, "not a segmap dataset|without segmap's checksum block", "dataset::read_hdf5"},
+    {"dataset.checksum", "its bytes match the checksum block (not truncated, extended or changed since written; `segmap-dataset seal` for trusted files)", policy::Treatment::Error, "truncated or extended dataset|checksum|corrupt dataset", "dataset::read_hdf5"},
+    {"dataset.schema", "its schema version is this build's and every table is there with its rows", policy::Treatment::Error, "schema version|missing|rows, expected|has rank|not a readable segmap HDF5 dataset", "dataset::read_hdf5"},
+    {"dataset.references", "offsets are sorted and match the points; observations name existing sequences, classes and splits; correspondences existing observations", policy::Treatment::Error, "names a missing|out-of-range|is out of range|is not sorted|does not match", "dataset::read_hdf5"},
+    {"dataset.merge_distinct", "the files of a `segmap-dataset merge` are distinct", policy::Treatment::Error, "is given twice", "segmap-dataset merge"},
+    {"dataset.finite", "centroids are finite (points: `segmap-train` refuses the dataset naming the observation)", policy::Treatment::Error, "is not finite|non-finite", "dataset::read_hdf5, trainer::train"},
+};
 
 /// Version of the HDF5 layout; readers refuse other versions.
 constexpr int kSchemaVersion = 1;

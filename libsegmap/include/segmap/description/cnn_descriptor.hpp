@@ -11,10 +11,18 @@
 
 #include <Eigen/Core>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/description/isosurface.hpp"
 #include "segmap/description/preprocessing.hpp"
 
 namespace segmap::description {
+
+/// What a descriptor model file must satisfy, checked by description::CnnDescriber when it loads the model (policy::Invariant).
+inline constexpr policy::Invariant kModelInvariants[] = {
+    {"model.torchscript", "it exists and is a readable TorchScript archive", policy::Treatment::Error, "no such file|not a readable TorchScript model|is not a regular file", "description::CnnDescriber"},
+    {"model.segmap", "it is a segmap descriptor model: its attributes, methods and grid", policy::Treatment::Error, "not a segmap descriptor model|has no attribute|has no method|unusable grid|do not fit", "description::CnnDescriber"},
+    {"model.finite", "it describes a probe segment with finite values", policy::Treatment::Error, "NaN or infinite values", "description::CnnDescriber"},
+};
 
 /// One descriptor (or logit vector) per row.
 using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;

@@ -7,6 +7,8 @@
 #include <string>
 #include <string_view>
 
+#include "segmap/common/input_policy.hpp"
+
 namespace segmap::io {
 
 /// Writes `size` bytes to `path` atomically (temporary file in the same folder,
@@ -34,6 +36,39 @@ std::string write_failure_hint(const std::filesystem::path& path);
 /// Creates `dir` (and its parents) when missing and checks that files can be made in it, before any
 /// work whose results would go there. Throws OutputError naming the folder and the reason.
 void require_writable_dir(const std::filesystem::path& dir);
+
+/// What every input file must satisfy, whatever its kind (policy::Invariant).
+inline constexpr policy::Invariant kInputFileInvariants[] = {
+    {"file.exists", "an input file named on the command line, in a config or by a folder's layout exists",
+     policy::Treatment::Error, "no such file", "io::require_regular_file, every reader"},
+    {"file.regular", "it is a regular file (or a link to one), not a folder, device or socket",
+     policy::Treatment::Error, "is not a regular file", "io::require_regular_file, every reader"},
+    {"file.readable", "it can be opened and read", policy::Treatment::Error, "cannot open",
+     "io::require_regular_file, every reader"},
+};
+/// What every output path must satisfy, checked before the first input is read.
+inline constexpr policy::Invariant kOutputInvariants[] = {
+    {"output.writable",
+     "the output folder, or the folder of an output file, exists or can be made, and files can be made in it",
+     policy::Treatment::Error, "output", "io::require_writable_dir, io::require_writable_file"},
+    {"output.not_folder", "an output file's path is not an existing folder", policy::Treatment::Error,
+     "is an existing folder", "io::require_writable_file, io::rename_into_place"},
+};
+
+/// "a folder", "a socket", "a broken link", "missing", ... (for messages about an entry that is not a
+/// regular file).
+std::string file_kind(const std::filesystem::path& path);
+/// Throws InputError "<path>: no such file" or "<path>: is not a regular file (a folder)".
+void require_regular_file(const std::filesystem::path& path);
+/// The same check for an output file, before any work: `path` is not a folder, and its folder exists
+/// or can be made and is writable (it is not created). Throws OutputError naming the path.
+void require_writable_file(const std::filesystem::path& path);
+
+/// What an output path can be.
+enum class OutputKind { File, Folder, Either };
+/// Why nothing could be written at `path`, or "" when it can: the path is not of the other kind, and
+/// the nearest folder of it that exists is a writable folder (nothing is created).
+std::string output_path_problem(const std::filesystem::path& path, OutputKind kind);
 
 /// Reads a whole file; throws InputError naming the file when it cannot.
 std::string read_file(const std::filesystem::path& path);

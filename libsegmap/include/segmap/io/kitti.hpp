@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/common/types.hpp"
 #include "segmap/io/scan_source.hpp"
 
@@ -30,6 +31,76 @@ namespace fs = std::filesystem;
 /// run starts). A stamp without the marker is a run that was killed or failed part way.
 inline constexpr const char* kSimulateStampFile = ".segmap-simulate.yaml";
 inline constexpr const char* kSimulateDoneFile = ".segmap-simulate.done";
+
+/// What a KITTI sequence folder must satisfy (policy::Invariant), checked by KittiSequence::open before
+/// any scan is read, except where a treatment is Counted.
+using policy::Treatment;
+inline constexpr policy::Invariant kKittiSequenceInvariants[] = {
+    {"sequence.folder", "`sequences/<seq>/velodyne/` exists and holds at least one `NNNNNN.bin`", Treatment::Error,
+     "no such folder|no NNNNNN.bin scans", "io::KittiSequence::open"},
+    {"sequence.simulation_complete",
+     "a `segmap-simulate` sequence has its completion marker (`accept_partial_simulation: true` opens it)",
+     Treatment::Error, "segmap-simulate did not finish", "io::KittiSequence::open"},
+    {"sequence.stamp_distortion", "a run stamp's `sensor.motion_distortion` is `true` or `false`", Treatment::Error,
+     "expected true or false", "io::simulated_motion_distortion"},
+};
+inline constexpr policy::Invariant kScanInvariants[] = {
+    {"scan.regular", "an entry named like a scan (`NNNNNN.bin`) is a regular file", Treatment::Error,
+     "is not a regular file", "io::KittiSequence::open"},
+    {"scan.size", "its size is a multiple of 16 bytes (float32 x y z intensity)", Treatment::Error,
+     "is not a multiple of 16", "io::KittiSequence::open"},
+    {"scan.nonempty", "it is not empty (0 bytes)", Treatment::Counted, "scan file(s) are empty",
+     "io::KittiSequence::open (read as a scan without points; never scored as a localized query)"},
+    {"scan.finite", "every return is finite (`drop_nonfinite: false`: an error)", Treatment::Counted,
+     "non-finite returns dropped", "io::KittiSequence::read_scan (dropped with their labels)"},
+    {"scan.plausible", "every return lies within 10 km of the sensor", Treatment::Counted, "returns beyond 10 km",
+     "io::KittiSequence::read_scan (dropped with their labels)"},
+    {"scan.some_finite", "at least one return is finite and within 10 km", Treatment::Counted, "have no finite return",
+     "io::KittiSequence::read_scan (read as a scan without points; never scored as a localized query)"},
+};
+inline constexpr policy::Invariant kLabelInvariants[] = {
+    {"labels.regular", "an entry named like a label file (`NNNNNN.label`) is a regular file", Treatment::Error,
+     "is not a regular file", "io::KittiSequence::open"},
+    {"labels.size", "its size is a multiple of 4 bytes (uint32 a return)", Treatment::Error, "is not a multiple of 4",
+     "io::KittiSequence::open"},
+    {"labels.count", "it has one label for each record of its scan", Treatment::Error, "labels for the",
+     "io::KittiSequence::open"},
+};
+inline constexpr policy::Invariant kPosesInvariants[] = {
+    {"poses.file", "a poses file given (`poses_file`) exists and is a regular file", Treatment::Error,
+     "poses file not found", "io::KittiSequence::open"},
+    {"poses.number", "every token is a number", Treatment::Error, "is not a number", "io::read_poses"},
+    {"poses.twelve", "every line holds 12 numbers (a 3x4 pose)", Treatment::Error, "expected 12 numbers",
+     "io::read_poses"},
+    {"poses.finite", "every value is finite", Treatment::Error, "non-finite value", "io::read_poses"},
+    {"poses.rigid",
+     "every pose is a rigid transform (orthonormal to 1e-4, no reflection, translation at most 1e7 m)",
+     Treatment::Error, "is not a rigid transform", "io::read_poses"},
+    {"poses.count", "there is a pose for every scan", Treatment::Error, "poses but scan",
+     "io::KittiSequence::open"},
+};
+inline constexpr policy::Invariant kTimesInvariants[] = {
+    {"times.number", "every token is a number", Treatment::Error, "is not a number", "io::read_times"},
+    {"times.one", "every line holds one finite time in seconds", Treatment::Error, "expected one finite time",
+     "io::read_times"},
+    {"times.increasing", "the times strictly increase", Treatment::Error, "times must increase", "io::read_times"},
+    {"times.count", "there is a time for every scan", Treatment::Error, "lines but scan",
+     "io::KittiSequence::open"},
+};
+inline constexpr policy::Invariant kCalibInvariants[] = {
+    {"calib.regular", "`calib.txt` exists and is a regular file", Treatment::Error, "is not a regular file",
+     "io::read_calibration"},
+    {"calib.format", "every line is `KEY: numbers`", Treatment::Error, "expected 'KEY: 12 numbers'",
+     "io::read_calibration"},
+    {"calib.number", "every token after the key is a number", Treatment::Error, "is not a number",
+     "io::read_calibration"},
+    {"calib.twelve", "`Tr` and `P0`..`P3` hold 12 numbers", Treatment::Error, "needs 12 numbers",
+     "io::read_calibration"},
+    {"calib.finite", "their values are finite", Treatment::Error, "has a non-finite value", "io::read_calibration"},
+    {"calib.rigid", "`Tr` is a rigid transform", Treatment::Error, "Tr is not a rigid transform",
+     "io::read_calibration"},
+    {"calib.tr", "there is a `Tr:` line", Treatment::Error, "no 'Tr:' line", "io::read_calibration"},
+};
 
 /// Options of the KITTI reader.
 struct KittiReaderConfig {
@@ -84,6 +155,8 @@ struct Scan {
   /// Non-finite returns dropped, and the byte offset of the first one.
   std::size_t dropped_nonfinite = 0;
   std::uint64_t first_nonfinite_offset = 0;
+  /// Finite returns dropped for lying beyond 10 km of the sensor (no LiDAR's).
+  std::size_t dropped_far = 0;
 };
 
 /// Degenerate scans met in a sequence. The reader's policy (docs/architecture.md, "Bad input"): a
@@ -95,11 +168,14 @@ struct ScanProblems {
   std::size_t all_nonfinite = 0;         ///< scans read with records but not one finite return
   std::size_t scans_with_nonfinite = 0;  ///< scans read with at least one non-finite return
   std::size_t nonfinite_points = 0;      ///< non-finite returns dropped from the scans read
-  std::string first_empty, first_all_nonfinite, first_nonfinite;  ///< the first file of each kind
-  bool any() const { return empty_files + all_nonfinite + scans_with_nonfinite > 0; }
+  std::size_t scans_with_far = 0;        ///< scans read with at least one return beyond 10 km
+  std::size_t far_points = 0;            ///< returns beyond 10 km dropped from the scans read
+  std::string first_empty, first_all_nonfinite, first_nonfinite, first_far;  ///< the first file of each kind
+  bool any() const { return empty_files + all_nonfinite + scans_with_nonfinite + scans_with_far > 0; }
   /// One warning line per kind that occurred, naming a file.
   std::vector<std::string> messages() const;
-  /// "scan_problems: {empty_files: N, all_nonfinite_scans: N, scans_with_nonfinite: N, nonfinite_points: N}\n"
+  /// "scan_problems: {empty_files: N, all_nonfinite_scans: N, scans_with_nonfinite: N, nonfinite_points: N,
+  /// scans_with_far_returns: N, far_returns: N}\n"
   std::string yaml() const;
 };
 

@@ -10,9 +10,18 @@
 #include <string>
 #include <vector>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/io/scan_source.hpp"
 
 namespace segmap::io {
+
+/// What a point cloud (a PCD or PLY file, a PointCloud2 message) must satisfy, checked by io::decode_point_cloud2 and the PCD/PLY reader (policy::Invariant).
+inline constexpr policy::Invariant kPointCloudInvariants[] = {
+    {"cloud.readable", "the file parses as PCD or PLY", policy::Treatment::Error, "corrupt|unreadable", "io::read_point_cloud_scan"},
+    {"cloud.xyz", "it has fields `x`, `y` and `z`", policy::Treatment::Error, "no field", "io::decode_point_cloud2"},
+    {"cloud.layout", "every field lies inside the point, of a known datatype, little-endian; the data is height x row_step bytes", policy::Treatment::Error, "beyond the point|datatype|big-endian|bytes, not height|corrupt", "io::decode_point_cloud2"},
+    {"cloud.finite", "its points are finite", policy::Treatment::Counted, "non-finite returns dropped|have no finite return", "io::KittiSequence::read_scan (as for a .bin scan)"},
+};
 
 /// sensor_msgs/PointField's datatype constants.
 enum class PointFieldType : std::uint8_t {

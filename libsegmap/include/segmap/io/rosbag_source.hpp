@@ -13,10 +13,19 @@
 #include <filesystem>
 #include <string>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/io/scan_source.hpp"
 
 namespace segmap::io {
+
+/// What a ROS 1 bag must satisfy, checked by io::open_bag_source before any scan is decoded (policy::Invariant).
+inline constexpr policy::Invariant kBagInvariants[] = {
+    {"bag.readable", "the file exists and is a readable ROS 1 bag", policy::Treatment::Error, "no such file|not a readable ROS 1 bag|is not a regular file", "io::open_bag_source"},
+    {"bag.topic", "the scan topic exists and holds sensor_msgs/PointCloud2; the odometry topic nav_msgs/Odometry", policy::Treatment::Error, "no topic|holds", "io::open_bag_source"},
+    {"bag.messages", "every cloud message decodes (io::decode_point_cloud2) and its stamps strictly increase", policy::Treatment::Error, "PointCloud2|is not after|nanoseconds", "io::open_bag_source"},
+    {"bag.poses", "every scan has a pose: inside the odometry's time span, or a tf path to the fixed frame", policy::Treatment::Error, "odometry|tf|transform", "io::open_bag_source"},
+};
 
 struct BagSourceConfig {
   /// The sensor_msgs/PointCloud2 topic of the scans (required).

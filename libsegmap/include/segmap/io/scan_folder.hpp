@@ -10,9 +10,19 @@
 #include <filesystem>
 #include <string>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/io/scan_source.hpp"
 
 namespace segmap::io {
+
+/// What a folder of scan files must satisfy, checked by io::open_scan_folder before any scan is read (policy::Invariant).
+inline constexpr policy::Invariant kScanFolderInvariants[] = {
+    {"folder.exists", "the folder exists and holds at least one `.bin`, `.pcd` or `.ply`", policy::Treatment::Error, "no such folder|no scan files", "io::open_scan_folder"},
+    {"folder.regular", "every entry with a scan's extension is a regular file", policy::Treatment::Error, "is not a regular file", "io::open_scan_folder"},
+    {"folder.bin_size", "a `.bin` scan's size is a multiple of 16 bytes", policy::Treatment::Error, "is not a multiple of 16", "io::open_scan_folder"},
+    {"folder.count", "a trajectory or times file has one line for each scan", policy::Treatment::Error, "for the", "io::open_scan_folder"},
+    {"folder.times", "the times are finite and strictly increase", policy::Treatment::Error, "times must increase|is not finite", "io::KittiSequence::from_source"},
+};
 
 struct ScanFolderConfig {
   /// Trajectory file (KITTI or TUM format, io/trajectory_file.hpp), one pose a scan; empty: no poses.

@@ -7,9 +7,20 @@
 #include <string>
 #include <vector>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/common/types.hpp"
 
 namespace segmap::io {
+
+/// What a trajectory file (KITTI or TUM format) must satisfy, checked by io::read_trajectory (policy::Invariant).
+inline constexpr policy::Invariant kTrajectoryInvariants[] = {
+    {"trajectory.number", "every token is a number", policy::Treatment::Error, "is not a number", "io::read_trajectory"},
+    {"trajectory.count", "every line holds 12 numbers (KITTI) or 8 (TUM: time x y z qx qy qz qw), one format in the file", policy::Treatment::Error, "numbers", "io::read_trajectory"},
+    {"trajectory.finite", "every value is finite", policy::Treatment::Error, "is not finite", "io::read_trajectory"},
+    {"trajectory.rigid", "every pose is a rigid transform; a TUM quaternion has norm 1 within 1e-3", policy::Treatment::Error, "is not a rigid transform|quaternion", "io::read_trajectory"},
+    {"trajectory.times", "TUM times strictly increase", policy::Treatment::Error, "is not after", "io::read_trajectory"},
+    {"trajectory.nonempty", "the file holds a pose", policy::Treatment::Error, "no poses", "io::read_trajectory"},
+};
 
 struct TrajectoryFile {
   PoseList poses;

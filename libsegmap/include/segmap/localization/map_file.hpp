@@ -16,11 +16,20 @@
 #include <filesystem>
 #include <string>
 
+#include "segmap/common/input_policy.hpp"
 #include "segmap/common/types.hpp"
 #include "segmap/description/segment_describer.hpp"
 #include "segmap/recognition/segment_map.hpp"
 
 namespace segmap::localization {
+
+/// What a map file must satisfy, checked by localization::load_map_file before any query (policy::Invariant).
+inline constexpr policy::Invariant kMapFileInvariants[] = {
+    {"map.magic", "it is a segmap map file of a version this build reads", policy::Treatment::Error, "not a segmap map file|old format|map file version|no such file", "localization::load_map_file"},
+    {"map.checksum", "it is whole and unchanged: its parts fit its size and its checksum matches", policy::Treatment::Error, "truncated map file|corrupt map file", "localization::load_map_file"},
+    {"map.values", "scan poses are rigid transforms; centroids, times and descriptors are finite; an int8 quantiser is usable", policy::Treatment::Error, "is not a rigid transform|non-finite|quantiser", "localization::load_map_file"},
+    {"map.describer", "its descriptor is the one the program describes with (model, size)", policy::Treatment::Error, "the map was described by|the map's descriptors have", "localization::load_map_file"},
+};
 
 /// The version written; versions 1 (float descriptors only), 2 (float or int8) and 3 (+ the index
 /// part: a FAISS index) are read.

@@ -51,17 +51,17 @@ struct QueryEvaluationConfig {
   void visit(V& v) {
     v.field("revisit_radius_m", revisit_radius_m,
             "A query is a revisit when its true position is within this of a map scan's true position [m].",
-            {0.0, 1e6});
+            {0.01, 1e6});
     v.field("revisit_radius_paper_m", revisit_radius_paper_m,
             "Second revisit radius, reported next to the first (3 m: the match distance of the LocNet-style "
             "KITTI evaluation, as we read the paper's protocol) [m].",
-            {0.0, 1e6});
+            {0.01, 1e6});
     v.field("correct_within_m", correct_within_m,
             "An accepted localization within this of the truth is correct: recall counts correct "
             "localizations; precision_<this>m is their fraction of the localizations [m].",
-            {0.0, 1e6});
+            {0.01, 1e6});
     v.field("precise_within_m", precise_within_m, "The tighter precision figure, precision_<this>m [m].",
-            {0.0, 1e6});
+            {0.01, 1e6});
     v.field("pr_min_consistent", pr_min_consistent,
             "Lowest verification threshold of the precision-recall curve: queries are verified down to it, "
             "and a query counts as localized at the configured localizer.verification.min_consistent.",

@@ -91,6 +91,9 @@ struct ScanReport {
   /// Accepted at localizer.verification.min_consistent (a map-query may verify lower, see
   /// SegMapSystem's evaluate_down_to; `localization.accepted` is then at that lower threshold).
   bool localized = false;
+  /// The scan had no points (a 0-byte file, or no finite return): it enters the local map and the pose
+  /// graph like any scan, but is never localized, so that an evaluation does not score it.
+  bool empty_scan = false;
   /// Query: T_map_local * odometry when the localizer accepted (also below the threshold), else
   /// the odometry pose. Online: the pose graph's estimate after this scan. Map: the map pose.
   Pose T_world_sensor = Pose::Identity();

@@ -129,6 +129,11 @@ struct LidarOdometryConfig {
             "Threads for the correspondence search (the result does not depend on it); 0: the hardware's.",
             {0, 256});
   }
+
+  template <class R>
+  void relations(R& r) const {
+    r.ordered("min_range_m", min_range_m, "max_range_m", max_range_m);
+  }
 };
 
 /// Why a scan's registration was not trusted (the pose then comes from the prediction).

@@ -28,7 +28,7 @@ struct GeometricVerificationConfig {
     v.field("resolution_m", resolution_m,
             "Two correspondences are consistent when their local and map centroid distances differ by "
             "at most this [m] (paper and original: 0.4).",
-            {0.0, 100.0});
+            {0.01, 100.0});
     v.field("min_consistent", min_consistent,
             "Geometrically consistent correspondences needed to accept a localization (paper: 7).", {3, 10000});
     v.field("max_candidates", max_candidates,

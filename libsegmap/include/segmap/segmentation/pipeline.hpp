@@ -53,6 +53,11 @@ struct TrackConfig {
             "leaving the map, merging or the end of the sequence complete a track.",
             {0, 100000000});
   }
+
+  template <class R>
+  void relations(R& r) const {
+    r.ordered("min_segment_points", min_segment_points, "max_segment_points", max_segment_points);
+  }
 };
 
 struct SegmentationPipelineConfig {

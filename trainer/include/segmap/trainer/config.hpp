@@ -180,6 +180,13 @@ struct AugmentationConfig {
     v.field("max_view_range_m", max_view_range_m,
             "Largest horizontal distance of the virtual sensor [m] (at least min_view_range_m).", {1.0, 200.0});
   }
+
+  template <class R>
+  void relations(R& r) const {
+    r.ordered("min_scanline_spacing_deg", min_scanline_spacing_deg, "max_scanline_spacing_deg", max_scanline_spacing_deg);
+    r.ordered("min_scanline_range_m", min_scanline_range_m, "max_scanline_range_m", max_scanline_range_m);
+    r.ordered("min_view_range_m", min_view_range_m, "max_view_range_m", max_view_range_m);
+  }
 };
 
 /// Learning rate over the global step (see schedule.hpp); the peak is TrainConfig::learning_rate.

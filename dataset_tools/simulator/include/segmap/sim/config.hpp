@@ -225,6 +225,25 @@ struct SimConfig {
     v.section("odometry", odometry, "Drifting odometry (odometry/XX.txt).");
     v.section("output", output, "What is written and how.");
   }
+
+  template <class R>
+  void relations(R& r) const {
+    r.ordered("world.block_min_m", world.block_min_m, "world.block_max_m", world.block_max_m);
+    r.ordered("world.building_min_height_m", world.building_min_height_m, "world.building_max_height_m",
+              world.building_max_height_m);
+    r.ordered("drive.speed_min_mps", drive.speed_min_mps, "drive.speed_max_mps", drive.speed_max_mps);
+    r.require(sensor.fov_down_deg < sensor.fov_up_deg, "sensor.fov_down_deg", sensor.fov_down_deg,
+              "must be below sensor.fov_up_deg");
+    r.require(sensor.min_range_m < sensor.max_range_m, "sensor.min_range_m", sensor.min_range_m,
+              "must be below sensor.max_range_m");
+    r.require(drive.turn_radius_m + drive.lane_offset_m <= world.block_min_m / 2 - 5, "drive.turn_radius_m",
+              drive.turn_radius_m, "is too large: drive.turn_radius_m + drive.lane_offset_m must be at most "
+              "world.block_min_m / 2 - 5");
+    r.require(drive.lane_offset_m <= world.road_width_m / 2, "drive.lane_offset_m", drive.lane_offset_m,
+              "puts the car off the road: it must be at most world.road_width_m / 2");
+    r.require(drive.pattern != "waypoints" || !drive.waypoints.empty(), "drive.pattern", drive.pattern,
+              "needs drive.waypoints, which is empty");
+  }
 };
 
 /// Cross-field checks (ranges are checked by the config system); throws ConfigError.
