@@ -737,6 +737,7 @@ std::vector<Leaf> config_leaves(const std::vector<std::string>& lines) {
     }
     const auto colon = l.find(": ");
     if (colon != std::string::npos) leaves.push_back({i, l.substr(0, first), l.substr(first, colon - first), l.substr(colon + 2), doc});
+    else if (l.back() == ':') leaves.push_back({i, l.substr(0, first), l.substr(first, l.size() - 1 - first), "", doc});  // a section
     doc.clear();
   }
   return leaves;
@@ -845,6 +846,40 @@ std::vector<Mutation> config_mutations(const std::string& printed) {
           with_line(lines, leaf.line, leaf.indent + leaf.key + ": " + v), false);
     }
   }
+  // Related fields, found by their names (min_X / max_X, X_min_Y / X_max_Y in one section): the lower
+  // one set above the upper one, within its own range, is refused as a relation.
+  auto section_of = [&](std::size_t i) {  // the nearest section line above a leaf with less indent
+    for (std::size_t k = i; k-- > 0;)
+      if (leaves[k].value.empty() && leaves[k].indent.size() < leaves[i].indent.size()) return k;
+    return leaves.size();
+  };
+  for (std::size_t i = 0; i < leaves.size(); ++i) {
+    const Leaf& lo = leaves[i];
+    std::string upper = lo.key;
+    const auto at = upper.rfind("min_") == 0 ? 0 : upper.find("_min_");
+    if (lo.value.empty() || at == std::string::npos) continue;
+    upper.replace(upper.find("min", at), 3, "max");
+    for (std::size_t j = 0; j < leaves.size(); ++j) {
+      const Leaf& hi = leaves[j];
+      if (hi.key != upper || hi.indent != lo.indent || section_of(i) != section_of(j)) continue;
+      double h;
+      if (!number(hi.value, h)) continue;
+      const bool is_int = integer_text(lo.value);
+      const double above = is_int ? std::floor(h) + 1 : h * 1.5 + 0.5;
+      const Range r = range_of(lo.doc);
+      if (!(above >= r.lo && above <= r.hi)) continue;  // the lower field cannot exceed it
+      std::ostringstream v;
+      if (is_int) v << static_cast<long long>(above);
+      else v << above;
+      add(lo.key + " above " + hi.key + " (" + v.str() + ")", refuse({"config.relations"}),
+          with_line(lines, lo.line, lo.indent + lo.key + ": " + v.str()), false);
+    }
+  }
+  // Values inside a range that would quietly disable what the field tunes.
+  for (const Leaf& leaf : leaves)
+    if (leaf.key == "resolution_m")
+      add(leaf.key + " = 0", refuse({"config.range"}), with_line(lines, leaf.line, leaf.indent + leaf.key + ": 0"), false);
+
   // Keys and the file itself.
   if (!leaves.empty()) {
     const Leaf& a = leaves.front();
