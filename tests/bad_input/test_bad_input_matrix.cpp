@@ -21,6 +21,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <deque>
 #include <functional>
 #include <limits>
 #include <map>
@@ -123,13 +124,13 @@ Expectation oracle_poses(const std::string& text, std::size_t frames, const std:
     std::vector<double> v;
     for (const std::string& t : tokens(line)) {
       double x;
-      if (!number(t, x)) return refuse({prefix + ".number"});
+      if (!number(t, x)) return refuse({prefix == "poses" ? "poses.number" : "trajectory.number"});
       v.push_back(x);
     }
     if (v.size() != 12) return refuse({prefix == "poses" ? "poses.twelve" : "trajectory.count"});
     for (double x : v)
       if (!std::isfinite(x)) return refuse({prefix == "poses" ? "poses.finite" : "trajectory.finite"});
-    if (!rigid(v)) return refuse({prefix + ".rigid"});
+    if (!rigid(v)) return refuse({prefix == "poses" ? "poses.rigid" : "trajectory.rigid"});
   }
   if (prefix == "trajectory" && lines.empty()) return refuse({"trajectory.nonempty"});
   if (lines.size() < frames) return refuse({prefix == "poses" ? "poses.count" : "folder.count"});
@@ -303,7 +304,7 @@ void file_mutations(std::vector<Mutation>& out, const std::string& kind, const f
     out.push_back({kind, rel + " random bytes (seed " + std::to_string(seed) + ")", file, oracle(junk),
                    [rel, junk](const fs::path& r) { put(r / rel, junk); }});
   }
-  out.push_back({kind, rel + " a folder in its place", file, refuse({"file.regular", "scan.regular", "labels.regular",
+  out.push_back({kind, rel + " a folder in its place", file, refuse({"file.regular", "scan.regular", "labels.regular", "calib.regular",
                                                                       "folder.regular", "bag.readable", "model.torchscript"}),
                  [rel](const fs::path& r) {
                    fs::remove_all(r / rel);
@@ -645,6 +646,15 @@ std::vector<Mutation> drive_mutations(const fs::path& drive) {
   m.push_back({"scan", "a scan removed (an extract of some frames)", "", accept(), [](const fs::path& r) {
                  fs::remove(r / scan_rel(3));
                  fs::remove(r / label_rel(3));
+               }});
+  m.push_back({"sequence", "a segmap-simulate run stamp without its completion marker", "segmap-simulate did not finish",
+               refuse({"sequence.simulation_complete"}),
+               [](const fs::path& r) { test::write_text(r / "sequences/00" / io::kSimulateStampFile, "# segmap-simulate run stamp\n"); }});
+  m.push_back({"sequence", "a run stamp whose motion_distortion is not a boolean", io::kSimulateStampFile,
+               refuse({"sequence.stamp_distortion"}), [](const fs::path& r) {
+                 const std::string stamp = "# segmap-simulate run stamp\nsensor:\n  motion_distortion: maybe\x1b[0m\n";
+                 test::write_text(r / "sequences/00" / io::kSimulateStampFile, stamp);
+                 test::write_text(r / "sequences/00" / io::kSimulateDoneFile, stamp);
                }});
   m.push_back({"scan", "every scan removed", "velodyne", refuse({"sequence.folder"}), [](const fs::path& r) {
                  for (std::size_t f = 0; f < kFrames; ++f) fs::remove(r / scan_rel(f));
@@ -1043,6 +1053,78 @@ TEST_CASE("bad-input matrix: scan folders, trajectories, bags, datasets, map fil
       }),
       folder);
 
+  // The same scans as PCD files (segmap-convert's layout: OUT/NNNNNN.pcd, trajectory.txt, times.txt).
+  {
+    const fs::path pcd = t / "pcd";
+    const auto made = test::run_command(app("segmap-convert") + "--kitti " + drive.string() + " --to pcd --out " +
+                                        (pcd / "scans").string());
+    INFO(made.output);
+    REQUIRE(made.exit_code == 0);
+    std::vector<Mutation> m;
+    const std::string rel = "scans/000002.pcd";
+    const std::string good = io::read_file(pcd / rel);
+    const std::vector<std::string> cloud_ids = {"cloud.readable", "cloud.layout", "cloud.xyz", "file.regular"};
+    // segmap-convert writes binary PCD (x y z intensity, float32) as PCL does, the data padded to a page:
+    // a cut that keeps every point is still a valid file.
+    const auto data_at = good.find("DATA binary\n");
+    const auto width_at = good.find("\nWIDTH ");
+    REQUIRE(data_at != std::string::npos);
+    REQUIRE(width_at != std::string::npos);
+    const std::size_t needed = data_at + 12 + 16 * std::stoull(good.substr(width_at + 7));
+    file_mutations(m, "point cloud", pcd, rel,
+                   [cloud_ids, good, needed](const std::string& b) {
+                     if (b.empty()) return Expectation{Expect::Either, {}};
+                     if (b.size() >= needed && good.compare(0, b.size(), b) == 0) return accept();
+                     return refuse(cloud_ids);
+                   },
+                   {{"a PLY header", "ply\nformat ascii 1.0\nend_header\n"}});
+    struct Header {
+      const char* what;
+      std::string from, to;
+      std::vector<std::string> ids;
+    };
+    const std::vector<Header> headers = {
+        {"FIELDS without x", "FIELDS x ", "FIELDS a ", {"cloud.xyz"}},
+        {"an unknown TYPE", "TYPE F", "TYPE Q", {"cloud.readable", "cloud.layout"}},
+        {"a SIZE of 3", "SIZE 4", "SIZE 3", {"cloud.readable", "cloud.layout"}},
+        {"a WIDTH beyond the data", "WIDTH ", "WIDTH 9", {"cloud.readable", "cloud.layout"}},
+        {"an unknown DATA kind", "DATA binary", "DATA zipped", {"cloud.readable", "cloud.layout"}},
+    };
+    for (const Header& h : headers) {
+      const auto at = good.find(h.from);
+      if (at == std::string::npos) continue;
+      std::string b = good;
+      b.replace(at, h.from.size(), h.to);
+      m.push_back({"point cloud", rel + " " + h.what, "000002.pcd", refuse(h.ids), [rel, b](const fs::path& r) { put(r / rel, b); }});
+    }
+    // A TUM trajectory in place of the KITTI one: valid, and with two stamps swapped.
+    {
+      const auto seq = io::KittiSequence::open(drive, "00");
+      std::string tum, swapped;
+      std::vector<std::string> rows;
+      for (std::size_t f : seq.frames()) {
+        const Pose T = seq.pose_velo(f);
+        const Eigen::Quaterniond q(T.rotation());
+        char buf[256];
+        std::snprintf(buf, sizeof buf, "%.9f %.9f %.9f %.9f %.12f %.12f %.12f %.12f", seq.time(f), T.translation().x(),
+                      T.translation().y(), T.translation().z(), q.x(), q.y(), q.z(), q.w());
+        rows.push_back(buf);
+      }
+      for (const auto& r : rows) tum += "# time x y z qx qy qz qw\n" + r + "\n";
+      std::swap(rows[2], rows[3]);
+      for (const auto& r : rows) swapped += r + "\n";
+      m.push_back({"trajectory", "a TUM trajectory", "", accept(),
+                   [tum](const fs::path& r) { put(r / "scans/trajectory.txt", tum); }});
+      m.push_back({"trajectory", "a TUM trajectory with two stamps swapped", "trajectory.txt", refuse({"trajectory.times"}),
+                   [swapped](const fs::path& r) { put(r / "scans/trajectory.txt", swapped); }});
+    }
+    run(m, drive_programs([](const fs::path& in) {
+          return "--scans " + (in / "scans").string() + " --trajectory " + (in / "scans/trajectory.txt").string() + " --times " +
+                 (in / "scans/times.txt").string();
+        }),
+        pcd);
+  }
+
   // A dataset of the drive, a map file of it, and model files that are not models.
   const fs::path files = t / "files";
   fs::create_directories(files);
@@ -1195,6 +1277,25 @@ TEST_CASE("bad-input matrix: scan folders, trajectories, bags, datasets, map fil
          }},
     };
     for (std::size_t i = 0; i < subs.size(); ++i) cases.push_back({&subs[i], &sub_progs[i], files});
+    // Scan sources: options of one with another, two at once, a folder that does not exist, a poses file
+    // that does not exist.
+    const std::vector<std::pair<Mutation, std::string>> sources = {
+        {{"command line", "--topic with --kitti", "--topic", refuse({"cli.source"}), [](const fs::path&) {}},
+         "--kitti " + drive.string() + " --topic /points"},
+        {{"command line", "--kitti and --scans", "give one of", refuse({"cli.source"}), [](const fs::path&) {}},
+         "--kitti " + drive.string() + " --scans " + drive.string()},
+        {{"command line", "--scans of a missing folder", "nope", refuse({"folder.exists"}), [](const fs::path&) {}},
+         "--scans " + (t / "nope").string()},
+        {{"command line", "poses_file that does not exist", "nowhere.txt", refuse({"poses.file"}), [](const fs::path&) {}},
+         "--kitti " + drive.string() + " --set poses_file=" + (t / "nowhere.txt").string()},
+    };
+    static std::deque<Program> source_progs;
+    for (const auto& [mutation, args] : sources)
+      for (const Program& p : drive_programs([args = args](const fs::path&) { return args; })) {
+        if (mutation.name.find("poses_file") != std::string::npos && p.name != "segmap-kitti-info") continue;  // its config
+        source_progs.push_back(p);
+        cases.push_back({&mutation, &source_progs.back(), files});
+      }
     auto results = run_cases(cases, t / "work");
     all.insert(all.end(), results.begin(), results.end());
   }
@@ -1224,4 +1325,34 @@ TEST_CASE("the policy table of docs/architecture.md is the invariant lists", "[b
       CHECK(ids.insert(i->id).second);
       CHECK(std::string(i->cause).size() > 0);
     }
+}
+
+TEST_CASE("every invariant of the input policy is a case of the bad-input matrix or of a named test",
+          "[bad_input][policy]") {
+  // The matrix names the invariants it expects literally; these are exercised by the tests named instead
+  // (a crafted file each: a valid dataset with a NaN centroid, a map of another descriptor, ...).
+  const std::map<std::string, std::string> elsewhere = {
+      {"dataset.finite", "tests/dataset/test_dataset_hdf5.cpp"},
+      {"dataset.references", "tests/dataset/test_dataset_hdf5.cpp"},
+      {"map.describer", "tests/localization/test_map_file.cpp, tests/localization/test_localize_app.cpp"},
+      {"model.segmap", "tests/trainer/test_export.cpp"},
+      {"model.finite", "tests/trainer/test_export.cpp"},
+      {"cloud.finite", "tests/io/test_scan_sources.cpp"},
+      {"bag.topic", "tests/bad_input/test_bad_input.cpp, tests/rosbag/test_rosbag_source.cpp"},
+      {"bag.poses", "tests/rosbag/test_rosbag_source.cpp"},
+      {"bag.messages", "tests/rosbag/test_rosbag_source.cpp"},
+      {"file.readable", "tests/io/test_scan_sources.cpp (not as root: root reads every file)"},
+  };
+  const std::string source = io::read_file(SEGMAP_SOURCE_DIR "/tests/bad_input/test_bad_input_matrix.cpp");
+  const std::string body = source.substr(0, source.find("TEST_CASE(\"every invariant of the input policy"));
+  for (const auto& k : policy::all_invariants())
+    for (const policy::Invariant* i = k.begin; i != k.end; ++i) {
+      const bool in_matrix = body.find("\"" + std::string(i->id) + "\"") != std::string::npos;
+      INFO(i->id << (in_matrix ? " is in the matrix" : " is not in the matrix"));
+      CHECK((in_matrix || elsewhere.count(i->id) > 0));
+    }
+  for (const auto& [id, where] : elsewhere) {
+    INFO(id << " (" << where << ")");
+    CHECK_NOTHROW(policy::invariant(id));
+  }
 }

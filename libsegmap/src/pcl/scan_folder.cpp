@@ -79,6 +79,8 @@ SourceDescription open_scan_folder(const fs::path& folder, const ScanFolderConfi
     if (lower_extension(f) == ".bin" && size % sizeof(PointXYZI) != 0)
       throw InputError(f.string() + ": size " + std::to_string(size) +
                        " bytes is not a multiple of 16 (truncated scan?)");
+    if (lower_extension(f) != ".bin")
+      if (const std::string problem = point_cloud_file_problem(f); !problem.empty()) throw InputError(problem);
   }
   // Per-point times: decided by the first non-empty PCD/PLY scan (every scan of a drive comes from
   // the same driver).

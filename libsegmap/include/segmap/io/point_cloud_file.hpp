@@ -39,6 +39,11 @@ PointCloudFile read_point_cloud_file(const std::filesystem::path& path, bool dro
 /// naming the file: missing, not a regular file, corrupt, no x/y/z.
 RawScan read_point_cloud_scan(const std::filesystem::path& path, const PointCloud2Options& options = {});
 
+/// What is wrong with a PCD or PLY file's header, read without PCL and without its points: an unknown
+/// keyword, field lists of different lengths, no x y z, an unknown type or size, binary data shorter
+/// than its points. "<path>: corrupt pcd file: ..." or "" when the header is sound.
+std::string point_cloud_file_problem(const std::filesystem::path& path);
+
 /// Writes a scan as a binary PCD file (x y z intensity float32, time float32 seconds when
 /// `point_times` is not empty), through a temporary file renamed into place. Throws OutputError.
 void write_pcd_scan(const std::filesystem::path& path, const PointCloud& points,
