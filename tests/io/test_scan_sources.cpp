@@ -317,15 +317,21 @@ TEST_CASE("a folder's bad inputs are refused at open, naming the file", "[scan_f
   const auto seq = io::KittiSequence::from_source(io::open_scan_folder(d / "scans"));
   CHECK(seq.scan_problems().empty_files == 1);
   CHECK(seq.read_scan(3).points.empty());
-  // A corrupt PCD is an error naming it when read.
+  // A truncated PCD is an error naming it when the folder is opened, before any scan is read.
   write_text(d / "scans/000004.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 10\n"
                                      "HEIGHT 1\nPOINTS 10\nDATA binary\nxx");
+  CHECK_THAT(error_of([&] { io::open_scan_folder(d / "scans"); }),
+             Contains("000004.pcd: corrupt pcd file: 2 bytes of point data for 10 points of 12 bytes"));
+  // A PCD without x: at open; one that loses its x after open: when it is read.
+  write_text(d / "scans/000004.pcd", "VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
+                                     "HEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
   const auto with_pcd = io::KittiSequence::from_source(io::open_scan_folder(d / "scans"));
-  CHECK_THAT(error_of([&] { with_pcd.read_scan(4); }), Contains("000004.pcd"));
-  // A PCD without x.
   write_text(d / "scans/000004.pcd", "VERSION 0.7\nFIELDS a y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 1\n"
                                      "HEIGHT 1\nPOINTS 1\nDATA ascii\n1 2 3\n");
-  CHECK_THAT(error_of([&] { with_pcd.read_scan(4); }), Contains("000004.pcd: no 'x' field (fields: a y z)"));
+  CHECK_THAT(error_of([&] { with_pcd.read_scan(4); }), Contains("000004.pcd: corrupt pcd file: no field 'x' (needs x, y, z)"));
+  CHECK_THAT(error_of([&] { io::open_scan_folder(d / "scans"); }),
+             Contains("000004.pcd: corrupt pcd file: no field 'x' (needs x, y, z)"));
+  fs::remove(d / "scans/000004.pcd");
   // Unreadable permissions: only meaningful when not root (root reads anything).
   if (::geteuid() != 0) {
     fs::permissions(d / "scans/000001.bin", fs::perms::none);
