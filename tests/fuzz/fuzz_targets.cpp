@@ -117,10 +117,14 @@ void target_scan(const std::uint8_t* data, std::size_t size) {
     const auto seq = io::KittiSequence::open(root, "00");
     const io::Scan s = seq.read_scan(0, false);
     require("scan", s.records_in_file == size / 16, "records_in_file is not the file's size / 16");
-    require("scan", s.points.size() + s.dropped_nonfinite == s.records_in_file, "points + dropped != records");
-    for (const PointXYZI& p : s.points)
+    require("scan", s.points.size() + s.dropped_nonfinite + s.dropped_far == s.records_in_file,
+            "points + dropped != records");
+    for (const PointXYZI& p : s.points) {
       require("scan", std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z) && std::isfinite(p.intensity),
               "a non-finite point passed");
+      require("scan", std::abs(p.x) <= 1e4f && std::abs(p.y) <= 1e4f && std::abs(p.z) <= 1e4f,
+              "a return beyond 10 km passed");
+    }
   });
 }
 
