@@ -691,12 +691,26 @@ std::vector<Mutation> drive_mutations(const fs::path& drive) {
                [calib](const fs::path& r) { fs::remove(r / calib); }});
   for (const char* f : {"poses/00.txt", "sequences/00/times.txt", "sequences/00/calib.txt"})
     m.push_back({"file", std::string(f) + " a broken link", fs::path(f).filename().string(),
-                 std::string(f).find("calib") != std::string::npos ? refuse({"file.regular"}) : refuse({"file.regular"}),
+                 refuse({"file.regular"}),
                  [f](const fs::path& r) {
                    fs::remove(r / f);
                    fs::create_symlink(r / "nowhere.txt", r / f);
                  }});
   return m;
+}
+
+// The valid input passes every program (what "no output" and "refused" are measured against), then
+// every mutation runs through them.
+std::vector<Result> run_matrix(const std::vector<Mutation>& mutations, const std::vector<Program>& programs,
+                               const fs::path& valid, const fs::path& work) {
+  for (const Program& p : programs) {
+    const fs::path out = work / "valid-out";
+    const auto r = test::run_command(p.command(valid, out));
+    INFO(p.command(valid, out) << "\n" << r.output);
+    REQUIRE(r.exit_code == 0);
+    fs::remove_all(out);
+  }
+  return run_cases(cross(mutations, programs, valid), work / "cases");
 }
 
 }  // namespace
@@ -707,17 +721,8 @@ TEST_CASE("bad-input matrix: every mutation of a KITTI drive through every progr
   const fs::path valid = t / "valid";
   make_drive(valid);
   const auto programs = drive_programs([](const fs::path& in) { return "--kitti " + in.string(); });
-  // The valid drive passes everywhere, and leaves outputs: what "no output" is measured against.
-  for (const Program& p : programs) {
-    const fs::path out = t / "valid-out";
-    const auto r = test::run_command(p.command(valid, out));
-    INFO(p.command(valid, out) << "\n" << r.output);
-    REQUIRE(r.exit_code == 0);
-    fs::remove_all(out);
-  }
   const auto mutations = drive_mutations(valid);
-  const auto cases = cross(mutations, programs, valid);
-  const auto results = run_cases(cases, t / "work");
+  const auto results = run_matrix(mutations, programs, valid, t / "work");
   report(results, "KITTI drive (" + std::to_string(mutations.size()) + " mutations x " + std::to_string(programs.size()) +
                       " programs)");
   check_results(results);
@@ -1020,13 +1025,7 @@ TEST_CASE("bad-input matrix: scan folders, trajectories, bags, datasets, map fil
   const auto kitti = [drive](const fs::path&) { return "--kitti " + drive.string(); };
   std::vector<Result> all;
   auto run = [&](const std::vector<Mutation>& mutations, const std::vector<Program>& programs, const fs::path& valid) {
-    for (const Program& p : programs) {  // the valid input passes
-      const auto r = test::run_command(p.command(valid, t / "valid-out"));
-      INFO(p.command(valid, t / "valid-out") << "\n" << r.output);
-      REQUIRE(r.exit_code == 0);
-      fs::remove_all(t / "valid-out");
-    }
-    auto results = run_cases(cross(mutations, programs, valid), t / "work");
+    auto results = run_matrix(mutations, programs, valid, t / "work");
     all.insert(all.end(), results.begin(), results.end());
   };
 
