@@ -153,3 +153,4 @@ install(FILES ${CMAKE_CURRENT_BINARY_DIR}/segmapConfig.cmake
               ${CMAKE_CURRENT_BINARY_DIR}/segmapConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/segmap)
 add_subdirectory(ros)
+add_subdirectory(python)

@@ -37,6 +37,8 @@ PACKAGES=(
   libpcl-dev            # PCD/PLY prior maps (--map-cloud, pcl::io); test oracles, ICP refinement
   # plots and interop checks
   python3-matplotlib python3-h5py hdf5-tools
+  # the segmap Python module (libsegmap/python, docs/python.md), its tests and examples
+  python3-dev pybind11-dev python3-numpy python3-pytest python3-open3d
   libjs-three           # three.js r111 (MIT), inlined into the browser viewer's page at build time (docs/viewer.md)
 )
 # The viewer's headless-browser tests: Debian's Chromium (WebGL on the CPU through its SwiftShader).

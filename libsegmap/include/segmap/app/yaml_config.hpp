@@ -169,11 +169,22 @@ struct Override {
 /// Defaults, then the file (if any), then each override in order; validated. A value out of range is
 /// reported against whatever set it last (the file and line, or the override), not the last override.
 template <class S>
+void validate_assigned(const S& cfg, const std::vector<std::pair<std::string, std::string>>& assigned);
+
+template <class S>
 S load_labelled_config(const std::string& file, const std::vector<Override>& overrides) {
   S cfg;
   std::vector<std::pair<std::string, std::string>> assigned;  // (key, where), in order of assignment
   if (!file.empty()) apply_yaml(load_yaml_file(file), cfg, file, &assigned);
   for (const Override& o : overrides) apply_yaml(override_node(o.assignment, o.source), cfg, o.source, &assigned);
+  validate_assigned(cfg, assigned);
+  return cfg;
+}
+
+/// config::validate, its error prefixed by where the offending key was set last (`assigned`: (full key,
+/// "file: line N" or the --set), as apply_yaml collects them), else "defaults".
+template <class S>
+void validate_assigned(const S& cfg, const std::vector<std::pair<std::string, std::string>>& assigned) {
   try {
     config::validate(cfg);
   } catch (const ConfigError& e) {
@@ -186,7 +197,6 @@ S load_labelled_config(const std::string& file, const std::vector<Override>& ove
     }
     throw ConfigError(where + ": " + printable(msg, 1000));
   }
-  return cfg;
 }
 
 /// The same with plain "key=value" strings, each called "--set key=value".
