@@ -27,7 +27,7 @@ message(STATUS "segmap: Python module for ${Python_EXECUTABLE} (${Python_VERSION
 set(SEGMAP_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
 pybind11_add_module(segmap_python MODULE NO_EXTRAS
   src/module.cpp src/arrays.cpp src/bind_config.cpp src/bind_io.cpp src/bind_segmentation.cpp
-  src/bind_description.cpp src/bind_recognition.cpp src/bind_localization.cpp)
+  src/bind_description.cpp src/bind_recognition.cpp src/bind_localization.cpp src/bind_evaluation.cpp)
 # The apps' folder: localize_config.hpp, segmap-localize's whole configuration (LocalizeConfig).
 target_include_directories(segmap_python PRIVATE ${PROJECT_SOURCE_DIR}/libsegmap/apps)
 target_link_libraries(segmap_python PRIVATE segmap segmap_cnn segmap_source segmap_app segmap_warnings)

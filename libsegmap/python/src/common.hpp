@@ -89,5 +89,6 @@ void bind_description(py::module_& m);
 void bind_recognition(py::module_& m);
 void bind_localization(py::module_& m);
 void bind_odometry(py::module_& m);
+void bind_evaluation(py::module_& m);
 
 }  // namespace segmap::python

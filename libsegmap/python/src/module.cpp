@@ -38,4 +38,5 @@ PYBIND11_MODULE(_segmap, m) {
   bind_recognition(m);
   bind_localization(m);
   bind_odometry(m);
+  bind_evaluation(m);
 }
