@@ -80,7 +80,7 @@ Pose to_pose(const py::handle& obj, const char* arg) {
   for (int r = 0; r < 4; ++r)
     for (int c = 0; c < 4; ++c) m(r, c) = a.at(r, c);
   const std::string problem = rigid_transform_problem(m.topRows<3>());
-  if (!problem.empty()) throw py::value_error(std::string(arg) + ": " + problem);
+  if (!problem.empty()) throw py::value_error(std::string(arg) + ": not a rigid transform: " + problem);
   if (m(3, 0) != 0 || m(3, 1) != 0 || m(3, 2) != 0 || m(3, 3) != 1)
     throw py::value_error(std::string(arg) + ": the last row of a rigid transform is [0, 0, 0, 1]");
   Pose p = Pose::Identity();
