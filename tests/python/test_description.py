@@ -37,7 +37,7 @@ def test_eigen_descriptors_equal_segmap_evals(eval_descriptors, dataset_tiny):
 
 
 def test_cnn_descriptors_equal_segmap_evals(eval_descriptors, dataset_tiny, tiny_model):
-    segments = dataset_segments(dataset_tiny, 1500)
+    segments = dataset_segments(dataset_tiny, 1536)  # whole chunks of 512, as segmap-eval describes
     d = segmap.CnnDescriber(tiny_model)
     assert d.name.startswith("cnn") and d.dim == 16 and d.can_reconstruct and d.can_classify
     # segmap-eval describes in chunks of 512; batches do not change a descriptor.

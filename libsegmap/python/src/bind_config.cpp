@@ -51,8 +51,14 @@ void bind_configs(py::module_& m) {
   bind_config<description::CnnDescriberConfig>(m, "CnnDescriberConfig", "The TorchScript CNN descriptor.");
   bind_config<recognition::SegmentMapConfig>(m, "SegmentMapConfig", "The segment map: duplicates, storage, index.");
   bind_config<localization::LocalizerConfig>(m, "LocalizerConfig", "Retrieval, geometric verification and ICP.");
-  bind_config<localization::SegMapSystemConfig>(
+  auto sys = bind_config<localization::SegMapSystemConfig>(
       m, "SystemConfig", "The online system (SegMapSystem): mode, segmentation, localizer, map, loop closure, pose graph.");
+  sys.def_property_readonly("segmentation", [](const localization::SegMapSystemConfig& c) { return c.segmentation; },
+                            "The SegmentationConfig part (a copy).");
+  sys.def_property_readonly("localizer", [](const localization::SegMapSystemConfig& c) { return c.localizer; },
+                            "The LocalizerConfig part (a copy).");
+  sys.def_property_readonly("map", [](const localization::SegMapSystemConfig& c) { return c.map; },
+                            "The SegmentMapConfig part (a copy).");
   bind_config<odometry::LidarOdometryConfig>(m, "OdometryConfig", "The LiDAR odometry (docs/odometry.md).");
   bind_config<localization::QueryEvaluationConfig>(m, "QueryEvaluationConfig",
                                                    "How map-query localizations are scored (revisits, correctness).");
@@ -62,6 +68,12 @@ void bind_configs(py::module_& m) {
       "top level, and the descriptor, odometry, evaluation and export sections.");
   c.def_property_readonly("system", [](const app::LocalizeRunConfig& cfg) { return cfg.system; },
                           "The SystemConfig part (a copy).");
+  c.def_property_readonly("segmentation", [](const app::LocalizeRunConfig& cfg) { return cfg.system.segmentation; },
+                          "The SegmentationConfig part (a copy).");
+  c.def_property_readonly("localizer", [](const app::LocalizeRunConfig& cfg) { return cfg.system.localizer; },
+                          "The LocalizerConfig part (a copy).");
+  c.def_property_readonly("map", [](const app::LocalizeRunConfig& cfg) { return cfg.system.map; },
+                          "The SegmentMapConfig part (a copy).");
   c.def_property_readonly("odometry", [](const app::LocalizeRunConfig& cfg) { return cfg.odometry; },
                           "The OdometryConfig part (a copy).");
   c.def_property_readonly("eigen", [](const app::LocalizeRunConfig& cfg) { return cfg.eigen; },

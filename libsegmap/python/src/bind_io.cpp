@@ -95,12 +95,20 @@ void bind_io(py::module_& m) {
       .def("time", &io::KittiSequence::time, py::arg("frame"), "Seconds (0.1 s a frame without times).")
       .def(
           "read_scan",
-          [](const io::KittiSequence& s, std::size_t frame, bool labels, bool deskew) {
+          [](const io::KittiSequence& s, std::size_t frame, bool labels, bool deskew, const py::handle& motion) {
+            if (!motion.is_none()) {
+              const Pose T = to_pose(motion, "motion");
+              py::gil_scoped_release release;
+              return s.read_scan_deskewed(frame, T, labels);
+            }
+            py::gil_scoped_release release;
             return deskew ? s.read_scan_deskewed(frame, labels) : s.read_scan(frame, labels);
           },
-          py::arg("frame"), py::arg("labels") = true, py::arg("deskew") = false, py::call_guard<py::gil_scoped_release>(),
+          py::arg("frame"), py::arg("labels") = true, py::arg("deskew") = false, py::arg("motion") = py::none(),
           "Reads a frame's scan (and its labels). deskew=True: de-skewed with the sequence's own motion when "
-          "needs_deskew (as the programs do for a scan placed with these poses).")
+          "needs_deskew (as the programs do for a scan placed with these poses); motion (4, 4): de-skewed with this "
+          "revolution motion instead when needs_deskew, e.g. another sequence's revolution_motion(frame) for a scan "
+          "placed with that sequence's poses (an odometry).")
       .def("revolution_motion", [](const io::KittiSequence& s, std::size_t frame) { return from_pose(s.revolution_motion(frame)); },
            py::arg("frame"), "The sensor's motion over the frame's revolution (from the poses), (4, 4).")
       .def("without_poses", &io::KittiSequence::without_poses,
@@ -218,6 +226,15 @@ void bind_io(py::module_& m) {
   m.def(
       "segment_class_of", [](std::uint16_t semantic_id) { return static_cast<int>(segment_class_of(semantic_id)); },
       py::arg("semantic_id"), "The paper's class of a SemanticKITTI id: 0 other, 1 vehicle, 2 building.");
+  m.def(
+      "segment_class_colour",
+      [](int semantic_class) {
+        const auto c = segment_class_colour(semantic_class);
+        return py::make_tuple(c[0], c[1], c[2]);
+      },
+      py::arg("semantic_class"),
+      "(r, g, b) 0-255 of a class in exported clouds and the viewer: other green, vehicle red, building blue, "
+      "unknown grey.");
   m.def("segment_class_name", &segment_class_label, py::arg("semantic_class"),
         "'unknown' (-1), 'other', 'vehicle', 'building'.");
   m.def("semantic_name", &semantic_name, py::arg("semantic_id"), "SemanticKITTI's name of an id ('car', ...).");
