@@ -33,9 +33,6 @@ import segmap
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT_CONFIG = os.path.join(REPO, "configs", "segmentation", "kitti.yaml")
 
-# segment_class_colour() of libsegmap/src/io/semantic_classes.cpp (not in the bindings).
-CLASS_COLOURS = {0: (110, 190, 90), 1: (220, 60, 50), 2: (90, 130, 220)}
-UNKNOWN_COLOUR = (170, 170, 170)
 CLASS_ORDER = (1, 2, 0, -1)  # vehicle, building, other, unknown
 PLOT_POINTS = 1500  # at most this many points a panel (evenly strided: deterministic)
 
@@ -186,7 +183,7 @@ def class_name(c):
 
 
 def colour(c):
-    return np.array(CLASS_COLOURS.get(int(c), UNKNOWN_COLOUR)) / 255.0
+    return np.array(segmap.segment_class_colour(int(c))) / 255.0
 
 
 def progress(what, done, total, t0):

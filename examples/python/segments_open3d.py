@@ -30,9 +30,6 @@ import segmap
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT_CONFIG = os.path.join(REPO, "configs", "segmentation", "kitti.yaml")
 
-# segment_class_colour() of libsegmap/src/io/semantic_classes.cpp (not in the bindings).
-CLASS_COLOURS = {0: (110, 190, 90), 1: (220, 60, 50), 2: (90, 130, 220)}
-UNKNOWN_COLOUR = (170, 170, 170)
 WIDTH, HEIGHT = 1280, 800
 RENDERERS = ("offscreen", "visualizer", "matplotlib")
 
@@ -82,7 +79,7 @@ def main():
 
     points = np.concatenate([s.points for s in segments]).astype(np.float64)
     classes = np.concatenate([np.full(len(s), s.semantic_class, dtype=np.int64) for s in segments])
-    colours = np.array([CLASS_COLOURS.get(int(c), UNKNOWN_COLOUR) for c in classes], dtype=np.float64) / 255.0
+    colours = np.array([segmap.segment_class_colour(int(c)) for c in classes], dtype=np.float64) / 255.0
     counts = {c: int(sum(1 for s in segments if s.semantic_class == c)) for c in (0, 1, 2, -1)}
     summary = ", ".join(f"{n} {segmap.segment_class_name(c)}" for c, n in counts.items() if n)
     print(f"{len(segments)} segments ({summary}), {len(points)} points after frame {frames[-1]}", file=sys.stderr)
@@ -208,7 +205,7 @@ def render_visualizer(o3d, pcd, camera):
 
 def legend_handles():
     from matplotlib.patches import Patch
-    return [Patch(color=np.array(CLASS_COLOURS.get(c, UNKNOWN_COLOUR)) / 255.0, label=segmap.segment_class_name(c))
+    return [Patch(color=np.array(segmap.segment_class_colour(c)) / 255.0, label=segmap.segment_class_name(c))
             for c in (0, 1, 2, -1)]
 
 

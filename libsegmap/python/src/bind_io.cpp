@@ -202,7 +202,7 @@ void bind_io(py::module_& m) {
             for (py::ssize_t i = 0; i < a.shape(0); ++i) l.push_back(PointLabel::decode(a.at(i)));
             w.write_labels(frame, l);
           },
-          py::arg("frame"), py::arg("labels"))
+          py::arg("frame"), py::arg("labels"), "labels/<frame>.label from (N,) uint32 SemanticKITTI labels.")
       .def(
           "write_poses",
           [](const io::KittiWriter& w, const py::handle& poses) {
@@ -213,7 +213,7 @@ void bind_io(py::module_& m) {
       .def(
           "write_times",
           [](const io::KittiWriter& w, const std::vector<double>& times) { w.write_times(times); },
-          py::arg("times"))
+          py::arg("times"), "times.txt from seconds, one a scan (strictly increasing).")
       .def(
           "write_calibration",
           [](const io::KittiWriter& w, const py::handle& tr) {
