@@ -31,6 +31,8 @@ fi
 # With Chromium (the browser viewer's headless tests, tests/viewer) and ROS 1 (bags, segmap_node: tests/rosbag,
 # tests/ros), which the build then requires, so that a missing package fails here instead of skipping those tests.
 scripts/install-deps.sh --viewer-tests --ros
+# The Python module is required too (not in the sanitized build, which cannot load into Python).
+[ ${#BUILD_ARGS[@]} -eq 0 ] && BUILD_ARGS=(-DSEGMAP_REQUIRE_PYTHON=ON)
 scripts/build.sh -DSEGMAP_REQUIRE_ROS=ON "${BUILD_ARGS[@]}"
 (cd "${SEGMAP_BUILD_DIR:-build}" && ctest --output-on-failure -j "$(nproc)" "${SELECT[@]}" "$@")
 if [ $# -eq 0 ] && [ "${SEGMAP_TEST_FUZZ:-1}" != 0 ]; then  # not with a ctest selection

@@ -7,6 +7,11 @@ option(SEGMAP_REQUIRE_PYTHON "Fail the configuration when the Python module cann
 if(NOT SEGMAP_BUILD_PYTHON)
   return()
 endif()
+if(SEGMAP_SANITIZE)
+  # An instrumented extension cannot load into Debian's uninstrumented interpreter.
+  message(STATUS "segmap: Python module not built with SEGMAP_SANITIZE")
+  return()
+endif()
 # Debian's interpreter, not another one first on PATH (pyenv and the like): the module is built for it.
 if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
   set(Python_EXECUTABLE /usr/bin/python3)
@@ -23,6 +28,7 @@ if(NOT Python_FOUND OR NOT pybind11_FOUND)
   return()
 endif()
 message(STATUS "segmap: Python module for ${Python_EXECUTABLE} (${Python_VERSION}), pybind11 ${pybind11_VERSION}")
+set(SEGMAP_PYTHON_EXECUTABLE ${Python_EXECUTABLE} CACHE INTERNAL "The interpreter the module is built for (tests/python)")
 
 set(SEGMAP_PYTHON_DIR ${CMAKE_BINARY_DIR}/python)
 pybind11_add_module(segmap_python MODULE NO_EXTRAS
