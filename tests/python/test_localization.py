@@ -155,3 +155,21 @@ def test_the_describer_outlives_python_references(sim_tiny):
         system.process(scan.points, seq.pose(f), seq.time(f), f)
     system.finish()
     assert system.scans == 30 and system.poses.shape == (30, 4, 4) and len(system.map) > 0
+
+
+def test_a_map_read_from_python_keeps_its_owner_alive(sim_tiny, tmp_path):
+    seq = segmap.open_kitti(sim_tiny, "00")
+    system = segmap.System(segmap.SystemConfig(mode="online"), segmap.EigenDescriber())
+    for f in range(40):
+        system.process(seq.read_scan(f).points, seq.pose(f), seq.time(f), f)
+    system.finish()
+    m = system.map
+    n, ids, alive = len(m), m.ids.copy(), m.alive.copy()
+    del system
+    import gc
+    gc.collect()
+    assert len(m) == n > 0 and np.array_equal(m.ids, ids)  # the system lives as long as its map is held
+    m.save(str(tmp_path / "map.segmap"), segmap.EigenDescriber())
+    inner = segmap.load_map(str(tmp_path / "map.segmap")).map  # the MapFile is gone, its map is not
+    gc.collect()
+    assert len(inner) == n and np.array_equal(inner.ids, ids[alive])  # the file holds the live segments
