@@ -24,7 +24,7 @@
 #                  a step is reused whatever the options: a different --model needs --force).
 #
 # Heavy steps run under nice -n 10, one after another. Same seed, same output. Took 27 min on
-# the shared 2-core machine with CNN and SegMini (docs/localization.md has the timings).
+# the shared 2-core machine with CNN and SegMini (docs/benchmarks.md, "Localization", has the timings).
 set -euo pipefail
 SRC=$(cd "$(dirname "$0")/.." && pwd)
 BUILD_DIR=${SEGMAP_BUILD_DIR:-$SRC/build}
