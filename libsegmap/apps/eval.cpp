@@ -323,15 +323,9 @@ int main(int argc, char** argv) {
     // Plots from the CSVs with Debian's matplotlib; the CSVs stand on their own without it.
     std::string script = SEGMAP_PLOT_EVAL_SCRIPT;
     if (!fs::exists(script)) script = (fs::path(argv[0]).parent_path() / "../share/segmap/plot_eval.py").string();
-    // Debian's interpreter, where python3-matplotlib lives (a python3 earlier on PATH may lack it).
-    const char* py = std::getenv("SEGMAP_PYTHON");
-    const std::string cmd = std::string(py && *py ? py : "/usr/bin/python3") + " " + script + " " + out.string() +
-                            (cfg.box_plot.empty() ? "" : " --box " + cfg.box_plot);
-    const int rc = std::system(cmd.c_str());
-    if (rc != 0)
-      app::warn("plots not made (" + cmd + " exited with " + std::to_string(rc) +
-                "); install python3-matplotlib (apt-get install python3-matplotlib); the CSVs are complete");
-    else
+    std::vector<std::string> plot_args{out.string()};
+    if (!cfg.box_plot.empty()) plot_args.insert(plot_args.end(), {"--box", cfg.box_plot});
+    if (app::run_python_script(script, plot_args))
       std::printf("\nwrote %s/{roc,kneighbours,kneighbours_box}.png and the CSVs\n", out.c_str());
     return 0;
   });

@@ -48,14 +48,7 @@ void plot(const fs::path& out, const char* argv0) {
     app::warn("plot_losses.py not found: no loss plot (metrics.csv is written)");
     return;
   }
-  // Debian's interpreter, where python3-matplotlib lives (a python3 earlier on PATH may lack it).
-  const char* py = std::getenv("SEGMAP_PYTHON");
-  const std::string cmd = std::string(py && *py ? py : "/usr/bin/python3") + " '" + script.string() + "' '" + (out / "metrics.csv").string() + "' '" +
-                          (out / "loss.png").string() + "'";
-  const int rc = std::system(cmd.c_str());
-  if (rc != 0)
-    app::warn("the loss plot failed (is python3-matplotlib installed? apt-get install python3-matplotlib); "
-              "metrics.csv is complete, re-run: " + cmd);
+  app::run_python_script(script.string(), {(out / "metrics.csv").string(), (out / "loss.png").string()});
 }
 
 std::string own_executable(const char* argv0) {

@@ -111,7 +111,7 @@ bool run_python_script(const std::string& script, const std::vector<std::string>
   for (const std::string& a : args) cmd += " " + quote(a);
   const int rc = std::system(cmd.c_str());
   if (rc != 0) {
-    warn("plotting failed (" + cmd + " exited with " + std::to_string(rc) +
+    warn("plots not made (" + cmd + " exited with " + std::to_string(rc) +
          "); is python3-matplotlib installed (apt-get install python3-matplotlib)? The CSV files are kept");
     return false;
   }
