@@ -248,7 +248,7 @@ def main():
             lines.append("| %s | %s | **%s** | %s | %s | %s | %s | %s | %s | %s / %s | %s | %s / %s | %s |" % (
                 label, g("threshold") or "-", fmt(g("recall_revisit")), fmt(g("recall_revisit_paper")),
                 fmt(g("recall_revisit_same")), fmt(g("recall_revisit_opposite")), fmt(g("recall_all")), fmt(g("precision_1m"), "%.4f"), fmt(g("precision_3m"), "%.4f"),
-                fmt(g("median_error_m")), fmt(g("p90_error_m")), fmt(g("median_yaw_error_deg"), "%.2f"),
+                fmt(g("median_error_m")), fmt(g("p90_error_m")), fmt(g("median_rotation_error_deg"), "%.2f"),
                 g("localized") or "-", g("queries") or "-", best_at_precision(d, key)))
         t = targets(ms)
         if t:

@@ -7,17 +7,12 @@
 #include <sstream>
 
 #include "segmap/app/cli.hpp"
+#include "segmap/common/pose_math.hpp"
 #include "segmap/common/types.hpp"
 #include "segmap/localization/localizer.hpp"
 #include "segmap/recognition/segment_map.hpp"
 
 namespace segmap::app {
-
-/// Rotation angle of a^-1 b [deg].
-inline double yaw_deg(const Pose& a, const Pose& b) {
-  const Eigen::AngleAxisd aa((a.inverse() * b).rotation());
-  return aa.angle() * 180.0 / M_PI;
-}
 
 /// `x,y,z,qx,qy,qz,qw` of a pose.
 inline void pose_cols(std::ostringstream& os, const Pose& p) {

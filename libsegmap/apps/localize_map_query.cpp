@@ -161,9 +161,9 @@ std::string run_map_query(const io::KittiSequence& gt_seq, const io::KittiSequen
     if (est) {
       o.has_estimate = true;
       o.error_m = (est->translation() - gt.translation()).norm();
-      o.yaw_error_deg = yaw_deg(*est, gt);
+      o.rotation_error_deg = rotation_angle_deg(*est, gt);
       pose_cols(csv, *est);
-      csv << "," << inliers << "," << o.error_m << "," << o.yaw_error_deg << tail;
+      csv << "," << inliers << "," << o.error_m << "," << o.rotation_error_deg << tail;
     } else {
       csv << ",,,,,,," << inliers << ",," << tail;
     }

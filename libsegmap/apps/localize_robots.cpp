@@ -86,7 +86,7 @@ std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::v
         ++associations;
         ++robot_assoc[r];
         pose_cols(csv, est);
-        csv << "," << res.inliers << "," << e << "," << yaw_deg(est, gt) << "\n";
+        csv << "," << res.inliers << "," << e << "," << rotation_angle_deg(est, gt) << "\n";
       } else {
         csv << ",,,,,,," << res.clique_size << ",,\n";
       }

@@ -335,7 +335,7 @@ TEST_CASE("localization evaluation: recall and precision: a hand-counted case an
       o.has_estimate = u(rng) < 0.9;
       o.score = higher ? clique(rng) : u(rng);
       o.error_m = u(rng) < 0.02 ? nan : err(rng) * err(rng);
-      o.yaw_error_deg = err(rng);
+      o.rotation_error_deg = err(rng);
       o.opposite_direction = u(rng) < 0.4;
     }
     const double th = higher ? clique(rng) : u(rng);

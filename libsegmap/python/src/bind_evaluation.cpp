@@ -91,7 +91,7 @@ void bind_evaluation(py::module_& m) {
         d["precision_correct"] = s.precision_correct;
         d["median_error_m"] = s.median_error_m;
         d["p90_error_m"] = s.p90_error_m;
-        d["median_rotation_error_deg"] = s.median_yaw_error_deg;
+        d["median_rotation_error_deg"] = s.median_rotation_error_deg;
         d["yaml"] = localization::query_summary_yaml(s, config);
         return d;
       },

@@ -112,7 +112,7 @@ QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double
   QuerySummary s;
   s.threshold = threshold;
   s.queries = outcomes.size();
-  std::vector<double> errors, yaws;
+  std::vector<double> errors, rotation_errors;
   for (const QueryOutcome& q : outcomes) {
     const bool revisit = q.nearest_map_m <= c.revisit_radius_m;
     const bool revisit_paper = q.nearest_map_m <= c.revisit_radius_paper_m;
@@ -128,7 +128,7 @@ QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double
     }
     ++s.localized;
     errors.push_back(q.error_m);
-    if (std::isfinite(q.yaw_error_deg)) yaws.push_back(q.yaw_error_deg);
+    if (std::isfinite(q.rotation_error_deg)) rotation_errors.push_back(q.rotation_error_deg);
     if (!revisit) ++s.localized_non_revisit;
     s.within_precise += q.error_m <= c.precise_within_m;
     if (q.error_m <= c.correct_within_m) {
@@ -148,7 +148,7 @@ QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double
   s.precision_correct = ratio(s.correct, s.localized);
   s.median_error_m = median(errors);
   s.p90_error_m = percentile_nearest_rank(errors, 0.9);
-  s.median_yaw_error_deg = median(yaws);
+  s.median_rotation_error_deg = median(rotation_errors);
   return s;
 }
 
@@ -222,7 +222,7 @@ std::string query_summary_yaml(const QuerySummary& s, const QueryEvaluationConfi
          ", precision_" + metres(c.correct_within_m) + ": " + num(s.precision_correct, "%.4f", "null") +
          ", median_error_m: " + num(s.median_error_m, "%.3f", "null") +
          ", p90_error_m: " + num(s.p90_error_m, "%.3f", "null") +
-         ", median_yaw_error_deg: " + num(s.median_yaw_error_deg, "%.3f", "null") + "}\n";
+         ", median_rotation_error_deg: " + num(s.median_rotation_error_deg, "%.3f", "null") + "}\n";
 }
 
 RetrievalHits retrieval_hits(const std::vector<Eigen::Vector3d>& true_centroids,

@@ -122,7 +122,7 @@ struct QueryOutcome {
   bool has_estimate = false;
   double score = 0.0;
   double error_m = 0.0;        ///< position error of the estimate
-  double yaw_error_deg = 0.0;  ///< rotation error of the estimate (angle of R_true^-1 R_est)
+  double rotation_error_deg = 0.0;  ///< rotation error of the estimate (angle of R_true^-1 R_est)
   bool opposite_direction = false;  ///< heading opposite to the nearest map scan's (QueryRevisit)
 };
 
@@ -140,7 +140,7 @@ struct QuerySummary {
   double recall_revisit = 0, recall_revisit_paper = 0, recall_all = 0;
   double recall_revisit_same = 0, recall_revisit_opposite = 0;
   double precision_precise = 0, precision_correct = 0;
-  double median_error_m = 0, p90_error_m = 0, median_yaw_error_deg = 0;  ///< of the localized
+  double median_error_m = 0, p90_error_m = 0, median_rotation_error_deg = 0;  ///< of the localized
 };
 
 QuerySummary summarize_queries(const std::vector<QueryOutcome>& outcomes, double threshold, ScoreOrder order,
