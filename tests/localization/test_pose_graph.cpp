@@ -168,3 +168,108 @@ TEST_CASE("closures with a few degrees of heading error do not bend the rest of 
   CHECK(e_pg[lap + 25] < 1.0);
   CHECK(e_od[lap + 25] > 2.0);
 }
+
+namespace {
+// The oracle: the same least-squares problem solved by dense Gauss-Newton with numerical derivatives.
+// Each edge i -> j with measurement (t_ij, q_ij) has the residual
+//   [ (R_i^T (t_j - t_i) - t_ij) / sigma_t ;  2 vec(q_ij^-1 q_i^-1 q_j) / sigma_r ]
+// (the header's definition), sigmas as PoseGraphConfig sets them; pose 0 is held. A pose is perturbed
+// by (dt, dw): t + dt, q * exp(dw / 2).
+struct OracleEdge {
+  std::size_t i, j;
+  Pose meas;
+  double st, sr;
+};
+
+Eigen::Matrix<double, 6, 1> edge_residual(const OracleEdge& e, const PoseList& x) {
+  const Eigen::Quaterniond qi(x[e.i].rotation()), qj(x[e.j].rotation()), qm(e.meas.rotation());
+  Eigen::Matrix<double, 6, 1> r;
+  r.head<3>() = (x[e.i].rotation().transpose() * (x[e.j].translation() - x[e.i].translation()) - e.meas.translation()) / e.st;
+  r.tail<3>() = 2.0 * (qm.conjugate() * qi.conjugate() * qj).vec() / e.sr;
+  return r;
+}
+
+Pose perturbed(const Pose& p, const Eigen::Matrix<double, 6, 1>& d) {
+  Pose out = p;
+  out.translation() += d.head<3>();
+  const double angle = d.tail<3>().norm();
+  if (angle > 0) out.linear() = p.rotation() * Eigen::AngleAxisd(angle, d.tail<3>() / angle).toRotationMatrix();
+  return out;
+}
+
+double total_cost(const std::vector<OracleEdge>& edges, const PoseList& x) {
+  double c = 0;
+  for (const auto& e : edges) c += 0.5 * edge_residual(e, x).squaredNorm();
+  return c;
+}
+
+PoseList gauss_newton(const std::vector<OracleEdge>& edges, PoseList x) {
+  const std::size_t n = x.size(), dim = 6 * (n - 1), m = 6 * edges.size();
+  for (int iteration = 0; iteration < 100; ++iteration) {
+    Eigen::VectorXd r(m);
+    for (std::size_t k = 0; k < edges.size(); ++k) r.segment<6>(6 * k) = edge_residual(edges[k], x);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, dim);
+    const double h = 1e-7;
+    for (std::size_t p = 1; p < n; ++p)
+      for (int a = 0; a < 6; ++a) {
+        Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+        d[a] = h;
+        PoseList plus = x, minus = x;
+        plus[p] = perturbed(x[p], d);
+        minus[p] = perturbed(x[p], -d);
+        for (std::size_t k = 0; k < edges.size(); ++k)
+          J.block<6, 1>(6 * k, 6 * (p - 1) + a) = (edge_residual(edges[k], plus) - edge_residual(edges[k], minus)) / (2 * h);
+      }
+    const Eigen::VectorXd step = (J.transpose() * J).ldlt().solve(-J.transpose() * r);
+    for (std::size_t p = 1; p < n; ++p) x[p] = perturbed(x[p], step.segment<6>(6 * (p - 1)));
+    if (step.norm() < 1e-12) break;
+  }
+  return x;
+}
+}  // namespace
+
+TEST_CASE("the pose graph's optimum is a dense Gauss-Newton solve's", "[localization][pose_graph][oracle]") {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  PoseGraphConfig cfg;
+  cfg.robust_loss = "none";   // the oracle solves plain least squares
+  cfg.reject_outliers = false;
+  cfg.max_iterations = 200;
+  const PoseList truth = circle_drive(8, 6.0);  // 8 poses, 1 m apart on a tight circle: the loop closes
+  auto noisy = [&](const Pose& T, double sigma_t, double sigma_r) {
+    Pose out = T;
+    out.translation() += sigma_t * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    const Eigen::Vector3d w = sigma_r * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    out.linear() = T.rotation() * Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix();
+    return out;
+  };
+  PoseGraph graph(cfg);
+  std::vector<OracleEdge> edges;
+  graph.add_pose(truth[0]);
+  for (std::size_t i = 1; i < truth.size(); ++i) {
+    const Pose meas = noisy(truth[i - 1].inverse() * truth[i], 0.05, 0.01);
+    graph.add_pose_with_odometry(meas);
+    const double step = meas.translation().norm();
+    edges.push_back({i - 1, i, meas, cfg.odometry_sigma_m + cfg.odometry_sigma_m_per_m * step,
+                     cfg.odometry_sigma_rad + cfg.odometry_sigma_rad_per_m * step});
+  }
+  for (const auto& [i, j] : {std::pair<std::size_t, std::size_t>{7, 0}, {6, 1}}) {
+    const Pose meas = noisy(truth[i].inverse() * truth[j], 0.1, 0.02);
+    graph.add_loop_closure(i, j, meas);
+    edges.push_back({i, j, meas, cfg.loop_sigma_m, cfg.loop_sigma_rad});
+  }
+  const PoseList start = graph.poses();
+  const double cost_before = total_cost(edges, start);
+  const PoseGraphSummary s = graph.optimize();
+  REQUIRE(s.usable);
+  const PoseList oracle = gauss_newton(edges, start);
+  const PoseList ours = graph.poses();
+  CHECK(total_cost(edges, oracle) < 0.5 * cost_before);  // the closures moved the poses
+  CHECK(total_cost(edges, ours) == Approx(total_cost(edges, oracle)).epsilon(1e-6));
+  CHECK(s.final_cost == Approx(total_cost(edges, oracle)).epsilon(1e-6));
+  for (std::size_t i = 0; i < ours.size(); ++i) {
+    INFO("pose " << i);
+    CHECK((ours[i].translation() - oracle[i].translation()).norm() < 1e-6);
+    CHECK(Eigen::AngleAxisd(ours[i].rotation().transpose() * oracle[i].rotation()).angle() < 1e-6);
+  }
+}

@@ -118,3 +118,86 @@ TEST_CASE("a saved Scan Context database answers queries as the database it was 
   CHECK_THROWS_WITH(append_scan_context_database(file, Pose::Identity(), d), Catch::Contains("sectors"));
   std::filesystem::remove_all(dir);
 }
+
+namespace {
+// The oracles, written from the definition: bin (ring, sector) holds the largest z + height_offset_m of the
+// points whose horizontal range r lies in [ring, ring + 1) * max_range / rings and whose azimuth in [0, 2 pi)
+// lies in [sector, sector + 1) * 2 pi / sectors (0 when none); the distance is, minimised over the shifts s,
+// the mean over the columns j non-empty in a and b of 1 - cos(a_j, b_{j+s}).
+Eigen::MatrixXf direct_image(const PointCloud& points, const ScanContextConfig& c) {
+  Eigen::MatrixXf img = Eigen::MatrixXf::Zero(c.rings, c.sectors);
+  const double ring_m = c.max_range_m / c.rings, sector_rad = 2 * M_PI / c.sectors;
+  for (int ring = 0; ring < c.rings; ++ring)
+    for (int sector = 0; sector < c.sectors; ++sector)
+      for (const PointXYZI& p : points) {
+        const double r = std::sqrt(double(p.x) * p.x + double(p.y) * p.y);
+        double a = std::atan2(double(p.y), double(p.x));
+        if (a < 0) a += 2 * M_PI;
+        if (r > 0 && r >= ring * ring_m && r < (ring + 1) * ring_m && a >= sector * sector_rad &&
+            a < (sector + 1) * sector_rad)
+          img(ring, sector) = std::max(img(ring, sector), float(p.z + c.height_offset_m));
+      }
+  return img;
+}
+
+double direct_distance(const Eigen::MatrixXf& a, const Eigen::MatrixXf& b, int& best_shift) {
+  double best = 1.0;
+  best_shift = 0;
+  const int sectors = int(a.cols());
+  for (int s = 0; s < sectors; ++s) {
+    double sum = 0;
+    int used = 0;
+    for (int j = 0; j < sectors; ++j) {
+      double dot = 0, na = 0, nb = 0;
+      for (int r = 0; r < a.rows(); ++r) {
+        dot += double(a(r, j)) * b(r, (j + s) % sectors);
+        na += double(a(r, j)) * a(r, j);
+        nb += double(b(r, (j + s) % sectors)) * b(r, (j + s) % sectors);
+      }
+      if (na == 0 || nb == 0) continue;
+      sum += 1 - dot / std::sqrt(na * nb);
+      ++used;
+    }
+    if (used && sum / used < best) {
+      best = sum / used;
+      best_shift = s;
+    }
+  }
+  return best;
+}
+}  // namespace
+
+TEST_CASE("Scan Context's image and distance equal direct implementations", "[localization][scancontext][oracle]") {
+  ScanContextConfig c;
+  c.rings = 10;
+  c.sectors = 24;
+  c.max_range_m = 70.0;
+  const PointCloud a = place(3, yaw_pose(0.0, 0, 0)), b = place(3, yaw_pose(0.7, 2.0, -1.0)), other = place(9, yaw_pose(0, 0, 0));
+  for (const PointCloud* cloud : {&a, &b, &other}) {
+    const ScanContextDescriptor d = make_scan_context(*cloud, c);
+    const Eigen::MatrixXf img = direct_image(*cloud, c);
+    CHECK((d.image - img).cwiseAbs().maxCoeff() == 0.f);
+    CHECK((d.ring_key - img.rowwise().mean()).cwiseAbs().maxCoeff() < 1e-5f);
+    CHECK(img.maxCoeff() > 0.f);
+  }
+  const auto da = make_scan_context(a, c), db = make_scan_context(b, c), dother = make_scan_context(other, c);
+  for (const auto& [x, y] : {std::pair{&da, &db}, {&db, &da}, {&da, &dother}, {&dother, &db}}) {
+    int shift = -1, oracle_shift = -2;
+    const double d = scan_context_distance(*x, *y, &shift);
+    const double o = direct_distance(x->image, y->image, oracle_shift);
+    CHECK(d == Approx(o).margin(1e-9));
+    CHECK(shift == oracle_shift);
+  }
+  // A place and its copy turned by exactly 5 sectors: distance 0 at that shift.
+  Pose turn = yaw_pose(-5 * 2 * M_PI / c.sectors, 0, 0);
+  PointCloud turned;
+  for (const auto& p : a) {
+    const Eigen::Vector3d q = turn * Eigen::Vector3d(p.x, p.y, p.z);
+    turned.push_back({float(q.x()), float(q.y()), float(q.z()), 0.f});
+  }
+  int shift = 0;
+  CHECK(scan_context_distance(da, make_scan_context(turned, c), &shift) < 0.02);
+  int oracle_shift = 0;
+  direct_distance(da.image, make_scan_context(turned, c).image, oracle_shift);
+  CHECK(shift == oracle_shift);
+}
