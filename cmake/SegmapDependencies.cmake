@@ -15,7 +15,7 @@ find_package(Ceres REQUIRED)        # Ceres::ceres
 # first in the dynamic linker's search order. Checked by the test "sgemm_ binds to OpenBLAS".
 find_library(SEGMAP_BLAS_LIBRARY NAMES libblas.so.3 blas REQUIRED)
 # FAISS (optional, libfaiss-dev; Debian 12: 1.7.3, a static libfaiss.a built -fPIC that needs OpenMP):
-# the approximate index of recognition/approximate_index.hpp (issue #18). Without it libsegmap builds
+# the approximate index of recognition/approximate_index.hpp. Without it libsegmap builds
 # as before and map.index: faiss-ivf is a ConfigError. -DSEGMAP_WITH_FAISS=OFF ignores an installed one.
 option(SEGMAP_WITH_FAISS "Use FAISS for the approximate map index when it is installed" ON)
 set(SEGMAP_HAVE_FAISS OFF)

@@ -8,7 +8,7 @@
 file(GLOB_RECURSE SEGMAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn|pcl|rosbag|source)/")
 # src/recognition/faiss_ivf.cpp: the FAISS backend of recognition/approximate_index.hpp, compiled
-# only when FAISS was found (cmake/SegmapDependencies.cmake, optional; issue #18).
+# only when FAISS was found (cmake/SegmapDependencies.cmake, optional).
 list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/recognition/faiss_ivf\\.cpp$")
 if(SEGMAP_HAVE_FAISS)
   list(APPEND SEGMAP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/recognition/faiss_ivf.cpp)
@@ -37,7 +37,7 @@ set_target_properties(segmap PROPERTIES
   EXPORT_NAME segmap)
 
 # segmap_cnn: the TorchScript descriptor (description/cnn_descriptor.hpp, make_cnn_describer).
-# A library of its own because loading LibTorch costs every program 1-4 s at start-up: only
+# A library of its own because loading LibTorch slows every program's start-up: only
 # the programs that run the CNN pay it. Torch stays out of the headers.
 file(GLOB SEGMAP_CNN_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/cnn/*.cpp)
 add_library(segmap_cnn SHARED ${SEGMAP_CNN_SOURCES})

@@ -75,8 +75,8 @@ else
   SIM_TRAIN=(--config configs/sim/town-loops.yaml --set output.max_scans=2600)
   SIM_TEST=(--config configs/sim/demo-test.yaml)
   # 480 steps of SegMini at the CPU recipe (configs/train/segmini-recipe.yaml), less CPU time than SegMap's 240
-  # steps of the same recipe and a better descriptor on the other town (ROC AUC 0.86 against 0.845 over seeds;
-  # docs/trainer.md, "Sixth ablation").
+  # steps of the same recipe and a better descriptor on the other town (docs/trainer.md, "Ablation",
+  # the sixth).
   TRAIN_SET=(--set epochs=4 --set max_batches_per_epoch=120 --set max_val_samples=1000 --set semantic.epochs=30
              --set semantic.max_observations_per_segment=2)
   EVAL_SET=()

@@ -26,13 +26,14 @@ PACKAGES=(
   build-essential cmake ninja-build pkg-config ccache git
   # libsegmap, trainer, dataset_tools
   libtorch-dev
-  libopenblas0-openmp   # only a Recommends of libtorch: without it LibTorch trains ~4x slower
+  libopenblas0-openmp   # only a Recommends of libtorch: without it LibTorch trains on a much slower BLAS
+                        # (docs/benchmarks.md, "Trainer")
   libgloo-dev           # headers of Gloo, which c10d's ProcessGroupGloo.hpp includes (distributed segmap-train)
   libeigen3-dev libnanoflann-dev libhdf5-dev libyaml-cpp-dev libcli11-dev catch2
   libqhull-dev          # convex hulls and their intersection (ground-truth Jaccard index)
   libembree-dev         # ray casting in the LiDAR simulator
   libceres-dev          # pose-graph optimisation
-  libfaiss-dev          # FAISS 1.7.3: the approximate map index for large maps (map.index.type: faiss-ivf, issue #18);
+  libfaiss-dev          # FAISS 1.7.3: the approximate map index for large maps (map.index.type: faiss-ivf);
                         # optional in CMake (SEGMAP_WITH_FAISS), without it the map index is exact only
   libpcl-dev            # PCD/PLY prior maps (--map-cloud, pcl::io); test oracles, ICP refinement
   # plots and interop checks

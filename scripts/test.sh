@@ -3,7 +3,7 @@
 # Real-KITTI tests run when SEGMAP_KITTI_FIXTURES points at the fixture folder
 # (.ci/run sets it to ../shared/kitti) and skip with a message otherwise.
 # Then every fuzz target runs a fixed budget under libFuzzer, ASan and UBSan (scripts/fuzz.sh all --ci,
-# about 4 minutes with its clang build; skipped with ctest arguments or SEGMAP_TEST_FUZZ=0).
+# with its own clang build; skipped with ctest arguments or SEGMAP_TEST_FUZZ=0).
 #
 #   scripts/test.sh [CTEST ARGS]       the suite (and the fuzz stage when no CTEST ARGS are given)
 #   scripts/test.sh --sanitize [...]   the suite built with ASan + UBSan (-O1) in build-asan/, without trainer/

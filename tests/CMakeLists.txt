@@ -2,7 +2,7 @@
 # segmap_add_test(NAME SOURCES... [LIBS ...] [TEST_PROPERTIES prop value ...]).
 include(Catch)
 
-# Catch2's main is compiled once (it costs ~20 s) and shared by every test executable.
+# Catch2's main is compiled once (it is slow to compile) and shared by every test executable.
 add_library(segmap_catch_main STATIC catch_main.cpp)
 target_link_libraries(segmap_catch_main PUBLIC Catch2::Catch2)
 
@@ -11,13 +11,13 @@ target_include_directories(segmap_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(segmap_test_support PUBLIC segmap Catch2::Catch2 PRIVATE segmap_warnings)
 target_compile_definitions(segmap_test_support PRIVATE SEGMAP_TEST_BIN_DIR="${CMAKE_BINARY_DIR}/bin")
 
-# The CI-sized sanitizer run (`scripts/test.sh --sanitize --ci`, which .ci/run calls; issue #20): these
+# The CI-sized sanitizer run (`scripts/test.sh --sanitize --ci`, which .ci/run calls): these
 # test executables carry the label `sanitize-ci`, and the target `sanitize-ci` builds them with the programs
 # they run. Chosen by compile cost under ASan + UBSan on 2 cores: the readers (KITTI, YAML configs, HDF5
 # datasets), descriptor retrieval and geometric verification, preprocessing, segmentation and evaluation
-# build in about 40 % of the sanitized suite's time and run in about 80 s. Localization (its test executable
-# alone is a fifth of the sanitized build), the simulator and the programs' end-to-end tests run in the whole
-# sanitized suite, `scripts/test.sh --sanitize` (docs/architecture.md, "Sanitizers").
+# build in a fraction of the sanitized suite's time and run quickly. Localization (its test executable
+# alone is a large part of the sanitized build), the simulator and the programs' end-to-end tests run in the
+# whole sanitized suite, `scripts/test.sh --sanitize` (docs/architecture.md, "Sanitizers").
 set(SEGMAP_SANITIZE_CI_TESTS test_io test_config test_dataset test_recognition test_description_preprocessing
     test_segmentation test_evaluation)
 add_custom_target(sanitize-ci)

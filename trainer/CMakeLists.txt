@@ -1,5 +1,5 @@
 # trainer/: segmap_trainer (models, losses, data pipeline, training loop, export) and segmap-train.
-# LibTorch is included by few translation units on purpose (15-22 s and >1 GB each on 2 cores):
+# LibTorch is included by few translation units on purpose (each is a slow, memory-hungry compile):
 # model.cpp, losses.cpp, training.cpp, semantic_head.cpp and distributed.cpp; metrics_csv.cpp, the data
 # pipeline and augmentation are torch-free.
 

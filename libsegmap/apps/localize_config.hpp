@@ -51,12 +51,11 @@ struct LocalizeRunConfig {
     v.field("reconstruction_threshold", reconstruction_threshold,
             "map_reconstruction.ply: a decoded cell is occupied above this probability; 0 keeps, per segment, as "
             "many of the most probable cells as the segment occupies (robust while the decoder's probabilities are "
-            "not calibrated: the demo's briefly trained model puts no cell above 0.5).",
+            "not calibrated: a briefly trained model may put no cell above 0.5).",
             {0.0, 1.0});
     v.field("mesh_max_triangles", mesh_max_triangles,
             "map_mesh.ply (the decoded map as a mesh, coloured by semantic class): at most this many triangles, "
-            "the largest segments first (about 13 bytes each, plus 15 per vertex; a briefly trained decoder "
-            "gives some 20 triangles per decoded cell); 0: no mesh.",
+            "the largest segments first (about 13 bytes each, plus 15 per vertex); 0: no mesh.",
             {0, 1000000000});
     v.choice("descriptor", descriptor, {"eigen", "cnn"},
              "Segment descriptor: eigenvalue features (no model) or the TorchScript CNN (--model).");

@@ -1,5 +1,5 @@
 #pragma once
-// segmap-localize's browser viewer (issue #19, docs/viewer.md): <out>/viewer/index.html, a self-contained
+// segmap-localize's browser viewer (docs/viewer.md): <out>/viewer/index.html, a self-contained
 // offline page (three.js inlined at build time), and <out>/viewer/data/*.js, the run's scene in chunks that
 // the page loads one after another with <script> tags (so that it works from file:// without a server):
 // data/scene.js (trajectories, closures, counts) and data/NNNN.js (segments with their points, decoded

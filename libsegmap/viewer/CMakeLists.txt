@@ -1,4 +1,4 @@
-# The browser viewer's page (issue #19, docs/viewer.md): index.html.in with three.js r111 and its OrbitControls
+# The browser viewer's page (docs/viewer.md): index.html.in with three.js r111 and its OrbitControls
 # (Debian's libjs-three, MIT licence) and the viewer's own viewer.js and viewer.css inlined into one file,
 # <build>/share/segmap/viewer/index.html. segmap-localize copies it into <out>/viewer/ beside the run's data
 # (it looks for it at <its bin/>/../share/segmap/viewer/index.html: the build tree and the installed tree).

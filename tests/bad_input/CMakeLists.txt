@@ -1,4 +1,4 @@
-# The bad-input corpus of issue #20: every program against broken copies of the tiny drive and dataset.
+# The bad-input corpus: every program against broken copies of the tiny drive and dataset.
 if(TARGET segmap-dataset AND TARGET segmap-simulate AND TARGET segmap-eval)
   segmap_add_test(test_bad_input test_bad_input.cpp
     TEST_PROPERTIES FIXTURES_REQUIRED dataset_tiny TIMEOUT 900)  # dataset_tiny requires sim_tiny

@@ -1,4 +1,4 @@
-// The bad-input corpus (issue #20): broken copies of the tiny simulated drive and of its dataset,
+// The bad-input corpus: broken copies of the tiny simulated drive and of its dataset,
 // each run through the programs that read it. Every case asserts the exit status, a message that
 // names the broken file (and line where there is one), and that no output exists under its final
 // name. The policy behind it: docs/architecture.md, "Bad input".

@@ -1,4 +1,4 @@
-# The fuzz targets of issue #20 (tests/fuzz/fuzz_targets.hpp). In the main build: segmap-fuzz-replay,
+# The fuzz targets of the input readers (tests/fuzz/fuzz_targets.hpp). In the main build: segmap-fuzz-replay,
 # which writes the seed corpus with segmap's own writers and replays it and every crash regression
 # under tests/fuzz/regressions/<target>/ through the targets, in every test run. Fuzzing itself
 # (clang, libFuzzer, ASan + UBSan) is the separate project tests/fuzz/libfuzzer/: scripts/fuzz.sh.

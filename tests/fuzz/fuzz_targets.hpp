@@ -1,5 +1,5 @@
 #pragma once
-// Fuzz targets of the input readers (issue #20; docs/architecture.md, "Bad input"). Each target writes
+// Fuzz targets of the input readers (docs/architecture.md, "Bad input"). Each target writes
 // the fuzzer's bytes to a scratch file and runs one reader on it. The contract it checks: the reader
 // either returns a value that satisfies the reader's own invariants, or throws a segmap::Error whose
 // message names the file. Anything else (another exception, a crash, a sanitizer report, a broken

@@ -20,7 +20,7 @@ segmap_add_test(test_localization
   # test_localize_app.cpp parses the summaries with yaml-cpp, test_map_tool.cpp segmap-map info's output.
   LIBS segmap_pcl pcl_io pcl_common yaml-cpp)
 add_dependencies(test_localization segmap-localize segmap-map segmap-simulate)
-# Map files holding a FAISS index: only when CMake found FAISS (issue #18).
+# Map files holding a FAISS index: only when CMake found FAISS.
 if(SEGMAP_HAVE_FAISS)
   target_sources(test_localization PRIVATE test_map_file_faiss.cpp)
 endif()

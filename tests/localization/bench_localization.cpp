@@ -129,7 +129,7 @@ void kernels(const std::string& descriptors_file, const std::string& queries_fil
     std::printf("| %d | %.2f | %.0f |\n", n, pct(t, 0.5), 1e3 * pct(t, 0.5) / local);
     synthetic.emplace_back(std::move(map), std::move(q));
   }
-  // The same maps and queries, float against int8 (issue #18); median of 7 calls.
+  // The same maps and queries, float against int8; median of 7 calls.
   int8_header(local, k);
   for (const auto& [map, q] : synthetic) float_vs_int8("N(0, 1), queries = entries + U(-0.1, 0.1)", map, q, k, 7);
   if (!descriptors_file.empty()) {

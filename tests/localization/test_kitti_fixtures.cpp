@@ -51,8 +51,8 @@ TEST_CASE("KITTI 08 reverse revisit: scan 1500 is localized against scan 720", "
   if (r.accepted) print_pose_error("KITTI 08 720 <- 1500 (eigen, centroids)", r.T_map_local, truth);
   INFO("map segments " << map.size() << ", local segments " << r.local_segments << ", clique " << r.clique_size);
   REQUIRE(r.accepted);
-  // Seen from opposite sides, segments are partial and their centroids shift: the centroid
-  // fit is within ~1.5 m; ICP on the matched segments' points then recovers the pose.
+  // Seen from opposite sides, segments are partial and their centroids shift, so the centroid
+  // fit alone is coarse; ICP on the matched segments' points then recovers the pose.
   CHECK((truth.inverse() * r.T_map_local).translation().norm() < 2.0);
 
   LocalizerConfig icp_cfg = lc;
@@ -74,9 +74,9 @@ TEST_CASE("KITTI 08 reverse revisit: scan 1500 is localized against scan 720", "
   CHECK((truth.inverse() * ri.T_map_local).translation().norm() < 1.5);
   CHECK(Eigen::AngleAxisd((truth.inverse() * ri.T_map_local).rotation()).angle() < 2.0 * M_PI / 180);
 
-  // KITTI's ground truth is GPS/INS: between passes minutes apart it is off by about a metre
-  // here. ICP of the two raw scans started from the ground truth converges ~1.15 m away from it;
-  // that alignment is the reference the segment-based estimate must match closely.
+  // KITTI's ground truth is GPS/INS: between passes minutes apart it is off here, and ICP of
+  // the two raw scans started from the ground truth converges away from it; that alignment is
+  // the reference the segment-based estimate must match closely.
   {  // Reference: ICP of the raw scans (ground removed crudely by height) from the ground truth.
     std::vector<Eigen::Vector3f> pa, pb;
     for (const auto& p : a.points)

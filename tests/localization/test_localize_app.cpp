@@ -1,5 +1,5 @@
 // segmap-localize end to end on a synthetic KITTI folder: both modes, the Scan Context
-// baseline, and the outputs the issue lists.
+// baseline, and the output files.
 #include <fstream>
 #include <regex>
 #include <sstream>

@@ -136,7 +136,7 @@ TEST_CASE("multi-robot: with exact odometry the joint solution is the truth", "[
     for (std::size_t i = 0; i < d.gt[r].size(); ++i)
       worst = std::max(worst, (d.gt[r][i].translation() - (align * a.poses[r][i]).translation()).norm());
   INFO(a.closures.size() << " closures; worst position error of either robot " << worst << " m");
-  CHECK(worst < 0.2);  // measured 0.04 m: the closures' own centroid-alignment error
+  CHECK(worst < 0.2);  // what remains is the closures' own centroid-alignment error
 }
 
 TEST_CASE("multi-robot gauge: a robot not linked yet keeps its own frame while the other's closures are solved",

@@ -485,7 +485,7 @@ TEST_CASE("localization evaluation: Scan Context + ICP: a match from the other l
   CHECK(r.refined);
   const Pose d = truth.inverse() * r.T_w_query;
   // The fine stage's 0.4 m voxels matter: on 1 m voxels alone (each in its sensor's own grid, so
-  // their means differ between the scans) this ended 0.25 m off.
+  // their means differ between the scans) this misses the bound below.
   CHECK(d.translation().norm() < 0.1);
   CHECK(Eigen::AngleAxisd(d.rotation()).angle() < 0.01);
 

@@ -246,8 +246,8 @@ static void check_map_correction(bool during_run) {
   }
   INFO("mean map error: odometry " << err_odometry / n << " m, corrected " << err_corrected / n << " m; closures "
                                    << closures << "; mean trajectory error " << traj_od << " -> " << traj_pg);
-  // Measured: 12.8 -> 7.6 m, the trajectory's 12.7 -> 7.0 m (the drive revisits only its first
-  // third, so the middle of the lap stays partly uncorrected): the map follows the trajectory.
+  // The drive revisits only its first third, so the middle of the lap stays partly uncorrected:
+  // the map follows the trajectory.
   CHECK(err_corrected < 0.7 * err_odometry);
   CHECK(err_corrected / double(n) < traj_pg + 1.5);
   const double before = (d.od.back().translation() - d.gt.back().translation()).norm();

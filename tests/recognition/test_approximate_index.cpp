@@ -1,4 +1,4 @@
-// ApproximateIndex (issue #18 part B), the parts that hold with or without FAISS: below the
+// ApproximateIndex, the parts that hold with or without FAISS: below the
 // threshold (or with index: exact) it gives exactly DescriptorIndex's neighbours (the oracle);
 // removal and `allowed` mask; save/load round trip; truncated or garbage files are InputErrors
 // naming the file; faiss-ivf without FAISS is a ConfigError. FAISS itself:

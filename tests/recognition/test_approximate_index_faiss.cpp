@@ -1,8 +1,8 @@
 // ApproximateIndex with FAISS (compiled only when CMake found FAISS): recall@k of the IVF-SQ8 index
 // against the exact float oracle on clustered random data above a stated floor, masking, incremental
 // insertion after training, save/load giving the same neighbours, a corrupt FAISS blob an InputError.
-// Floors: recall@10 and @64 >= 0.95 (measured 0.977 and 0.992 with nlist 64, nprobe 8).
-// SegmentMap with map.index.type faiss-ivf (issue #18): identical to the exact map below the
+// Floors: recall@10 and @64 >= 0.95 (nlist 64, nprobe 8).
+// SegmentMap with map.index.type faiss-ivf: identical to the exact map below the
 // threshold, recall against the exact map above it, descriptors decoded from the SQ8 codes, and
 // replacement + compaction keeping slot numbers, masks and distances consistent with an exact oracle.
 #include <algorithm>
@@ -70,8 +70,8 @@ TEST_CASE("FAISS IVF recall@k against the exact oracle", "[approximate_index][fa
   const double r10 = recall(idx.knn(queries, 10), oracle.knn(queries, 10));
   const double r64 = recall(idx.knn(queries, 64), oracle.knn(queries, 64));
   INFO("recall@10 " << r10 << ", recall@64 " << r64);
-  CHECK(r10 >= 0.95);  // measured 0.977
-  CHECK(r64 >= 0.95);  // measured 0.992
+  CHECK(r10 >= 0.95);
+  CHECK(r64 >= 0.95);
   // Memory: SQ8 codes + ids, well under the float storage of 260 bytes an entry.
   CHECK(idx.memory_bytes() < std::size_t(20000) * 90);
 
@@ -252,11 +252,11 @@ TEST_CASE("segment map with faiss-ivf: exact below exact_below, FAISS above, rec
   for (double e : all) sum += e;
   INFO("decode error: mean " << sum / 6000 << ", median " << all[3000] << ", p99 " << all[5940] << " (first 2000: "
                              << early[1980] << ", later: " << late[3960] << "), worst " << all.back());
-  CHECK(sum / 6000 < 0.1);      // measured 0.068
+  CHECK(sum / 6000 < 0.1);
   CHECK(all[3000] < 0.1);
-  CHECK(all[5940] < 0.5);       // measured 0.33 (first 2000: 0.39, later: 0.28)
-  CHECK(all.back() < 1.5);      // measured 0.86
-  // Memory: SQ8 code + FAISS id + direct map + flags, under the issue's 100 bytes a segment.
+  CHECK(all[5940] < 0.5);
+  CHECK(all.back() < 1.5);
+  // Memory: SQ8 code + FAISS id + direct map + flags, under the target of 100 bytes a segment.
   const double per = double(ivf.index().memory_bytes()) / 6000.0;
   INFO("index bytes a segment " << per);
   CHECK(per < 90);
@@ -352,7 +352,7 @@ TEST_CASE("FAISS IVF-PQ: recall against the exact oracle with 32-byte codes; sav
   const DescriptorIndex oracle(map, float_storage());
   const double r64 = recall(idx.knn(queries, 64), oracle.knn(queries, 64));
   INFO("recall@64 " << r64);
-  CHECK(r64 >= 0.9);  // measured 0.930 (SQ8 on such data: 0.99)
+  CHECK(r64 >= 0.9);  // below SQ8's floor: PQ codes are coarser
   // 32 code bytes + 8 id + 8 direct map an entry, and the centres: under SQ8's 80.
   CHECK(idx.memory_bytes() < std::size_t(20000) * 56);
   // Decoded codes stay near the input (PQ on the residual of 2-value sub-vectors).

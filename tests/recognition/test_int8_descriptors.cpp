@@ -1,4 +1,4 @@
-// int8 descriptors (issue #18): the quantiser against its stated bound, the int8 index's distances
+// int8 descriptors: the quantiser against its stated bound, the int8 index's distances
 // against the float distances (the float index is the oracle) within the quantisation bound, kNN
 // overlap with the float oracle, clamping and refits counted, compaction keeping the codes.
 #include <algorithm>
@@ -222,7 +222,7 @@ TEST_CASE("int8 index: k = 64 neighbours overlap the float oracle's", "[recognit
     const double recall = double(common) / double(nq * k);
     INFO(kernel << ": recall@64 against float " << recall << ", same first neighbour " << first << " of " << nq);
     WARN(kernel << ": recall@64 against float " << recall << ", same first neighbour " << first << " of " << nq);
-    CHECK(recall >= 0.985);  // 0.991 with this seed
+    CHECK(recall >= 0.985);
     CHECK(first == std::size_t(nq));
   }
 }
@@ -392,7 +392,7 @@ TEST_CASE("segment map with int8 storage: compaction keeps the codes; size repor
     if (!map.alive(i)) continue;
     within += ((map.descriptor(i) - d.col(int(map.entry(i).id))).cwiseAbs().array() <= 1.0001f * q.scale.array()).all();
   }
-  // (950 of 1000 here: the others were clamped before a refit, or re-encoded by one.)
+  // (Most entries: the others were clamped before a refit, or re-encoded by one.)
   CHECK(within >= 900);
   const MapSizeReport rep = map.size_report();
   CHECK(rep.descriptor_bytes == 1000 * (32 + 36));

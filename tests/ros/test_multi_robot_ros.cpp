@@ -297,8 +297,8 @@ TEST_CASE("two segmap_node robots and segmap_map_node on loopback link the robot
   // maps robot 2's coordinates onto robot 1's) is D^-1. Tolerance 0.5 m and 1 degree: with exact poses, the
   // estimate's error is that of the segment centroids (a segment is seen from other places by the two robots and
   // grows differently: decimetres each), averaged over every accepted constraint, each a least-squares fit of 10
-  // or more centroid pairs across tens of metres. A wrong association is off by metres (docs/localization.md:
-  // 38 m for the half turn on this drive).
+  // or more centroid pairs across tens of metres. A wrong association is off by metres (docs/localization.md,
+  // "Multi-robot").
   CHECK(rep.find("linked: true") != std::string::npos);
   const auto at = rep.find("child: \"robot2/odom\"");
   REQUIRE(at != std::string::npos);

@@ -181,9 +181,8 @@ TEST_CASE("segmap_node on a simulated drive played live gives the trajectory and
   // The node's final path (after finish()) against the offline run's. The node gets the same scans (float32, bit
   // for bit), the same odometry up to the rounding of its trip through a quaternion (about 1e-16 of each rotation)
   // and times within 0.5 ns (nanosecond stamps); the rest is the same deterministic code, so the paths differ by
-  // rounding carried through the pose graph (measured: 1.7e-13 m, 2.4e-15 rad). 1e-6 m and 1e-8 rad leave a margin
-  // of 10^7 over that and are far below what a different closure or pose-graph solution would move (centimetres at
-  // least).
+  // rounding carried through the pose graph. 1e-6 m and 1e-8 rad leave a wide margin over that and are far
+  // below what a different closure or pose-graph solution would move (centimetres at least).
   const auto node_path = read_node_path(path_csv);
   REQUIRE(node_path.size() == n);
   const auto [worst_m, worst_rad] = path_difference(node_path, offline, gt, false);
@@ -264,8 +263,8 @@ TEST_CASE("segmap_node with its odometry from tf gives the result of the odometr
       interrupt(node);
       // segmap-localize --odometry lidar starts the front end at the first ground-truth pose, the node at the
       // identity; a KITTI-convention drive's first velodyne pose is the identity up to the rounding of Tr^-1 Tr,
-      // so both register the same scans from the same start: the tolerance of the odometry topic (measured:
-      // 1.3e-13 m, 2.1e-15 rad), relative to the first pose so that the start's rounding does not count.
+      // so both register the same scans from the same start: the tolerance of the odometry topic,
+      // relative to the first pose so that the start's rounding does not count.
       const auto [m, rad] = path_difference(read_node_path(tmp / "lidar.csv"), tmp / "offline-lidar", gt, true);
       WARN("~odometry lidar against segmap-localize --odometry lidar (relative to the first pose): worst " << m << " m, "
                                                                                                       << rad << " rad");
@@ -295,7 +294,7 @@ TEST_CASE("segmap_node drops clouds when its queue is full, counted and warned, 
            Clock::now() < end)
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
     REQUIRE(clouds.getNumSubscribers() > 0);
-    // 40 scans at 100 Hz, 4x faster than the worker takes them.
+    // 40 scans at 100 Hz, faster than the worker takes them.
     ros::WallRate rate(100.0);
     for (std::size_t i = 0; i < 40; ++i) {
       sensor_msgs::PointCloud2 c = ros_node::to_cloud_msg(gt.read_scan(gt.frames()[i], false).points, "velodyne");

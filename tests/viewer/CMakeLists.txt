@@ -1,4 +1,4 @@
-# The browser viewer (issue #19, docs/viewer.md).
+# The browser viewer (docs/viewer.md).
 # test_viewer: its writer (libsegmap/apps/localize_viewer.cpp, compiled in) on synthetic scenes, and segmap-localize's
 # --no-viewer and missing-page paths; always built.
 segmap_add_test(test_viewer test_viewer_writer.cpp ${PROJECT_SOURCE_DIR}/libsegmap/apps/localize_viewer.cpp

@@ -58,7 +58,7 @@ std::map<std::uint32_t, std::vector<Eigen::Vector3f>> read_segments(const fs::pa
   return out;
 }
 
-// The meshes of map_mesh.ply, in pieces of at least 20000 triangles (the demo's segments have ~24000). The file
+// The meshes of map_mesh.ply, in pieces of at least 20000 triangles. The file
 // appends the segments' meshes, each with its own vertex range: a piece may end before triangle i when no triangle
 // from i on uses a vertex of the triangles before it.
 std::vector<description::Mesh> read_meshes(const fs::path& file) {

@@ -1,4 +1,4 @@
-// The browser viewer in a real browser (issue #19, docs/viewer.md): Debian's headless Chromium with SwiftShader's
+// The browser viewer in a real browser (docs/viewer.md): Debian's headless Chromium with SwiftShader's
 // software WebGL opens the index.html that segmap-localize wrote, from file:// (no server), with ?selftest=1. The page
 // loads every data part, draws a frame, clicks a segment through its pick code path and writes what it drew into
 // <pre id="selftest">; the test compares that with what the run wrote, and checks a screenshot is not blank.

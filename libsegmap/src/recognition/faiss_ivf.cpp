@@ -35,7 +35,7 @@ std::string one_line(const char* what) {
 
 // FAISS opens an OpenMP parallel region in every add; for one vector (the online map's
 // insertions) the region costs more than the work, and on a loaded machine
-// each one waits for a descheduled worker (test: 0.5 s with one thread against 7-29 s with two).
+// each one waits for a descheduled worker, far slower than the same work on one thread.
 // Such calls run on the calling thread alone (omp_set_num_threads affects only this thread's next
 // regions; restored after).
 class OneThread {
@@ -127,9 +127,8 @@ class FaissIvf final : public ApproximateIndex::Faiss {
     std::vector<idx_t> labels(nq * k);
     // A small search (the online localizer's: ~60 queries against a map of thousands) runs on the calling
     // thread: a parallel region costs more than it saves there, and its workers, spinning after it, take
-    // the core of the localizer's description worker (the demo's drive online on 2 cores, index forced on
-    // at 200 segments: 11.7 Hz with threads, 17.6 without). Searches of about 200 000 codes (~20 ms on one
-    // core) and more are split over queries.
+    // the core of the localizer's description worker and slow the online localizer down. Searches of about
+    // 200 000 codes and more are split over queries.
     const std::size_t per_list = std::size_t(index_->ntotal) / std::max<std::size_t>(1, index_->nlist) + 1;
     OneThread one(nq * params.nprobe * per_list < 200000);
     index_->search(idx_t(nq), q, idx_t(k), distances, labels.data(), &params);

@@ -8,10 +8,10 @@
 // bag under a mutex (rosbag::Bag is not thread-safe: reading a message moves its file position and
 // its chunk buffer) and decodes them outside it, so that threads decode in parallel.
 //
-// Writing. Uncompressed chunks: float32 x y z intensity records compress poorly (lz4 -1 keeps 0.86
-// and 0.87 of two simulated demo scans, KITTI-layout .bin files of the same records as the clouds
-// written here), LZ4 would cost CPU on every write and on every read of a scan, and an uncompressed
-// bag is read by every ROS 1 tool and version.
+// Writing. Uncompressed chunks: float32 x y z intensity records compress poorly (LZ4 saves little
+// on KITTI-layout .bin files of the same records as the clouds written here), LZ4 would cost CPU
+// on every write and on every read of a scan, and an uncompressed bag is read by every ROS 1 tool
+// and version.
 
 #include "segmap/common/printable.hpp"
 #include "segmap/io/rosbag_source.hpp"

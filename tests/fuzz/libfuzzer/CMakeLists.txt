@@ -1,4 +1,4 @@
-# libFuzzer builds of the fuzz targets (issue #20): a project of its own, configured with clang,
+# libFuzzer builds of the fuzz targets: a project of its own, configured with clang,
 # compiling only the readers it fuzzes from libsegmap's sources, with ASan and UBSan. Use it through
 # scripts/fuzz.sh (which configures it in build-fuzz/):
 #

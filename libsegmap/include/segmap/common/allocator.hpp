@@ -4,8 +4,7 @@
 // glibc serves every allocation above its mmap threshold (at most 32 MiB) with a fresh mmap
 // and returns it to the kernel on free. A CNN forward or backward pass allocates and frees
 // activations of tens to hundreds of MiB per call, so each call page-faults every one of
-// their pages in again: on this project's 2-core machine that made a SegMap training step
-// 4x slower (5.4 s instead of 1.3 s at batch 64) and the descriptor 2x slower
+// their pages in again, which makes training steps and the descriptor several times slower
 // (docs/benchmarks.md, "Trainer").
 //
 // tune_allocator_for_tensors() makes glibc keep such memory in the heap instead: no mmap for

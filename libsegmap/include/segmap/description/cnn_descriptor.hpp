@@ -39,11 +39,12 @@ struct CnnDescriberConfig {
     v.field("threads", threads, "LibTorch threads for the CNN (0: LibTorch's default).", {0, 256});
     v.field("optimize", optimize, "Freeze and optimise the TorchScript model for inference (faster; "
                                   "results equal to float rounding).");
-    v.field("batch_size", batch_size, "Segments per forward pass (bench_trainer --sweep: 64 is within 3 % of the "
-                                          "fastest here and keeps latency low).", {1, 65536});
+    v.field("batch_size", batch_size, "Segments per forward pass (64: near the fastest in "
+                                          "bench_trainer --sweep and keeps latency low; "
+                                          "docs/benchmarks.md, \"Trainer\").", {1, 65536});
     v.field("tune_allocator", tune_allocator,
-            "Tune glibc's malloc for large tensors (no mmap per activation: 2x faster here); process-wide, "
-            "see segmap/common/allocator.hpp.");
+            "Tune glibc's malloc for large tensors (no mmap per activation, so no page faults in "
+            "every pass; docs/benchmarks.md, \"Trainer\"); process-wide, see segmap/common/allocator.hpp.");
     v.field("flip_average", flip_average,
             "Describe every segment twice, as aligned and rotated by 180 degrees about the vertical axis (the "
             "alignment's flip ambiguity), and average the two descriptors: twice the CNN time.");

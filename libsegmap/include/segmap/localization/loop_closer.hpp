@@ -31,14 +31,14 @@ struct LoopCloserConfig {
             "After a loop closure, the next is added no earlier than this many scans later.", {0, 1000000});
     v.field("optimize_every_n_closures", optimize_every_n_closures,
             "Re-optimise the pose graph after every n-th loop closure (and at the end of the drive); the "
-            "whole graph is solved each time, about 1 s at 4000 poses.",
+            "whole graph is solved each time.",
             {1, 1000000});
     v.field("max_correction_fraction", max_correction_fraction,
             "Reject a closure whose relative pose differs from the current estimate by more than this fraction "
             "of the odometry path between its two poses (plus max_correction_floor_m); 0: no gate. 0.05 is 3-5x "
-            "the drift of a KITTI-class odometry; on the first 1200 scans of the simulated town-loops drive the "
-            "eigenvalue descriptor's 22 closures were all 230-260 m wrong, and the gate rejects every one "
-            "(without it the loop-closed trajectory ends 280 m off instead of 8 m).",
+            "the drift of a KITTI-class odometry: it rejects the closures a weak descriptor finds on "
+            "repetitive streets, wrong by far more than the drift (docs/localization.md, \"Pose graph: "
+            "noise model and outliers\").",
             {0.0, 100.0});
     v.field("max_correction_floor_m", max_correction_floor_m,
             "Allowed correction of the gate at zero path length [m].", {0.0, 1e6});

@@ -71,8 +71,8 @@ struct InterRobotConfig {
     v.field("min_consistent", min_consistent,
             "An association of two robots not yet linked directly is a candidate only with at least this many "
             "consistent correspondences (stricter than localizer.verification.min_consistent, which applies to "
-            "every association; on the tiny simulated town two wrong inter-robot associations had 7 and 8, the "
-            "true ones of one direction 16-19).",
+            "every association: wrong inter-robot associations reached that one in the measured runs; "
+            "docs/localization.md, \"Multi-robot\").",
             {1, 100000});
     v.field("confirmations", confirmations,
             "Associations of a robot pair not yet linked that must agree on the frame transform before the "
@@ -90,8 +90,7 @@ struct InterRobotConfig {
             {0.0, 10.0});
     v.field("min_separation_m", min_separation_m,
             "Agreeing associations must be this far apart [m] on each robot's path: associations of the same two "
-            "places share their segments, so they are not independent and a wrong one would confirm itself (on the "
-            "tiny simulated town two wrong associations of the same place pair, seen once from each robot, agreed).",
+            "places share their segments, so they are not independent and a wrong one would confirm itself.",
             {0.0, 1e6});
     v.field("max_candidates", max_candidates,
             "Unconfirmed associations kept per robot pair (the oldest is dropped).", {1, 100000});

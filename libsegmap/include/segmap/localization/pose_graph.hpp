@@ -22,9 +22,9 @@ struct PoseGraphConfig {
   // drift). The original used per-step constants, 0.05 m and 0.005 rad: at 1.5 m per scan that
   // trusts the odometry's heading some 30x less than its position, so the pose graph took each
   // closure's heading, the weakest part of an alignment of 7-11 segment centroids (1-2 deg off),
-  // and bent the rest of the drive with it: on the demo's test drive the loop-closed trajectory
-  // was worse than odometry (mean position error 11.3 -> 14.0 m; with these defaults 11.3 -> 10.4 m,
-  // which is what perfect closures at the same scan pairs give). docs/localization.md, "Pose graph".
+  // and bent the rest of the drive with it, so that the loop-closed trajectory could come out worse
+  // than the odometry; with these defaults it is as good as perfect closures at the same scan pairs
+  // make it. docs/localization.md, "Pose graph: noise model and outliers".
   double odometry_sigma_m = 0.01;
   double odometry_sigma_m_per_m = 0.05;
   double odometry_sigma_rad = 5e-5;

@@ -34,7 +34,7 @@ struct ScanContextIcpConfig {
   void visit(V& v) {
     v.field("enabled", enabled,
             "Also report scancontext_icp: every Scan Context estimate refined by ICP against its map scan "
-            "(read again from disk; about 0.1 s a query on the shared 2 cores).");
+            "(read again from disk).");
     v.field("voxel_m", voxel_m,
             "Coarse stage: both scans are reduced to one point (the mean) per voxel of this side [m].", {0.05, 100.0});
     v.field("fine_voxel_m", fine_voxel_m, "Fine stage: the same with voxels of this side [m].", {0.05, 100.0});

@@ -58,9 +58,9 @@ struct SegMapSystemConfig {
             "scan it was described in, so that later queries see the corrected map (false: the map stays in "
             "the odometry frame during the run, and closures are measured against it). Either way the map is "
             "corrected once at the end, so the saved map (--save-map) and map.ply are in the corrected frame. "
-            "Default false: on the demo's drive, true gave 0.14-0.30 m higher mean position errors in three "
-            "settings (a closure measured against a map placed by the current estimate is not independent of "
-            "it; docs/localization.md).");
+            "Default false: true gave higher mean position errors in the measured runs (a closure measured "
+            "against a map placed by the current estimate is not independent of it; docs/localization.md, "
+            "\"The map and the corrections\").");
     v.section("segmentation", segmentation, "Segmentation pipeline.");
     v.section("localizer", localizer, "Retrieval and verification.");
     v.section("map", map, "Segment map.");

@@ -1,6 +1,6 @@
 #pragma once
 // Open-addressing hash table from voxel grid keys to voxel slots: linear probing with
-// backward-shift deletion (no tombstones), load factor at most 1/2, about 4x faster than
+// backward-shift deletion (no tombstones), load factor at most 1/2, faster than
 // std::unordered_map for the neighbour queries of region growing (mostly misses).
 
 #include <cstdint>

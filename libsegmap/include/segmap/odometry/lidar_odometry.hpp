@@ -75,8 +75,8 @@ struct LidarOdometryConfig {
             "revolution against the motion the scan was de-skewed with (braking, a turn beginning: the constant "
             "velocity was wrong), de-skew it again with the registered motion and register again, at most this "
             "many times. 0 (KISS-ICP's single pass): with the yaw rate continuous, as a car's is, retries changed "
-            "nothing measurable on town-loops (docs/odometry.md); for sensors on platforms that jerk: where the yaw "
-            "rate of a ray-cast drive jumps to 0.6 rad/s, 2 retries cut the worst step from 0.32 to 0.06 m (tests).",
+            "nothing measurable; they are for sensors on platforms that jerk, where they cut the worst step "
+            "error at a jump of the yaw rate (docs/odometry.md, \"Per scan\").",
             {0, 10});
     v.field("deskew_retry_m", deskew_retry_m,
             "See deskew_retries [m]; 0.2: below it a retry re-de-skews with one registration's noise.",

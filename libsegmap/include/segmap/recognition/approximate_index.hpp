@@ -1,5 +1,5 @@
 #pragma once
-// k-nearest-neighbour retrieval for large maps (issue #18, part B): exact search (DescriptorIndex,
+// k-nearest-neighbour retrieval for large maps: exact search (DescriptorIndex,
 // the oracle) below a size threshold, an approximate FAISS index above it. The descriptor store of
 // recognition::SegmentMap (map.index.* in the localization config).
 //
@@ -13,10 +13,9 @@
 //              and descriptor() decodes an entry's SQ8 code (FAISS's direct map: 8 bytes an entry).
 //   auto       faiss-ivf when libsegmap was built with FAISS, else exact.
 // Why IVF-SQ8 and not HNSW: HNSW keeps 2 M neighbour ids a vector (M = 32: 256 bytes) on top of
-// the vectors, over the 100 bytes a segment of the issue; IVF-SQ8 costs 81-82 bytes a segment
-// (64 code + 8 id + 8 direct map + 1 removal flag + the centres). Measured (docs/benchmarks.md,
-// "Approximate index"): at 1M entries, nlist 1024 / nprobe 8 gives recall@64 0.970 at 0.81 ms a query
-// (one core); recall saturates near 0.99, the SQ8 and int8 quantisation's limit.
+// the vectors, over the target of 100 bytes a segment; IVF-SQ8 costs 81-82 bytes a segment
+// (64 code + 8 id + 8 direct map + 1 removal flag + the centres). Recall saturates below 1, at the SQ8
+// and int8 quantisation's limit (recall and latency: docs/benchmarks.md, "Approximate index").
 // The lists are trained once, when the live entries reach exact_below; the index then stays
 // approximate (also when removals or a compaction take it below the threshold again). A map that
 // grows far past that (10x and more) keeps the lists, which lengthen (latency grows with size / nlist).
@@ -60,17 +59,19 @@ struct ApproximateIndexConfig {
              "with FAISS, else exact). docs/localization.md, \"Approximate index for large maps\".");
     v.field("exact_below", exact_below,
             "faiss-ivf: search exactly while the map has fewer live entries than this; at this size the FAISS "
-            "index is trained and takes over for good (exact int8: 0.19-0.26 ms a query at 100k; "
-            "docs/benchmarks.md).",
+            "index is trained and takes over for good (latencies of both: docs/benchmarks.md, "
+            "\"Approximate index\").",
             {1, 1000000000});
     v.field("nlist", nlist,
             "faiss-ivf: inverted lists (k-means centres); at most min(training_size, exact_below) / 39 are "
-            "trained (FAISS wants 39 training points a centre). Default 1024: trained in ~4 s at 100k entries; "
-            "4096 (with training_size and exact_below 262144) is 2.5x faster at 1M entries but trains for ~1 min.",
+            "trained (FAISS wants 39 training points a centre). Default 1024: quick to train; "
+            "4096 (with training_size and exact_below 262144) searches faster at 1M entries but trains "
+            "far longer (docs/benchmarks.md, \"Approximate index\").",
             {1, 1000000});
     v.field("nprobe", nprobe,
-            "faiss-ivf: lists scanned a query. Default 8: at 1M entries and nlist 1024 recall@64 0.97 at "
-            "0.8 ms a query (docs/benchmarks.md, \"Approximate index\"); the cost is linear in nprobe.",
+            "faiss-ivf: lists scanned a query. Default 8: at 1M entries and nlist 1024 it meets the "
+            "recall@64 target of 0.95 (docs/benchmarks.md, \"Approximate index\"); the cost is linear "
+            "in nprobe.",
             {1, 1000000});
     v.field("training_size", training_size,
             "faiss-ivf: at most this many entries (a seeded random sample) train the lists.", {1, 100000000});

@@ -2,11 +2,11 @@
 // Exact k-nearest-neighbour retrieval of descriptors by brute force, over float or int8 storage.
 //
 // Squared L2 distances ||q||^2 + ||m||^2 - 2 q.m are computed for a batch of queries against the
-// whole map. At 64 dimensions this beats a kd-tree for maps up to ~100k entries
-// (docs/benchmarks.md, ../shared/notes/toolchain.md).
+// whole map. At 64 dimensions this beats a kd-tree at the map sizes the exact index serves (larger
+// maps: approximate_index.hpp; latencies: docs/benchmarks.md, "Per-scan latency").
 //
 // float storage (4 bytes a value): q.m by an Eigen GEMM; exact. The oracle of the int8 mode.
-// int8 storage (1 byte a value, issue #18): the entries are held as floats until the index has
+// int8 storage (1 byte a value): the entries are held as floats until the index has
 // `int8_fit_size` entries; then a per-dimension quantiser (descriptor_quantiser.hpp) is fitted to
 // them and only their int8 codes are kept. The distances are those to the decoded entries m^
 // (||m - m^|| <= quantiser().error_bound()); q.m^ = q.zero + sum_d (q_d scale_d) code_d is
@@ -53,8 +53,8 @@ struct DescriptorIndexConfig {
     v.choice("descriptor_storage", descriptor_storage, {"float", "int8"},
              "Map descriptors in memory and in saved map files: float (4 bytes a value, exact) or int8 (1 byte "
              "a value, a per-dimension scale and zero point fitted to the map's own descriptors). Default int8: "
-             "on the demo's drive and the tiny town the same recall and median error as float, and 99.8-99.9 % "
-             "of float's k = 64 neighbours (docs/localization.md, \"int8 descriptors\").");
+             "it localized as well as float in the measured runs, at a quarter of the memory "
+             "(docs/localization.md, \"int8 descriptors\").");
     v.field("int8_fit_size", int8_fit_size,
             "int8: the map holds its first descriptors as floats and fits the quantiser when it has this many "
             "(below it the map is held and saved as floats; codes loaded from an int8 map file are kept, "

@@ -1,5 +1,5 @@
 #pragma once
-// Per-dimension int8 quantisation of descriptors (issue #18).
+// Per-dimension int8 quantisation of descriptors.
 //
 //   value = zero[d] + scale[d] * code,   code in [-128, 127]
 //

@@ -38,7 +38,8 @@ struct GeometricVerificationConfig {
     v.field("max_clique_nodes", max_clique_nodes,
             "Node budget of the exact maximum clique search (0: none). A dense consistency graph can make "
             "the exact search take minutes; when the budget runs out the best clique found so far is used "
-            "and counted (summary.yaml: verification.clique_budget_hits). 200 000 nodes take about 0.1-0.5 s.",
+            "and counted (summary.yaml: verification.clique_budget_hits; docs/localization.md, "
+            "\"Library (libsegmap)\").",
             {0.0, 1e12});
   }
 };

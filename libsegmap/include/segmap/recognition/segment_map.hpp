@@ -53,7 +53,7 @@ struct SegmentMapConfig {
             "Keep the points of map segments in memory (needed for ICP refinement; not saved).");
     descriptors.visit(v);
     v.section("index", index,
-              "Retrieval index of the map's descriptors (issue #18): exact by default; faiss-ivf keeps the map in a "
+              "Retrieval index of the map's descriptors: exact by default; faiss-ivf keeps the map in a "
               "FAISS IVF-SQ8 index once it has exact_below live segments (docs/localization.md, \"Approximate "
               "index for large maps\").");
   }
