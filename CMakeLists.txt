@@ -19,8 +19,8 @@ option(SEGMAP_BUILD_DATASET_TOOLS "Build dataset_tools/ (simulator needs Embree)
 option(SEGMAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/test.sh --sanitize)" OFF)
 if(SEGMAP_SANITIZE)
   # Every target of this project; the Debian libraries it links stay uninstrumented. -O1 (after the
-  # build type's -O3, so it wins) compiles faster than -O3 under the sanitizers (the suite without trainer/:
-  # 29 CPU-minutes, docs/architecture.md) and still runs the tests at a usable speed.
+  # build type's -O3, so it wins) compiles faster than -O3 under the sanitizers (docs/architecture.md,
+  # "Bad input: invariants checked at open") and still runs the tests at a usable speed.
   add_compile_options(-O1 -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
 endif()
