@@ -22,17 +22,34 @@ set(SEGMAP_SANITIZE_CI_TESTS test_io test_config test_dataset test_recognition t
     test_segmentation test_evaluation)
 add_custom_target(sanitize-ci)
 
+# Labels: every Catch test case is `unit`, or `e2e` when it runs a program or a script (its tags hold [e2e]);
+# `ctest -L unit` is the quick inner loop. The test executables of SEGMAP_SANITIZE_CI_TESTS add `sanitize-ci`.
+# The labels are set by a CTest include file after Catch's discovery (its PROPERTIES cannot carry a list).
 function(segmap_add_test name)
   cmake_parse_arguments(T "" "" "SOURCES;LIBS;TEST_PROPERTIES" ${ARGN})
+  set(extra_label "")  # appended to unit / e2e in the labels file, where a quoted ";" separates labels
   if(name IN_LIST SEGMAP_SANITIZE_CI_TESTS)
-    list(APPEND T_TEST_PROPERTIES LABELS sanitize-ci)
+    string(APPEND extra_label ";sanitize-ci")
     add_dependencies(sanitize-ci ${name})
+  endif()
+  list(FIND T_TEST_PROPERTIES LABELS at)
+  if(at GREATER -1)  # a caller's LABELS x: kept beside unit / e2e
+    math(EXPR value_at "${at} + 1")
+    list(GET T_TEST_PROPERTIES ${value_at} label)
+    list(REMOVE_AT T_TEST_PROPERTIES ${value_at} ${at})
+    string(APPEND extra_label ";${label}")
   endif()
   add_executable(${name} ${T_SOURCES} ${T_UNPARSED_ARGUMENTS})
   target_link_libraries(${name} PRIVATE segmap_catch_main segmap_test_support segmap ${T_LIBS} segmap_warnings)
   target_compile_definitions(${name} PRIVATE
     SEGMAP_SOURCE_DIR="${PROJECT_SOURCE_DIR}" SEGMAP_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  catch_discover_tests(${name} PROPERTIES TIMEOUT 600 ${T_TEST_PROPERTIES})
+  catch_discover_tests(${name} TEST_SPEC "~[e2e]" TEST_LIST ${name}_UNIT_TESTS PROPERTIES TIMEOUT 600 ${T_TEST_PROPERTIES})
+  catch_discover_tests(${name} TEST_SPEC "[e2e]" TEST_LIST ${name}_E2E_TESTS PROPERTIES TIMEOUT 600 ${T_TEST_PROPERTIES})
+  set(labels_file ${CMAKE_CURRENT_BINARY_DIR}/${name}_labels.cmake)
+  file(WRITE ${labels_file}
+    "foreach(t IN LISTS ${name}_UNIT_TESTS)\n  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"unit${extra_label}\")\nendforeach()\n"
+    "foreach(t IN LISTS ${name}_E2E_TESTS)\n  set_tests_properties(\"\${t}\" PROPERTIES LABELS \"e2e${extra_label}\")\nendforeach()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${labels_file})
 endfunction()
 
 file(GLOB _test_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)

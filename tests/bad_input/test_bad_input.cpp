@@ -71,7 +71,7 @@ std::string extract_args(const fs::path& drive, const fs::path& out, const std::
 
 }  // namespace
 
-TEST_CASE("bad input: broken drives are refused by every reader, naming the file", "[bad_input][app]") {
+TEST_CASE("bad input: broken drives are refused by every reader, naming the file", "[bad_input][app][e2e]") {
   test::TempDir t("segmap-bad-drive");
   const fs::path good = t / "good";
   copy_drive(good);
@@ -144,7 +144,7 @@ TEST_CASE("bad input: broken drives are refused by every reader, naming the file
 }
 
 TEST_CASE("bad input: a distorted drive whose times do not increase cannot be de-skewed, naming times.txt",
-          "[bad_input][app]") {
+          "[bad_input][app][e2e]") {
   test::TempDir t("segmap-bad-times");
   const fs::path d = t / "drive";
   copy_drive(d);
@@ -159,7 +159,7 @@ TEST_CASE("bad input: a distorted drive whose times do not increase cannot be de
   check_refused(run("segmap-segment", "--quiet --kitti " + d.string()), "times must increase");
 }
 
-TEST_CASE("bad input: empty and all-NaN scans are read as empty, warned and counted in the summary", "[bad_input][app]") {
+TEST_CASE("bad input: empty and all-NaN scans are read as empty, warned and counted in the summary", "[bad_input][app][e2e]") {
   test::TempDir t("segmap-bad-scans");
   const fs::path d = t / "drive";
   copy_drive(d);
@@ -195,7 +195,7 @@ TEST_CASE("bad input: empty and all-NaN scans are read as empty, warned and coun
   CHECK(csv.find("\n12,segmap,") != std::string::npos);
 }
 
-TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_input][app]") {
+TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_input][app][e2e]") {
   test::TempDir t("segmap-bad-files");
   // A truncated dataset: training and evaluation refuse it, naming it; no run folder gets a model.
   fs::copy_file(SEGMAP_DATASET_TINY, t / "cut.h5");
@@ -248,7 +248,7 @@ TEST_CASE("bad input: broken datasets, configs, flags and model files", "[bad_in
 }
 
 TEST_CASE("bad input: broken scan folders and bags are refused by every program that reads drives, before any output",
-          "[bad_input][app][sources]") {
+          "[bad_input][app][sources][e2e]") {
   test::TempDir t("segmap-bad-sources");
   const fs::path drive = t / "drive";
   copy_drive(drive);

@@ -716,7 +716,7 @@ std::vector<Result> run_matrix(const std::vector<Mutation>& mutations, const std
 }  // namespace
 
 TEST_CASE("bad-input matrix: every mutation of a KITTI drive through every program that reads drives",
-          "[bad_input][matrix][app]") {
+          "[bad_input][matrix][app][e2e]") {
   test::TempDir t("segmap-matrix-drive");
   const fs::path valid = t / "valid";
   make_drive(valid);
@@ -939,7 +939,7 @@ std::vector<ConfigProgram> config_programs() {
 }  // namespace
 
 TEST_CASE("bad-input matrix: every field of every program's config, and the config file itself",
-          "[bad_input][matrix][app]") {
+          "[bad_input][matrix][app][e2e]") {
   test::TempDir t("segmap-matrix-config");
   std::vector<Result> all;
   std::size_t n_mutations = 0, n_programs = 0;
@@ -1018,7 +1018,7 @@ std::vector<Mutation> opaque_mutations(const std::string& kind, const fs::path& 
 }  // namespace
 
 TEST_CASE("bad-input matrix: scan folders, trajectories, bags, datasets, map files, models and command lines",
-          "[bad_input][matrix][app]") {
+          "[bad_input][matrix][app][e2e]") {
   test::TempDir t("segmap-matrix-other");
   const fs::path drive = t / "drive";
   make_drive(drive);

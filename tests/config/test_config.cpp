@@ -163,7 +163,7 @@ TEST_CASE("closest_key suggests typos only", "[config]") {
   CHECK(app::format_double(1e-7) == "1e-07");
 }
 
-TEST_CASE("an app's --print-config output is a config file it accepts", "[config][app]") {
+TEST_CASE("an app's --print-config output is a config file it accepts", "[config][app][e2e]") {
   TempDir d;
   const std::string app = test::app_path("segmap-kitti-info");
   const auto printed = test::run_command(app + " --print-config --set drop_nonfinite=false");

@@ -139,7 +139,7 @@ TEST_CASE("corrupt, truncated, foreign and wrong-version files give clear errors
   CHECK_THROWS_WITH(write_hdf5(dir / "taken.h5", random_dataset(3)), Contains("taken.h5") && Contains("existing folder"));
 }
 
-TEST_CASE("a dataset without the checksum block is refused until sealed; sealing keeps its content", "[dataset]") {
+TEST_CASE("a dataset without the checksum block is refused until sealed; sealing keeps its content", "[dataset][e2e]") {
   test::TempDir dir;
   const auto d = random_dataset(3);
   write_hdf5(dir / "d.h5", d);

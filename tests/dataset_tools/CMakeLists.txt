@@ -8,7 +8,7 @@ if(TARGET segmap_dataset_tools)
       COMMAND ${CMAKE_COMMAND} -E env $<TARGET_FILE:segmap-simulate>
         --config ${PROJECT_SOURCE_DIR}/configs/sim/tiny.yaml --set sensor.azimuth_steps=1000
         --out ${SEGMAP_SIM_TINY})
-    set_tests_properties(simulate_tiny_fixture PROPERTIES FIXTURES_SETUP sim_tiny TIMEOUT 600)
+    set_tests_properties(simulate_tiny_fixture PROPERTIES FIXTURES_SETUP sim_tiny TIMEOUT 600 LABELS e2e)
     segmap_add_test(test_extraction test_extraction.cpp LIBS segmap_dataset_tools
       TEST_PROPERTIES FIXTURES_REQUIRED sim_tiny)
     target_compile_definitions(test_extraction PRIVATE SEGMAP_SIM_TINY="${SEGMAP_SIM_TINY}")
@@ -21,13 +21,13 @@ if(TARGET segmap-dataset AND TARGET segmap-simulate)
   add_test(NAME dataset_tiny_fixture
     COMMAND $<TARGET_FILE:segmap-dataset> extract --kitti ${CMAKE_BINARY_DIR}/test-data/sim-tiny
       --sequences 00 --config ${PROJECT_SOURCE_DIR}/configs/dataset/sim.yaml --out ${SEGMAP_DATASET_TINY})
-  set_tests_properties(dataset_tiny_fixture PROPERTIES FIXTURES_SETUP dataset_tiny FIXTURES_REQUIRED sim_tiny
+  set_tests_properties(dataset_tiny_fixture PROPERTIES FIXTURES_SETUP dataset_tiny FIXTURES_REQUIRED sim_tiny LABELS e2e
                                                        TIMEOUT 600)
 endif()
 if(TARGET segmap-dataset AND TARGET segmap-simulate)
   add_test(NAME dataset_readable_with_h5py
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/read_with_h5py.py ${SEGMAP_DATASET_TINY})
-  set_tests_properties(dataset_readable_with_h5py PROPERTIES FIXTURES_REQUIRED dataset_tiny)
+  set_tests_properties(dataset_readable_with_h5py PROPERTIES FIXTURES_REQUIRED dataset_tiny LABELS e2e)
 endif()
 if(TARGET segmap-dataset AND TARGET segmap-simulate)
   segmap_add_test(test_dataset_app test_dataset_app.cpp LIBS hdf5::hdf5_cpp hdf5::hdf5

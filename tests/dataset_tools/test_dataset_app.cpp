@@ -14,7 +14,7 @@ using namespace segmap;
 using Catch::Matchers::Contains;
 namespace fs = std::filesystem;
 
-TEST_CASE("segmap-dataset info, merge and export-ply on the tiny dataset", "[dataset_tools][app]") {
+TEST_CASE("segmap-dataset info, merge and export-ply on the tiny dataset", "[dataset_tools][app][e2e]") {
   const std::string app = test::app_path("segmap-dataset");
   const auto info = test::run_command(app + " info " SEGMAP_DATASET_TINY);
   INFO(info.output);
@@ -63,7 +63,7 @@ TEST_CASE("segmap-dataset info, merge and export-ply on the tiny dataset", "[dat
   CHECK_FALSE(fs::exists(t / "x.ply"));
 }
 
-TEST_CASE("a dataset with another schema version is refused with a clear error", "[dataset_tools]") {
+TEST_CASE("a dataset with another schema version is refused with a clear error", "[dataset_tools][e2e]") {
   test::TempDir t;
   fs::copy_file(SEGMAP_DATASET_TINY, t / "v.h5");
   {
@@ -83,7 +83,7 @@ TEST_CASE("a dataset with another schema version is refused with a clear error",
   CHECK_THAT(r.output, Contains("schema version 99"));
 }
 
-TEST_CASE("segmap-dataset extract: usage errors are one line and leave no output", "[dataset_tools][app]") {
+TEST_CASE("segmap-dataset extract: usage errors are one line and leave no output", "[dataset_tools][app][e2e]") {
   const std::string app = test::app_path("segmap-dataset");
   test::TempDir t;
   auto r = test::run_command(app + " extract --kitti " + t.path().string() + " --sequences 00 --out " +

@@ -6,5 +6,5 @@ if(TARGET segmap-simulate AND TARGET segmap-train AND TARGET segmap-localize)
     COMMAND ${CMAKE_COMMAND} -E env SEGMAP_BUILD_DIR=${CMAKE_BINARY_DIR}
       bash ${CMAKE_CURRENT_SOURCE_DIR}/check_demo.sh ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/demo-out)
   # Its output is the fixture demo_quick_out (tests/python/test_quick_demo.py reads it).
-  set_tests_properties(demo_quick PROPERTIES TIMEOUT 1500 FIXTURES_SETUP demo_quick_out)
+  set_tests_properties(demo_quick PROPERTIES TIMEOUT 1500 FIXTURES_SETUP demo_quick_out LABELS e2e)
 endif()

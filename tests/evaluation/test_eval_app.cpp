@@ -20,7 +20,7 @@ std::string slurp(const fs::path& p) {
 }
 }  // namespace
 
-TEST_CASE("segmap-eval writes the CSVs, the summary and non-empty PNGs for the eigenvalue baseline", "[evaluation][app]") {
+TEST_CASE("segmap-eval writes the CSVs, the summary and non-empty PNGs for the eigenvalue baseline", "[evaluation][app][e2e]") {
   test::TempDir out;
   const std::string cmd = test::app_path("segmap-eval") + " --data " SEGMAP_DATASET_TINY
                           " --baseline eigen --set roc.negatives_per_positive=50 --out " + out.path().string();
@@ -48,7 +48,7 @@ TEST_CASE("segmap-eval writes the CSVs, the summary and non-empty PNGs for the e
   }
 }
 
-TEST_CASE("segmap-eval's eigen baseline is segmap-localize's eigen descriptor, value for value", "[evaluation][app]") {
+TEST_CASE("segmap-eval's eigen baseline is segmap-localize's eigen descriptor, value for value", "[evaluation][app][e2e]") {
   test::TempDir out;
   const auto r = test::run_command(test::app_path("segmap-eval") + " --data " SEGMAP_DATASET_TINY
                                    " --baseline eigen --set write_descriptors=true --set roc.negatives_per_positive=5 "
@@ -76,7 +76,7 @@ TEST_CASE("segmap-eval's eigen baseline is segmap-localize's eigen descriptor, v
   CHECK(compared > 10);
 }
 
-TEST_CASE("segmap-eval without a plotting library keeps the CSVs and says why", "[evaluation][app]") {
+TEST_CASE("segmap-eval without a plotting library keeps the CSVs and says why", "[evaluation][app][e2e]") {
   test::TempDir out;
   const auto r = test::run_command("SEGMAP_PYTHON=/nonexistent/python3 " + test::app_path("segmap-eval") +
                                    " --data " SEGMAP_DATASET_TINY " --baseline eigen --set roc.negatives_per_positive=5 --out " +
@@ -88,7 +88,7 @@ TEST_CASE("segmap-eval without a plotting library keeps the CSVs and says why", 
   CHECK_FALSE(fs::exists(out / "roc.png"));
 }
 
-TEST_CASE("segmap-eval rejects bad arguments with one clear line", "[evaluation][app]") {
+TEST_CASE("segmap-eval rejects bad arguments with one clear line", "[evaluation][app][e2e]") {
   const std::string app = test::app_path("segmap-eval");
   auto r = test::run_command(app + " --data " SEGMAP_DATASET_TINY " --out /tmp/x");
   CHECK(r.exit_code == 1);

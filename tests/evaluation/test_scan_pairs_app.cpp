@@ -35,7 +35,7 @@ const std::string kNoGround = " --set segmentation.ground_removal.enabled=false"
 
 }  // namespace
 
-TEST_CASE("segmap-eval scan-pairs scores the planted objects of two synthetic scans", "[evaluation][app]") {
+TEST_CASE("segmap-eval scan-pairs scores the planted objects of two synthetic scans", "[evaluation][app][e2e]") {
   test::TempDir dir("segmap-scan-pairs-app");
   test::write_planted_scans(dir / "kitti");
   test::write_text(dir / "pairs.txt", "# the two scans\n00 0 1\n00 1 0-1\n");
@@ -57,7 +57,7 @@ TEST_CASE("segmap-eval scan-pairs scores the planted objects of two synthetic sc
   CHECK_THAT(io::read_file(dir / "out" / "scan_pairs.md"), Contains("| eigen | 20 | 1.000 |"));
 }
 
-TEST_CASE("segmap-eval scan-pairs: a pair naming a scan that does not exist fails before any work", "[evaluation][app]") {
+TEST_CASE("segmap-eval scan-pairs: a pair naming a scan that does not exist fails before any work", "[evaluation][app][e2e]") {
   test::TempDir dir("segmap-scan-pairs-bad");
   test::write_planted_scans(dir / "kitti");
   const std::string base = test::app_path("segmap-eval") + " scan-pairs --kitti " + (dir / "kitti").string() +
@@ -91,7 +91,7 @@ TEST_CASE("segmap-eval scan-pairs: a pair naming a scan that does not exist fail
   CHECK(csv_rows(dir / "out" / "scan_pairs.csv").size() == 2);
 }
 
-TEST_CASE("segmap-eval scan-pairs on the real KITTI fixtures reports the CNN for every pair", "[evaluation][app][kitti]") {
+TEST_CASE("segmap-eval scan-pairs on the real KITTI fixtures reports the CNN for every pair", "[evaluation][app][kitti][e2e]") {
   const auto fixtures = test::kitti_fixtures("segmap-eval scan-pairs on the real fixtures");
   if (!fixtures) return;
   test::TempDir dir("segmap-scan-pairs-real");

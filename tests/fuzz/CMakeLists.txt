@@ -8,5 +8,5 @@ add_test(NAME fuzz_replay_seeds_and_regressions
          COMMAND sh -c "rm -rf seeds && '$<TARGET_FILE:segmap-fuzz-replay>' seeds seeds && \
 '$<TARGET_FILE:segmap-fuzz-replay>' all seeds '${CMAKE_CURRENT_SOURCE_DIR}/regressions'"
          WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
-set_tests_properties(fuzz_replay_seeds_and_regressions PROPERTIES TIMEOUT 300 LABELS sanitize-ci)
+set_tests_properties(fuzz_replay_seeds_and_regressions PROPERTIES TIMEOUT 300 LABELS "unit;sanitize-ci")
 add_dependencies(sanitize-ci segmap-fuzz-replay)

@@ -11,4 +11,4 @@ add_test(NAME install_and_find_package
     "-DPYTHON=$<$<TARGET_EXISTS:segmap_python>:${SEGMAP_PYTHON_EXECUTABLE}>"
     -DPYTHON_DIR=${SEGMAP_PYTHON_INSTALL_DIR}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/run_consumer.cmake)
-set_tests_properties(install_and_find_package PROPERTIES TIMEOUT 300)
+set_tests_properties(install_and_find_package PROPERTIES TIMEOUT 300 LABELS e2e)

@@ -132,7 +132,7 @@ TEST_CASE("real KITTI 08: Tr-only calibration and sparse frames", "[io][fixtures
   CHECK(seq.read_scan(1500).labels.size() == seq.read_scan(1500).points.size());
 }
 
-TEST_CASE("segmap-kitti-info on the real fixtures and on a truncated scan", "[io][fixtures][app]") {
+TEST_CASE("segmap-kitti-info on the real fixtures and on a truncated scan", "[io][fixtures][app][e2e]") {
   const auto root = test::kitti_fixtures("segmap-kitti-info");
   if (!root) return;
   const auto ok = test::run_command(test::app_path("segmap-kitti-info") + " --kitti " + root->string() +

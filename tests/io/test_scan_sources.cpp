@@ -383,7 +383,7 @@ TEST_CASE("the command line chooses one source and refuses options of another", 
 }
 
 TEST_CASE("segmap-convert: KITTI to a PCD folder and back gives the same drive",
-          "[scan_source][convert]") {
+          "[scan_source][convert][e2e]") {
   TempDir d;
   const Drive drive = write_kitti(d / "kitti", 5, 11);
   const std::string conv = test::app_path("segmap-convert");

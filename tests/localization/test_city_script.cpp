@@ -29,7 +29,7 @@ std::vector<std::vector<std::string>> csv_rows(const fs::path& p) {
 }  // namespace
 
 TEST_CASE("experiments/city_scale.sh --quick localizes the query drives of three towns in the right town",
-          "[localization][script][city]") {
+          "[localization][script][city][e2e]") {
   test::TempDir tmp("segmap-city-script");
   const fs::path out = tmp / "city";
   const std::string cmd = std::string("SEGMAP_BUILD_DIR='") + SEGMAP_BINARY_DIR + "' '" + SEGMAP_SOURCE_DIR +

@@ -32,7 +32,7 @@ std::size_t revisits(const io::KittiSequence& seq, std::size_t map_scans, double
 }  // namespace
 
 TEST_CASE("experiments/localization.sh --kitti runs the paper's setting on real KITTI scans",
-          "[localization][script][kitti]") {
+          "[localization][script][kitti][e2e]") {
   const auto root = test::kitti_fixtures("experiments/localization.sh --kitti");
   if (!root) return;
   test::TempDir tmp("segmap-localization-script");

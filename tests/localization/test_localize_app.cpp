@@ -54,7 +54,7 @@ std::string pr_value(const std::string& csv, const std::string& method, const st
 }
 }  // namespace
 
-TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", "[localization][app]") {
+TEST_CASE("segmap-localize writes localizations, poses, timings in both modes", "[localization][app][e2e]") {
   // Written once for all sections (Catch runs the test case once per section).
   static test::TempDir tmp("segmap-localize-app");
   static PoseList gt;

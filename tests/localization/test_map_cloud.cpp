@@ -255,7 +255,7 @@ TEST_CASE("map cloud: bad files give one line naming the file", "[localization][
 }
 
 TEST_CASE("segmap-localize --map-cloud: map-query against a PCD prior; misuse is one clear line",
-          "[localization][map_cloud][app]") {
+          "[localization][map_cloud][app][e2e]") {
   test::TempDir tmp("segmap-map-cloud-app");
   const DenseTown& t = dense_town();
   REQUIRE(pcl::io::savePCDFileBinary((tmp / "prior.pcd").string(), to_pcl(t.cloud)) == 0);

@@ -127,7 +127,7 @@ struct Maps {
 
 }  // namespace
 
-TEST_CASE("segmap-map merge places each map by its transform: the by-hand oracle", "[map_tool]") {
+TEST_CASE("segmap-map merge places each map by its transform: the by-hand oracle", "[map_tool][e2e]") {
   Maps m;
   const Eigen::Vector4d place_a(0, 0, 0, 0), place_b(2000, -30, 1.5, 90);
   const fs::path out = m.tmp / "merged.map";
@@ -208,7 +208,7 @@ TEST_CASE("segmap-map merge places each map by its transform: the by-hand oracle
   }
 }
 
-TEST_CASE("segmap-map subset by box or source, merged again, gives back the original segments", "[map_tool]") {
+TEST_CASE("segmap-map subset by box or source, merged again, gives back the original segments", "[map_tool][e2e]") {
   Maps m;
   const std::string exe_merged = (m.tmp / "ab.map").string();
   REQUIRE(segmap_map("merge --out " + exe_merged + " " + m.file_a.string() + " " + m.file_b.string()).exit_code == 0);
@@ -266,7 +266,7 @@ TEST_CASE("segmap-map subset by box or source, merged again, gives back the orig
   }
 }
 
-TEST_CASE("segmap-map convert f32 -> int8 -> f32 stays within the quantiser's step", "[map_tool]") {
+TEST_CASE("segmap-map convert f32 -> int8 -> f32 stays within the quantiser's step", "[map_tool][e2e]") {
   Maps m;
   const fs::path a8 = m.tmp / "a8.map", a32 = m.tmp / "a32.map";
   const auto r = segmap_map("convert " + m.file_a.string() + " --out " + a8.string() + " --storage int8");
@@ -292,7 +292,7 @@ TEST_CASE("segmap-map convert f32 -> int8 -> f32 stays within the quantiser's st
   }
 }
 
-TEST_CASE("segmap-map refuses other descriptors, bad inputs and outputs, empty subsets", "[map_tool]") {
+TEST_CASE("segmap-map refuses other descriptors, bad inputs and outputs, empty subsets", "[map_tool][e2e]") {
   Maps m;
   const std::string out = (m.tmp / "out.map").string();
 
@@ -371,7 +371,7 @@ TEST_CASE("segmap-map refuses other descriptors, bad inputs and outputs, empty s
   }
 }
 
-TEST_CASE("segmap-map info prints counts, extents and sizes as YAML", "[map_tool]") {
+TEST_CASE("segmap-map info prints counts, extents and sizes as YAML", "[map_tool][e2e]") {
   Maps m;
   const auto r = segmap_map("info " + m.file_a.string() + " " + m.file_b.string());
   INFO(r.output);
@@ -412,7 +412,7 @@ TEST_CASE("segmap-map info prints counts, extents and sizes as YAML", "[map_tool
   CHECK(doc[1]["segments"].as<std::size_t>() == 30);
 }
 
-TEST_CASE("segmap-map export: CSV rows and values, PLY vertex counts", "[map_tool]") {
+TEST_CASE("segmap-map export: CSV rows and values, PLY vertex counts", "[map_tool][e2e]") {
   Maps m;
   const fs::path csv = m.tmp / "a.csv", ply = m.tmp / "a.ply", points = m.tmp / "points.ply";
   REQUIRE(segmap_map("export " + m.file_a.string() + " --csv " + csv.string()).exit_code == 0);
@@ -460,7 +460,7 @@ TEST_CASE("segmap-map export: CSV rows and values, PLY vertex counts", "[map_too
   CHECK(vertices(points, 19) == stored);  // segmentation::write_segments: x y z, rgb, segment
 }
 
-TEST_CASE("segmap-map convert to faiss-ivf and back keeps the segments", "[map_tool][faiss]") {
+TEST_CASE("segmap-map convert to faiss-ivf and back keeps the segments", "[map_tool][faiss][e2e]") {
   if (!recognition::have_faiss()) {
     WARN("SKIPPED: this build of libsegmap has no FAISS");
     return;

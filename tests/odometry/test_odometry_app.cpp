@@ -41,7 +41,7 @@ PoseList write_street(const fs::path& root, bool empty_scan = false) {
 
 }  // namespace
 
-TEST_CASE("segmap-odometry writes a KITTI poses file, the devkit's errors and the failures", "[odometry][app]") {
+TEST_CASE("segmap-odometry writes a KITTI poses file, the devkit's errors and the failures", "[odometry][app][e2e]") {
   test::TempDir tmp("segmap-odometry-app");
   const PoseList gt = write_street(tmp / "kitti", true);
   const auto r = test::run_command(test::app_path("segmap-odometry") + " --kitti " + (tmp / "kitti").string() +
@@ -61,7 +61,7 @@ TEST_CASE("segmap-odometry writes a KITTI poses file, the devkit's errors and th
   CHECK(fs::exists(tmp / "out/poses_ground_truth.txt"));
 }
 
-TEST_CASE("segmap-odometry: bad input is a clear error before any work", "[odometry][app]") {
+TEST_CASE("segmap-odometry: bad input is a clear error before any work", "[odometry][app][e2e]") {
   test::TempDir tmp("segmap-odometry-bad");
   write_street(tmp / "kitti");
   const std::string app = test::app_path("segmap-odometry") + " --kitti " + (tmp / "kitti").string() + " --no-plots";
@@ -91,7 +91,7 @@ TEST_CASE("segmap-odometry: bad input is a clear error before any work", "[odome
 }
 
 TEST_CASE("segmap-localize --mode online runs the LiDAR odometry when the folder has no odometry file",
-          "[odometry][app]") {
+          "[odometry][app][e2e]") {
   test::TempDir tmp("segmap-localize-lidar");
   const PoseList gt = write_street(tmp / "kitti");
   const std::string app = test::app_path("segmap-localize") + " --kitti " + (tmp / "kitti").string() +

@@ -18,8 +18,9 @@ foreach(t ${_py_tests})
     COMMAND ${CMAKE_COMMAND} -E env ${_py_env}
       ${SEGMAP_PYTHON_EXECUTABLE} -m pytest -q -p no:cacheprovider -rs ${t})
   if(name STREQUAL "test_quick_demo")
-    set_tests_properties(python_${name} PROPERTIES FIXTURES_REQUIRED demo_quick_out TIMEOUT 600)
+    set_tests_properties(python_${name} PROPERTIES FIXTURES_REQUIRED demo_quick_out TIMEOUT 600 LABELS "e2e;python")
   else()
-    set_tests_properties(python_${name} PROPERTIES FIXTURES_REQUIRED "sim_tiny;dataset_tiny" TIMEOUT 900)
+    set_tests_properties(python_${name} PROPERTIES FIXTURES_REQUIRED "sim_tiny;dataset_tiny" TIMEOUT 900
+                                                   LABELS "e2e;python")
   endif()
 endforeach()

@@ -145,7 +145,7 @@ TEST_CASE("segment and constraint clouds round-trip and refuse other layouts", "
 
 TEST_CASE("two segmap_node robots and segmap_map_node on loopback link the robots with their odometry frames' "
           "offset and report the segment bandwidth",
-          "[ros][multi_robot]") {
+          "[ros][multi_robot][e2e]") {
   const auto t_start = Clock::now();
   test::TempDir tmp("segmap-ros-multi");
   const fs::path sim = simulate(tmp);
@@ -402,7 +402,7 @@ TEST_CASE("two segmap_node robots and segmap_map_node on loopback link the robot
 }
 
 TEST_CASE("segmap_map_node refuses bad parameters and segment clouds of another descriptor dimension",
-          "[ros][multi_robot]") {
+          "[ros][multi_robot][e2e]") {
   test::TempDir tmp("segmap-ros-map-bad");
   RosSession::get().init_node();
   const std::string map_node = test::app_path("segmap_map_node");

@@ -21,7 +21,7 @@ CATCH_REGISTER_LISTENER(RosSessionListener)
 
 // Test names: no ';' (it would split ctest's list of discovered names) and no quote.
 TEST_CASE("segmap_node refuses bad parameters with one ROS_FATAL line and a non-zero exit, takes the printed config "
-          "of segmap-localize, and starts from its launch file", "[ros]") {
+          "of segmap-localize, and starts from its launch file", "[ros][e2e]") {
   test::TempDir tmp("segmap-ros-bad");
   RosSession::get();  // the master, and its environment for the children
 
@@ -93,7 +93,7 @@ TEST_CASE("segmap_node refuses bad parameters with one ROS_FATAL line and a non-
 }
 
 TEST_CASE("segmap_node on a simulated drive played live gives the trajectory and closures of segmap-localize online, "
-          "saves a map that map-query loads, and exits 0 on SIGINT", "[ros]") {
+          "saves a map that map-query loads, and exits 0 on SIGINT", "[ros][e2e]") {
   test::TempDir tmp("segmap-ros-node");
   const fs::path sim = simulate(tmp);
   // The eigenvalue descriptor; $SEGMAP_ROS_TEST_MODEL (a model.pt of segmap-train) runs both sides with the CNN.
@@ -221,7 +221,7 @@ TEST_CASE("segmap_node on a simulated drive played live gives the trajectory and
 }
 
 TEST_CASE("segmap_node with its odometry from tf gives the result of the odometry topic, and with the LiDAR "
-          "odometry that of segmap-localize with it", "[ros]") {
+          "odometry that of segmap-localize with it", "[ros][e2e]") {
   test::TempDir tmp("segmap-ros-modes");
   const fs::path sim = simulate(tmp);
   const std::size_t n = 120;  // 12 s of the drive: no closure yet (time filter 20 s), the odometry alone
@@ -276,7 +276,7 @@ TEST_CASE("segmap_node with its odometry from tf gives the result of the odometr
 }
 
 TEST_CASE("segmap_node drops clouds when its queue is full, counted and warned, without blocking the callback",
-          "[ros]") {
+          "[ros][e2e]") {
   test::TempDir tmp("segmap-ros-drops");
   const fs::path sim = simulate(tmp);
   const io::KittiSequence gt = io::KittiSequence::open(sim, "00");

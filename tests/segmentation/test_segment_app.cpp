@@ -45,7 +45,7 @@ void write_synthetic_sequence(const fs::path& root, int scans) {
 
 }  // namespace
 
-TEST_CASE("segmap-segment runs over a synthetic sequence and exports the segments", "[segmentation][app]") {
+TEST_CASE("segmap-segment runs over a synthetic sequence and exports the segments", "[segmentation][app][e2e]") {
   test::TempDir dir("segmap-segment-app");
   write_synthetic_sequence(dir / "kitti", 6);
   const std::string cmd = test::app_path("segmap-segment") + " --kitti " + (dir / "kitti").string() +
@@ -77,7 +77,7 @@ TEST_CASE("segmap-segment runs over a synthetic sequence and exports the segment
   }
 }
 
-TEST_CASE("segmap-segment with the indoor (smoothness) config", "[segmentation][app]") {
+TEST_CASE("segmap-segment with the indoor (smoothness) config", "[segmentation][app][e2e]") {
   test::TempDir dir("segmap-segment-indoor");
   write_synthetic_sequence(dir / "kitti", 3);
   const auto r = test::run_command(test::app_path("segmap-segment") + " --kitti " + (dir / "kitti").string() +
@@ -89,7 +89,7 @@ TEST_CASE("segmap-segment with the indoor (smoothness) config", "[segmentation][
   CHECK(fs::file_size(dir / "s.pcd") > 1000);
 }
 
-TEST_CASE("segmap-segment on the real KITTI fixture scans", "[segmentation][app][kitti]") {
+TEST_CASE("segmap-segment on the real KITTI fixture scans", "[segmentation][app][kitti][e2e]") {
   const auto root = test::kitti_fixtures("segmap-segment on KITTI");
   if (!root) return;
   test::TempDir dir("segmap-segment-kitti");

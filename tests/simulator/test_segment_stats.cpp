@@ -170,7 +170,7 @@ TEST_CASE("segment stats: planar patches give the RMS noise of planes with known
 }
 
 TEST_CASE("segment stats: one CSV row per segment, raw returns counted before voxelization",
-          "[simulator][segment-stats]") {
+          "[simulator][segment-stats][e2e]") {
   // A flat road under the sensor and two boxes standing 0.7 m above it, every box point given
   // twice (two returns in each 0.1 m voxel). The pose moves by whole voxels, so that every box
   // point stays in a voxel of its own.

@@ -44,7 +44,7 @@ std::size_t lines(const std::string& s) { return static_cast<std::size_t>(std::c
 
 }  // namespace
 
-TEST_CASE("simulator: segmap-simulate writes a KITTI sequence the reader accepts", "[simulator][app]") {
+TEST_CASE("simulator: segmap-simulate writes a KITTI sequence the reader accepts", "[simulator][app][e2e]") {
   test::TempDir dir("sim-app");
   const auto r = simulate(dir.path());
   INFO(r.output);
@@ -89,7 +89,7 @@ TEST_CASE("simulator: segmap-simulate writes a KITTI sequence the reader accepts
 }
 
 TEST_CASE("simulator: with output.town_frame two drives through one town share their ground-truth frame",
-          "[simulator][app]") {
+          "[simulator][app][e2e]") {
   test::TempDir dir("sim-town-frame");
   // Sequence 00 and another drive (sequence 01, another variant's route) of the same town.
   REQUIRE(simulate(dir.path(), "--set output.town_frame=true --set output.max_scans=10").exit_code == 0);
@@ -112,7 +112,7 @@ TEST_CASE("simulator: with output.town_frame two drives through one town share t
   }
 }
 
-TEST_CASE("simulator: same seed gives byte-identical output whatever the thread count", "[simulator][app]") {
+TEST_CASE("simulator: same seed gives byte-identical output whatever the thread count", "[simulator][app][e2e]") {
   test::TempDir a("sim-a"), b("sim-b"), c("sim-c");
   REQUIRE(simulate(a.path(), "--set output.threads=2").exit_code == 0);
   REQUIRE(simulate(b.path(), "--set output.threads=1").exit_code == 0);
@@ -130,7 +130,7 @@ TEST_CASE("simulator: same seed gives byte-identical output whatever the thread 
 }
 
 TEST_CASE("simulator: with motion distortion the same seed gives byte-identical output, and the reader "
-          "knows the scans need de-skewing", "[simulator][app][distortion]") {
+          "knows the scans need de-skewing", "[simulator][app][distortion][e2e]") {
   test::TempDir a("sim-dist-a"), b("sim-dist-b"), c("sim-nodist");
   REQUIRE(simulate(a.path(), "--set sensor.motion_distortion=true").exit_code == 0);
   REQUIRE(simulate(b.path(), "--set sensor.motion_distortion=true").exit_code == 0);
@@ -161,7 +161,7 @@ TEST_CASE("simulator: with motion distortion the same seed gives byte-identical 
   CHECK(info.output.find("motion:         not compensated") != std::string::npos);
 }
 
-TEST_CASE("simulator: an interrupted run resumes, another config starts over", "[simulator][app]") {
+TEST_CASE("simulator: an interrupted run resumes, another config starts over", "[simulator][app][e2e]") {
   test::TempDir dir("sim-resume");
   REQUIRE(simulate(dir.path()).exit_code == 0);
   const fs::path bin = dir / "sequences/00/velodyne/000007.bin";
@@ -191,7 +191,7 @@ TEST_CASE("simulator: an interrupted run resumes, another config starts over", "
   CHECK(slurp(bin) != before);
 }
 
-TEST_CASE("simulator: bad input gives one error line and a non-zero exit", "[simulator][app]") {
+TEST_CASE("simulator: bad input gives one error line and a non-zero exit", "[simulator][app][e2e]") {
   test::TempDir dir("sim-bad");
   const auto check_error = [](const test::CommandResult& r, const std::string& needle) {
     INFO(r.output);

@@ -25,7 +25,7 @@ seed: 3
 )";
 }  // namespace
 
-TEST_CASE("segmap-train trains from HDF5, writes metrics and a model, and resumes", "[trainer][app]") {
+TEST_CASE("segmap-train trains from HDF5, writes metrics and a model, and resumes", "[trainer][app][e2e]") {
   test::TempDir dir("segmap-train-app");
   dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(4, 5, 1));
   test::write_text(dir / "tiny.yaml", kTinyYaml);
@@ -58,7 +58,7 @@ TEST_CASE("segmap-train trains from HDF5, writes metrics and a model, and resume
   CHECK(d.describe({test::synthetic_dataset(1, 1, 0).observations[0].points}).cols() == 16);
 }
 
-TEST_CASE("segmap-train reports bad input in one line", "[trainer][app]") {
+TEST_CASE("segmap-train reports bad input in one line", "[trainer][app][e2e]") {
   test::TempDir dir("segmap-train-bad");
   test::write_text(dir / "bad.h5", "not hdf5");
   auto r = test::run_command(test::app_path("segmap-train") + " --data " + (dir / "bad.h5").string() + " --out " +
@@ -80,7 +80,7 @@ TEST_CASE("segmap-train reports bad input in one line", "[trainer][app]") {
   CHECK_THAT(r.output, Catch::Contains("\nepochs: 3\n"));
 }
 
-TEST_CASE("every config in configs/train loads", "[trainer][app]") {
+TEST_CASE("every config in configs/train loads", "[trainer][app][e2e]") {
   std::size_t n = 0;
   for (const auto& e : std::filesystem::directory_iterator(std::string(SEGMAP_SOURCE_DIR) + "/configs/train")) {
     if (e.path().extension() != ".yaml") continue;
@@ -92,7 +92,7 @@ TEST_CASE("every config in configs/train loads", "[trainer][app]") {
   CHECK(n >= 8);  // segmap, segmap-paper, segmap-long, segmini, classification, autoencoder, triplet, semantics
 }
 
-TEST_CASE("Python's torch.jit.load reads the exported model (when python3-torch is installed)", "[trainer][app]") {
+TEST_CASE("Python's torch.jit.load reads the exported model (when python3-torch is installed)", "[trainer][app][e2e]") {
   if (test::run_command("python3 -c 'import torch' 2>/dev/null").exit_code != 0) {
     WARN("python3-torch is not installed: skipping the Python interop test (apt-get install python3-torch)");
     return;

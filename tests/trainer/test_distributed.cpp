@@ -177,7 +177,7 @@ trainer::EpochMetrics last_row(const fs::path& run) {
 TEST_CASE(
     "distributed oracle: 2 ranks of batch 32 train the weights of one batch of 64 with per-half gradients "
     "averaged",
-    "[trainer][distributed]") {
+    "[trainer][distributed][e2e]") {
   test::TempDir dir("segmap-dist-oracle");
   const auto cfg = oracle_config();
   dataset::write_hdf5(dir / "train.h5", test::synthetic_dataset(8, 16, 2));  // 128 training samples: 2 steps
@@ -271,7 +271,7 @@ void write_fault_config(const test::TempDir& dir, double timeout_s) {
 }  // namespace
 
 TEST_CASE("distributed faults: a killed or frozen rank stops the other within the timeout, naming it",
-          "[trainer][distributed]") {
+          "[trainer][distributed][e2e]") {
   test::TempDir dir("segmap-dist-fault");
   const double timeout_s = 3;
   write_fault_config(dir, timeout_s);
@@ -306,7 +306,7 @@ TEST_CASE("distributed faults: a killed or frozen rank stops the other within th
 }
 
 TEST_CASE("distributed rendezvous: a rank that cannot connect or is missing fails within the timeout",
-          "[trainer][distributed]") {
+          "[trainer][distributed][e2e]") {
   test::TempDir dir("segmap-dist-join");
   write_fault_config(dir, 2);
   const std::string port = std::to_string(trainer::free_local_port());
@@ -325,7 +325,7 @@ TEST_CASE("distributed rendezvous: a rank that cannot connect or is missing fail
 
 TEST_CASE(
     "distributed data check: ranks must read identical files, and a rank's own error reaches the others",
-    "[trainer][distributed]") {
+    "[trainer][distributed][e2e]") {
   test::TempDir dir("segmap-dist-hash");
   write_fault_config(dir, 10);
   dataset::write_hdf5(dir / "other.h5", test::synthetic_dataset(8, 8, 1, 2));
@@ -361,7 +361,7 @@ TEST_CASE(
 }
 
 TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variables",
-          "[trainer][distributed]") {
+          "[trainer][distributed][e2e]") {
   auto env_of = [](std::map<std::string, std::string> m) {
     return [m](const char* k) -> const char* {
       auto it = m.find(k);
@@ -422,7 +422,7 @@ TEST_CASE("distributed launch conventions: flags, torchrun's and SLURM's variabl
 TEST_CASE(
     "distributed resume: a run stopped by SIGTERM (forwarded by --nproc) and resumed equals an uninterrupted "
     "one",
-    "[trainer][distributed]") {
+    "[trainer][distributed][e2e]") {
   test::TempDir dir("segmap-dist-resume");
   auto c = oracle_config();
   c.batch_size = 16;  // per rank: 4 global steps per epoch

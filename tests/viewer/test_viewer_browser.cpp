@@ -81,7 +81,7 @@ std::size_t count_in(const YAML::Node& n, const char* key) { return n[key].as<st
 
 }  // namespace
 
-TEST_CASE("the viewer of a segmap-localize online run draws what the run wrote, from file://", "[viewer][browser]") {
+TEST_CASE("the viewer of a segmap-localize online run draws what the run wrote, from file://", "[viewer][browser][e2e]") {
   test::TempDir tmp("segmap-viewer-browser");
   const test::SyntheticTown town(8, 0.2);
   const PoseList gt = test::write_town_drive(town, tmp / "kitti", 1.3, 4.5, true);
@@ -127,7 +127,7 @@ TEST_CASE("the viewer of a segmap-localize online run draws what the run wrote, 
   if (const char* keep = std::getenv("SEGMAP_VIEWER_TEST_KEEP")) fs::copy(tmp.path(), keep, fs::copy_options::recursive);
 }
 
-TEST_CASE("the viewer draws the reconstruction and mesh layers, and picks a given segment", "[viewer][browser]") {
+TEST_CASE("the viewer draws the reconstruction and mesh layers, and picks a given segment", "[viewer][browser][e2e]") {
   test::TempDir tmp("segmap-viewer-browser-layers");
   // Four separated blobs of points, each with a decoded cloud beside it and a tetrahedron for a mesh.
   std::vector<std::vector<Eigen::Vector3f>> pts(4);

@@ -366,7 +366,7 @@ TEST_CASE("write_viewer: a missing page template is an error naming it", "[viewe
 }
 
 TEST_CASE("segmap-localize: --no-viewer writes no viewer, and without the page template it warns and finishes",
-          "[viewer][app]") {
+          "[viewer][app][e2e]") {
   test::TempDir tmp("segmap-viewer-app");
   const test::SyntheticTown town(8, 0.2);
   const PoseList gt = test::write_town_drive(town, tmp / "kitti", 0.5, 6.0, true);
