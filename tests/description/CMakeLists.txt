@@ -1,1 +1,1 @@
-segmap_add_test(test_description_preprocessing test_preprocessing.cpp test_isosurface.cpp)
+segmap_add_test(test_description_preprocessing test_preprocessing.cpp test_isosurface.cpp test_eigenvalue_features.cpp)

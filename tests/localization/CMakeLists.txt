@@ -9,7 +9,7 @@ segmap_add_test(test_localization
   test_map_file.cpp
   test_map_tool.cpp
   test_map_cloud.cpp
-  test_kitti_fixtures.cpp
+  test_real_kitti.cpp
   test_localize_app.cpp
   test_query_evaluation.cpp
   test_statistics_and_gate.cpp

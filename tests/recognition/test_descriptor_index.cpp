@@ -29,7 +29,7 @@ std::vector<Neighbor> loop_knn(const DescriptorMatrix& map, const Eigen::VectorX
 }
 }  // namespace
 
-TEST_CASE("GEMM kNN equals the loop oracle, index 0 included", "[localization][knn]") {
+TEST_CASE("GEMM kNN equals the loop oracle, index 0 included", "[recognition][knn]") {
   std::mt19937 rng(7);
   std::normal_distribution<float> g;
   const int dim = 64;
@@ -69,7 +69,7 @@ TEST_CASE("GEMM kNN equals the loop oracle, index 0 included", "[localization][k
   CHECK(r0[0][0].index == 0);
 }
 
-TEST_CASE("DescriptorIndex grows, and k beyond the map returns all", "[localization][knn]") {
+TEST_CASE("DescriptorIndex grows, and k beyond the map returns all", "[recognition][knn]") {
   DescriptorIndex index(4, float_storage());
   CHECK(index.knn(DescriptorMatrix::Zero(4, 1), 3)[0].empty());
   for (int i = 0; i < 100; ++i) index.add(Eigen::VectorXf::Constant(4, float(i)));
@@ -80,7 +80,7 @@ TEST_CASE("DescriptorIndex grows, and k beyond the map returns all", "[localizat
   CHECK_THROWS(index.add(Eigen::VectorXf::Zero(3)));
 }
 
-TEST_CASE("kNN selection equals sorting every candidate, ties by index, bit for bit", "[localization][knn]") {
+TEST_CASE("kNN selection equals sorting every candidate, ties by index, bit for bit", "[recognition][knn]") {
   // The oracle: every candidate's squared distance as the index computes it, sorted in full.
   std::mt19937 rng(23);
   std::uniform_int_distribution<int> level(-3, 3);

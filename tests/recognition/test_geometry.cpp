@@ -26,7 +26,7 @@ double rot_err_deg(const Pose& a, const Pose& b) {
 }
 }  // namespace
 
-TEST_CASE("Umeyama recovers a random rigid transform exactly without noise", "[localization][umeyama]") {
+TEST_CASE("Umeyama recovers a random rigid transform exactly without noise", "[recognition][umeyama]") {
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(-30, 30);
   for (int trial = 0; trial < 50; ++trial) {
@@ -44,7 +44,7 @@ TEST_CASE("Umeyama recovers a random rigid transform exactly without noise", "[l
   CHECK_THROWS(estimate_rigid_transform(Point3List(2), Point3List(2)));
 }
 
-TEST_CASE("Umeyama stays within noise bounds", "[localization][umeyama]") {
+TEST_CASE("Umeyama stays within noise bounds", "[recognition][umeyama]") {
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> u(-30, 30);
   std::normal_distribution<double> noise(0.0, 0.1);
@@ -63,7 +63,7 @@ TEST_CASE("Umeyama stays within noise bounds", "[localization][umeyama]") {
   }
 }
 
-TEST_CASE("geometric verification finds the consistent correspondences among outliers", "[localization][verification]") {
+TEST_CASE("geometric verification finds the consistent correspondences among outliers", "[recognition][verification]") {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-40, 40);
   std::normal_distribution<double> jitter(0.0, 0.05);
@@ -103,7 +103,7 @@ TEST_CASE("geometric verification finds the consistent correspondences among out
   CHECK_THROWS(verify_candidates(local, map, {{999, 0, 0.f}}, cfg));
 }
 
-TEST_CASE("point-to-point ICP refines a perturbed alignment", "[localization][icp]") {
+TEST_CASE("point-to-point ICP refines a perturbed alignment", "[recognition][icp]") {
   std::mt19937 rng(9);
   std::uniform_real_distribution<float> u(0, 1);
   // Points on three orthogonal planes (a corner of a building): well constrained.
@@ -129,7 +129,7 @@ TEST_CASE("point-to-point ICP refines a perturbed alignment", "[localization][ic
 }
 
 TEST_CASE("geometric verification of a repetitive grid stops at the node budget with a consistent clique",
-          "[localization][verification]") {
+          "[recognition][verification]") {
   // A 7 x 7 grid of segments 10 m apart, every local segment a candidate for every map segment:
   // the grid's translations and symmetries make a dense consistency graph full of large cliques.
   Point3List map, local;

@@ -45,7 +45,7 @@ AdjacencyList random_graph(std::size_t n, double p, std::mt19937& rng, std::vect
 }
 }  // namespace
 
-TEST_CASE("maximum clique equals brute force on random small graphs", "[localization][clique]") {
+TEST_CASE("maximum clique equals brute force on random small graphs", "[recognition][clique]") {
   std::mt19937 rng(42);
   for (int trial = 0; trial < 300; ++trial) {
     const std::size_t n = 1 + rng() % 16;
@@ -60,7 +60,7 @@ TEST_CASE("maximum clique equals brute force on random small graphs", "[localiza
   }
 }
 
-TEST_CASE("maximum clique finds a planted clique in a large sparse graph", "[localization][clique]") {
+TEST_CASE("maximum clique finds a planted clique in a large sparse graph", "[recognition][clique]") {
   std::mt19937 rng(3);
   const std::size_t n = 3000;
   AdjacencyList g(n);
@@ -85,14 +85,14 @@ TEST_CASE("maximum clique finds a planted clique in a large sparse graph", "[loc
   CHECK(k >= 11);
 }
 
-TEST_CASE("maximum clique edge cases", "[localization][clique]") {
+TEST_CASE("maximum clique edge cases", "[recognition][clique]") {
   CHECK(maximum_clique({}).empty());
   CHECK(maximum_clique(AdjacencyList(5)).size() == 1);
   CHECK_THROWS(maximum_clique(AdjacencyList{{1}, {7}}));
 }
 
 
-TEST_CASE("a node budget returns a valid clique, maximum whenever the search completed", "[localization][clique]") {
+TEST_CASE("a node budget returns a valid clique, maximum whenever the search completed", "[recognition][clique]") {
   std::mt19937 rng(7);
   std::size_t stopped = 0, completed = 0;
   for (int trial = 0; trial < 400; ++trial) {
@@ -127,7 +127,7 @@ TEST_CASE("a node budget returns a valid clique, maximum whenever the search com
   CHECK(completed > 20);
 }
 
-TEST_CASE("a node budget bounds the search on a dense graph and is deterministic", "[localization][clique]") {
+TEST_CASE("a node budget bounds the search on a dense graph and is deterministic", "[recognition][clique]") {
   std::mt19937 rng(11);
   std::vector<std::vector<bool>> adj;
   // G(200, 0.9): the exact search visits far more than 2000 nodes.

@@ -9,7 +9,7 @@
 using namespace segmap;
 using namespace segmap::recognition;
 
-TEST_CASE("segment map replaces duplicates by the newer segment", "[localization][map]") {
+TEST_CASE("segment map replaces duplicates by the newer segment", "[recognition][map]") {
   SegmentMap map(8, SegmentMapConfig{2.0, false});
   for (int i = 0; i < 10; ++i) {
     MapSegment s;
@@ -65,7 +65,7 @@ TEST_CASE("segment map replaces duplicates by the newer segment", "[localization
   CHECK_THROWS_AS(SegmentMap::load(tmp / "cut.bin"), InputError);
 }
 
-TEST_CASE("segment map stays bounded under repeated replacement", "[localization][map]") {
+TEST_CASE("segment map stays bounded under repeated replacement", "[recognition][map]") {
   SegmentMap map(4, SegmentMapConfig{1.0, false});
   for (int round = 0; round < 50; ++round)
     for (int i = 0; i < 100; ++i) {
@@ -81,7 +81,7 @@ TEST_CASE("segment map stays bounded under repeated replacement", "[localization
   CHECK(map.entry(r[0][0].index).id == 49 * 1000 + 42);
 }
 
-TEST_CASE("segment map: the index section defaults to exact and masks replaced slots", "[localization][map]") {
+TEST_CASE("segment map: the index section defaults to exact and masks replaced slots", "[recognition][map]") {
   SegmentMapConfig c{1.0, false};
   REQUIRE(c.index.type == "exact");
   SegmentMap map(4, c);

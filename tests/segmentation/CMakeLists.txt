@@ -2,8 +2,6 @@ segmap_add_test(test_segmentation
   synthetic_scene.cpp
   test_incremental_segmentation.cpp
   test_ground_removal.cpp
-  test_eigenvalue_features.cpp
-  test_local_map.cpp
   test_segment_export.cpp
   test_segment_app.cpp
   LIBS nanoflann::nanoflann ${PCL_LIBRARIES})
