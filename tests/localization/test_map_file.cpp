@@ -7,6 +7,7 @@
 
 #include <catch2/catch.hpp>
 
+#include "segmap/io/binary.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/localization/map_file.hpp"
@@ -77,7 +78,7 @@ void write_bytes(const fs::path& p, const std::string& s) { io::write_file_atomi
 
 // `s` with its trailing checksum recomputed (a file changed by another writer, checksum intact).
 std::string resealed(std::string s) {
-  const std::uint64_t sum = description::fnv1a64(s.data(), s.size() - 8);
+  const std::uint64_t sum = io::fnv1a64(s.data(), s.size() - 8);
   std::memcpy(&s[s.size() - 8], &sum, 8);
   return s;
 }

@@ -8,6 +8,7 @@
 #include <catch2/catch.hpp>
 
 #include "../recognition/approximate_test_data.hpp"
+#include "segmap/io/binary.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/localization/map_file.hpp"
@@ -154,7 +155,7 @@ TEST_CASE("map file with a FAISS index: save and load give the same neighbours; 
   SECTION("a FAISS index FAISS rejects, or of another size, behind a valid checksum") {
     std::string s = bytes;
     s.replace(part + 9, 4, "XXXX");  // FAISS's index type tag
-    const std::uint64_t sum = description::fnv1a64(s.data(), s.size() - 8);
+    const std::uint64_t sum = io::fnv1a64(s.data(), s.size() - 8);
     std::memcpy(&s[s.size() - 8], &sum, 8);
     io::write_file_atomic(tmp / "foreign.map", s);
     const std::string e = error_of(tmp / "foreign.map", ivf_config());

@@ -10,18 +10,11 @@
 
 #include <ATen/core/Tensor.h>
 
+#include "segmap/io/binary.hpp"
 #include "segmap/trainer/distributed.hpp"
 
 namespace segmap::trainer {
 
-/// 64-bit FNV-1a over bytes, continuing from `h`: the ranks' checks that they hold the same file and the
-/// same weights.
-constexpr std::uint64_t kFnv1aBasis = 1469598103934665603ull;
-inline std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h = kFnv1aBasis) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
-}
 
 class Cluster {
  public:

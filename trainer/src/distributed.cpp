@@ -510,11 +510,11 @@ int cluster_size(const Cluster& c) {
 std::uint64_t file_content_hash(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string() + ": cannot open for hashing");
-  std::uint64_t h = kFnv1aBasis;
+  std::uint64_t h = io::kFnv1a64Basis;
   std::vector<char> buf(1 << 20);
   while (in) {
     in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    h = fnv1a(buf.data(), static_cast<std::size_t>(in.gcount()), h);
+    h = io::fnv1a64(buf.data(), static_cast<std::size_t>(in.gcount()), h);
   }
   return h;
 }

@@ -185,10 +185,10 @@ void reduce(Cluster& c, Sums& s) {
 
 // FNV-1a over the bytes of every parameter and buffer: ranks that hold the same weights agree.
 std::int64_t weights_hash(const torch::jit::Module& m) {
-  std::uint64_t h = kFnv1aBasis;
+  std::uint64_t h = io::kFnv1a64Basis;
   auto add = [&](const at::Tensor& t) {
     const at::Tensor c = t.detach().contiguous();
-    h = fnv1a(c.data_ptr(), static_cast<std::size_t>(c.numel()) * c.element_size(), h);
+    h = io::fnv1a64(c.data_ptr(), static_cast<std::size_t>(c.numel()) * c.element_size(), h);
   };
   for (const auto& p : m.named_parameters(false)) add(p.value);
   for (const auto& b : m.named_buffers(false)) add(b.value);

@@ -2,6 +2,7 @@
 // declared in description/cnn_descriptor.hpp). Lives in segmap_cnn with the CnnDescriber, so that only
 // programs using the CNN load LibTorch.
 
+#include "segmap/io/binary.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/description/segment_describer.hpp"
@@ -13,7 +14,7 @@ class CnnSegmentDescriber final : public SegmentDescriber {
  public:
   CnnSegmentDescriber(const std::string& path, const description::CnnDescriberConfig& c) : cnn_(path, c) {
     const std::string bytes = io::read_file(path);
-    model_hash_ = fnv1a64(bytes.data(), bytes.size());
+    model_hash_ = io::fnv1a64(bytes.data(), bytes.size());
   }
   DescriptorSignature signature() const override {
     DescriptorSignature sig;

@@ -4,15 +4,6 @@
 
 namespace segmap::description {
 
-std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t h) {
-  const auto* p = static_cast<const unsigned char*>(data);
-  for (std::size_t i = 0; i < size; ++i) {
-    h ^= p[i];
-    h *= 0x100000001b3ull;
-  }
-  return h;
-}
-
 std::string DescriptorSignature::describe() const {
   std::string s = kind + " (" + parameters + "), " + std::to_string(dim) + " values";
   if (has_preprocessing) {

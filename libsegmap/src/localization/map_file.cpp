@@ -146,7 +146,7 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
   io::append_bytes(s, faiss ? kIndexFaissIvfSq8 : kIndexNone);
   io::append_bytes(s, static_cast<std::uint64_t>(faiss_blob.size()));
   s.append(reinterpret_cast<const char*>(faiss_blob.data()), faiss_blob.size());
-  io::append_bytes(s, description::fnv1a64(s.data(), s.size()));
+  io::append_bytes(s, io::fnv1a64(s.data(), s.size()));
   io::write_file_atomic(path, s);
 }
 
@@ -273,7 +273,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     throw InputError(where + "corrupt map file: " + std::to_string(r.left() - 8) + " bytes after the " +
                      (version >= 3 ? "index part" : "last segment"));
   const auto stored_sum = r.get<std::uint64_t>("the checksum");
-  if (stored_sum != description::fnv1a64(s.data(), s.size() - 8))
+  if (stored_sum != io::fnv1a64(s.data(), s.size() - 8))
     throw InputError(where + "corrupt map file: checksum mismatch (the file was changed after it was written)");
   if (faiss) {
     // The file's FAISS index (checksummed above, so FAISS parses what save_map_file wrote): kept as

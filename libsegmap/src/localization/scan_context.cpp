@@ -196,7 +196,7 @@ void save_scan_context_database(const std::filesystem::path& path, const ScanCon
       for (int col = 0; col < c.sectors; ++col) append_bytes(s, d.image(r, col));
     for (int r = 0; r < c.rings; ++r) append_bytes(s, d.ring_key[r]);
   }
-  append_bytes(s, description::fnv1a64(s.data(), s.size()));
+  append_bytes(s, io::fnv1a64(s.data(), s.size()));
   io::write_file_atomic(path, s);
 }
 
@@ -226,7 +226,7 @@ void append_scan_context_database(const std::filesystem::path& path, const Pose&
     throw InputError(where + (s.size() < kScanContextHeader + scans * record + 8 ? "truncated" : "corrupt") +
                      " Scan Context database: " + std::to_string(s.size()) + " bytes for " + std::to_string(scans) +
                      " scans (" + std::to_string(kScanContextHeader + scans * record + 8) + " expected)");
-  if (bytes_at<std::uint64_t>(s, s.size() - 8) != description::fnv1a64(s.data(), s.size() - 8))
+  if (bytes_at<std::uint64_t>(s, s.size() - 8) != io::fnv1a64(s.data(), s.size() - 8))
     throw InputError(where + "corrupt Scan Context database: checksum mismatch");
   std::size_t at = kScanContextHeader;
   for (std::uint64_t i = 0; i < scans; ++i) {

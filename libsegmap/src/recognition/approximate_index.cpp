@@ -1,6 +1,7 @@
 // ApproximateIndex (approximate_index.hpp): the exact index below the threshold, FAISS above it.
 // FAISS itself is reached only through faiss_ivf.hpp (compiled when SEGMAP_HAVE_FAISS).
 
+#include "segmap/io/binary.hpp"
 #include "segmap/recognition/approximate_index.hpp"
 
 #include <algorithm>
@@ -51,12 +52,6 @@ constexpr char kMagic[8] = {'S', 'G', 'M', 'P', 'A', 'N', 'N', 'I'};
 // Version 2: FAISS blobs hold every id 0 .. n - 1 (removal masks only) and a direct map; version 1
 // blobs had removed entries deleted from their lists and are not read.
 constexpr std::uint32_t kVersion = 2;
-
-std::uint64_t fnv1a(const std::uint8_t* p, std::size_t n) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
-}
 
 struct Writer {
   std::vector<std::uint8_t> out;
@@ -365,7 +360,7 @@ void ApproximateIndex::save(const std::string& path) const {
       }
     }
   }
-  w.put(fnv1a(w.out.data(), w.out.size()));
+  w.put(io::fnv1a64(w.out.data(), w.out.size()));
   std::ofstream f(path, std::ios::binary);
   if (!f) throw OutputError(path + ": cannot open for writing the approximate index");
   f.write(reinterpret_cast<const char*>(w.out.data()), std::streamsize(w.out.size()));
@@ -385,7 +380,7 @@ ApproximateIndex ApproximateIndex::load(const std::string& path) {
                      std::to_string(kVersion));
   std::uint64_t stored_sum;
   std::memcpy(&stored_sum, in.data() + r.end, sizeof stored_sum);
-  if (fnv1a(in.data(), r.end) != stored_sum)
+  if (io::fnv1a64(in.data(), r.end) != stored_sum)
     throw InputError(path + ": approximate index file corrupt or truncated (checksum mismatch)");
   const int dim = r.get<std::int32_t>();
   if (dim < 1 || dim > 65536) throw InputError(path + ": bad descriptor dimension " + std::to_string(dim));

@@ -35,8 +35,6 @@ struct DescriptorSignature {
   std::string difference(const DescriptorSignature& other) const;
 };
 
-/// FNV-1a 64 of a byte string (map-file checksums, model fingerprints).
-std::uint64_t fnv1a64(const void* data, std::size_t size, std::uint64_t seed = 0xcbf29ce484222325ull);
 
 class SegmentDescriber {
  public:
