@@ -1,4 +1,4 @@
-// segmap viewer (issue #19, docs/viewer.md): draws what segmap-localize wrote into data/ beside this page.
+// segmap viewer (docs/viewer.md): draws what segmap-localize wrote into data/ beside this page.
 // data/scene.js calls segmapViewer.scene({...}) (trajectories, closures, counts); then data/0000.js, 0001.js, ...
 // call segmapViewer.chunk({...}) one after another (each is loaded when the previous one has been drawn), so the
 // page is interactive from the first chunk. Buffers are base64: float32 x y z relative to scene.origin, uint32
