@@ -21,7 +21,6 @@ scale, coloured by semantic class) and OUT/neighbours.csv (one row a neighbour).
         --model demo-out/runs/segmap/model.pt --out /tmp/neighbours
 """
 import argparse
-import csv
 import os
 import sys
 import time
@@ -29,6 +28,7 @@ import time
 import numpy as np
 
 import segmap
+from example_support import load_segmentation_config, progress, write_csv
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT_CONFIG = os.path.join(REPO, "configs", "segmentation", "kitti.yaml")
@@ -140,19 +140,6 @@ def main():
     print(f"wrote {os.path.join(args.out, 'neighbours.png')} and neighbours.csv ({len(rows)} rows)", file=sys.stderr)
 
 
-def load_segmentation_config(path, overrides):
-    """A segmentation config file, or the segmentation section of a segmap-localize config file."""
-    if path and not os.path.isfile(path):
-        raise segmap.InputError(f"{path}: config file not found")
-    try:
-        return segmap.SegmentationConfig.from_yaml(path, overrides)
-    except segmap.ConfigError as as_segmentation:
-        try:
-            cfg = segmap.LocalizeConfig.from_yaml(path, ["segmentation." + o for o in overrides])
-        except segmap.ConfigError as as_localize:
-            raise segmap.ConfigError(f"neither a segmentation config ({as_segmentation}) nor a segmap-localize "
-                                     f"config ({as_localize})") from None
-        return segmap.SegmentationConfig(cfg.system["segmentation"])
 
 
 def record(seg_id, s, frame):
@@ -186,30 +173,10 @@ def colour(c):
     return np.array(segmap.segment_class_colour(int(c))) / 255.0
 
 
-def progress(what, done, total, t0):
-    if done == total or done % 10 == 0:
-        rate = done / max(time.time() - t0, 1e-9)
-        eta = (total - done) / rate if rate > 0 else float("inf")
-        print(f"\r{what}: {done}/{total} scans, {rate:.1f}/s, ETA {eta:.0f} s", end="\n" if done == total else "",
-              file=sys.stderr, flush=True)
 
 
-def fmt(v):
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return f"{v:.6f}"
-    return str(v)
 
 
-def write_csv(path, header, rows):
-    tmp = path + ".tmp"
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for r in rows:
-            w.writerow([fmt(v) for v in r])
-    os.replace(tmp, path)
 
 
 def plot(path, panels, k, title):

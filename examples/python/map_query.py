@@ -11,7 +11,6 @@ segmap-localize's summary.yaml) and OUT/position_error_cdf.png.
         --model demo-out/runs/segmap/model.pt --out /tmp/pyq
 """
 import argparse
-import csv
 import os
 import sys
 import time
@@ -19,6 +18,7 @@ import time
 import numpy as np
 
 import segmap
+from example_support import progress, write_atomic, write_csv
 
 
 def main():
@@ -59,7 +59,7 @@ def main():
         scan = seq.read_scan(f, deskew=True)
         pose = seq.pose(f)
         system.process(scan.points, pose, seq.time(f), f, scan.labels, true_pose=pose)
-        progress("map", i + 1, n_map, t0)
+        progress("map", i + 1, n_map, t0, every=50)
     system.finish_map()
     print(f"map: {len(system.map)} segments from {n_map} scans", file=sys.stderr)
 
@@ -77,7 +77,7 @@ def main():
         scan = seq.read_scan(f, deskew=True)  # the drive's poses are the truth here: its own motion
         truth = seq.pose(f)
         r = system.process(scan.points, truth, seq.time(f), f, scan.labels, true_pose=truth)
-        progress("queries", i + 1, len(query_frames), t0)
+        progress("queries", i + 1, len(query_frames), t0, every=50)
         if r.empty_scan:
             empty += 1
             continue
@@ -105,36 +105,12 @@ def main():
                  [row[6] for row in rows if row[1] == 1 and row[6] is not None])
 
 
-def progress(what, done, total, t0):
-    if done == total or done % 50 == 0:
-        rate = done / max(time.time() - t0, 1e-9)
-        eta = (total - done) / rate if rate > 0 else float("inf")
-        print(f"\r{what}: {done}/{total} scans, {rate:.1f}/s, ETA {eta:.0f} s", end="\n" if done == total else "",
-              file=sys.stderr, flush=True)
 
 
-def fmt(v):
-    if v is None:
-        return ""
-    if isinstance(v, float):
-        return f"{v:.6f}"
-    return str(v)
 
 
-def write_csv(path, header, rows):
-    tmp = path + ".tmp"
-    with open(tmp, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        for r in rows:
-            w.writerow([fmt(v) for v in r])
-    os.replace(tmp, path)
 
 
-def write_atomic(path, text):
-    with open(path + ".tmp", "w") as fh:
-        fh.write(text)
-    os.replace(path + ".tmp", path)
 
 
 def plot_cdf(path, errors):

@@ -26,6 +26,7 @@ import time
 import numpy as np
 
 import segmap
+from example_support import load_segmentation_config, progress
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 DEFAULT_CONFIG = os.path.join(REPO, "configs", "segmentation", "kitti.yaml")
@@ -111,19 +112,6 @@ def main():
                                               zoom=camera["zoom"])
 
 
-def load_segmentation_config(path, overrides):
-    """A segmentation config file, or the segmentation section of a segmap-localize config file."""
-    if path and not os.path.isfile(path):
-        raise segmap.InputError(f"{path}: config file not found")
-    try:
-        return segmap.SegmentationConfig.from_yaml(path, overrides)
-    except segmap.ConfigError as as_segmentation:
-        try:
-            cfg = segmap.LocalizeConfig.from_yaml(path, ["segmentation." + o for o in overrides])
-        except segmap.ConfigError as as_localize:
-            raise segmap.ConfigError(f"neither a segmentation config ({as_segmentation}) nor a segmap-localize "
-                                     f"config ({as_localize})") from None
-        return segmap.SegmentationConfig(cfg.system["segmentation"])
 
 
 def look_at_camera(points, last_pose):
@@ -272,12 +260,6 @@ def save_figure(path, fig):
     os.replace(tmp, path)
 
 
-def progress(what, done, total, t0):
-    if done == total or done % 10 == 0:
-        rate = done / max(time.time() - t0, 1e-9)
-        eta = (total - done) / rate if rate > 0 else float("inf")
-        print(f"\r{what}: {done}/{total} scans, {rate:.1f}/s, ETA {eta:.0f} s", end="\n" if done == total else "",
-              file=sys.stderr, flush=True)
 
 
 if __name__ == "__main__":
