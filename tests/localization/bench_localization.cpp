@@ -306,16 +306,13 @@ void scale(const std::vector<std::size_t>& sizes, const std::vector<int>& nprobe
       ApproximateIndex first(dim, c);
       first.add_all(map);
       const double build = (wall_ms() - t0) / 1e3;
-      const std::string tmp = "/tmp/bench_scale_" + std::to_string(n) + ".ann";
-      first.save(tmp);
       for (const int np : nprobes) {
-        ApproximateIndex idx = ApproximateIndex::load(tmp);  // the same lists, searched with nprobe np
+        ApproximateIndex idx = first;  // the same lists, searched with nprobe np
         idx.set_nprobe(np);
         time_knn("ivf" + std::to_string(lists) + " " + (codes == "pq" ? "pq" + std::to_string(pq_bytes) : codes) +
                      " np " + std::to_string(np),
                  build, idx.memory_bytes(), [&] { return idx.knn(queries, k); });
       }
-      std::remove(tmp.c_str());
     }
   }
 }

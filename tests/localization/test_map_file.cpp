@@ -208,11 +208,9 @@ TEST_CASE("map file: version, truncation, corruption and descriptor mismatches a
     write_bytes(tmp / "flip.map", s);
     CHECK(error_of(tmp / "flip.map").find("flip.map: corrupt map file: checksum mismatch") != std::string::npos);
   }
-  SECTION("not a map file, and the old SEGMAPM1 format") {
+  SECTION("not a map file") {
     write_bytes(tmp / "junk.map", "hello world, this is not a map");
     CHECK(error_of(tmp / "junk.map").find("junk.map: not a segmap map file") != std::string::npos);
-    map.save(tmp / "old.bin");
-    CHECK(error_of(tmp / "old.bin").find("old format (SEGMAPM1") != std::string::npos);
   }
   SECTION("a descriptor of another size is refused, naming both") {
     description::EigenDescriberConfig seven;

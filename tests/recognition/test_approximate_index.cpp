@@ -4,7 +4,6 @@
 // naming the file; faiss-ivf without FAISS is a ConfigError. FAISS itself:
 // test_approximate_index_faiss.cpp (compiled only when CMake found FAISS).
 #include <filesystem>
-#include <fstream>
 
 #include <catch2/catch.hpp>
 
@@ -18,7 +17,6 @@ using namespace segmap::recognition;
 using segmap::recognition::ann_test::clustered_descriptors;
 using segmap::recognition::ann_test::queries_near;
 using segmap::recognition::ann_test::require_same;
-using segmap::test::TempDir;
 
 TEST_CASE("approximate index below the threshold equals the exact index", "[approximate_index]") {
   const DescriptorMatrix map = clustered_descriptors(64, 3000, 30, 1);
@@ -47,52 +45,6 @@ TEST_CASE("approximate index below the threshold equals the exact index", "[appr
     REQUIRE(idx.removed() == (3000 + 6) / 7);
     require_same(idx.knn(queries, 20), oracle.knn(queries, 20, kept));
   }
-}
-
-TEST_CASE("approximate index save/load round trip (exact part)", "[approximate_index]") {
-  TempDir dir("segmap-ann");
-  const DescriptorMatrix map = clustered_descriptors(64, 1000, 10, 3);
-  const DescriptorMatrix queries = queries_near(map, 30, 4);
-  for (const std::string storage : {"float", "int8"}) {
-    DescriptorIndexConfig e;
-    e.descriptor_storage = storage;
-    ApproximateIndex idx(64, {}, e);
-    idx.add_all(map);
-    idx.remove(5);
-    const std::string path = (dir / ("exact-" + storage + ".ann")).string();
-    idx.save(path);
-    const ApproximateIndex back = ApproximateIndex::load(path);
-    REQUIRE(back.size() == idx.size());
-    REQUIRE(back.removed() == 1);
-    require_same(back.knn(queries, 16), idx.knn(queries, 16));
-  }
-}
-
-TEST_CASE("approximate index: truncated or garbage files are errors naming the file", "[approximate_index]") {
-  TempDir dir("segmap-ann");
-  ApproximateIndex idx(16);
-  idx.add_all(clustered_descriptors(16, 300, 5, 5));
-  const std::string path = (dir / "good.ann").string();
-  idx.save(path);
-  std::ifstream f(path, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  auto write = [&](const std::string& name, const std::string& content) {
-    const std::string p = (dir / name).string();
-    std::ofstream(p, std::ios::binary) << content;
-    return p;
-  };
-  for (std::size_t cut : {std::size_t(0), std::size_t(4), std::size_t(12), bytes.size() / 2, bytes.size() - 1}) {
-    const std::string p = write("cut" + std::to_string(cut) + ".ann", bytes.substr(0, cut));
-    REQUIRE_THROWS_WITH(ApproximateIndex::load(p), Catch::Contains(p));
-  }
-  std::string flipped = bytes;
-  flipped[bytes.size() / 2] ^= 0x5a;
-  const std::string p = write("flipped.ann", flipped);
-  REQUIRE_THROWS_AS(ApproximateIndex::load(p), InputError);
-  REQUIRE_THROWS_WITH(ApproximateIndex::load(p), Catch::Contains(p) && Catch::Contains("checksum"));
-  const std::string g = write("garbage.ann", std::string(4096, '\x7f'));
-  REQUIRE_THROWS_WITH(ApproximateIndex::load(g), Catch::Contains(g));
-  REQUIRE_THROWS_WITH(ApproximateIndex::load((dir / "missing.ann").string()), Catch::Contains("missing.ann"));
 }
 
 TEST_CASE("approximate index config errors", "[approximate_index]") {

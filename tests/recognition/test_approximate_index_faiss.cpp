@@ -7,7 +7,6 @@
 // replacement + compaction keeping slot numbers, masks and distances consistent with an exact oracle.
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <set>
 
 #include <catch2/catch.hpp>
@@ -22,7 +21,6 @@ using namespace segmap;
 using namespace segmap::recognition;
 using segmap::recognition::ann_test::clustered_descriptors;
 using segmap::recognition::ann_test::queries_near;
-using segmap::test::TempDir;
 
 namespace {
 
@@ -87,19 +85,17 @@ TEST_CASE("FAISS IVF recall@k against the exact oracle", "[approximate_index][fa
   CHECK(recall(got, oracle.knn(queries, 10, live)) >= 0.9);
 }
 
-TEST_CASE("FAISS IVF save/load gives the same neighbours; a corrupt blob is an error", "[approximate_index][faiss]") {
-  TempDir dir("segmap-ann-faiss");
+TEST_CASE("FAISS IVF blob round trip gives the same neighbours; a corrupt blob is an error", "[approximate_index][faiss]") {
   const DescriptorMatrix map = clustered_descriptors(32, 8000, 50, 21);
   const DescriptorMatrix queries = queries_near(map, 40, 22);
   ApproximateIndex idx(32, ivf(), float_storage());
   idx.add_all(map);
-  idx.remove(3);
   REQUIRE(idx.approximate());
-  const std::string path = (dir / "ivf.ann").string();
-  idx.save(path);
-  const ApproximateIndex back = ApproximateIndex::load(path);
+  const std::vector<std::uint8_t> blob = idx.faiss_blob();
+  const std::string path = "ivf.map";
+  const ApproximateIndex back = ApproximateIndex::from_faiss_blob(blob, 32, 8000, ivf(), float_storage(), path);
   REQUIRE(back.approximate());
-  REQUIRE(back.removed() == 1);
+  REQUIRE(back.removed() == 0);
   const auto a = idx.knn(queries, 16), b = back.knn(queries, 16);
   REQUIRE(a.size() == b.size());
   for (std::size_t q = 0; q < a.size(); ++q) {
@@ -109,37 +105,29 @@ TEST_CASE("FAISS IVF save/load gives the same neighbours; a corrupt blob is an e
   // Same seed, same data: the same lists and neighbours.
   ApproximateIndex again(32, ivf(), float_storage());
   again.add_all(map);
-  again.remove(3);
   const auto c = again.knn(queries, 16);
   for (std::size_t q = 0; q < a.size(); ++q) {
     REQUIRE(a[q].size() == c[q].size());
     for (std::size_t j = 0; j < a[q].size(); ++j) REQUIRE(a[q][j].index == c[q][j].index);
   }
   // Added after load: continues with the next id.
-  ApproximateIndex more = ApproximateIndex::load(path);
+  ApproximateIndex more = ApproximateIndex::from_faiss_blob(blob, 32, 8000, ivf(), float_storage(), path);
   REQUIRE(more.add(map.col(0)) == 8000);
+  // Another entry count than the blob's.
+  REQUIRE_THROWS_WITH(ApproximateIndex::from_faiss_blob(blob, 32, 7999, ivf(), float_storage(), path),
+                      Catch::Contains(path) && Catch::Contains("7999"));
 
-  std::ifstream f(path, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  const std::string cut = (dir / "cut.ann").string();
-  std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() * 3 / 4);
-  REQUIRE_THROWS_WITH(ApproximateIndex::load(cut), Catch::Contains(cut));
-
-  // A blob FAISS does not recognise (another index type or version) behind a valid checksum:
-  // FAISS's own error, as an InputError naming the file. The blob starts after the 51-byte header,
-  // the entry count, one flag an entry, the FAISS flag and the blob length.
-  std::string other = bytes;
-  const std::size_t blob = 51 + 8 + 8000 + 1 + 8;
-  REQUIRE(other.size() > blob + 4 + 8);
-  other.replace(blob, 4, "XXXX");
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = 0; i < other.size() - 8; ++i)
-    h = (h ^ std::uint8_t(other[i])) * 1099511628211ull;
-  other.replace(other.size() - 8, 8, std::string(reinterpret_cast<const char*>(&h), 8));
-  const std::string foreign = (dir / "foreign.ann").string();
-  std::ofstream(foreign, std::ios::binary) << other;
-  REQUIRE_THROWS_AS(ApproximateIndex::load(foreign), InputError);
-  REQUIRE_THROWS_WITH(ApproximateIndex::load(foreign), Catch::Contains(foreign) && Catch::Contains("FAISS"));
+  const std::vector<std::uint8_t> cut(blob.begin(), blob.begin() + std::ptrdiff_t(blob.size() * 3 / 4));
+  REQUIRE_THROWS_WITH(ApproximateIndex::from_faiss_blob(cut, 32, 8000, ivf(), float_storage(), path),
+                      Catch::Contains(path));
+  // A blob FAISS does not recognise (another index type or version): FAISS's own error, as an
+  // InputError naming the file.
+  std::vector<std::uint8_t> other = blob;
+  REQUIRE(other.size() > 4);
+  for (int i = 0; i < 4; ++i) other[std::size_t(i)] = 'X';
+  REQUIRE_THROWS_AS(ApproximateIndex::from_faiss_blob(other, 32, 8000, ivf(), float_storage(), path), InputError);
+  REQUIRE_THROWS_WITH(ApproximateIndex::from_faiss_blob(other, 32, 8000, ivf(), float_storage(), path),
+                      Catch::Contains(path) && Catch::Contains("FAISS"));
 }
 
 namespace {
@@ -336,10 +324,9 @@ TEST_CASE("segment map with faiss-ivf: replacement and compaction keep results c
   }
 }
 
-TEST_CASE("FAISS IVF-PQ: recall against the exact oracle with 32-byte codes; save/load and subset keep the neighbours",
+TEST_CASE("FAISS IVF-PQ: recall against the exact oracle with 32-byte codes; the blob round trip and subset keep the neighbours",
           "[approximate_index][faiss]") {
   REQUIRE(have_faiss());
-  TempDir dir("segmap-ann-pq");
   const DescriptorMatrix map = clustered_descriptors(64, 20000, 200, 31);
   const DescriptorMatrix queries = queries_near(map, 200, 32);
   ApproximateIndexConfig c = ivf();
@@ -363,9 +350,8 @@ TEST_CASE("FAISS IVF-PQ: recall against the exact oracle with 32-byte codes; sav
   }
   CHECK(std::sqrt(err / norm) < 0.1);
 
-  const std::string path = (dir / "pq.ann").string();
-  idx.save(path);
-  const ApproximateIndex back = ApproximateIndex::load(path);
+  const ApproximateIndex back =
+      ApproximateIndex::from_faiss_blob(idx.faiss_blob(), 64, 20000, c, float_storage(), "pq.map");
   CHECK(back.memory_bytes() < std::size_t(20000) * 56);  // FAISS's reader builds the tables: dropped again
   const auto a = idx.knn(queries, 16), b = back.knn(queries, 16);
   for (std::size_t q = 0; q < a.size(); ++q) {

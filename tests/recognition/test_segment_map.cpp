@@ -1,8 +1,7 @@
-// Segment map: duplicate replacement, masking, compaction, save/load.
+// Segment map: duplicate replacement, masking, compaction (its files: tests/localization/test_map_file.cpp).
 #include <catch2/catch.hpp>
 
 #include "segmap/common/error.hpp"
-#include "segmap/io/atomic_file.hpp"
 #include "segmap/recognition/segment_map.hpp"
 #include "test_support.hpp"
 
@@ -40,29 +39,6 @@ TEST_CASE("segment map replaces duplicates by the newer segment", "[recognition]
   CHECK(rep.segments == 10);
   CHECK(rep.raw_point_bytes == 12u * (9 * 100 + 200));
   CHECK(rep.descriptor_bytes == 10u * (8 * 4 + 36));
-
-  test::TempDir tmp;
-  map.save(tmp / "map.bin");
-  const SegmentMap back = SegmentMap::load(tmp / "map.bin");
-  CHECK(back.size() == 10);
-  CHECK(back.descriptor_dim() == 8);
-  CHECK(std::filesystem::file_size(tmp / "map.bin") == rep.file_bytes);
-  bool found = false;
-  for (std::uint32_t i = 0; i < back.slots(); ++i)
-    if (back.entry(i).id == 100) {
-      found = true;
-      CHECK(back.entry(i).centroid.isApprox(dup.centroid));
-      CHECK(back.descriptor(i)[0] == 3.1f);
-      CHECK(back.entry(i).num_points == 200);
-    }
-  CHECK(found);
-
-  test::write_text(tmp / "bad.bin", "not a map at all, definitely not");
-  CHECK_THROWS_AS(SegmentMap::load(tmp / "bad.bin"), InputError);
-  std::string bytes = io::read_file(tmp / "map.bin");
-  bytes.resize(bytes.size() - 3);
-  io::write_file_atomic(tmp / "cut.bin", bytes);
-  CHECK_THROWS_AS(SegmentMap::load(tmp / "cut.bin"), InputError);
 }
 
 TEST_CASE("segment map stays bounded under repeated replacement", "[recognition][map]") {

@@ -13,7 +13,6 @@ namespace segmap::localization {
 
 namespace {
 constexpr char kMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'M', 'F'};
-constexpr char kOldMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'M', '1'};
 // Per record before the descriptor: id u64, centroid 3 f64, frame u64, time f64, class i16,
 // source u16, num_points u32, stored points u32.
 constexpr std::size_t kRecordHeader = 8 + 24 + 8 + 8 + 2 + 2 + 4 + 4;
@@ -23,49 +22,6 @@ constexpr std::uint8_t kStorageFloat = 0, kStorageInt8 = 1, kStorageFaiss = 2;
 // Version 3's index part, after the records: u8 kind, u64 bytes, the bytes.
 constexpr std::uint8_t kIndexNone = 0, kIndexFaissIvfSq8 = 1;
 
-void put_string(std::string& s, const std::string& v) {
-  io::append_bytes(s, static_cast<std::uint32_t>(v.size()));
-  s += v;
-}
-
-// Sequential reader: running out of bytes is "truncated", with what was being read.
-class Reader {
- public:
-  Reader(const std::string& s, std::string where) : s_(s), where_(std::move(where)) {}
-  void need(std::size_t n, const std::string& what) const {
-    if (s_.size() - off_ < n)
-      throw InputError(where_ + "truncated map file: " + std::to_string(s_.size()) + " bytes, ends inside " + what);
-  }
-  template <class T>
-  T get(const std::string& what) {
-    need(sizeof(T), what);
-    T v;
-    std::memcpy(&v, s_.data() + off_, sizeof(T));
-    off_ += sizeof(T);
-    return v;
-  }
-  std::string get_string(const std::string& what) {
-    const auto n = get<std::uint32_t>(what);
-    if (n > 1u << 20) throw InputError(where_ + "corrupt map file: " + what + " of " + std::to_string(n) + " bytes");
-    need(n, what);
-    std::string v = s_.substr(off_, n);
-    off_ += n;
-    return v;
-  }
-  void copy(void* dst, std::size_t n, const std::string& what) {
-    need(n, what);
-    if (n > 0) std::memcpy(dst, s_.data() + off_, n);  // dst may be null for n = 0 (an empty vector's data())
-    off_ += n;
-  }
-  std::size_t offset() const { return off_; }
-  void seek(std::size_t off) { off_ = off; }
-  std::size_t left() const { return s_.size() - off_; }
-
- private:
-  const std::string& s_;
-  std::string where_;
-  std::size_t off_ = 0;
-};
 }  // namespace
 
 void save_map_file(const std::filesystem::path& path, const recognition::SegmentMap& map,
@@ -101,9 +57,9 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
   io::append_bytes(header, static_cast<std::int32_t>(d.preprocessing.grid_z));
   io::append_bytes(header, d.preprocessing.min_voxel_m);
   io::append_bytes(header, d.model_hash);
-  put_string(header, d.kind);
-  put_string(header, d.parameters);
-  put_string(header, producer);
+  io::append_string(header, d.kind);
+  io::append_string(header, d.parameters);
+  io::append_string(header, producer);
 
   std::string s(kMagic, sizeof(kMagic));
   io::append_bytes(s, kMapFileVersion);
@@ -153,12 +109,9 @@ void save_map_file(const std::filesystem::path& path, const recognition::Segment
 MapFile load_map_file(const std::filesystem::path& path, const recognition::SegmentMapConfig& config) {
   const std::string s = io::read_file(path);
   const std::string where = path.string() + ": ";
-  if (s.size() >= 8 && std::memcmp(s.data(), kOldMagic, 8) == 0)
-    throw InputError(where + "a segment map of the old format (SEGMAPM1, SegmentMap::save), which records no "
-                             "descriptor; write a map file with segmap-localize --save-map");
   if (s.size() < 8 || std::memcmp(s.data(), kMagic, 8) != 0)
     throw InputError(where + "not a segmap map file (no SEGMAPMF magic)");
-  Reader r(s, where);
+  io::ByteReader r(s, path.string(), "map file");
   r.seek(8);
   const auto version = r.get<std::uint32_t>("the version");
   if (version < 1 || version > kMapFileVersion)
@@ -184,13 +137,13 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   d.kind = r.get_string("the descriptor kind");
   d.parameters = r.get_string("the descriptor parameters");
   out.producer = r.get_string("the producer");
-  if (r.offset() > body) throw InputError(where + "corrupt map file: header longer than its stated size");
+  if (r.offset() > body) throw r.corrupt("header longer than its stated size");
   r.seek(body);
   if (d.dim <= 0 || d.dim > 100000)
-    throw InputError(where + "corrupt map file: descriptor size " + std::to_string(d.dim));
+    throw r.corrupt("descriptor size " + std::to_string(d.dim));
   const std::uint8_t max_storage = version >= 3 ? kStorageFaiss : version == 2 ? kStorageInt8 : kStorageFloat;
   if (storage > max_storage)
-    throw InputError(where + "corrupt map file: descriptor storage " + std::to_string(storage) + " in a version " +
+    throw r.corrupt("descriptor storage " + std::to_string(storage) + " in a version " +
                      std::to_string(version) + " file (0: float" + (version >= 2 ? ", 1: int8" : "") +
                      (version >= 3 ? ", 2: FAISS index)" : ")"));
   const bool int8 = storage == kStorageInt8, faiss = storage == kStorageFaiss;
@@ -206,7 +159,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     r.copy(quantiser.zero.data(), sizeof(float) * std::size_t(d.dim), what);
     clamped = r.get<std::uint64_t>(what);
     const std::string problem = quantiser.problem();
-    if (!problem.empty()) throw InputError(where + "corrupt map file: descriptor quantiser: " + problem);
+    if (!problem.empty()) throw r.corrupt("descriptor quantiser: " + problem);
   }
   const std::size_t value_bytes = faiss ? 0 : int8 ? 1 : 4;
   const std::size_t min_record = kRecordHeader + std::size_t(d.dim) * value_bytes;
@@ -219,7 +172,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
       for (int c = 0; c < 4; ++c) m(row, c) = r.get<double>("the scan poses");
     const std::string problem = rigid_transform_problem(m);
     if (!problem.empty())
-      throw InputError(where + "corrupt map file: scan pose " + std::to_string(i) + " is not a rigid transform: " + problem);
+      throw r.corrupt("scan pose " + std::to_string(i) + " is not a rigid transform: " + problem);
     Pose p = Pose::Identity();
     p.matrix().topRows<3>() = m;
     out.scan_poses.push_back(p);
@@ -245,13 +198,13 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     else if (!faiss) r.copy(floats.col(static_cast<Eigen::Index>(i)).data(), std::size_t(d.dim) * 4, what);
     if (!e.centroid.allFinite() || !std::isfinite(e.time) ||
         (!int8 && !faiss && !floats.col(static_cast<Eigen::Index>(i)).allFinite()))
-      throw InputError(where + "corrupt map file: " + what + " has a non-finite centroid, time or descriptor");
+      throw r.corrupt(what + " has a non-finite centroid, time or descriptor");
     r.need(std::size_t(stored) * 12, what);
     if (config.keep_points) {
       e.points.resize(stored);
       for (std::uint32_t k = 0; k < stored; ++k) r.copy(e.points[k].data(), 12, what);
     } else {
-      r.seek(r.offset() + std::size_t(stored) * 12);
+      r.skip(std::size_t(stored) * 12, what);
     }
     entries.push_back(std::move(e));
   }
@@ -260,7 +213,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     const auto kind = r.get<std::uint8_t>("the index part");
     const auto bytes = r.get<std::uint64_t>("the index part");
     if (kind != (faiss ? kIndexFaissIvfSq8 : kIndexNone) || (!faiss && bytes != 0))
-      throw InputError(where + "corrupt map file: index part of kind " + std::to_string(kind) + " and " +
+      throw r.corrupt("index part of kind " + std::to_string(kind) + " and " +
                        std::to_string(bytes) + " bytes with descriptor storage " + std::to_string(storage) +
                        " (expected kind " + std::to_string(faiss ? kIndexFaissIvfSq8 : kIndexNone) + ")");
     const std::string what = "the FAISS index (" + std::to_string(bytes) + " bytes)";
@@ -270,11 +223,11 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   }
   if (r.left() < 8) throw InputError(where + "truncated map file: " + std::to_string(s.size()) + " bytes, no checksum");
   if (r.left() > 8)
-    throw InputError(where + "corrupt map file: " + std::to_string(r.left() - 8) + " bytes after the " +
+    throw r.corrupt(std::to_string(r.left() - 8) + " bytes after the " +
                      (version >= 3 ? "index part" : "last segment"));
   const auto stored_sum = r.get<std::uint64_t>("the checksum");
   if (stored_sum != io::fnv1a64(s.data(), s.size() - 8))
-    throw InputError(where + "corrupt map file: checksum mismatch (the file was changed after it was written)");
+    throw r.corrupt("checksum mismatch (the file was changed after it was written)");
   if (faiss) {
     // The file's FAISS index (checksummed above, so FAISS parses what save_map_file wrote): kept as
     // the map's index unless the config asks for an exact map, which gets the decoded descriptors in

@@ -172,7 +172,6 @@ constexpr std::uint32_t kScanContextVersion = 1;
 constexpr std::size_t kScanContextHeader = 8 + 4 + 4 + 4 + 8 + 8 + 8;
 
 using io::append_bytes;
-using io::bytes_at;
 }  // namespace
 
 void save_scan_context_database(const std::filesystem::path& path, const ScanContextDatabase& db) {
@@ -201,46 +200,51 @@ void save_scan_context_database(const std::filesystem::path& path, const ScanCon
 }
 
 void append_scan_context_database(const std::filesystem::path& path, const Pose& placement, ScanContextDatabase& db) {
-  const std::string where = path.string() + ": ";
   const std::string s = io::read_file(path);
+  const std::string file = path.string();
   if (s.size() < sizeof(kScanContextMagic) || std::memcmp(s.data(), kScanContextMagic, sizeof(kScanContextMagic)) != 0)
-    throw InputError(where + "not a Scan Context database (segmap-localize --save-scan-context)");
-  if (s.size() < kScanContextHeader + 8)
-    throw InputError(where + "truncated Scan Context database: " + std::to_string(s.size()) + " bytes, ends inside the header");
-  const auto version = bytes_at<std::uint32_t>(s, 8);
+    throw InputError(file + ": not a Scan Context database (segmap-localize --save-scan-context)");
+  io::ByteReader r(s, file, "Scan Context database");
+  r.seek(sizeof(kScanContextMagic));
+  const auto version = r.get<std::uint32_t>("the header");
   if (version != kScanContextVersion)
-    throw InputError(where + "Scan Context database version " + std::to_string(version) + "; this build reads version " +
+    throw InputError(file + ": Scan Context database version " + std::to_string(version) + "; this build reads version " +
                      std::to_string(kScanContextVersion));
-  const auto rings = bytes_at<std::uint32_t>(s, 12), sectors = bytes_at<std::uint32_t>(s, 16);
-  const auto range = bytes_at<double>(s, 20), offset = bytes_at<double>(s, 28);
-  const auto scans = bytes_at<std::uint64_t>(s, 36);
+  const auto rings = r.get<std::uint32_t>("the header"), sectors = r.get<std::uint32_t>("the header");
+  const auto range = r.get<double>("the header"), offset = r.get<double>("the header");
+  const auto scans = r.get<std::uint64_t>("the header");
+  r.need(8, "the header");
   const ScanContextConfig& c = db.config();
   if (rings != static_cast<std::uint32_t>(c.rings) || sectors != static_cast<std::uint32_t>(c.sectors) ||
       range != c.max_range_m || offset != c.height_offset_m)
-    throw InputError(where + "images of " + std::to_string(rings) + " rings x " + std::to_string(sectors) +
+    throw InputError(file + ": images of " + std::to_string(rings) + " rings x " + std::to_string(sectors) +
                      " sectors, " + std::to_string(range) + " m, height offset " + std::to_string(offset) +
                      " m; this run's scan_context makes " + std::to_string(c.rings) + " x " + std::to_string(c.sectors) +
                      ", " + std::to_string(c.max_range_m) + " m, " + std::to_string(c.height_offset_m) + " m");
   const std::size_t record = 96 + 4 * (std::size_t{rings} * sectors + rings);
-  if (scans > (s.size() - kScanContextHeader) / record || s.size() != kScanContextHeader + scans * record + 8)
-    throw InputError(where + (s.size() < kScanContextHeader + scans * record + 8 ? "truncated" : "corrupt") +
-                     " Scan Context database: " + std::to_string(s.size()) + " bytes for " + std::to_string(scans) +
-                     " scans (" + std::to_string(kScanContextHeader + scans * record + 8) + " expected)");
-  if (bytes_at<std::uint64_t>(s, s.size() - 8) != io::fnv1a64(s.data(), s.size() - 8))
-    throw InputError(where + "corrupt Scan Context database: checksum mismatch");
-  std::size_t at = kScanContextHeader;
+  if (scans > (s.size() - kScanContextHeader) / record || s.size() != kScanContextHeader + scans * record + 8) {
+    const std::string counts = std::to_string(s.size()) + " bytes for " + std::to_string(scans) + " scans (" +
+                               std::to_string(kScanContextHeader + scans * record + 8) + " expected)";
+    if (s.size() < kScanContextHeader + scans * record + 8)
+      throw InputError(file + ": truncated Scan Context database: " + counts);
+    throw r.corrupt(counts);
+  }
+  std::uint64_t stored_sum;
+  std::memcpy(&stored_sum, s.data() + s.size() - 8, 8);
+  if (stored_sum != io::fnv1a64(s.data(), s.size() - 8)) throw r.corrupt("checksum mismatch");
   for (std::uint64_t i = 0; i < scans; ++i) {
+    const std::string what = "scan " + std::to_string(i);
     Pose T = Pose::Identity();
-    for (int r = 0; r < 3; ++r)
-      for (int col = 0; col < 4; ++col, at += 8) T.matrix()(r, col) = bytes_at<double>(s, at);
+    for (int row = 0; row < 3; ++row)
+      for (int col = 0; col < 4; ++col) T.matrix()(row, col) = r.get<double>(what);
     ScanContextDescriptor d;
     d.image.resize(rings, sectors);
-    for (std::uint32_t r = 0; r < rings; ++r)
-      for (std::uint32_t col = 0; col < sectors; ++col, at += 4) d.image(r, col) = bytes_at<float>(s, at);
+    for (std::uint32_t row = 0; row < rings; ++row)
+      for (std::uint32_t col = 0; col < sectors; ++col) d.image(row, col) = r.get<float>(what);
     d.ring_key.resize(rings);
-    for (std::uint32_t r = 0; r < rings; ++r, at += 4) d.ring_key[r] = bytes_at<float>(s, at);
+    for (std::uint32_t row = 0; row < rings; ++row) d.ring_key[row] = r.get<float>(what);
     if (!T.matrix().allFinite() || !d.image.allFinite() || !d.ring_key.allFinite())
-      throw InputError(where + "corrupt Scan Context database: non-finite value in scan " + std::to_string(i));
+      throw r.corrupt("non-finite value in " + what);
     db.add(std::move(d), placement * T);
   }
 }

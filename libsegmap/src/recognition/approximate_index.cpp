@@ -1,14 +1,10 @@
 // ApproximateIndex (approximate_index.hpp): the exact index below the threshold, FAISS above it.
 // FAISS itself is reached only through faiss_ivf.hpp (compiled when SEGMAP_HAVE_FAISS).
 
-#include "segmap/io/binary.hpp"
 #include "segmap/recognition/approximate_index.hpp"
 
 #include <algorithm>
 #include <cmath>
-#include <cstring>
-#include <fstream>
-#include <iterator>
 #include <numeric>
 #include <random>
 
@@ -47,47 +43,6 @@ void check_config(const ApproximateIndexConfig& c) {
   if (c.training_size < 1) throw ConfigError("map.index.training_size: must be at least 1");
   if (c.seed < 0) throw ConfigError("map.index.seed: must be at least 0");
 }
-
-constexpr char kMagic[8] = {'S', 'G', 'M', 'P', 'A', 'N', 'N', 'I'};
-// Version 2: FAISS blobs hold every id 0 .. n - 1 (removal masks only) and a direct map; version 1
-// blobs had removed entries deleted from their lists and are not read.
-constexpr std::uint32_t kVersion = 2;
-
-struct Writer {
-  std::vector<std::uint8_t> out;
-  template <class T>
-  void put(const T& v) {
-    const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-    out.insert(out.end(), p, p + sizeof(T));
-  }
-  void bytes(const void* p, std::size_t n) {
-    const auto* b = static_cast<const std::uint8_t*>(p);
-    out.insert(out.end(), b, b + n);
-  }
-};
-
-struct Reader {
-  const std::vector<std::uint8_t>& in;
-  std::size_t pos, end;
-  const std::string& path;
-  void need(std::size_t n) const {
-    if (n > end - pos)
-      throw InputError(path + ": approximate index file truncated at byte " + std::to_string(pos));
-  }
-  template <class T>
-  T get() {
-    need(sizeof(T));
-    T v;
-    std::memcpy(&v, in.data() + pos, sizeof(T));
-    pos += sizeof(T);
-    return v;
-  }
-  void bytes(void* p, std::size_t n) {
-    need(n);
-    std::memcpy(p, in.data() + pos, n);
-    pos += n;
-  }
-};
 
 }  // namespace
 
@@ -316,140 +271,6 @@ std::vector<std::vector<Neighbor>> ApproximateIndex::knn(const DescriptorMatrix&
     });
   }
   return out;
-}
-
-void ApproximateIndex::save(const std::string& path) const {
-  Writer w;
-  w.bytes(kMagic, sizeof kMagic);
-  w.put(kVersion);
-  w.put(std::int32_t(dim_));
-  const std::uint8_t index_code = config_.type == "exact" ? 0 : config_.type == "auto" ? 1 : 2;
-  w.put(index_code);
-  w.put(std::int32_t(config_.exact_below));
-  w.put(std::int32_t(config_.nlist));
-  w.put(std::int32_t(config_.nprobe));
-  w.put(std::int32_t(config_.training_size));
-  w.put(std::int32_t(config_.seed));
-  w.put(std::uint8_t(exact_config_.descriptor_storage == "int8"));
-  w.put(std::int32_t(exact_config_.int8_fit_size));
-  w.put(exact_config_.int8_refit_growth);
-  w.put(std::uint8_t(exact_config_.int8_distances == "integer"));
-  w.put(std::uint64_t(removed_.size()));
-  w.bytes(removed_.data(), removed_.size());
-  w.put(std::uint8_t(faiss_ ? 1 : 0));
-  if (faiss_) {
-    const std::vector<std::uint8_t> blob = faiss_->serialize();
-    w.put(std::uint64_t(blob.size()));
-    w.bytes(blob.data(), blob.size());
-  } else {
-    const std::size_t n = exact_.size();
-    w.put(std::uint8_t(exact_.quantised()));
-    if (exact_.quantised()) {
-      w.bytes(exact_.quantiser().scale.data(), std::size_t(dim_) * sizeof(float));
-      w.bytes(exact_.quantiser().zero.data(), std::size_t(dim_) * sizeof(float));
-      w.put(std::uint64_t(exact_.values_clamped()));
-      std::vector<std::int8_t> codes(static_cast<std::size_t>(dim_));
-      for (std::size_t i = 0; i < n; ++i) {
-        exact_.codes(std::uint32_t(i), codes.data());
-        w.bytes(codes.data(), codes.size());
-      }
-    } else {
-      for (std::size_t i = 0; i < n; ++i) {
-        const Eigen::VectorXf d = exact_.descriptor(std::uint32_t(i));
-        w.bytes(d.data(), std::size_t(dim_) * sizeof(float));
-      }
-    }
-  }
-  w.put(io::fnv1a64(w.out.data(), w.out.size()));
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw OutputError(path + ": cannot open for writing the approximate index");
-  f.write(reinterpret_cast<const char*>(w.out.data()), std::streamsize(w.out.size()));
-  if (!f) throw OutputError(path + ": writing the approximate index failed");
-}
-
-ApproximateIndex ApproximateIndex::load(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw InputError(path + ": cannot open the approximate index file");
-  const std::vector<std::uint8_t> in((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
-  if (in.size() < sizeof kMagic + sizeof(std::uint64_t) || std::memcmp(in.data(), kMagic, sizeof kMagic) != 0)
-    throw InputError(path + ": not an approximate index file (no SGMPANNI header)");
-  Reader r{in, sizeof kMagic, in.size() - sizeof(std::uint64_t), path};
-  const auto version = r.get<std::uint32_t>();
-  if (version != kVersion)
-    throw InputError(path + ": approximate index file version " + std::to_string(version) + ", this build reads " +
-                     std::to_string(kVersion));
-  std::uint64_t stored_sum;
-  std::memcpy(&stored_sum, in.data() + r.end, sizeof stored_sum);
-  if (io::fnv1a64(in.data(), r.end) != stored_sum)
-    throw InputError(path + ": approximate index file corrupt or truncated (checksum mismatch)");
-  const int dim = r.get<std::int32_t>();
-  if (dim < 1 || dim > 65536) throw InputError(path + ": bad descriptor dimension " + std::to_string(dim));
-  ApproximateIndexConfig c;
-  const auto index_code = r.get<std::uint8_t>();
-  if (index_code > 2) throw InputError(path + ": unknown index type code " + std::to_string(index_code));
-  c.type = index_code == 0 ? "exact" : index_code == 1 ? "auto" : "faiss-ivf";
-  c.exact_below = r.get<std::int32_t>();
-  c.nlist = r.get<std::int32_t>();
-  c.nprobe = r.get<std::int32_t>();
-  c.training_size = r.get<std::int32_t>();
-  c.seed = r.get<std::int32_t>();
-  DescriptorIndexConfig e;
-  e.descriptor_storage = r.get<std::uint8_t>() ? "int8" : "float";
-  e.int8_fit_size = r.get<std::int32_t>();
-  e.int8_refit_growth = r.get<double>();
-  e.int8_distances = r.get<std::uint8_t>() ? "integer" : "dequantised-gemm";
-  const auto n = r.get<std::uint64_t>();
-  r.need(n);
-  ApproximateIndex idx = [&] {
-    try {
-      return ApproximateIndex(dim, c, e);
-    } catch (const ConfigError& err) {
-      throw ConfigError(path + ": " + err.what());
-    }
-  }();
-  idx.removed_.resize(n);
-  r.bytes(idx.removed_.data(), n);
-  idx.removed_count_ = std::size_t(std::count_if(idx.removed_.begin(), idx.removed_.end(), [](std::uint8_t b) { return b != 0; }));
-  const auto has_faiss = r.get<std::uint8_t>();
-  if (has_faiss) {
-    const auto len = r.get<std::uint64_t>();
-    r.need(len);
-    std::vector<std::uint8_t> blob(in.begin() + std::ptrdiff_t(r.pos), in.begin() + std::ptrdiff_t(r.pos + len));
-    r.pos += len;
-#ifdef SEGMAP_HAVE_FAISS
-    idx.faiss_ = load_faiss_ivf(blob, dim, c, path);
-    if (idx.faiss_->size() != n)
-      throw InputError(path + ": the FAISS index holds " + std::to_string(idx.faiss_->size()) + " entries, the file " +
-                       std::to_string(n));
-#else
-    throw ConfigError(path + ": holds a FAISS index, but this build of libsegmap has no FAISS");
-#endif
-  } else {
-    const auto quantised = r.get<std::uint8_t>();
-    if (quantised) {
-      DescriptorQuantiser q;
-      q.scale.resize(dim);
-      q.zero.resize(dim);
-      r.bytes(q.scale.data(), std::size_t(dim) * sizeof(float));
-      r.bytes(q.zero.data(), std::size_t(dim) * sizeof(float));
-      const auto clamped = r.get<std::uint64_t>();
-      r.need(n * std::size_t(dim));
-      std::vector<std::int8_t> codes(n * std::size_t(dim));
-      r.bytes(codes.data(), codes.size());
-      try {
-        idx.exact_ = DescriptorIndex::from_codes(q, codes, e, clamped);
-      } catch (const InputError& err) {
-        throw InputError(path + ": " + err.what());
-      }
-    } else {
-      r.need(n * std::size_t(dim) * sizeof(float));
-      DescriptorMatrix m(dim, Eigen::Index(n));
-      r.bytes(m.data(), n * std::size_t(dim) * sizeof(float));
-      idx.exact_ = DescriptorIndex(m, e);  // int8 not yet fitted: fewer than int8_fit_size entries
-    }
-  }
-  if (r.pos != r.end) throw InputError(path + ": " + std::to_string(r.end - r.pos) + " unexpected bytes at the end");
-  return idx;
 }
 
 }  // namespace segmap::recognition

@@ -7,23 +7,10 @@
 #include <string>
 
 #include "segmap/common/error.hpp"
-#include "segmap/io/atomic_file.hpp"
-#include "segmap/io/binary.hpp"
 
 namespace segmap::recognition {
 
 namespace {
-constexpr char kMagic[8] = {'S', 'E', 'G', 'M', 'A', 'P', 'M', '1'};
-constexpr std::uint32_t kVersion = 1;
-// Per record: id u64, centroid 3 x f64, frame u64, time f64, class i16, source u16, num_points u32.
-constexpr std::size_t kRecordHeader = 8 + 24 + 8 + 8 + 2 + 2 + 4;
-
-template <class T>
-T get(const std::string& s, std::size_t& off) {
-  const T v = io::bytes_at<T>(s, off);
-  off += sizeof(T);
-  return v;
-}
 // The map numbers frames in 32 bits (frames_).
 void require_32bit_frame(const MapSegment& segment) {
   if (segment.frame > std::numeric_limits<std::uint32_t>::max())
@@ -219,7 +206,6 @@ MapSizeReport SegmentMap::size_report() const {
   }
   r.descriptor_bytes = r.segments * (index_.bytes_per_descriptor() + 36);
   r.index_bytes = index_.memory_bytes();
-  r.file_bytes = 8 + 4 + 4 + 8 + r.segments * (kRecordHeader + static_cast<std::size_t>(index_.dim()) * 4);
   return r;
 }
 
@@ -233,65 +219,6 @@ std::size_t SegmentMap::memory_bytes() const {
   for (const auto& o : observed_) bytes += o.capacity() * sizeof(std::uint64_t);
   bytes += centroids_.memory_bytes();
   return bytes + index_.memory_bytes();
-}
-
-void SegmentMap::save(const std::filesystem::path& path) const {
-  std::string s;
-  s.append(kMagic, sizeof(kMagic));
-  io::append_bytes(s, kVersion);
-  io::append_bytes(s, static_cast<std::uint32_t>(index_.dim()));
-  io::append_bytes(s, static_cast<std::uint64_t>(live_));
-  for (std::uint32_t i = 0; i < slots(); ++i) {
-    if (!alive_[i]) continue;
-    const MapEntry e = entry(i);
-    io::append_bytes(s, e.id);
-    for (int d = 0; d < 3; ++d) io::append_bytes(s, e.centroid[d]);
-    io::append_bytes(s, e.frame);
-    io::append_bytes(s, e.time);
-    io::append_bytes(s, e.semantic_class);
-    io::append_bytes(s, e.source);
-    io::append_bytes(s, e.num_points);
-    const auto desc = index_.descriptor(static_cast<std::uint32_t>(i));
-    s.append(reinterpret_cast<const char*>(desc.data()), sizeof(float) * static_cast<std::size_t>(desc.size()));
-  }
-  io::write_file_atomic(path, s);
-}
-
-SegmentMap SegmentMap::load(const std::filesystem::path& path, SegmentMapConfig config) {
-  const std::string s = io::read_file(path);
-  const std::string where = path.string() + ": ";
-  if (s.size() < 24 || std::memcmp(s.data(), kMagic, sizeof(kMagic)) != 0)
-    throw InputError(where + "not a segment map (bad magic; expected a file written by SegmentMap::save)");
-  std::size_t off = 8;
-  const auto version = get<std::uint32_t>(s, off);
-  if (version != kVersion)
-    throw InputError(where + "segment map version " + std::to_string(version) + ", this build reads " +
-                     std::to_string(kVersion));
-  const auto dim = get<std::uint32_t>(s, off);
-  const auto count = get<std::uint64_t>(s, off);
-  const std::size_t rec = kRecordHeader + std::size_t{dim} * 4;
-  if (dim > 100000 || s.size() != off + count * rec)
-    throw InputError(where + "truncated or corrupt segment map: " + std::to_string(s.size()) + " bytes for " +
-                     std::to_string(count) + " segments of dimension " + std::to_string(dim));
-  SegmentMapConfig no_dups = config;
-  no_dups.duplicate_distance_m = 0;
-  SegmentMap map(static_cast<int>(dim), no_dups);
-  Eigen::VectorXf desc(dim);
-  for (std::uint64_t i = 0; i < count; ++i) {
-    MapSegment e;
-    e.id = get<std::uint64_t>(s, off);
-    for (int d = 0; d < 3; ++d) e.centroid[d] = get<double>(s, off);
-    e.frame = get<std::uint64_t>(s, off);
-    e.time = get<double>(s, off);
-    e.semantic_class = get<std::int16_t>(s, off);
-    e.source = get<std::uint16_t>(s, off);
-    e.num_points = get<std::uint32_t>(s, off);
-    std::memcpy(desc.data(), s.data() + off, std::size_t{dim} * 4);
-    off += std::size_t{dim} * 4;
-    map.insert(std::move(e), desc);
-  }
-  map.config_ = config;
-  return map;
 }
 
 }  // namespace segmap::recognition

@@ -160,13 +160,6 @@ class ApproximateIndex {
   std::vector<std::vector<Neighbor>> knn(const DescriptorMatrix& queries, std::size_t k,
                                          const std::vector<std::uint8_t>& allowed = {}) const;
 
-  /// Writes the index (exact part or FAISS blob, removal flags) to `path`; OutputError on failure.
-  void save(const std::string& path) const;
-  /// Reads a file of save(). InputError naming the file when it is truncated, corrupt (checksum),
-  /// of another version, or when FAISS rejects its blob; ConfigError when it holds a FAISS index
-  /// and this build has none.
-  static ApproximateIndex load(const std::string& path);
-
   class Faiss;  // the FAISS backend (src/recognition/faiss_ivf.cpp)
 
  private:

@@ -17,7 +17,6 @@
 // the live entries' codes into a fresh index with the same lists.
 
 #include <cstdint>
-#include <filesystem>
 #include <functional>
 #include <vector>
 
@@ -93,7 +92,6 @@ struct MapSizeReport {
   std::size_t raw_point_bytes = 0;
   std::size_t descriptor_bytes = 0;  ///< descriptors as stored (4 or 1 bytes a value) + 36 bytes of metadata each (paper: 288 bits)
   std::size_t index_bytes = 0;       ///< the descriptor store and index in memory (ApproximateIndex::memory_bytes())
-  std::size_t file_bytes = 0;        ///< of the saved file (0 before save)
   double compression() const { return descriptor_bytes ? double(raw_point_bytes) / double(descriptor_bytes) : 0.0; }
 };
 
@@ -174,11 +172,6 @@ class SegmentMap {
   /// the centroid index's float points and flags (nanoflann's tree not counted: CentroidIndex), and the
   /// descriptor index (ApproximateIndex::memory_bytes()).
   std::size_t memory_bytes() const;
-
-  /// Compact binary file (magic, version, dimension, then fixed-size records); atomic.
-  void save(const std::filesystem::path& path) const;
-  /// Throws InputError naming the file on a bad or truncated file.
-  static SegmentMap load(const std::filesystem::path& path, SegmentMapConfig config = {});
 
  private:
   // Records a live entry whose descriptor is `slot` of the index.
