@@ -77,6 +77,7 @@ endif()
 
 add_library(segmap_app STATIC
   src/app/cli.cpp
+  src/app/input_catalogue.cpp
   src/app/progress.cpp
   src/app/yaml_config.cpp)
 target_link_libraries(segmap_app PUBLIC segmap yaml-cpp CLI11::CLI11 PRIVATE segmap_warnings)

@@ -15,7 +15,7 @@
 #include "segmap/dataset/segment_dataset.hpp"
 #include "segmap/description/cnn_descriptor.hpp"
 #include "segmap/description/segment_describer.hpp"
-#include "segmap/evaluation/reconstruction_quality.hpp"
+#include "segmap/evaluation/descriptor_evaluation.hpp"
 #include "segmap/evaluation/retrieval.hpp"
 #include "segmap/evaluation/roc.hpp"
 #include "segmap/io/atomic_file.hpp"
@@ -23,7 +23,6 @@
 
 using namespace segmap;
 namespace fs = std::filesystem;
-using evaluation::DescriptorMatrix;
 
 namespace {
 
@@ -69,74 +68,14 @@ struct EvalConfig {
 
 struct DescriptorRun {
   std::string name;
-  DescriptorMatrix desc;
-  std::unique_ptr<description::CnnDescriber> model;  // null for the baseline
+  DescriptorMatrix desc;                                    // one column per observation
+  std::unique_ptr<description::SegmentDescriber> model;  // null for the baseline and -l2 variants
 };
 
 std::string fmt(const char* f, double x) {
   char b[64];
   std::snprintf(b, sizeof b, f, x);
   return b;
-}
-
-// The eigen describer of segmap-localize; observations under 3 points (no covariance) get zeros.
-DescriptorMatrix describe_eigen(const dataset::SegmentDataset& d, const description::EigenDescriberConfig& cfg) {
-  const auto describer = description::make_eigen_describer(cfg);
-  DescriptorMatrix m = DescriptorMatrix::Zero(Eigen::Index(d.observations.size()), describer->dim());
-  std::vector<const std::vector<Eigen::Vector3f>*> segments;
-  std::vector<Eigen::Index> rows;
-  for (std::size_t i = 0; i < d.observations.size(); ++i)
-    if (d.observations[i].points.size() >= 3) {
-      segments.push_back(&d.observations[i].points);
-      rows.push_back(Eigen::Index(i));
-    }
-  const auto cols = describer->describe(segments);
-  for (std::size_t k = 0; k < rows.size(); ++k) m.row(rows[k]) = cols.col(Eigen::Index(k)).transpose();
-  return m;
-}
-
-DescriptorMatrix describe_cnn(const dataset::SegmentDataset& d, const description::CnnDescriber& model,
-                              const std::string& name) {
-  DescriptorMatrix out(Eigen::Index(d.observations.size()), model.descriptor_size());
-  app::Progress bar("describe " + name, d.observations.size(), "segments");
-  constexpr std::size_t kChunk = 512;
-  for (std::size_t b = 0; b < d.observations.size(); b += kChunk) {
-    std::vector<std::vector<Eigen::Vector3f>> batch;
-    for (std::size_t i = b; i < std::min(d.observations.size(), b + kChunk); ++i)
-      batch.push_back(d.observations[i].points);
-    const auto m = model.describe(batch);
-    out.middleRows(Eigen::Index(b), m.rows()) = m;
-    bar.set(b + batch.size());
-  }
-  bar.finish();
-  return out;
-}
-
-// Mean ratio of points with a counterpart within one voxel, original against its decoding
-// (CnnDescriber::reconstruct_points: batched decoder passes, the cells moved back to where the
-// observation was; threshold 0 keeps as many of the most probable cells as it occupies).
-double reconstruction_ratio(const dataset::SegmentDataset& d, const description::CnnDescriber& model,
-                            const DescriptorMatrix& desc, const EvalConfig& cfg) {
-  const auto& p = model.preprocessing();
-  const std::size_t n = std::min<std::size_t>(d.observations.size(), std::size_t(cfg.max_reconstructions));
-  if (n == 0) return 0.0;
-  const std::size_t stride = std::max<std::size_t>(1, d.observations.size() / n);
-  std::vector<std::size_t> rows;
-  for (std::size_t i = 0; i < d.observations.size() && rows.size() < n; i += stride) rows.push_back(i);
-  std::vector<const std::vector<Eigen::Vector3f>*> pts;
-  DescriptorMatrix sub(static_cast<Eigen::Index>(rows.size()), desc.cols());
-  for (std::size_t k = 0; k < rows.size(); ++k) {
-    pts.push_back(&d.observations[rows[k]].points);
-    sub.row(static_cast<Eigen::Index>(k)) = desc.row(static_cast<Eigen::Index>(rows[k]));
-  }
-  const auto rec = model.reconstruct_points(pts, sub, static_cast<float>(cfg.occupancy_threshold));
-  double sum = 0;
-  for (std::size_t k = 0; k < rows.size(); ++k) {
-    const auto aligned = description::apply_alignment(*pts[k], description::compute_alignment(*pts[k], p.align));
-    const double voxel = double(description::voxel_scales(aligned, p).maxCoeff());
-    sum += evaluation::reconstruction_ratio(*pts[k], rec[k], voxel);
-  }
-  return sum / double(rows.size());
 }
 
 }  // namespace
@@ -178,27 +117,30 @@ int main(int argc, char** argv) {
     std::vector<DescriptorRun> runs;
     for (const auto& b : baselines) {
       if (b != "eigen") throw ConfigError("--baseline " + b + ": unknown (available: eigen)");
-      runs.push_back({"eigen", describe_eigen(data, cfg.eigen), nullptr});
+      // segmap-localize's eigen describer; observations under 3 points (no covariance) get zeros.
+      const auto eigen = description::make_eigen_describer(cfg.eigen);
+      runs.push_back({"eigen", evaluation::describe_observations(data, *eigen, 3), nullptr});
     }
     for (const auto& m : models) {
       const auto eq = m.find('=');
       if (eq == std::string::npos || eq == 0) throw ConfigError("--model " + m + ": expected NAME=FILE");
       DescriptorRun r;
       r.name = m.substr(0, eq);
-      r.model = std::make_unique<description::CnnDescriber>(m.substr(eq + 1), cfg.cnn);
-      r.desc = describe_cnn(data, *r.model, r.name);
+      r.model = description::make_cnn_describer(m.substr(eq + 1), cfg.cnn);
+      app::Progress bar("describe " + r.name, data.observations.size(), "segments");
+      r.desc = evaluation::describe_observations(data, *r.model, 0, 512, [&](std::size_t done) { bar.set(done); });
+      bar.finish();
       DescriptorMatrix unit;
-      if (cfg.l2_normalized) unit = r.desc.rowwise().normalized();
+      if (cfg.l2_normalized) unit = r.desc.colwise().normalized();
       runs.push_back(std::move(r));
       if (cfg.l2_normalized) runs.push_back({runs.back().name + "-l2", std::move(unit), nullptr});
     }
 
     for (const auto& r : runs) {  // NaN descriptors would score as perfect retrieval: refuse them
-      Eigen::Index bad = 0;
-      for (Eigen::Index i = 0; i < r.desc.rows(); ++i) bad += !r.desc.row(i).allFinite();
+      const std::size_t bad = evaluation::non_finite_columns(r.desc);
       if (bad)
         throw InputError(data_file + ": descriptor '" + r.name + "' is NaN or infinite for " + std::to_string(bad) +
-                         " of " + std::to_string(r.desc.rows()) + " observations (non-finite points in the "
+                         " of " + std::to_string(r.desc.cols()) + " observations (non-finite points in the "
                          "dataset, or a model that produces them)");
     }
     const auto pairs = evaluation::roc_pairs(data, cfg.roc);
@@ -212,15 +154,7 @@ int main(int argc, char** argv) {
     std::ostringstream summary;
     // Bin of each positive pair: the completeness of its less complete observation.
     const std::size_t nbins = std::size_t(cfg.completeness_bins);
-    std::vector<std::size_t> pair_bin;
-    {
-      const auto completeness = evaluation::observation_completeness(data);
-      pair_bin.reserve(pairs.positives.size());
-      for (const auto& [a, b] : pairs.positives) {
-        const double c = std::clamp(std::min(completeness[a], completeness[b]), 0.0, 1.0);
-        pair_bin.push_back(std::min(nbins - 1, std::size_t(c * double(nbins))));
-      }
-    }
+    const std::vector<std::size_t> pair_bin = evaluation::pair_completeness_bins(data, pairs.positives, nbins);
     std::string auc_bin_csv = "descriptor,completeness_lo,completeness_hi,positives,auc\n";
     std::ostringstream auc_summary;
     auc_summary << "| descriptor";
@@ -231,11 +165,9 @@ int main(int argc, char** argv) {
     summary << "| descriptor | size | ROC AUC | median k, completeness 90-100 % | median k, 40-50 % | reconstruction | semantic accuracy |\n"
             << "| --- | --- | --- | --- | --- | --- | --- |\n";
     for (const auto& r : runs) {
-      if (cfg.write_descriptors) {
-        const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> rows = r.desc;
-        io::write_npy_float32(fs::path(out_dir) / ("descriptors-" + r.name + ".npy"), rows.data(),
-                              std::size_t(rows.rows()), std::size_t(rows.cols()));
-      }
+      if (cfg.write_descriptors)  // the columns' bytes are the rows of the .npy
+        io::write_npy_float32(fs::path(out_dir) / ("descriptors-" + r.name + ".npy"), r.desc.data(),
+                              std::size_t(r.desc.cols()), std::size_t(r.desc.rows()));
       const auto pos_dist = evaluation::pair_distances(r.desc, pairs.positives);
       auto neg_dist = evaluation::pair_distances(r.desc, pairs.negatives);
       std::sort(neg_dist.begin(), neg_dist.end());  // the ROC's order-free: sorted once, later sorts are cheap
@@ -270,33 +202,23 @@ int main(int argc, char** argv) {
         return s.count ? fmt("%.1f", s.median) : std::string("-");
       };
       std::string rec = "-", sem = "-";
-      if (r.model && r.model->has_decoder()) {
-        const double ratio = reconstruction_ratio(data, *r.model, r.desc, cfg);
+      if (r.model && r.model->can_reconstruct()) {
+        const double ratio = evaluation::mean_reconstruction_ratio(data, *r.model, r.desc, cfg.occupancy_threshold,
+                                                                   std::size_t(cfg.max_reconstructions));
         rec = fmt("%.3f", ratio);
-        rec_csv += r.name + "," + std::to_string(r.desc.cols()) + "," + fmt("%.6f", ratio) + "," +
+        rec_csv += r.name + "," + std::to_string(r.desc.rows()) + "," + fmt("%.6f", ratio) + "," +
                    std::to_string(std::min<std::size_t>(data.observations.size(), std::size_t(cfg.max_reconstructions))) + "\n";
       }
-      if (r.model && r.model->has_semantic_head()) {
-        const auto logits = r.model->classify(r.desc);
-        std::map<std::pair<int, int>, std::size_t> confusion;
-        std::size_t n = 0, correct = 0;
-        for (Eigen::Index i = 0; i < logits.rows(); ++i) {
-          const auto& o = data.observations[std::size_t(i)];
-          if (o.semantic == 0 || o.split != dataset::Split::kValidation) continue;
-          Eigen::Index pred;
-          logits.row(i).maxCoeff(&pred);
-          ++confusion[{int(o.segment_class), int(pred)}];
-          ++n;
-          correct += int(pred) == int(o.segment_class);
-        }
-        const double acc = n ? double(correct) / double(n) : 0.0;
-        sem = n ? fmt("%.3f", acc) : "no labels";
-        for (const auto& kv : confusion)
-          sem_csv += r.name + "," + std::to_string(n) + "," + fmt("%.6f", acc) + "," +
+      if (r.model && r.model->can_classify()) {
+        const evaluation::SemanticScore score = evaluation::semantic_score(data, r.model->classify(r.desc));
+        const double acc = score.accuracy();
+        sem = score.observations ? fmt("%.3f", acc) : "no labels";
+        for (const auto& kv : score.confusion)
+          sem_csv += r.name + "," + std::to_string(score.observations) + "," + fmt("%.6f", acc) + "," +
                      segment_class_name(SegmentClass(kv.first.first)) + "," +
                      segment_class_name(SegmentClass(kv.first.second)) + "," + std::to_string(kv.second) + "\n";
       }
-      summary << "| " << r.name << " | " << r.desc.cols() << " | " << fmt("%.3f", curve.auc) << " | " << bin_median(0.95)
+      summary << "| " << r.name << " | " << r.desc.rows() << " | " << fmt("%.3f", curve.auc) << " | " << bin_median(0.95)
               << " | " << bin_median(0.45) << " | " << rec << " | " << sem << " |\n";
     }
     const fs::path out(out_dir);

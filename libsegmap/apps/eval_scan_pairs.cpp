@@ -78,7 +78,7 @@ std::string fmt(const char* f, double x) {
 // One side of a pair, segmented once however many pairs name it.
 struct Side {
   SpanSegments segments;
-  std::vector<recognition::DescriptorMatrix> descriptors;  // one per describer
+  std::vector<DescriptorMatrix> descriptors;  // one per describer
 };
 
 // "kitti" for "../shared/kitti/" : the folder's own name, for tables.
@@ -187,12 +187,12 @@ int run_scan_pairs(const ScanPairOptions& o) {
     for (const auto& s : side.segments.segments) pts.push_back(&s.points);
     for (auto& desc : describers) {
       if (!desc.impl) {  // unit length, a zero descriptor left as it is
-        recognition::DescriptorMatrix m = side.descriptors[desc.source];
+        DescriptorMatrix m = side.descriptors[desc.source];
         for (Eigen::Index c = 0; c < m.cols(); ++c)
           if (const float n = m.col(c).norm(); n > 0) m.col(c) /= n;
         side.descriptors.push_back(std::move(m));
       } else {
-        side.descriptors.push_back(pts.empty() ? recognition::DescriptorMatrix(desc.dim, 0) : desc.impl->describe(pts));
+        side.descriptors.push_back(pts.empty() ? DescriptorMatrix(desc.dim, 0) : desc.impl->describe(pts));
       }
       const auto& m = side.descriptors.back();
       for (Eigen::Index c = 0; c < m.cols(); ++c) desc.nonfinite += !m.col(c).allFinite();

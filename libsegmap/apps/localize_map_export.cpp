@@ -43,7 +43,7 @@ std::string export_corrected_map(const localization::SegMapSystem& system, const
   y << "map_export: {file: map.ply, segments: " << segs.size() << ", points: " << points;
   if (describer.can_reconstruct() && !slots.empty()) {
     std::vector<const std::vector<Eigen::Vector3f>*> pts;
-    recognition::DescriptorMatrix d(describer.dim(), static_cast<Eigen::Index>(slots.size()));
+    DescriptorMatrix d(describer.dim(), static_cast<Eigen::Index>(slots.size()));
     for (std::size_t i = 0; i < slots.size(); ++i) {
       pts.push_back(&map.points(slots[i]));
       d.col(static_cast<Eigen::Index>(i)) = map.descriptor(slots[i]);

@@ -1,7 +1,7 @@
 #include "localize_odometry.hpp"
 
 #include "segmap/common/timing.hpp"
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 
 namespace segmap::app {
 
@@ -18,7 +18,7 @@ Pose DriveOdometry::next(std::size_t frame, double time_s, PointCloud& points, d
   const auto t0 = Clock::now();
   if (!lidar_) {
     if (deskew_file_) {
-      mapping::deskew_scan(points, mapping::revolution_times_from_azimuth(points), drive_->revolution_motion(frame));
+      io::deskew_scan(points, io::revolution_times_from_azimuth(points), drive_->revolution_motion(frame));
       ms = ms_since(t0);
     }
     return rebase_ * drive_->pose_velo(frame);

@@ -122,7 +122,7 @@ struct MapSnapshot {
   std::vector<Eigen::Vector3d> centroids;
   std::vector<int> classes;
   std::vector<std::vector<Eigen::Vector3f>> points;  ///< per segment (empty without kept points)
-  recognition::DescriptorMatrix descriptors;         ///< one column per segment (with_descriptors)
+  DescriptorMatrix descriptors;         ///< one column per segment (with_descriptors)
   std::size_t total_points() const;
 };
 MapSnapshot corrected_map_snapshot(const localization::SegMapSystem& system, bool finished, bool with_points,
@@ -131,7 +131,7 @@ MapSnapshot corrected_map_snapshot(const localization::SegMapSystem& system, boo
 /// Drops the non-finite returns of a decoded cloud (and their per-point times); returns how many.
 std::size_t drop_nonfinite(PointCloud& points, std::vector<float>& point_times);
 
-/// Per-point times [s] as revolution fractions (mapping/scan_deskew.hpp): the first return 0, the last 1, as
+/// Per-point times [s] as revolution fractions (io/scan_deskew.hpp): the first return 0, the last 1, as
 /// KittiSequence does for sources with per-point times; all 0.5 when they span no time.
 std::vector<float> revolution_fractions(const std::vector<float>& point_times);
 

@@ -263,7 +263,7 @@ class MapNode {
     if (pair.any_query[side] &&
         frame_b < pair.last_query_frame[side] + static_cast<std::uint32_t>(cfg_.system.loop_closure.min_scans_between_closures))
       return;
-    recognition::DescriptorMatrix q(dim_, static_cast<Eigen::Index>(slots.size()));
+    DescriptorMatrix q(dim_, static_cast<Eigen::Index>(slots.size()));
     recognition::Point3List local_c;
     for (std::size_t i = 0; i < slots.size(); ++i) {
       q.col(static_cast<Eigen::Index>(i)) = B.map->descriptor(slots[i]);

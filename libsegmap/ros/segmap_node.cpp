@@ -44,7 +44,7 @@
 #include "segmap/io/point_cloud2.hpp"
 #include "segmap/localization/map_file.hpp"
 #include "segmap/localization/segmap_system.hpp"
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 #include <unordered_map>
 #include <unordered_set>
 #include "segmap/odometry/lidar_odometry.hpp"
@@ -414,9 +414,9 @@ class SegMapNode {
       points.swap(registered);
       T_odom = r.pose;
     } else if (deskew && have_last_) {
-      const Pose motion = mapping::revolution_motion(last_T_odom_, *T_odom, time - last_time_, cfg_.odometry.revolution_s);
-      mapping::deskew_scan(points,
-                           raw.point_times.empty() ? mapping::revolution_times_from_azimuth(points)
+      const Pose motion = io::revolution_motion(last_T_odom_, *T_odom, time - last_time_, cfg_.odometry.revolution_s);
+      io::deskew_scan(points,
+                           raw.point_times.empty() ? io::revolution_times_from_azimuth(points)
                                                    : revolution_fractions(raw.point_times),
                            motion);
     }

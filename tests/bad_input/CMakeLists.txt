@@ -14,7 +14,7 @@ endif()
 
 # The generated bad-input matrix: mutations of small valid inputs through every program that reads them.
 if(TARGET segmap-dataset AND TARGET segmap-localize)
-  segmap_add_test(test_bad_input_matrix test_bad_input_matrix.cpp
+  segmap_add_test(test_bad_input_matrix test_bad_input_matrix.cpp LIBS segmap_app
     TEST_PROPERTIES FIXTURES_REQUIRED dataset_tiny TIMEOUT 1200)  # dataset_tiny requires sim_tiny
   target_compile_definitions(test_bad_input_matrix PRIVATE SEGMAP_SIM_TINY="${CMAKE_BINARY_DIR}/test-data/sim-tiny"
                                                            SEGMAP_DATASET_TINY="${CMAKE_BINARY_DIR}/test-data/tiny.h5")

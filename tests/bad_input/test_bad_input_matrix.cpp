@@ -1,5 +1,5 @@
 // The bad-input matrix: mutations of small valid inputs, generated from each input kind's format and
-// invariants (segmap/common/input_policy.hpp), each run through every program that reads that kind.
+// invariants (segmap/app/input_catalogue.hpp), each run through every program that reads that kind.
 //
 // A mutation knows what it should get: accepted (the input is still valid), counted (a Counted
 // invariant), or refused for one of the invariants it breaks. Where the answer depends on the bytes
@@ -33,7 +33,7 @@
 
 #include <catch2/catch.hpp>
 
-#include "segmap/common/input_policy.hpp"
+#include "segmap/app/input_catalogue.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
 #include "test_support.hpp"
@@ -1304,7 +1304,7 @@ TEST_CASE("bad-input matrix: scan folders, trajectories, bags, datasets, map fil
 
 TEST_CASE("the policy table of docs/architecture.md is the invariant lists", "[bad_input][policy]") {
   const std::string doc = io::read_file(SEGMAP_SOURCE_DIR "/docs/architecture.md");
-  const std::string begin = "<!-- policy-table: generated from the invariant lists (segmap/common/input_policy.hpp) -->\n";
+  const std::string begin = "<!-- policy-table: generated from the invariant lists (segmap/app/input_catalogue.hpp) -->\n";
   const std::string end = "<!-- policy-table end -->";
   const auto a = doc.find(begin), b = doc.find(end);
   REQUIRE(a != std::string::npos);

@@ -1,4 +1,4 @@
-segmap_add_test(test_evaluation test_roc.cpp test_retrieval.cpp test_scan_pairs.cpp)
+segmap_add_test(test_evaluation test_roc.cpp test_retrieval.cpp test_scan_pairs.cpp test_descriptor_evaluation.cpp)
 if(TARGET segmap-dataset AND TARGET segmap-simulate)
   segmap_add_test(test_eval_app test_eval_app.cpp TEST_PROPERTIES FIXTURES_REQUIRED dataset_tiny)
   target_compile_definitions(test_eval_app PRIVATE SEGMAP_DATASET_TINY="${SEGMAP_DATASET_TINY}")

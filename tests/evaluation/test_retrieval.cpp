@@ -66,9 +66,9 @@ TEST_CASE("retrieval ranks agree with a brute-force sort of the other visits' co
   const auto d = grid_dataset();
   std::mt19937 rng(9);
   std::normal_distribution<float> g(0, 1);
-  DescriptorMatrix desc(d.observations.size(), 8);
-  for (Eigen::Index i = 0; i < desc.rows(); ++i)
-    for (Eigen::Index j = 0; j < desc.cols(); ++j) desc(i, j) = g(rng);
+  DescriptorMatrix desc(8, d.observations.size());  // a column per observation
+  for (Eigen::Index i = 0; i < desc.cols(); ++i)
+    for (Eigen::Index j = 0; j < desc.rows(); ++j) desc(j, i) = g(rng);
   const auto setup = retrieval_setup(d);
   REQUIRE(setup.queries.size() == 10 * 2 * 3);
   REQUIRE(setup.database.size() == 60);
@@ -80,7 +80,7 @@ TEST_CASE("retrieval ranks agree with a brute-force sort of the other visits' co
     std::vector<std::pair<float, std::uint32_t>> cands;
     for (auto j : setup.database)
       if (std::abs(d.observations[j].time - (qo.time >= 200 ? 202.0 : 12.0)) > 30.0)
-        cands.emplace_back((desc.row(q.observation) - desc.row(j)).squaredNorm(), j);
+        cands.emplace_back((desc.col(q.observation) - desc.col(j)).squaredNorm(), j);
     std::sort(cands.begin(), cands.end());
     std::size_t pos = 0;
     while (cands[pos].second != q.targets[0]) ++pos;
@@ -88,13 +88,13 @@ TEST_CASE("retrieval ranks agree with a brute-force sort of the other visits' co
     CHECK(q.completeness == Approx(double(qo.points.size()) / 30.0));
   }
   // Perfect descriptors (the object index) retrieve everything at rank 1.
-  DescriptorMatrix perfect(d.observations.size(), 1);
-  for (Eigen::Index i = 0; i < perfect.rows(); ++i) perfect(i, 0) = float(d.observations[i].track % 100);
+  DescriptorMatrix perfect(1, d.observations.size());
+  for (Eigen::Index i = 0; i < perfect.cols(); ++i) perfect(0, i) = float(d.observations[i].track % 100);
   for (auto r : retrieval_ranks(d, perfect, setup, 30.0)) CHECK(r == 1);
   // A NaN descriptor ranks last, never first: the queries of that observation, and every query whose
   // only target it is.
   const std::uint32_t broken = setup.queries[0].targets[0];
-  perfect(broken, 0) = std::numeric_limits<float>::quiet_NaN();
+  perfect(0, broken) = std::numeric_limits<float>::quiet_NaN();
   const auto nan_ranks = retrieval_ranks(d, perfect, setup, 30.0);
   std::size_t worst = 0;
   for (std::size_t k = 0; k < setup.queries.size(); ++k) {
@@ -106,10 +106,12 @@ TEST_CASE("retrieval ranks agree with a brute-force sort of the other visits' co
 }
 
 TEST_CASE("GEMM squared distances equal a loop, box statistics and completeness bins", "[evaluation]") {
-  DescriptorMatrix a = DescriptorMatrix::Random(7, 5), b = DescriptorMatrix::Random(4, 5);
+  DescriptorMatrix a = DescriptorMatrix::Random(5, 7), b = DescriptorMatrix::Random(5, 4);
   const auto d = squared_distances(a, b);
+  REQUIRE(d.rows() == 7);
+  REQUIRE(d.cols() == 4);
   for (int i = 0; i < 7; ++i)
-    for (int j = 0; j < 4; ++j) CHECK(d(i, j) == Approx((a.row(i) - b.row(j)).squaredNorm()).margin(1e-5));
+    for (int j = 0; j < 4; ++j) CHECK(d(i, j) == Approx((a.col(i) - b.col(j)).squaredNorm()).margin(1e-5));
   const auto s = box_stats({5, 1, 3, 2, 4});
   CHECK(s.median == 3);
   CHECK(s.q1 == 2);

@@ -90,7 +90,7 @@ TEST_CASE("rank_in_database counts the segments at least as close as the partner
   std::normal_distribution<float> g;
   for (int trial = 0; trial < 30; ++trial) {
     const int dim = 4, n = 3 + trial;
-    recognition::DescriptorMatrix db(dim, n);
+    DescriptorMatrix db(dim, n);
     for (Eigen::Index i = 0; i < db.size(); ++i) db.data()[i] = g(rng);
     Eigen::VectorXf q(dim);
     for (int i = 0; i < dim; ++i) q(i) = g(rng);
@@ -103,13 +103,13 @@ TEST_CASE("rank_in_database counts the segments at least as close as the partner
     CHECK(rank_in_database(q, db, partner) == std::size_t(it - order.begin()) + 1);
   }
   // Equal descriptors: the partner comes last; a NaN query ranks last.
-  const recognition::DescriptorMatrix same = recognition::DescriptorMatrix::Ones(3, 5);
+  const DescriptorMatrix same = DescriptorMatrix::Ones(3, 5);
   CHECK(rank_in_database(Eigen::VectorXf::Ones(3), same, 2) == 5);
   Eigen::VectorXf nan_q = Eigen::VectorXf::Zero(3);
   nan_q(1) = std::numeric_limits<float>::quiet_NaN();
   CHECK(rank_in_database(nan_q, same, 0) == 5);
   // A NaN descriptor of another segment counts against the partner.
-  recognition::DescriptorMatrix db = recognition::DescriptorMatrix::Zero(3, 3);
+  DescriptorMatrix db = DescriptorMatrix::Zero(3, 3);
   db(0, 1) = std::numeric_limits<float>::quiet_NaN();
   db(0, 2) = 5.0f;
   CHECK(rank_in_database(Eigen::VectorXf::Zero(3), db, 0) == 2);

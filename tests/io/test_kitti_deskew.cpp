@@ -9,7 +9,7 @@
 #include "segmap/common/pose_math.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 #include "test_support.hpp"
 
 using namespace segmap;
@@ -153,7 +153,7 @@ TEST_CASE("read_scan_deskewed de-skews exactly when the sequence needs it", "[io
   ConstantVelocity cv(6, 0.1, {0, 2, 5});
   const PointCloud raw = ConstantVelocity::scan();
   PointCloud expected = raw;
-  mapping::deskew_scan(expected, mapping::revolution_times_from_azimuth(expected), se3_exp(cv.xi));
+  io::deskew_scan(expected, io::revolution_times_from_azimuth(expected), se3_exp(cv.xi));
   auto same = [](const PointCloud& a, const PointCloud& b) {
     if (a.size() != b.size()) return false;
     for (std::size_t i = 0; i < a.size(); ++i)

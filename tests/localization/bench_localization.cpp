@@ -73,8 +73,8 @@ double recall_against(const std::vector<std::vector<recognition::Neighbor>>& wan
 
 // Float against int8 retrieval over one map: median CPU ms of `reps` kNN calls of all queries at
 // once (the localizer's call), per query; bytes a descriptor; recall@k of int8 against float.
-void float_vs_int8(const std::string& label, const recognition::DescriptorMatrix& map,
-                   const recognition::DescriptorMatrix& queries, std::size_t k, int reps) {
+void float_vs_int8(const std::string& label, const DescriptorMatrix& map,
+                   const DescriptorMatrix& queries, std::size_t k, int reps) {
   recognition::DescriptorIndexConfig fc, ic, gc;
   fc.descriptor_storage = "float";
   ic.descriptor_storage = gc.descriptor_storage = "int8";
@@ -110,12 +110,12 @@ void kernels(const std::string& descriptors_file, const std::string& queries_fil
   std::normal_distribution<float> g;
   const int dim = 64, k = 64, local = 60;
   std::printf("| map segments | kNN of %d local segments (k = %d), ms CPU | per query, us |\n| --- | --- | --- |\n", local, k);
-  std::vector<std::pair<recognition::DescriptorMatrix, recognition::DescriptorMatrix>> synthetic;
+  std::vector<std::pair<DescriptorMatrix, DescriptorMatrix>> synthetic;
   for (int n : {1000, 10000, 100000}) {
-    recognition::DescriptorMatrix map(dim, n), q(dim, local);
+    DescriptorMatrix map(dim, n), q(dim, local);
     for (int i = 0; i < n; ++i)
       for (int d = 0; d < dim; ++d) map(d, i) = g(rng);
-    for (int i = 0; i < local; ++i) q.col(i) = map.col(i * 7 % n) + 0.1f * recognition::DescriptorMatrix::Random(dim, 1);
+    for (int i = 0; i < local; ++i) q.col(i) = map.col(i * 7 % n) + 0.1f * DescriptorMatrix::Random(dim, 1);
     recognition::DescriptorIndexConfig fc;
     fc.descriptor_storage = "float";
     const recognition::DescriptorIndex index(map, fc);
@@ -139,14 +139,14 @@ void kernels(const std::string& descriptors_file, const std::string& queries_fil
       recognition::SegmentMapConfig exact;  // the file's descriptors as stored (int8 codes: decoded)
       exact.descriptors.descriptor_storage = "float";
       const localization::MapFile m = localization::load_map_file(f, exact);
-      recognition::DescriptorMatrix d(m.map.descriptor_dim(), static_cast<Eigen::Index>(m.map.size()));
+      DescriptorMatrix d(m.map.descriptor_dim(), static_cast<Eigen::Index>(m.map.size()));
       Eigen::Index c = 0;
       for (std::uint32_t i = 0; i < m.map.slots(); ++i)
         if (m.map.alive(i)) d.col(c++) = m.map.descriptor(i);
       return std::make_pair(d, m.descriptor.describe());
     };
     const auto [map, what] = matrix_of(descriptors_file);
-    recognition::DescriptorMatrix q;
+    DescriptorMatrix q;
     if (!queries_file.empty()) {
       q = matrix_of(queries_file).first;
     } else {

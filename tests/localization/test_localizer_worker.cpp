@@ -63,7 +63,7 @@ class ThrowingDescriber : public description::SegmentDescriber {
   explicit ThrowingDescriber(int fail_at) : inner_(description::make_eigen_describer()), fail_at_(fail_at) {}
   int dim() const override { return inner_->dim(); }
   std::string name() const override { return "throwing"; }
-  recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& s) override {
+  DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& s) override {
     if (++calls_ == fail_at_) throw std::runtime_error("describer failed on purpose");
     return inner_->describe(s);
   }

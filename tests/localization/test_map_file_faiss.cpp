@@ -40,7 +40,7 @@ std::string error_of(const fs::path& p, const recognition::SegmentMapConfig& c) 
 
 // Neighbours as (segment id, distance): slot numbers differ between a map and its saved copy.
 std::vector<std::vector<std::pair<std::uint64_t, float>>> by_id(const recognition::SegmentMap& map,
-                                                                const recognition::DescriptorMatrix& q, std::size_t k) {
+                                                                const DescriptorMatrix& q, std::size_t k) {
   std::vector<std::vector<std::pair<std::uint64_t, float>>> out;
   for (const auto& r : map.knn(q, k)) {
     out.emplace_back();
@@ -56,8 +56,8 @@ TEST_CASE("map file with a FAISS index: save and load give the same neighbours; 
   REQUIRE(recognition::have_faiss());
   test::TempDir tmp("segmap-map-file-faiss");
   const int dim = 32;
-  const recognition::DescriptorMatrix data = recognition::ann_test::clustered_descriptors(dim, 3600, 40, 51);
-  const recognition::DescriptorMatrix queries = recognition::ann_test::queries_near(data, 60, 52);
+  const DescriptorMatrix data = recognition::ann_test::clustered_descriptors(dim, 3600, 40, 51);
+  const DescriptorMatrix queries = recognition::ann_test::queries_near(data, 60, 52);
   recognition::SegmentMap map(dim, ivf_config());
   // 3000 places; the last 600 inserts replace places 0-599 (more points): masked slots in the index.
   for (Eigen::Index i = 0; i < 3600; ++i) {

@@ -1,6 +1,6 @@
 #pragma once
 // A world of axis-aligned boxes on a ground plane, ray cast exactly: a test oracle for the LiDAR
-// odometry and de-skewing. A spinning sensor (the project's convention, mapping/scan_deskew.hpp)
+// odometry and de-skewing. A spinning sensor (the project's convention, io/scan_deskew.hpp)
 // moves at a constant twist during its revolution when `motion` is given.
 
 #include <optional>

@@ -14,7 +14,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/common/pose_math.hpp"
 #include "segmap/io/kitti.hpp"
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 #include "segmap/odometry/lidar_odometry.hpp"
 #include "segmap/recognition/icp.hpp"
 #include "test_support.hpp"
@@ -180,7 +180,7 @@ TEST_CASE("De-skewing a moving sensor's revolution gives the world points in the
   auto rev = spin(world, T, M);
   REQUIRE(rev.points.size() > 30000);
   // Times from the azimuth are the firing times (each return is in its own instant's frame).
-  const auto tau = mapping::revolution_times_from_azimuth(rev.points);
+  const auto tau = io::revolution_times_from_azimuth(rev.points);
   double max_dt = 0;
   for (std::size_t i = 0; i < tau.size(); ++i) max_dt = std::max(max_dt, double(std::abs(tau[i] - rev.times[i])));
   REQUIRE(max_dt < 1e-5);
@@ -193,25 +193,25 @@ TEST_CASE("De-skewing a moving sensor's revolution gives the world points in the
   };
   const double skewed = error(rev.points);
   PointCloud fixed = rev.points;
-  mapping::deskew_scan(fixed, tau, M);
+  io::deskew_scan(fixed, tau, M);
   const double deskewed = error(fixed);
   INFO("max point error: skewed " << skewed << " m, de-skewed " << deskewed << " m");
   REQUIRE(skewed > 0.5);
   REQUIRE(deskewed < 0.01);
   // Wrong sizes and non-finite inputs are errors.
   std::vector<float> short_times(tau.begin(), tau.end() - 1);
-  REQUIRE_THROWS_AS(mapping::deskew_scan(fixed, short_times, M), InputError);
+  REQUIRE_THROWS_AS(io::deskew_scan(fixed, short_times, M), InputError);
   std::vector<float> nan_times = tau;
   nan_times[7] = std::nanf("");
-  REQUIRE_THROWS_AS(mapping::deskew_scan(fixed, nan_times, M), InputError);
+  REQUIRE_THROWS_AS(io::deskew_scan(fixed, nan_times, M), InputError);
 }
 
 TEST_CASE("revolution_motion scales the motion between two scans to one revolution", "[odometry]") {
   const Vec6 per_s = twist(9, 0.3, 0.1, 0.01, -0.02, 0.4);
   const Pose a = sensor_start() * se3_exp(per_s * 1.3), b = sensor_start() * se3_exp(per_s * 1.55);
-  const Pose m = mapping::revolution_motion(a, b, 0.25);
+  const Pose m = io::revolution_motion(a, b, 0.25);
   REQUIRE((m.matrix() - se3_exp(per_s * 0.1).matrix()).norm() < 1e-9);
-  REQUIRE_THROWS_AS(mapping::revolution_motion(a, b, 0.0), InputError);
+  REQUIRE_THROWS_AS(io::revolution_motion(a, b, 0.0), InputError);
 }
 
 namespace {

@@ -7,6 +7,7 @@
 #include "segmap/recognition/descriptor_index.hpp"
 
 using namespace segmap::recognition;
+using segmap::DescriptorMatrix;
 
 namespace {
 // These tests are of the float path (the oracle of the int8 storage: test_int8_descriptors.cpp).

@@ -1,5 +1,5 @@
 // Motion distortion (sensor.motion_distortion): every firing leaves from the sensor pose at its own
-// time of the revolution. The oracle: de-skewed with the true motion (mapping::deskew_scan), a
+// time of the revolution. The oracle: de-skewed with the true motion (io::deskew_scan), a
 // distorted scan is what the sensor sees from the scan's pose. Each de-skewed point must lie on a
 // surface of the scene, at its range along the ray from the scan's pose, within 1 cm; the points
 // that do not are at depth discontinuities, few; without de-skewing a quarter or more of the points miss.
@@ -11,7 +11,7 @@
 #include <catch2/catch.hpp>
 
 #include "segmap/app/yaml_config.hpp"
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 #include "segmap/sim/simulator.hpp"
 
 using namespace segmap;
@@ -103,7 +103,7 @@ std::size_t turn_entry(const Simulator& sim) {
 
 // Every point in the frame of the scan's pose, placed with the pose of its own firing.
 PointCloud placed_with_firing_poses(const Simulator& sim, std::size_t k, const PointCloud& points) {
-  const std::vector<float> tau = mapping::revolution_times_from_azimuth(points);
+  const std::vector<float> tau = io::revolution_times_from_azimuth(points);
   const Pose Tinv = sim.drive().poses[k].inverse();
   PointCloud out = points;
   for (std::size_t i = 0; i < out.size(); ++i) {
@@ -132,7 +132,7 @@ TEST_CASE("simulator: a distorted scan de-skewed with the true motion is the sca
     const double turned = Eigen::AngleAxisd(M.linear()).angle() * 180 / M_PI;
     CHECK(moved > 0.4);
     PointCloud deskewed = s.points;
-    mapping::deskew_scan(deskewed, mapping::revolution_times_from_azimuth(deskewed), M);
+    io::deskew_scan(deskewed, io::revolution_times_from_azimuth(deskewed), M);
     const Agreement good = agreement(sim, T, deskewed, 0.01);
     const Agreement raw = agreement(sim, T, s.points, 0.01);
     const Agreement sharp = agreement(sim, T, deskewed, 0.002);
@@ -168,7 +168,7 @@ TEST_CASE("simulator: a distorted scan de-skewed with the true motion is the sca
     const Pose& T = ramp.drive().poses[entry];
     const Agreement exact = agreement(ramp, T, placed_with_firing_poses(ramp, entry, s.points), 0.01);
     PointCloud cv = s.points;
-    mapping::deskew_scan(cv, mapping::revolution_times_from_azimuth(cv), ramp.revolution_motion(entry));
+    io::deskew_scan(cv, io::revolution_times_from_azimuth(cv), ramp.revolution_motion(entry));
     const Agreement cv10 = agreement(ramp, T, cv, 0.1), cv30 = agreement(ramp, T, cv, 0.3);
     INFO("turn_transition_m " << transition << ", scan " << entry << " (a turn's entry): placed with the firing poses "
                               << exact.off << " of " << exact.points << " off a surface by more than 1 cm, "
@@ -204,7 +204,7 @@ TEST_CASE("simulator: the returns of a distorted scan are fired at the time thei
   Simulator sim(noiseless(true), "00");
   ScanData s;
   sim.make_scan(100, s);
-  const std::vector<float> tau = mapping::revolution_times_from_azimuth(s.points);
+  const std::vector<float> tau = io::revolution_times_from_azimuth(s.points);
   std::size_t off_grid = 0;
   for (float t : tau) {
     // Firing times are multiples of 1/1000 of the revolution (the azimuth steps), plus float rounding.

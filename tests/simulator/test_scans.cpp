@@ -12,7 +12,7 @@
 
 #include "segmap/app/yaml_config.hpp"
 #include "segmap/io/semantic_classes.hpp"
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 #include "segmap/sim/simulator.hpp"
 #include "segmap/sim/traffic.hpp"
 
@@ -94,7 +94,7 @@ TEST_CASE("simulator: consecutive scans overlap under their poses", "[simulator]
   // Scans placed with their poses are de-skewed first (with the true motion of their revolution).
   auto deskewed = [&](std::size_t k, ScanData& s) {
     sim.make_scan(k, s);
-    mapping::deskew_scan(s.points, mapping::revolution_times_from_azimuth(s.points), sim.revolution_motion(k));
+    io::deskew_scan(s.points, io::revolution_times_from_azimuth(s.points), sim.revolution_motion(k));
   };
   for (std::size_t k : {40u, 120u, 300u}) {
     deskewed(k, a);
@@ -131,7 +131,7 @@ TEST_CASE("simulator: labels name the object that was hit and instance ids are s
     sim.make_scan(k, s);
     REQUIRE(s.points.size() == s.labels.size());
     // Each point placed with the sensor pose of its own firing (motion distortion).
-    const std::vector<float> tau = mapping::revolution_times_from_azimuth(s.points);
+    const std::vector<float> tau = io::revolution_times_from_azimuth(s.points);
     for (std::size_t i = 0; i < s.points.size(); ++i) {
       const auto& l = s.labels[i];
       if (l.semantic == 0) ++unlabelled;

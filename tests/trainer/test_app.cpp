@@ -55,7 +55,9 @@ TEST_CASE("segmap-train trains from HDF5, writes metrics and a model, and resume
 
   const description::CnnDescriber d(dir / "run" / "model.pt");
   CHECK(d.has_semantic_head());
-  CHECK(d.describe({test::synthetic_dataset(1, 1, 0).observations[0].points}).cols() == 16);
+  const auto one = d.describe({test::synthetic_dataset(1, 1, 0).observations[0].points});
+  CHECK(one.rows() == 16);
+  CHECK(one.cols() == 1);
 }
 
 TEST_CASE("segmap-train reports bad input in one line", "[trainer][app][e2e]") {

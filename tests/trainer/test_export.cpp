@@ -37,9 +37,10 @@ torch::jit::Module trained_in_memory(const TrainConfig& cfg, const dataset::Segm
   return m;
 }
 
-description::DescriptorMatrix to_matrix(const at::Tensor& t) {
+// A [n, d] tensor as the CnnDescriber returns it: d x n, a column per segment (the same bytes).
+DescriptorMatrix to_matrix(const at::Tensor& t) {
   const at::Tensor c = t.contiguous();
-  description::DescriptorMatrix m(c.size(0), c.size(1));
+  DescriptorMatrix m(c.size(1), c.size(0));
   std::memcpy(m.data(), c.data_ptr<float>(), sizeof(float) * static_cast<std::size_t>(c.numel()));
   return m;
 }
@@ -132,8 +133,9 @@ TEST_CASE("the descriptor layer: ReLU or linear, unit length when normalized, in
       REQUIRE(desc.allFinite());
       if (relu) CHECK(desc.minCoeff() >= 0.0f);
       else CHECK(desc.minCoeff() < 0.0f);  // a linear layer of random weights has negative outputs
-      for (Eigen::Index r = 0; r < desc.rows(); ++r) {
-        const float n = desc.row(r).norm();
+      REQUIRE(desc.cols() == Eigen::Index(segments.size()));
+      for (Eigen::Index c = 0; c < desc.cols(); ++c) {
+        const float n = desc.col(c).norm();
         if (unit) CHECK((n == Approx(1.0f).margin(1e-4) || n == 0.0f));
         else CHECK(n != Approx(1.0f).margin(1e-3));
       }

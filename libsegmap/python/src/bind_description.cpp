@@ -34,18 +34,18 @@ std::vector<const std::vector<Eigen::Vector3f>*> pointers(const std::vector<std:
 
 }  // namespace
 
-py::array_t<float> descriptor_rows(recognition::DescriptorMatrix&& d) {
+py::array_t<float> descriptor_rows(DescriptorMatrix&& d) {
   // One column per segment, column-major: the memory of an (M, D) row-major array.
   const py::ssize_t dim = d.rows(), n = d.cols();
-  auto* holder = new recognition::DescriptorMatrix(std::move(d));
-  py::capsule owner(holder, [](void* p) { delete static_cast<recognition::DescriptorMatrix*>(p); });
+  auto* holder = new DescriptorMatrix(std::move(d));
+  py::capsule owner(holder, [](void* p) { delete static_cast<DescriptorMatrix*>(p); });
   return py::array_t<float>({n, dim}, holder->data(), owner);
 }
 
-recognition::DescriptorMatrix descriptor_columns(const py::handle& obj, const char* arg, int dim) {
+DescriptorMatrix descriptor_columns(const py::handle& obj, const char* arg, int dim) {
   const std::string expected = dim > 0 ? "an (M, " + std::to_string(dim) + ") float32 array" : "an (M, D) float32 array";
   const auto a = checked_array<float>(obj, arg, {-1, dim > 0 ? dim : -1}, expected.c_str());
-  return Eigen::Map<const recognition::DescriptorMatrix>(a.data(), a.shape(1), a.shape(0));
+  return Eigen::Map<const DescriptorMatrix>(a.data(), a.shape(1), a.shape(0));
 }
 
 void bind_description(py::module_& m) {
@@ -63,7 +63,7 @@ void bind_description(py::module_& m) {
           "describe",
           [](DescriberHolder& h, const py::handle& segments) {
             const auto segs = to_segments(segments);
-            recognition::DescriptorMatrix d;
+            DescriptorMatrix d;
             {
               py::gil_scoped_release release;
               std::lock_guard<std::mutex> lock(h.mutex);
@@ -77,7 +77,7 @@ void bind_description(py::module_& m) {
           "reconstruct",
           [](DescriberHolder& h, const py::handle& segments, const py::handle& descriptors, float threshold) {
             const auto segs = to_segments(segments);
-            const recognition::DescriptorMatrix d = descriptor_columns(descriptors, "descriptors", h.get().dim());
+            const DescriptorMatrix d = descriptor_columns(descriptors, "descriptors", h.get().dim());
             if (static_cast<std::size_t>(d.cols()) != segs.size())
               throw py::value_error("descriptors: " + std::to_string(d.cols()) + " rows for " + std::to_string(segs.size()) +
                                     " segments (one descriptor per segment)");
@@ -99,7 +99,7 @@ void bind_description(py::module_& m) {
       .def(
           "classify",
           [](DescriberHolder& h, const py::handle& descriptors) {
-            const recognition::DescriptorMatrix d = descriptor_columns(descriptors, "descriptors", h.get().dim());
+            const DescriptorMatrix d = descriptor_columns(descriptors, "descriptors", h.get().dim());
             std::vector<int> c;
             {
               py::gil_scoped_release release;

@@ -83,7 +83,7 @@ void bind_recognition(py::module_& m) {
       .def(
           "knn",
           [](const SegmentMap& map, const py::handle& queries, std::size_t k) {
-            const recognition::DescriptorMatrix q = descriptor_columns(queries, "queries", map.descriptor_dim());
+            const DescriptorMatrix q = descriptor_columns(queries, "queries", map.descriptor_dim());
             std::vector<std::vector<recognition::Neighbor>> nn;
             {
               py::gil_scoped_release release;

@@ -19,8 +19,8 @@ struct DescriberHolder {
 };
 
 /// Descriptor columns (one per segment) as an (M, D) float32 array that owns them (no copy).
-py::array_t<float> descriptor_rows(recognition::DescriptorMatrix&& d);
+py::array_t<float> descriptor_rows(DescriptorMatrix&& d);
 /// An (M, D) float32 array as descriptor columns; `dim` > 0 checks D.
-recognition::DescriptorMatrix descriptor_columns(const py::handle& obj, const char* arg, int dim);
+DescriptorMatrix descriptor_columns(const py::handle& obj, const char* arg, int dim);
 
 }  // namespace segmap::python

@@ -40,9 +40,10 @@ struct CnnDescriber::Impl {
 };
 
 namespace {
+// A [n, d] tensor as d x n columns (the same bytes).
 DescriptorMatrix to_matrix(const at::Tensor& t) {
   const at::Tensor c = t.contiguous().to(at::kFloat);
-  DescriptorMatrix m(c.size(0), c.size(1));
+  DescriptorMatrix m(c.size(1), c.size(0));
   std::memcpy(m.data(), c.data_ptr<float>(), sizeof(float) * static_cast<std::size_t>(c.numel()));
   return m;
 }
@@ -136,7 +137,7 @@ void CnnDescriber::check_preprocessing_matches(const PreprocessingConfig& e) con
 
 DescriptorMatrix CnnDescriber::describe_voxels(const float* voxels, const float* scales, std::size_t n) const {
   const auto& p = impl_->pre;
-  DescriptorMatrix out(static_cast<Eigen::Index>(n), impl_->descriptor_size);
+  DescriptorMatrix out(impl_->descriptor_size, static_cast<Eigen::Index>(n));
   const std::size_t bs = static_cast<std::size_t>(impl_->cfg.batch_size), cells = p.cells();
   std::lock_guard<std::mutex> lock(impl_->mutex);
   c10::InferenceMode guard;
@@ -147,7 +148,7 @@ DescriptorMatrix CnnDescriber::describe_voxels(const float* voxels, const float*
     const at::Tensor s = at::from_blob(const_cast<float*>(scales + i * 3), {m, 3}, at::kFloat);
     at::Tensor d = impl_->run("describe", {x, s});
     if (impl_->cfg.flip_average) d = 0.5 * (d + impl_->run("describe", {at::flip(x, {2, 3}).contiguous(), s}));
-    out.middleRows(static_cast<Eigen::Index>(i), m) = to_matrix(d);
+    out.middleCols(static_cast<Eigen::Index>(i), m) = to_matrix(d);
   }
   return out;
 }
@@ -165,7 +166,7 @@ DescriptorMatrix CnnDescriber::describe(const std::vector<std::vector<Eigen::Vec
 std::vector<float> CnnDescriber::reconstruct(const DescriptorMatrix& d) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   c10::InferenceMode guard;
-  const at::Tensor in = at::from_blob(const_cast<float*>(d.data()), {d.rows(), d.cols()}, at::kFloat);
+  const at::Tensor in = at::from_blob(const_cast<float*>(d.data()), {d.cols(), d.rows()}, at::kFloat);
   const at::Tensor r = impl_->run("reconstruct", {in}).contiguous();
   return std::vector<float>(r.data_ptr<float>(), r.data_ptr<float>() + r.numel());
 }
@@ -174,8 +175,8 @@ std::vector<std::vector<Eigen::Vector3f>> CnnDescriber::reconstruct_points(
     const std::vector<const std::vector<Eigen::Vector3f>*>& segments, const DescriptorMatrix& d, float threshold,
     std::vector<Mesh>* meshes) const {
   if (!has_decoder()) throw InputError(impl_->source + ": the model has no decoder: nothing to reconstruct");
-  if (static_cast<std::size_t>(d.rows()) != segments.size())
-    throw InputError("reconstruct_points: " + std::to_string(d.rows()) + " descriptors for " +
+  if (static_cast<std::size_t>(d.cols()) != segments.size())
+    throw InputError("reconstruct_points: " + std::to_string(d.cols()) + " descriptors for " +
                      std::to_string(segments.size()) + " segments");
   const auto& p = impl_->pre;
   const std::size_t cells = p.cells(), bs = static_cast<std::size_t>(impl_->cfg.batch_size);
@@ -183,7 +184,7 @@ std::vector<std::vector<Eigen::Vector3f>> CnnDescriber::reconstruct_points(
   if (meshes) meshes->assign(segments.size(), Mesh{});
   for (std::size_t i = 0; i < segments.size(); i += bs) {
     const auto m = static_cast<Eigen::Index>(std::min(bs, segments.size() - i));
-    const std::vector<float> occ = reconstruct(d.middleRows(static_cast<Eigen::Index>(i), m));
+    const std::vector<float> occ = reconstruct(d.middleCols(static_cast<Eigen::Index>(i), m));
     for (Eigen::Index k = 0; k < m; ++k) {
       const auto& pts = *segments[i + static_cast<std::size_t>(k)];
       const Alignment a = compute_alignment(pts, p.align);
@@ -218,7 +219,7 @@ std::vector<std::vector<Eigen::Vector3f>> CnnDescriber::reconstruct_points(
 DescriptorMatrix CnnDescriber::classify(const DescriptorMatrix& d) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   c10::InferenceMode guard;
-  const at::Tensor in = at::from_blob(const_cast<float*>(d.data()), {d.rows(), d.cols()}, at::kFloat);
+  const at::Tensor in = at::from_blob(const_cast<float*>(d.data()), {d.cols(), d.rows()}, at::kFloat);
   return to_matrix(impl_->run("classify", {in}));
 }
 

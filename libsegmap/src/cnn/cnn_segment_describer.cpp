@@ -28,29 +28,28 @@ class CnnSegmentDescriber final : public SegmentDescriber {
   }
   int dim() const override { return cnn_.descriptor_size(); }
   std::string name() const override { return "cnn (" + cnn_.architecture() + ")"; }
-  recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) override {
+  DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) override {
     std::vector<std::vector<Eigen::Vector3f>> copies;
     copies.reserve(segments.size());
     for (const auto* s : segments) copies.push_back(*s);
-    // Row per segment from the CNN; the index wants a column per segment.
-    return cnn_.describe(copies).transpose();
+    return cnn_.describe(copies);
   }
   bool can_reconstruct() const override { return cnn_.has_decoder(); }
   std::vector<std::vector<Eigen::Vector3f>> reconstruct(const std::vector<const std::vector<Eigen::Vector3f>*>& segments,
-                                                        const recognition::DescriptorMatrix& d,
+                                                        const DescriptorMatrix& d,
                                                         float threshold,
                                                         std::vector<description::Mesh>* meshes) override {
     if (!can_reconstruct()) return {};
-    return cnn_.reconstruct_points(segments, d.transpose(), threshold, meshes);
+    return cnn_.reconstruct_points(segments, d, threshold, meshes);
   }
   bool can_classify() const override { return cnn_.has_semantic_head(); }
-  std::vector<int> classify(const recognition::DescriptorMatrix& d) override {
+  std::vector<int> classify(const DescriptorMatrix& d) override {
     std::vector<int> out(static_cast<std::size_t>(d.cols()), -1);
     if (!can_classify() || d.cols() == 0) return out;
-    const description::DescriptorMatrix logits = cnn_.classify(d.transpose());
-    for (Eigen::Index i = 0; i < logits.rows(); ++i) {
+    const DescriptorMatrix logits = cnn_.classify(d);
+    for (Eigen::Index i = 0; i < logits.cols(); ++i) {
       Eigen::Index best = 0;
-      logits.row(i).maxCoeff(&best);
+      logits.col(i).maxCoeff(&best);
       out[static_cast<std::size_t>(i)] = static_cast<int>(best);
     }
     return out;

@@ -52,8 +52,8 @@ class EigenDescriber final : public SegmentDescriber {
     sig.parameters = buf;
     return sig;
   }
-  recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) override {
-    recognition::DescriptorMatrix out(dim(), static_cast<Eigen::Index>(segments.size()));
+  DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) override {
+    DescriptorMatrix out(dim(), static_cast<Eigen::Index>(segments.size()));
     for (std::size_t i = 0; i < segments.size(); ++i) {
       std::vector<float> d = description::eigenvalue_descriptor(*segments[i], config_.features);
       if (config_.features.vertical_extent) d[7] *= static_cast<float>(config_.vertical_extent_scale);

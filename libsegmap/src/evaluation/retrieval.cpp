@@ -75,7 +75,7 @@ std::vector<double> pair_distances(const DescriptorMatrix& desc,
                                    const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs) {
   std::vector<double> d(pairs.size());
   for (std::size_t k = 0; k < pairs.size(); ++k)
-    d[k] = double((desc.row(pairs[k].first) - desc.row(pairs[k].second)).norm());
+    d[k] = double((desc.col(pairs[k].first) - desc.col(pairs[k].second)).norm());
   return d;
 }
 
@@ -93,19 +93,19 @@ RetrievalSetup retrieval_setup(const SegmentDataset& data) {
 }
 
 Eigen::MatrixXf squared_distances(const DescriptorMatrix& a, const DescriptorMatrix& b) {
-  Eigen::MatrixXf d = -2.0f * (a * b.transpose());
-  d.colwise() += a.rowwise().squaredNorm();
-  d.rowwise() += b.rowwise().squaredNorm().transpose();
+  Eigen::MatrixXf d = -2.0f * (a.transpose() * b);
+  d.colwise() += a.colwise().squaredNorm().transpose();
+  d.rowwise() += b.colwise().squaredNorm();
   return d.cwiseMax(0.0f);
 }
 
 std::vector<std::size_t> retrieval_ranks(const SegmentDataset& data, const DescriptorMatrix& desc,
                                          const RetrievalSetup& setup, double min_time_gap_s) {
-  if (desc.rows() != static_cast<Eigen::Index>(data.observations.size()))
-    throw Error("retrieval_ranks: " + std::to_string(desc.rows()) + " descriptors for " +
+  if (desc.cols() != static_cast<Eigen::Index>(data.observations.size()))
+    throw Error("retrieval_ranks: " + std::to_string(desc.cols()) + " descriptors for " +
                 std::to_string(data.observations.size()) + " observations");
-  DescriptorMatrix db(static_cast<Eigen::Index>(setup.database.size()), desc.cols());
-  for (std::size_t j = 0; j < setup.database.size(); ++j) db.row(Eigen::Index(j)) = desc.row(setup.database[j]);
+  DescriptorMatrix db(desc.rows(), static_cast<Eigen::Index>(setup.database.size()));
+  for (std::size_t j = 0; j < setup.database.size(); ++j) db.col(Eigen::Index(j)) = desc.col(setup.database[j]);
   // Time of each track's complete observation: defines the visit.
   std::map<TrackKey, double> track_time;
   for (auto j : setup.database) track_time[key_of(data.observations[j])] = data.observations[j].time;
@@ -114,8 +114,8 @@ std::vector<std::size_t> retrieval_ranks(const SegmentDataset& data, const Descr
   constexpr std::size_t kBatch = 256;
   for (std::size_t b0 = 0; b0 < setup.queries.size(); b0 += kBatch) {
     const std::size_t nb = std::min(kBatch, setup.queries.size() - b0);
-    DescriptorMatrix q(Eigen::Index(nb), desc.cols());
-    for (std::size_t k = 0; k < nb; ++k) q.row(Eigen::Index(k)) = desc.row(setup.queries[b0 + k].observation);
+    DescriptorMatrix q(desc.rows(), Eigen::Index(nb));
+    for (std::size_t k = 0; k < nb; ++k) q.col(Eigen::Index(k)) = desc.col(setup.queries[b0 + k].observation);
     const Eigen::MatrixXf d = squared_distances(q, db);
     for (std::size_t k = 0; k < nb; ++k) {
       const auto& query = setup.queries[b0 + k];

@@ -142,7 +142,7 @@ std::vector<std::pair<std::size_t, std::size_t>> pair_segments_by_centroid(const
   return out;
 }
 
-std::size_t rank_in_database(const Eigen::VectorXf& query, const recognition::DescriptorMatrix& database,
+std::size_t rank_in_database(const Eigen::VectorXf& query, const DescriptorMatrix& database,
                              std::size_t partner) {
   const auto n = static_cast<std::size_t>(database.cols());
   if (partner >= n) throw std::invalid_argument("rank_in_database: partner out of range");
@@ -160,7 +160,7 @@ std::size_t rank_in_database(const Eigen::VectorXf& query, const recognition::De
 
 std::vector<PairQuery> rank_pair(const SpanSegments& a, const SpanSegments& b,
                                  const std::vector<std::pair<std::size_t, std::size_t>>& correspondences,
-                                 const recognition::DescriptorMatrix& da, const recognition::DescriptorMatrix& db) {
+                                 const DescriptorMatrix& da, const DescriptorMatrix& db) {
   if (std::size_t(da.cols()) != a.segments.size() || std::size_t(db.cols()) != b.segments.size() ||
       da.rows() != db.rows())
     throw std::invalid_argument("rank_pair: descriptors do not match the segments");

@@ -6,7 +6,7 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/io/kitti.hpp"
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 
 namespace segmap::io {
 
@@ -26,7 +26,7 @@ Pose KittiSequence::revolution_motion(std::size_t frame) const {
                      std::to_string(b) + " have times " + std::to_string(ta) + " and " + std::to_string(tb) +
                      " s; times must increase to give the motion of scan " + frame_name(frame));
   const Pose Ta = a == frame ? T : pose_velo(a), Tb = b == frame ? T : pose_velo(b);
-  return mapping::revolution_motion(Ta, Tb, tb - ta, (tb - ta) / static_cast<double>(b - a));
+  return io::revolution_motion(Ta, Tb, tb - ta, (tb - ta) / static_cast<double>(b - a));
 }
 
 double KittiSequence::revolution_period(std::size_t frame) const {
@@ -54,14 +54,14 @@ Scan KittiSequence::read_scan_deskewed(std::size_t frame, const Pose& motion, bo
   Scan scan = read_scan(frame, with_labels);
   if (!needs_deskew_) return scan;
   if (scan.point_times.empty()) {
-    mapping::deskew_scan(scan.points, mapping::revolution_times_from_azimuth(scan.points), motion);
+    io::deskew_scan(scan.points, io::revolution_times_from_azimuth(scan.points), motion);
   } else {
     // The scan's own times, relative to the instant of its pose (the middle of the revolution).
     const double period = revolution_period(frame);
     std::vector<float> tau(scan.point_times.size());
     for (std::size_t i = 0; i < tau.size(); ++i)
       tau[i] = static_cast<float>(0.5 + static_cast<double>(scan.point_times[i]) / period);
-    mapping::deskew_scan(scan.points, tau, motion);
+    io::deskew_scan(scan.points, tau, motion);
   }
   return scan;
 }

@@ -181,7 +181,7 @@ LocalizationResult Localizer::localize(const recognition::SegmentMap& map, doubl
     return out;
   }
   std::sort(ids.begin(), ids.end());
-  recognition::DescriptorMatrix q(describer_->dim(), static_cast<Eigen::Index>(ids.size()));
+  DescriptorMatrix q(describer_->dim(), static_cast<Eigen::Index>(ids.size()));
   recognition::Point3List local_c;
   for (std::size_t i = 0; i < ids.size(); ++i) {
     const LocalSegment& l = local_.at(ids[i]);

@@ -179,7 +179,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
   }
   std::vector<recognition::MapSegment> entries;
   entries.reserve(static_cast<std::size_t>(segments));
-  recognition::DescriptorMatrix floats;
+  DescriptorMatrix floats;
   std::vector<std::int8_t> codes;
   if (int8) codes.resize(static_cast<std::size_t>(segments) * std::size_t(d.dim));
   else if (!faiss) floats.resize(d.dim, static_cast<Eigen::Index>(segments));
@@ -242,7 +242,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
       out.map = recognition::SegmentMap::from_entries(std::move(entries), std::move(ann), config);
       return out;
     }
-    recognition::DescriptorMatrix decoded(d.dim, static_cast<Eigen::Index>(segments));
+    DescriptorMatrix decoded(d.dim, static_cast<Eigen::Index>(segments));
     for (std::uint32_t i = 0; i < ann.size(); ++i) decoded.col(i) = ann.descriptor(i);
     out.map = recognition::SegmentMap::from_entries(std::move(entries), recognition::DescriptorIndex(decoded, config.descriptors),
                                                     config);
@@ -255,7 +255,7 @@ MapFile load_map_file(const std::filesystem::path& path, const recognition::Segm
     if (!int8) return recognition::DescriptorIndex(floats, storage_config);
     recognition::DescriptorIndex q = recognition::DescriptorIndex::from_codes(quantiser, codes, storage_config, clamped);
     if (storage_config.descriptor_storage == "int8") return q;
-    recognition::DescriptorMatrix decoded(d.dim, static_cast<Eigen::Index>(segments));
+    DescriptorMatrix decoded(d.dim, static_cast<Eigen::Index>(segments));
     for (std::uint32_t i = 0; i < q.size(); ++i) decoded.col(i) = q.descriptor(i);
     return recognition::DescriptorIndex(decoded, storage_config);
   }();

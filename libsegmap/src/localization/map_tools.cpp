@@ -23,7 +23,7 @@ constexpr double kPi = 3.14159265358979323846;
 // Segments gathered for a new map: entry i is described by column i.
 struct Gathered {
   std::vector<recognition::MapSegment> segments;
-  recognition::DescriptorMatrix descriptors;
+  DescriptorMatrix descriptors;
 };
 
 // Appends `map`'s live segments (slot order) to `out`, moved by `T`, with their decoded descriptors;

@@ -13,7 +13,7 @@
 #include "segmap/common/pose_math.hpp"
 #include "segmap/common/timing.hpp"
 #include "segmap/config/fields.hpp"
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 
 namespace segmap::odometry {
 
@@ -249,14 +249,14 @@ OdometryResult LidarOdometry::process(const PointCloud& points, double time_s, c
   }
   const bool deskew = config_.deskew && !first;
   std::vector<float> azimuth_times;
-  if (deskew && !times) azimuth_times = mapping::revolution_times_from_azimuth(corrected);
+  if (deskew && !times) azimuth_times = io::revolution_times_from_azimuth(corrected);
   const std::vector<float>& point_times = times ? *times : azimuth_times;
   PointCloud scan;
   std::vector<Eigen::Vector3d> dense, source;
   const auto prepare = [&](const Vec6& velocity) {
     auto t = Clock::now();
     scan = corrected;
-    if (deskew) mapping::deskew_scan(scan, point_times, se3_exp(velocity * config_.revolution_s));
+    if (deskew) io::deskew_scan(scan, point_times, se3_exp(velocity * config_.revolution_s));
     res.deskew_ms += ms_since(t);
     t = Clock::now();
     std::vector<Eigen::Vector3d> frame;

@@ -4,9 +4,9 @@
 // Each reader lists the invariants of the input kind it guards next to its declaration (for
 // example io/kitti.hpp: kScanInvariants), as `Invariant` constants. A reader checks them when it
 // opens its input, before any work, and every message it throws for one carries the invariant's
-// `cause` words after the file's name. The list of all of them (input_policy.cpp) is the policy
-// table of docs/architecture.md ("Bad input"), which a test compares with the document, and the
-// bad-input matrix (tests/bad_input/) checks every refusal against the invariant it breaks.
+// `cause` words after the file's name. The list of all of them (app/input_catalogue.hpp, above every
+// reader) is the policy table of docs/architecture.md ("Bad input"), which a test compares with the
+// document, and the bad-input matrix (tests/bad_input/) checks every refusal against the invariant it breaks.
 
 #include <string>
 #include <vector>
@@ -26,19 +26,5 @@ struct Invariant {
   const char* cause;   ///< words that every message about a breach carries (after the file's name)
   const char* where;   ///< the function that checks it
 };
-
-/// The input kinds in the order of the table, with their invariants.
-struct KindInvariants {
-  const char* kind;         ///< "scan (.bin)", "YAML config", ...
-  const Invariant* begin;
-  const Invariant* end;
-};
-const std::vector<KindInvariants>& all_invariants();
-
-/// The invariant with this id; throws std::out_of_range naming it when there is none.
-const Invariant& invariant(const std::string& id);
-
-/// The policy table: one Markdown row per invariant (input kind, rule, treatment, checked by).
-std::string policy_table_markdown();
 
 }  // namespace segmap::policy

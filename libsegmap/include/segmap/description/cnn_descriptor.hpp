@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 
+#include "segmap/common/descriptor_matrix.hpp"
 #include "segmap/common/input_policy.hpp"
 #include "segmap/description/isosurface.hpp"
 #include "segmap/description/preprocessing.hpp"
@@ -23,9 +24,6 @@ inline constexpr policy::Invariant kModelInvariants[] = {
     {"model.segmap", "it is a segmap descriptor model: its attributes, methods and grid", policy::Treatment::Error, "not a segmap descriptor model|has no attribute|has no method|unusable grid|do not fit", "description::CnnDescriber"},
     {"model.finite", "it describes a probe segment with finite values", policy::Treatment::Error, "NaN or infinite values", "description::CnnDescriber"},
 };
-
-/// One descriptor (or logit vector) per row.
-using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 struct CnnDescriberConfig {
   int threads = 0;         ///< LibTorch intra-op threads; 0 leaves LibTorch's setting
@@ -69,16 +67,16 @@ class CnnDescriber {
   bool has_decoder() const;
   bool has_semantic_head() const;
 
-  /// One row per segment (points in any frame whose z is up).
+  /// One column per segment (points in any frame whose z is up).
   DescriptorMatrix describe(const std::vector<std::vector<Eigen::Vector3f>>& segments) const;
   /// Already voxelized input: n * cells occupancies and n * 3 scales.
   DescriptorMatrix describe_voxels(const float* voxels, const float* scales, std::size_t n) const;
-  /// Occupancy probabilities, n * cells floats in the layout of preprocessing.hpp.
+  /// Occupancy probabilities of the n descriptor columns, n * cells floats in the layout of preprocessing.hpp.
   std::vector<float> reconstruct(const DescriptorMatrix& descriptors) const;
-  /// The map reconstruction of the paper (Section 5.4): the points decoded from descriptor row i,
+  /// The map reconstruction of the paper (Section 5.4): the points decoded from descriptor column i,
   /// where segment i was. The decoder's occupancy above `threshold` at cell centres is scaled by
   /// the segment's voxel sides and moved back by its alignment (preprocessing.hpp); `segments[i]`
-  /// are the points row i was computed from (only their alignment and extent are used, which a
+  /// are the points column i was computed from (only their alignment and extent are used, which a
   /// deployed map would store next to the descriptor). `threshold` 0 keeps, per segment, as
   /// many of the most probable cells as the segment itself occupies (ties at the cut are all kept):
   /// robust to a decoder whose probabilities are not calibrated yet. Throws InputError without a decoder.
@@ -87,7 +85,7 @@ class CnnDescriber {
   std::vector<std::vector<Eigen::Vector3f>> reconstruct_points(
       const std::vector<const std::vector<Eigen::Vector3f>*>& segments, const DescriptorMatrix& descriptors,
       float threshold = 0.5f, std::vector<Mesh>* meshes = nullptr) const;
-  /// Semantic logits, one row of 3 (other, vehicle, building) per descriptor.
+  /// Semantic logits, one column of 3 (other, vehicle, building) per descriptor column.
   DescriptorMatrix classify(const DescriptorMatrix& descriptors) const;
 
  private:

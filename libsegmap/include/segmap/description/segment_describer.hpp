@@ -15,7 +15,7 @@
 #include "segmap/description/eigenvalue_features.hpp"
 #include "segmap/description/isosurface.hpp"
 #include "segmap/description/preprocessing.hpp"
-#include "segmap/recognition/descriptor_index.hpp"
+#include "segmap/common/descriptor_matrix.hpp"
 
 namespace segmap::description {
 
@@ -49,7 +49,7 @@ class SegmentDescriber {
     return s;
   }
   /// One column per segment (points in the world frame, z up).
-  virtual recognition::DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) = 0;
+  virtual DescriptorMatrix describe(const std::vector<const std::vector<Eigen::Vector3f>*>& segments) = 0;
   /// True when classify() works (a CNN with a semantic head).
   virtual bool can_classify() const { return false; }
   /// True when reconstruct() works (a CNN with a decoder).
@@ -58,13 +58,13 @@ class SegmentDescriber {
   /// with `meshes` also their isosurfaces; empty when the describer cannot reconstruct.
   virtual std::vector<std::vector<Eigen::Vector3f>> reconstruct(
       const std::vector<const std::vector<Eigen::Vector3f>*>& /*segments*/,
-      const recognition::DescriptorMatrix& /*descriptors*/, float /*threshold*/ = 0.5f,
+      const DescriptorMatrix& /*descriptors*/, float /*threshold*/ = 0.5f,
       std::vector<Mesh>* /*meshes*/ = nullptr) {
     return {};
   }
   /// Semantic class of each descriptor column, the value of a SegmentClass (segmap/io/semantic_classes.hpp:
   /// 0 other, 1 vehicle, 2 building), or -1 without a semantic head.
-  virtual std::vector<int> classify(const recognition::DescriptorMatrix& descriptors) {
+  virtual std::vector<int> classify(const DescriptorMatrix& descriptors) {
     return std::vector<int>(static_cast<std::size_t>(descriptors.cols()), -1);
   }
 };

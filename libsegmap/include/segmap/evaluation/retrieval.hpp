@@ -9,12 +9,10 @@
 
 #include <Eigen/Core>
 
+#include "segmap/common/descriptor_matrix.hpp"
 #include "segmap/dataset/segment_dataset.hpp"
 
 namespace segmap::evaluation {
-
-/// Descriptors, one row per observation of the dataset (same order).
-using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 struct RocPairConfig {
   std::size_t negatives_per_positive = 1000;  // paper: 1000
@@ -48,7 +46,7 @@ PairSet roc_pairs(const dataset::SegmentDataset& data, const RocPairConfig& cfg)
 /// Completeness of every observation: its points / the points of its track's last observation.
 std::vector<double> observation_completeness(const dataset::SegmentDataset& data);
 
-/// L2 distance between the descriptors of each pair.
+/// L2 distance between the descriptors of each pair (`desc`: one column per observation of the dataset).
 std::vector<double> pair_distances(const DescriptorMatrix& desc,
                                    const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs);
 
@@ -70,11 +68,12 @@ RetrievalSetup retrieval_setup(const dataset::SegmentDataset& data);
 /// For each query: 1 + the number of database entries of other visits (complete observations
 /// more than `min_time_gap_s` from the query's own track) that are closer in descriptor space
 /// than the nearest correct target; the database size when that distance is not finite.
-/// Distances through one GEMM per batch of queries.
+/// `desc`: one column per observation of the dataset. Distances through one GEMM per batch of queries.
 std::vector<std::size_t> retrieval_ranks(const dataset::SegmentDataset& data, const DescriptorMatrix& desc,
                                          const RetrievalSetup& setup, double min_time_gap_s);
 
-/// Squared L2 distances between every row of `a` and every row of `b`, as ||a||^2 + ||b||^2 - 2 a b^T.
+/// Squared L2 distances between every column of `a` (rows of the result) and every column of `b`
+/// (its columns), as ||a||^2 + ||b||^2 - 2 a^T b.
 Eigen::MatrixXf squared_distances(const DescriptorMatrix& a, const DescriptorMatrix& b);
 
 /// Box-plot statistics of values (median, quartiles, 5/95 % whiskers).

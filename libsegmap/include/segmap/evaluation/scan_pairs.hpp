@@ -81,7 +81,7 @@ std::vector<std::pair<std::size_t, std::size_t>> pair_segments_by_centroid(const
 /// 1 + the number of columns of `database` other than `partner` whose L2 distance to `query` is
 /// at most the partner's: ties count against the partner, so equal descriptors never score well.
 /// A non-finite query or partner distance ranks last (database.cols()).
-std::size_t rank_in_database(const Eigen::VectorXf& query, const recognition::DescriptorMatrix& database,
+std::size_t rank_in_database(const Eigen::VectorXf& query, const DescriptorMatrix& database,
                              std::size_t partner);
 
 /// One query of a scan pair: a segment of one side ranked among the other side's segments.
@@ -97,7 +97,7 @@ struct PairQuery {
 /// segment of a and of b.
 std::vector<PairQuery> rank_pair(const SpanSegments& a, const SpanSegments& b,
                                  const std::vector<std::pair<std::size_t, std::size_t>>& correspondences,
-                                 const recognition::DescriptorMatrix& da, const recognition::DescriptorMatrix& db);
+                                 const DescriptorMatrix& da, const DescriptorMatrix& db);
 
 struct RankSummary {
   std::size_t queries = 0;

@@ -247,11 +247,11 @@ class KittiSequence {
   /// True when the scans are not motion-compensated (KittiReaderConfig::motion_compensated; auto: a
   /// segmap-simulate sequence whose run stamp says sensor.motion_distortion: true), so that a program
   /// that places a scan with a pose must de-skew it first (read_scan_deskewed). The convention is
-  /// mapping/scan_deskew.hpp's: the pose of a scan is the sensor's when it faces forward, halfway
+  /// io/scan_deskew.hpp's: the pose of a scan is the sensor's when it faces forward, halfway
   /// through the revolution.
   bool needs_deskew() const { return needs_deskew_; }
 
-  /// The sensor's motion over the revolution of `frame` (mapping::revolution_motion) from this
+  /// The sensor's motion over the revolution of `frame` (io::revolution_motion) from this
   /// sequence's velodyne poses: the central difference of the neighbouring frames' poses where both
   /// exist (with their poses and times), else the one-sided difference with the one that does; one
   /// scan a revolution, so the revolution lasts their mean time step. The identity for a sequence of
@@ -262,7 +262,7 @@ class KittiSequence {
   double revolution_period(std::size_t frame) const;
 
   /// read_scan, then, when needs_deskew(), every point moved into the sensor frame of the scan's pose
-  /// (mapping::deskew_scan) with revolution_motion(frame): for scans placed with this sequence's poses.
+  /// (io::deskew_scan) with revolution_motion(frame): for scans placed with this sequence's poses.
   /// A point's revolution fraction comes from its azimuth, or, when the scan has per-point times,
   /// from them: 0.5 + t / T, t relative to the scan's time (the instant of its pose, the middle of
   /// the revolution in the azimuth convention) and T the scan period (the mean time step of the

@@ -174,7 +174,7 @@ class Localizer {
     std::vector<std::vector<Eigen::Vector3f>> points;
     std::vector<DescribedSegment> completed;
     std::vector<LocalSegment> finals;
-    recognition::DescriptorMatrix d_snap, d_final;
+    DescriptorMatrix d_snap, d_final;
     std::vector<int> cls_snap, cls_final;
     double ms = 0;
   };

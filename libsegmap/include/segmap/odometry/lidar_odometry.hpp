@@ -4,7 +4,7 @@
 //
 // Per scan: the constant-velocity model predicts the pose; the scan is de-skewed with the predicted
 // motion over its revolution (per-point times from the caller, or from the azimuth:
-// mapping/scan_deskew.hpp); returns outside [min_range_m, max_range_m] are dropped; the scan is
+// io/scan_deskew.hpp); returns outside [min_range_m, max_range_m] are dropped; the scan is
 // downsampled twice (one point per voxel of half the map's voxel for the map, one per 1.5 voxels
 // for the registration); ICP with a Geman-McClure kernel registers the sparse scan against the map
 // (point-to-plane against the map voxels' surface normals by default, KISS-ICP's point-to-point as an
@@ -172,7 +172,7 @@ class LidarOdometry {
   explicit LidarOdometry(const LidarOdometryConfig& config = {}, const Pose& initial_pose = Pose::Identity());
 
   /// Registers the next scan, taken at `time_s` (seconds; must increase). `times` (may be null): the
-  /// revolution fraction of every point (mapping/scan_deskew.hpp); null: from the azimuth. When
+  /// revolution fraction of every point (io/scan_deskew.hpp); null: from the azimuth. When
   /// `deskewed` is not null it receives the scan as registered: vertical correction and de-skewing
   /// with the predicted motion applied, range filtering and downsampling not, in the sensor frame. Throws InputError when the time
   /// does not increase or `times` has the wrong size.

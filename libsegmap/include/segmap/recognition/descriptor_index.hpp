@@ -28,6 +28,7 @@
 
 #include <Eigen/Core>
 
+#include "segmap/common/descriptor_matrix.hpp"
 #include "segmap/recognition/descriptor_quantiser.hpp"
 
 namespace segmap::recognition {
@@ -37,9 +38,6 @@ struct Neighbor {
   std::uint32_t index = 0;  ///< column of the map
   float distance = 0.f;     ///< L2 distance in descriptor space
 };
-
-/// Descriptors as columns: one column per entry (dim x n).
-using DescriptorMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::ColMajor>;
 
 /// How an index stores its descriptors (in the localization config: `map.<key>`).
 struct DescriptorIndexConfig {

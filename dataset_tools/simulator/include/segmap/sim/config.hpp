@@ -168,7 +168,7 @@ struct SensorConfig {
             "revolution turns clockwise seen from above, starting behind the vehicle: a return at azimuth "
             "atan2(y, x) is fired at tau = 0.5 (1 - atan2(y, x) / pi) of the revolution, and the scan's pose "
             "(poses/XX.txt) is the sensor's at tau = 0.5, facing forward (KITTI's and KISS-ICP's convention; "
-            "mapping::deskew_scan undoes it). When false every ray leaves from the scan's pose (no distortion).");
+            "io::deskew_scan undoes it). When false every ray leaves from the scan's pose (no distortion).");
   }
 };
 

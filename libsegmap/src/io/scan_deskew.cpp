@@ -1,4 +1,4 @@
-#include "segmap/mapping/scan_deskew.hpp"
+#include "segmap/io/scan_deskew.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,7 +7,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/common/pose_math.hpp"
 
-namespace segmap::mapping {
+namespace segmap::io {
 
 std::vector<float> revolution_times_from_azimuth(const PointCloud& points) {
   std::vector<float> t(points.size());
@@ -61,4 +61,4 @@ Pose revolution_motion(const Pose& T_a, const Pose& T_b, double dt_s, double rev
   return se3_exp(se3_log(T_a.inverse() * T_b) * (revolution_s / dt_s));
 }
 
-}  // namespace segmap::mapping
+}  // namespace segmap::io

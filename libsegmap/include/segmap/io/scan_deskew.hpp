@@ -18,7 +18,7 @@
 
 #include "segmap/common/types.hpp"
 
-namespace segmap::mapping {
+namespace segmap::io {
 
 /// The revolution fraction of every point from its azimuth (formula above). A point at the origin gets 0.5.
 std::vector<float> revolution_times_from_azimuth(const PointCloud& points);
@@ -37,4 +37,4 @@ void deskew_scan(PointCloud& points, const std::vector<float>& times, const Pose
 /// revolution. Throws InputError when dt_s is not positive.
 Pose revolution_motion(const Pose& T_a, const Pose& T_b, double dt_s, double revolution_s = 0.1);
 
-}  // namespace segmap::mapping
+}  // namespace segmap::io

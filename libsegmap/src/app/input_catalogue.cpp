@@ -1,4 +1,4 @@
-#include "segmap/common/input_policy.hpp"
+#include "segmap/app/input_catalogue.hpp"
 
 #include <iterator>
 #include <stdexcept>
