@@ -1,5 +1,5 @@
 // The shared order statistics (segmap/common/statistics.hpp) against brute-force definitions, and
-// the loop-closure gate that the single- and multi-robot systems share.
+// the loop-closure measurement, spacing and gate that the single- and multi-robot systems share.
 
 #include <random>
 
@@ -51,4 +51,29 @@ TEST_CASE("the loop-closure gate: floor plus a fraction of the path, off at frac
   cfg.max_correction_fraction = 0;
   closure.translation().y() += 1e4;
   CHECK(localization::closure_within_gate(cfg, current, closure, 1.0));
+}
+
+TEST_CASE("the loop-closure measurement is the scan's pose in its anchor, and closures keep their spacing",
+          "[localization]") {
+  // An anchor a and a scan b at known true poses; the drive's odometry frame is the truth moved by
+  // D, the map's frame the truth moved by E, so the localization is T_map_local = E D^-1.
+  const auto pose = [](double yaw, double x, double y) {
+    Pose p = Pose::Identity();
+    p.linear() = Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    p.translation() = Eigen::Vector3d(x, y, 0.5);
+    return p;
+  };
+  const Pose a = pose(0.3, 10, -4), b = pose(-1.1, 42, 7), D = pose(0.7, -3, 20), E = pose(-0.2, 100, 5);
+  const Pose T_ab = localization::closure_measurement(E * a, E * D.inverse(), D * b);
+  CHECK((T_ab.matrix() - (a.inverse() * b).matrix()).cwiseAbs().maxCoeff() < 1e-9);
+
+  localization::LoopCloserConfig cfg;
+  cfg.min_scans_between_closures = 5;
+  localization::ClosureGap gap;
+  CHECK(gap.allows(cfg, 0));  // no closure yet: any scan
+  gap.closed_at(7);
+  CHECK_FALSE(gap.allows(cfg, 11));
+  CHECK(gap.allows(cfg, 12));
+  cfg.min_scans_between_closures = 0;
+  CHECK(gap.allows(cfg, 7));
 }

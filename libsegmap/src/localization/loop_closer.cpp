@@ -31,6 +31,10 @@ bool LoopCloser::node_of_frame(std::size_t frame, std::size_t& node) const {
   return true;
 }
 
+Pose closure_measurement(const Pose& M_a, const Pose& T_map_local, const Pose& O_b) {
+  return M_a.inverse() * T_map_local * O_b;
+}
+
 bool closure_within_gate(const LoopCloserConfig& config, const Pose& current_relative, const Pose& T_closure,
                          double path_m) {
   if (config.max_correction_fraction <= 0) return true;
@@ -42,11 +46,10 @@ ClosureOutcome LoopCloser::close(const LocalizationResult& loc, bool map_follows
   ClosureOutcome out;
   if (odometry_.empty() || !loc.accepted) return out;
   const std::size_t node = odometry_.size() - 1;
-  const bool gap_ok =
-      !any_closure_ || node >= last_closure_node_ + static_cast<std::size_t>(config_.min_scans_between_closures);
-  if (!gap_ok || !node_of_frame(static_cast<std::size_t>(loc.map_anchor_frame), out.anchor_node)) return out;
+  if (!gap_.allows(config_, node) || !node_of_frame(static_cast<std::size_t>(loc.map_anchor_frame), out.anchor_node))
+    return out;
   const Pose M_a = map_follows_graph ? graph_.pose(out.anchor_node) : odometry_[out.anchor_node];
-  out.T_anchor_node = M_a.inverse() * loc.T_map_local * odometry_[node];
+  out.T_anchor_node = closure_measurement(M_a, loc.T_map_local, odometry_[node]);
   if (config_.max_correction_fraction > 0) {
     double path = 0;
     for (std::size_t k = out.anchor_node + 1; k <= node; ++k)
@@ -59,8 +62,7 @@ ClosureOutcome LoopCloser::close(const LocalizationResult& loc, bool map_follows
   }
   graph_.add_loop_closure(out.anchor_node, node, out.T_anchor_node);
   out.added = true;
-  any_closure_ = true;
-  last_closure_node_ = node;
+  gap_.closed_at(node);
   if (++pending_closures_ >= static_cast<std::size_t>(config_.optimize_every_n_closures)) {
     const auto t0 = std::chrono::steady_clock::now();
     graph_.optimize();

@@ -12,6 +12,7 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/config/fields.hpp"
+#include "segmap/localization/loop_closer.hpp"
 
 namespace segmap::localization {
 
@@ -23,8 +24,7 @@ struct MultiRobotSystem::Robot {
   std::vector<std::size_t> nodes;    ///< joint node of each scan
   std::vector<std::size_t> frames;   ///< frame of each scan
   std::unordered_map<std::size_t, std::size_t> index_of_frame;
-  std::size_t last_closure = 0;  ///< chain index of its last closure (intra or inter, as the localized robot)
-  bool any_closure = false;
+  ClosureGap gap;  ///< spacing of its closures (intra or inter, as the localized robot), by chain index
   bool prior = false;  ///< the saved map of a prior run: one fixed node, never processed
   Robot(int dim, const recognition::SegmentMapConfig& mc) : map(dim, mc) {}
   /// Chain index of the scan a map segment of this robot was described in (the prior's one node).
@@ -276,8 +276,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
   for (auto& d : me.localizer->take_completed())
     rep.segments_inserted += me.map.insert(std::move(d.segment), d.descriptor).inserted ? 1 : 0;
 
-  const bool gap_ok =
-      !me.any_closure || k >= me.last_closure + static_cast<std::size_t>(config_.loop_closure.min_scans_between_closures);
+  const bool gap_ok = me.gap.allows(config_.loop_closure, k);
   const auto gate_ok = [&](std::size_t a, const Pose& T_ab, double path_m) {  // LoopCloser's gate
     return closure_within_gate(config_.loop_closure, graph_.pose(a).inverse() * graph_.pose(rep.node), T_ab, path_m);
   };
@@ -297,7 +296,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     const auto it = me.index_of_frame.find(static_cast<std::size_t>(own.map_anchor_frame));
     if (it != me.index_of_frame.end()) {
       const std::size_t a = me.nodes[it->second];
-      const Pose T_ab = me.odometry[it->second].inverse() * own.T_map_local * in.T_odom_sensor;
+      const Pose T_ab = closure_measurement(me.odometry[it->second], own.T_map_local, in.T_odom_sensor);
       if (gate_ok(a, T_ab, path(r, a, rep.node))) {
         add_closure(ClosureKind::kIntra, r, a, r, rep.node, T_ab, own.clique_size);
         rep.intra_added = true;
@@ -319,7 +318,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     const auto ka = other.index_of(res.map_anchor_frame);
     if (!ka) continue;
     const std::size_t a = other.nodes[*ka];
-    const Pose T_ab = other.odometry[*ka].inverse() * res.T_map_local * in.T_odom_sensor;
+    const Pose T_ab = closure_measurement(other.odometry[*ka], res.T_map_local, in.T_odom_sensor);
     // Canonical pair (lo, hi): nodes and the frame transform hi -> lo.
     const bool a_lo = ra < r;
     const std::size_t lo = a_lo ? ra : r, hi = a_lo ? r : ra;
@@ -397,8 +396,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     ++added_now;
   }
   if (added_now > 0) {
-    me.any_closure = true;
-    me.last_closure = k;
+    me.gap.closed_at(k);
     optimize(rep);
   }
   rep.T_world_sensor = graph_.pose(rep.node);

@@ -52,6 +52,30 @@ struct LoopCloserConfig {
 bool closure_within_gate(const LoopCloserConfig& config, const Pose& current_relative, const Pose& T_closure,
                          double path_m);
 
+/// The loop-closure measurement (above): the relative pose of the localized scan b in its anchor
+/// a, T_ab = M_a^-1 * T_map_local * O_b, with M_a the anchor's pose in the map's frame,
+/// T_map_local the localization (map <- odometry frame) and O_b b's odometry pose.
+Pose closure_measurement(const Pose& M_a, const Pose& T_map_local, const Pose& O_b);
+
+/// The spacing of one drive's closures (min_scans_between_closures): where its last closure was.
+class ClosureGap {
+ public:
+  /// A closure at scan `index` of the drive is allowed: the drive has none yet, or `index` is at
+  /// least min_scans_between_closures after the last one.
+  bool allows(const LoopCloserConfig& config, std::size_t index) const {
+    return !any_ || index >= last_ + static_cast<std::size_t>(config.min_scans_between_closures);
+  }
+  /// A closure was added at scan `index`.
+  void closed_at(std::size_t index) {
+    any_ = true;
+    last_ = index;
+  }
+
+ private:
+  bool any_ = false;
+  std::size_t last_ = 0;
+};
+
 /// What one localization did to the pose graph.
 struct ClosureOutcome {
   bool added = false;
@@ -95,8 +119,7 @@ class LoopCloser {
   PoseList odometry_;
   std::vector<std::size_t> frames_;
   std::unordered_map<std::size_t, std::size_t> node_of_frame_;
-  std::size_t last_closure_node_ = 0;
-  bool any_closure_ = false;
+  ClosureGap gap_;
   std::size_t pending_closures_ = 0;
 };
 

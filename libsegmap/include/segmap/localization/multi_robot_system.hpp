@@ -10,8 +10,9 @@
 //
 // ONE joint pose graph holds all robots' nodes: each robot a chain of odometry edges. Each scan
 // is localized against the shared map:
-//   own older segments (time filter)  -> intra-robot loop closure, T_ab = O_a^-1 T O_b, gated
-//                                       against the odometry exactly as LoopCloser does;
+//   own older segments (time filter)  -> intra-robot loop closure, T_ab = O_a^-1 T O_b, spaced and
+//                                       gated against the odometry as LoopCloser does (the same
+//                                       closure_measurement, ClosureGap and closure_within_gate);
 //   another robot's segments          -> inter-robot constraint between that robot's node a (the
 //                                       median frame of the matched segments) and this scan's b,
 //                                       T_ab = O_a^-1 T O_b with each robot's own odometry
