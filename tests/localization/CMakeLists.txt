@@ -6,6 +6,7 @@ segmap_add_test(test_localization
   test_localizer_worker.cpp
   test_segmap_system.cpp
   test_multi_robot.cpp
+  test_central_map_query.cpp
   test_map_file.cpp
   test_map_tool.cpp
   test_map_cloud.cpp

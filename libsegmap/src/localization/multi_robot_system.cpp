@@ -16,6 +16,21 @@
 
 namespace segmap::localization {
 
+std::vector<std::vector<std::size_t>> split_drive(const std::vector<std::size_t>& frames, std::size_t robots,
+                                                  std::size_t min_scans_per_robot) {
+  if (robots == 0) throw ConfigError("multi-robot: robots must be at least 1");
+  const std::size_t per = frames.size() / robots;
+  if (per < min_scans_per_robot)
+    throw ConfigError("multi-robot: " + std::to_string(robots) + " robots leave fewer than " +
+                      std::to_string(min_scans_per_robot) + " scans per robot (" + std::to_string(frames.size()) +
+                      " scans)");
+  std::vector<std::vector<std::size_t>> drives(robots);
+  for (std::size_t r = 0; r < robots; ++r)
+    drives[r].assign(frames.begin() + static_cast<std::ptrdiff_t>(r * per),
+                     frames.begin() + static_cast<std::ptrdiff_t>((r + 1) * per));
+  return drives;
+}
+
 struct MultiRobotSystem::Robot {
   std::unique_ptr<Localizer> localizer;
   recognition::SegmentMap map;

@@ -98,6 +98,13 @@ struct InterRobotConfig {
   }
 };
 
+/// One recorded drive as `robots` simultaneous drives (the multi-robot runs of segmap-localize):
+/// `frames` cut into `robots` contiguous drives of frames.size() / robots scans each (the remainder
+/// dropped), drive r holding frames[r * per, (r + 1) * per). Throws ConfigError when robots is 0 or
+/// that leaves fewer than `min_scans_per_robot` scans per robot.
+std::vector<std::vector<std::size_t>> split_drive(const std::vector<std::size_t>& frames, std::size_t robots,
+                                                  std::size_t min_scans_per_robot = 10);
+
 enum class ClosureKind { kNone, kIntra, kInter };
 
 /// One constraint in the joint graph.
