@@ -185,19 +185,27 @@ int main(int argc, char** argv) {
 
     if ((robots > 1 || !map_in.empty()) && cfg.system.mode == "online") {
       // Several robots, or a saved map as the prior of the drive(s): MultiRobotSystem.
-      std::optional<localization::MapFile> prior;
+      app::RobotsOnlineRunOptions opt;
+      opt.robots = robots;
+      opt.inter = cfg.multi_robot;
+      opt.correct_within_m = cfg.evaluation.correct_within_m;
+      opt.map_out = map_out;
+      opt.map_points = map_points;
       if (!map_in.empty()) {
-        prior = localization::load_map_file(map_in, cfg.system.map);
-        localization::check_map_descriptor(map_in, prior->descriptor, describer->signature());
-        summary << "map_file: " << map_in << "\nmap_file_scans: " << prior->scan_poses.size() << "\n";
+        opt.prior = localization::load_map_file(map_in, cfg.system.map);
+        localization::check_map_descriptor(map_in, opt.prior->descriptor, describer->signature());
+        summary << "map_file: " << map_in << "\nmap_file_scans: " << opt.prior->scan_poses.size() << "\n";
       }
-      summary << app::run_robots_online(robots, gt_seq, odometry_choice, frames, cfg.system, cfg.multi_robot,
-                                        cfg.evaluation.correct_within_m, *describer, outdir, csv, timings, map_out,
-                                        map_points, std::move(prior));
+      summary << app::run_robots_online(gt_seq, odometry_choice, frames, cfg.system, *describer, std::move(opt), outdir,
+                                        csv, timings);
     } else if (robots > 1) {
       if (!have_gt) throw InputError(source.describe() + ": --robots needs ground-truth poses");
-      summary << app::run_robots(robots, gt_seq, frames, cfg.system.localizer, cfg.system.segmentation,
-                                 cfg.system.map, *describer, map_out, csv, timings);
+      localization::CentralMapQueryConfig query;
+      query.robots = robots;
+      query.segmentation = cfg.system.segmentation;
+      query.localizer = cfg.system.localizer;
+      query.map = cfg.system.map;
+      summary << app::run_robots(gt_seq, frames, query, *describer, map_out, csv, timings);
     } else if (cfg.system.mode == "map-query") {
       app::MapQueryRunOptions opt;
       opt.scan_context = cfg.scan_context;

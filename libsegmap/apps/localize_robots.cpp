@@ -1,18 +1,15 @@
-// segmap-localize --robots N: the sequence split into N simultaneous drives. map-query (the
-// default): one thread each, localized against one central map (ground-truth poses), with the
-// associations and the bandwidth table. --mode online: the robots drive with their odometry
-// through MultiRobotSystem (one joint pose graph, inter-robot constraints), and the summary has
-// per-robot and joint trajectory errors.
+// segmap-localize --robots N: the sequence split into N simultaneous drives (localization::split_drive).
+// map-query (the default): localization::CentralMapQuery, the robots localized against one central
+// map (ground-truth poses); here its rows, the associations and the bandwidth table. --mode online:
+// the robots drive with their odometry through MultiRobotSystem (one joint pose graph, inter-robot
+// constraints), and the summary has per-robot and joint trajectory errors.
 #include "localize_robots.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <memory>
 #include <numeric>
 #include <optional>
-#include <thread>
 
 #include "segmap/common/timing.hpp"
 #include "segmap/app/progress.hpp"
@@ -23,108 +20,76 @@
 
 namespace segmap::app {
 
-namespace {
-}  // namespace
-
-std::string run_robots(int robots, const io::KittiSequence& gt_seq, const std::vector<std::size_t>& frames,
-                       const localization::LocalizerConfig& localizer,
-                       const segmentation::SegmentationPipelineConfig& segmentation,
-                       const recognition::SegmentMapConfig& map_config, description::SegmentDescriber& describer,
+std::string run_robots(const io::KittiSequence& gt_seq, const std::vector<std::size_t>& frames,
+                       const localization::CentralMapQueryConfig& config, description::SegmentDescriber& describer,
                        const std::string& map_out, std::ostringstream& csv, std::vector<Timing>& timings) {
-  std::ostringstream summary;
-  const std::size_t n_r = static_cast<std::size_t>(robots);
-  const std::size_t per = frames.size() / n_r;
-  if (per < 10) throw ConfigError("--robots " + std::to_string(robots) + " leaves fewer than 10 scans per robot");
-  std::vector<std::unique_ptr<localization::Localizer>> locs;
-  for (std::size_t r = 0; r < n_r; ++r)
-    locs.push_back(std::make_unique<localization::Localizer>(localizer, segmentation, describer,
-                                                             static_cast<std::uint16_t>(r), false));
-  recognition::SegmentMap map(describer.dim(), map_config);
+  const auto drives = localization::split_drive(frames, static_cast<std::size_t>(config.robots));
+  const std::size_t per = drives[0].size();
+  localization::CentralMapQuery query(config, describer);
   csv << "query_frame,robot,localized,x,y,z,qx,qy,qz,qw,inliers,error_m,rotation_error_deg\n";
   std::vector<double> errs;
-  std::size_t associations = 0, cloud_bytes = 0, segment_bytes = 0, descriptor_bytes = 0, descriptor_int8_bytes = 0;
-  std::vector<std::size_t> robot_assoc(n_r, 0);
   app::Progress prog("robots", per, "steps");
-  const double t_begin = gt_seq.time(frames[0]);
-  double t_span = 0;
   for (std::size_t step = 0; step < per; ++step) {
-    // The robots segment and describe their scans in parallel (one thread each) ...
-    std::vector<io::Scan> scans(n_r);
-    std::vector<Timing> tms(n_r);
-    std::vector<std::thread> threads;
-    for (std::size_t r = 0; r < n_r; ++r)
-      threads.emplace_back([&, r] {
-        const std::size_t f = frames[r * per + step];
-        scans[r] = gt_seq.read_scan_deskewed(f);  // placed with the true pose
-        locs[r]->process(scans[r].points, scans[r].labels, gt_seq.pose_velo(f), gt_seq.time(f), f);
-        tms[r].t = locs[r]->timings();
-      });
-    for (auto& t : threads) t.join();
-    // ... then the central thread updates the map and localizes each robot against it.
-    for (std::size_t r = 0; r < n_r; ++r) {
-      const std::size_t f = frames[r * per + step];
-      auto t0 = Clock::now();
-      for (auto& d : locs[r]->take_completed()) map.insert(std::move(d.segment), d.descriptor);
-      tms[r].map_update_ms = ms_since(t0);
-      const auto res = locs[r]->localize(map, gt_seq.time(f), true, /*own_source_only=*/true);
-      const auto& lt = locs[r]->timings();
-      tms[r].t.retrieval_ms = lt.retrieval_ms;
-      tms[r].t.verification_ms = lt.verification_ms;
-      tms[r].frame = f;
-      cloud_bytes += 12 * scans[r].points.size();
-      segment_bytes += 12 * tms[r].t.described_points;
-      // A descriptor sent as f32 values or as int8 codes (map.descriptor_storage: int8; the receiver
-      // holds the map's quantiser), each with the paper's 36 bytes (288 bits) of metadata.
-      descriptor_bytes += tms[r].t.described_segments * (static_cast<std::size_t>(describer.dim()) * 4 + 36);
-      descriptor_int8_bytes += tms[r].t.described_segments * (static_cast<std::size_t>(describer.dim()) + 36);
-      csv << f << "," << r << "," << (res.accepted ? 1 : 0) << ",";
-      if (res.accepted) {
-        const Pose gt = gt_seq.pose_velo(f);
-        const Pose est = res.T_map_local * gt;
-        const double e = (est.translation() - gt.translation()).norm();
-        errs.push_back(e);
-        ++associations;
-        ++robot_assoc[r];
-        pose_cols(csv, est);
-        csv << "," << res.inliers << "," << e << "," << rotation_angle_deg(est, gt) << "\n";
+    const auto records = query.step([&](std::size_t r, localization::CentralQueryScan& s) {
+      const std::size_t f = drives[r][step];
+      io::Scan scan = gt_seq.read_scan_deskewed(f);  // placed with the true pose
+      s.points = std::move(scan.points);
+      s.labels = std::move(scan.labels);
+      s.T_world_sensor = gt_seq.pose_velo(f);
+      s.T_true = s.T_world_sensor;
+      s.time = gt_seq.time(f);
+      s.frame = f;
+    });
+    for (const localization::CentralQueryRecord& rec : records) {
+      csv << rec.frame << "," << rec.robot << "," << (rec.accepted ? 1 : 0) << ",";
+      if (rec.accepted) {
+        errs.push_back(rec.error_m);
+        pose_cols(csv, rec.T_world_sensor);
+        csv << "," << rec.inliers << "," << rec.error_m << "," << rec.rotation_error_deg << "\n";
       } else {
-        csv << ",,,,,,," << res.clique_size << ",,\n";
+        csv << ",,,,,,," << rec.clique_size << ",,\n";
       }
-      timings.push_back(tms[r]);
+      Timing tm;
+      tm.frame = rec.frame;
+      tm.t = rec.timings;
+      tm.map_update_ms = rec.map_update_ms;
+      timings.push_back(tm);
     }
-    t_span = gt_seq.time(frames[step]) - t_begin;
     prog.add();
   }
   prog.finish();
-  const double secs = std::max(1e-9, t_span);
+  const localization::CentralMapQueryCounts n = query.counts();
+  const double secs = std::max(1e-9, n.playback_s);
   std::size_t within3 = 0;
   for (double e : errs) within3 += e < 3.0 ? 1 : 0;
+  std::ostringstream summary;
   summary << "associations_within_3m: " << within3 << "\n";
   char buf[1024];
   std::snprintf(buf, sizeof(buf),
                 "robots: %d\nsteps: %zu\nplayback_s: %.1f\nglobal_associations: %zu\nmedian_association_error_m: %.3f\n"
                 "map_segments: %zu\nbandwidth_kB_per_s: {local_clouds: %.1f, segments: %.1f, descriptors: %.1f, "
                 "descriptors_int8: %.1f}\n",
-                robots, per, secs, associations, median(errs), map.size(), cloud_bytes / 1000.0 / secs,
-                segment_bytes / 1000.0 / secs, descriptor_bytes / 1000.0 / secs, descriptor_int8_bytes / 1000.0 / secs);
+                config.robots, n.steps, secs, n.associations, median(errs), n.map_segments,
+                n.cloud_bytes / 1000.0 / secs, n.segment_bytes / 1000.0 / secs, n.descriptor_bytes / 1000.0 / secs,
+                n.descriptor_int8_bytes / 1000.0 / secs);
   summary << buf << "associations_per_robot: [";
-  for (std::size_t r = 0; r < n_r; ++r) summary << (r ? ", " : "") << robot_assoc[r];
+  for (std::size_t r = 0; r < n.robots; ++r) summary << (r ? ", " : "") << n.associations_per_robot[r];
   summary << "]\n";
-  localization::VerificationStats vs;
-  for (const auto& l : locs) vs += l->verification_stats();
-  summary << verification_yaml(vs);
+  summary << verification_yaml(n.verification);
   if (!map_out.empty())
-    localization::save_map_file(map_out, map, describer.signature(), {}, false, "segmap-localize --robots");
+    localization::save_map_file(map_out, query.map(), describer.signature(), {}, false, "segmap-localize --robots");
   return summary.str();
 }
 
-std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const OdometryChoice& odometry_choice,
+std::string run_robots_online(const io::KittiSequence& gt_seq, const OdometryChoice& odometry_choice,
                               const std::vector<std::size_t>& frames, const localization::SegMapSystemConfig& system,
-                              const localization::InterRobotConfig& inter, double wrong_beyond_m,
-                              description::SegmentDescriber& describer, const std::filesystem::path& outdir,
-                              std::ostringstream& csv, std::vector<Timing>& timings, const std::string& map_out,
-                              bool map_points, std::optional<localization::MapFile> prior) {
+                              description::SegmentDescriber& describer, RobotsOnlineRunOptions opt,
+                              const std::filesystem::path& outdir, std::ostringstream& csv,
+                              std::vector<Timing>& timings) {
   using localization::ClosureKind;
+  const int robots = opt.robots;
+  const double wrong_beyond_m = opt.correct_within_m;
+  std::optional<localization::MapFile>& prior = opt.prior;
   const std::size_t n_r = static_cast<std::size_t>(robots);
   const std::size_t off = prior ? 1 : 0;  // the system's robot 0 is the prior map
   PoseList prior_scan_poses;
@@ -133,10 +98,10 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
     prior_scan_poses = prior->scan_poses;
     prior_segments = prior->map.size();
   }
-  const std::size_t per = frames.size() / n_r;
-  if (per < 10) throw ConfigError("--robots " + std::to_string(robots) + " leaves fewer than 10 scans per robot");
+  const auto drives = localization::split_drive(frames, n_r);
+  const std::size_t per = drives[0].size();
   const bool have_gt = gt_seq.has_poses();
-  localization::MultiRobotSystem sys(system, inter, n_r, describer,
+  localization::MultiRobotSystem sys(system, opt.inter, n_r, describer,
                                      prior ? std::optional<recognition::SegmentMap>(std::move(prior->map)) : std::nullopt);
   // Each robot's odometry in its own frame: robot r > 0 starts at the identity, so that no robot
   // knows where another's frame is (the odometry file's frame is the first robot's; the LiDAR
@@ -144,7 +109,7 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   std::vector<DriveOdometry> robot_odometry;
   for (std::size_t r = 0; r < n_r; ++r)
     robot_odometry.push_back(odometry_choice.make(
-        r == 0 || !odometry_choice.file ? Pose::Identity() : odometry_choice.file->pose_velo(frames[r * per]).inverse(),
+        r == 0 || !odometry_choice.file ? Pose::Identity() : odometry_choice.file->pose_velo(drives[r].front()).inverse(),
         r == 0 && have_gt ? gt_seq.pose_velo(frames.front()) : Pose::Identity()));
   std::vector<PoseList> truth(n_r);
   std::size_t intra_gated = 0, inter_gated = 0, linked_scans = 0;
@@ -154,7 +119,7 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   app::Progress prog("robots", per, "steps");
   for (std::size_t step = 0; step < per; ++step) {
     for (std::size_t r = 0; r < n_r; ++r) {
-      const std::size_t f = frames[r * per + step];
+      const std::size_t f = drives[r][step];
       Timing tm;
       tm.frame = f;
       const auto t0 = Clock::now();
@@ -232,7 +197,7 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
   for (std::size_t r = 0; r < n_r; ++r) s << (r ? ", " : "") << sys.map(r + off).size();
   s << "]\n" << verification_yaml(sys.verification_stats());
   {
-    const double secs = std::max(1e-9, gt_seq.time(frames[per - 1]) - gt_seq.time(frames[0]));
+    const double secs = std::max(1e-9, gt_seq.time(drives[0].back()) - gt_seq.time(drives[0].front()));
     const double per_value = 4.0 * describer.dim() + 36.0;
     char bw[512];
     std::snprintf(bw, sizeof(bw),
@@ -243,12 +208,12 @@ std::string run_robots_online(int robots, const io::KittiSequence& gt_seq, const
                   inserted * per_value / 1000.0 / secs, secs, described, inserted, per_value);
     s << bw;
   }
-  if (!map_out.empty()) {
+  if (!opt.map_out.empty()) {
     std::size_t left_out = 0;
     const recognition::SegmentMap joint = sys.joint_map(system.map, &left_out);
     PoseList scan_poses = prior_scan_poses;
     for (const Pose& p : sys.joint_scan_poses()) scan_poses.push_back(p);
-    localization::save_map_file(map_out, joint, describer.signature(), scan_poses, map_points,
+    localization::save_map_file(opt.map_out, joint, describer.signature(), scan_poses, opt.map_points,
                                 "segmap-localize --robots " + std::to_string(robots) + " --mode online, sequence " +
                                     gt_seq.sequence());
     s << "map_file_saved: {segments: " << joint.size() << ", left_out_unlinked: " << left_out << "}\n";
