@@ -15,7 +15,6 @@
 #include "segmap/app/progress.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/localization/map_file.hpp"
-#include "segmap/localization/trajectory_errors.hpp"
 #include "localize_csv.hpp"
 
 namespace segmap::app {
@@ -236,27 +235,16 @@ std::string run_robots_online(const io::KittiSequence& gt_seq, const OdometryCho
   if (prior) s << "map: " << wrong_prior << ", ";
   std::snprintf(buf, sizeof(buf), "max_error_m: %.3f}\n", worst);
   s << buf;
-  // Errors: the graph's estimates in robot 0's frame, aligned to the truth at robot 0's start
-  // (a robot not linked to robot 0 is aligned at its own start, and says so); each robot's
-  // odometry aligned at its own true start (the odometry is given every start for free).
-  // With a prior map the reference frame is the map's, taken as the truth's (no alignment).
-  const Pose align0 = prior ? Pose::Identity() : Pose(truth[0].front() * sys.poses(0).front().inverse());
+  // Errors (localization::drive_position_errors): the graph's estimates in robot 0's frame aligned
+  // to the truth at robot 0's start, or the prior map's frame; the odometry at its own true start.
+  const std::vector<localization::DrivePositionErrors> errors = localization::drive_position_errors(sys, truth);
   double sum_od = 0, sum_pg = 0;
   std::size_t n_all = 0;
   s << "trajectory_errors_per_robot:\n";
   for (std::size_t r = 0; r < n_r; ++r) {
-    const PoseList est = sys.poses(r + off), od = sys.odometry(r + off);
-    const Pose align = sys.linked(r + off) ? align0 : Pose(truth[r].front() * est.front().inverse());
-    const Pose align_od = truth[r].front() * od.front().inverse();
-    PoseList est_w, od_w;
-    for (const Pose& p : est) est_w.push_back(align * p);
-    for (const Pose& p : od) od_w.push_back(align_od * p);
-    const auto e_pg = localization::position_errors(truth[r], est_w);
-    const auto e_od = localization::position_errors(truth[r], od_w);
-    // The graph's shape alone: its estimate aligned at the robot's own true start, as the odometry.
-    PoseList own_w;
-    for (const Pose& p : est) own_w.push_back(truth[r].front() * est.front().inverse() * p);
-    const auto e_own = localization::position_errors(truth[r], own_w);
+    const std::vector<double>& e_pg = errors[r].joint_graph;
+    const std::vector<double>& e_od = errors[r].odometry;
+    const std::vector<double>& e_own = errors[r].joint_graph_at_own_start;
     const double m_own = std::accumulate(e_own.begin(), e_own.end(), 0.0) / double(e_own.size());
     const double m_pg = std::accumulate(e_pg.begin(), e_pg.end(), 0.0) / double(e_pg.size());
     const double m_od = std::accumulate(e_od.begin(), e_od.end(), 0.0) / double(e_od.size());
@@ -266,7 +254,7 @@ std::string run_robots_online(const io::KittiSequence& gt_seq, const OdometryCho
     std::snprintf(buf, sizeof(buf),
                   "  - {robot: %zu, linked: %d, end_point_drift_m: {odometry: %.3f, joint_graph: %.3f}, "
                   "mean_position_error_m: {odometry: %.3f, joint_graph: %.3f, joint_graph_at_own_start: %.3f}}\n",
-                  r, sys.linked(r + off) ? 1 : 0, e_od.back(), e_pg.back(), m_od, m_pg, m_own);
+                  r, errors[r].linked ? 1 : 0, e_od.back(), e_pg.back(), m_od, m_pg, m_own);
     s << buf;
   }
   std::snprintf(buf, sizeof(buf),

@@ -182,6 +182,21 @@ TEST_CASE("multi-robot gauge: a robot not linked yet keeps its own frame while t
   const PoseList p0 = sys.poses(0);
   CHECK((p0.back().translation() - gt0.back().translation()).norm() <
         (od0.back().translation() - gt0.back().translation()).norm());
+
+  // The errors: robot 0 is the reference, aligned at its true start; robot 1, not linked, at its own.
+  const auto errors = drive_position_errors(sys, {gt0, gt1});
+  REQUIRE(errors.size() == 2);
+  CHECK(errors[0].linked);
+  CHECK_FALSE(errors[1].linked);
+  for (const DrivePositionErrors& e : errors) {
+    CHECK(e.joint_graph == e.joint_graph_at_own_start);
+    CHECK(e.joint_graph.front() < 1e-9);
+    CHECK(e.odometry.front() < 1e-9);
+  }
+  CHECK(errors[0].joint_graph.back() < errors[0].odometry.back());
+  for (std::size_t i = 0; i < gt1.size(); ++i) CHECK(errors[1].joint_graph[i] == Approx(errors[1].odometry[i]).margin(1e-6));
+  CHECK_THROWS_AS(drive_position_errors(sys, {gt0}), InputError);
+  CHECK_THROWS_AS(drive_position_errors(sys, {gt0, gt0}), InputError);
 }
 
 TEST_CASE("multi-robot: misuse is a clear error", "[localization][multi_robot]") {

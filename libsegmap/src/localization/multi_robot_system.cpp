@@ -13,6 +13,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/config/fields.hpp"
 #include "segmap/localization/loop_closer.hpp"
+#include "segmap/localization/trajectory_errors.hpp"
 
 namespace segmap::localization {
 
@@ -428,6 +429,36 @@ void MultiRobotSystem::finish() {
     rb->localizer->flush();
     for (auto& d : rb->localizer->take_completed()) rb->map.insert(std::move(d.segment), d.descriptor);
   }
+}
+
+std::vector<DrivePositionErrors> drive_position_errors(const MultiRobotSystem& sys, const std::vector<PoseList>& truth) {
+  const std::size_t off = sys.has_prior() ? 1 : 0;
+  const std::size_t drives = sys.robots() - off;
+  if (truth.size() != drives)
+    throw InputError("multi-robot errors: " + std::to_string(truth.size()) + " true trajectories for " +
+                     std::to_string(drives) + " drives");
+  for (std::size_t d = 0; d < drives; ++d)
+    if (truth[d].size() != sys.odometry(d + off).size() || truth[d].empty())
+      throw InputError("multi-robot errors: drive " + std::to_string(d) + " has " +
+                       std::to_string(sys.odometry(d + off).size()) + " scans and " + std::to_string(truth[d].size()) +
+                       " true poses");
+  const Pose align0 = off ? Pose::Identity() : Pose(truth[0].front() * sys.poses(0).front().inverse());
+  std::vector<DrivePositionErrors> out(drives);
+  for (std::size_t d = 0; d < drives; ++d) {
+    const PoseList est = sys.poses(d + off), od = sys.odometry(d + off);
+    const Pose& start = truth[d].front();
+    out[d].linked = sys.linked(d + off);
+    const Pose align = out[d].linked ? align0 : Pose(start * est.front().inverse());
+    const Pose align_od = start * od.front().inverse();
+    PoseList est_w, own_w, od_w;
+    for (const Pose& p : est) est_w.push_back(align * p);
+    for (const Pose& p : est) own_w.push_back(start * est.front().inverse() * p);
+    for (const Pose& p : od) od_w.push_back(align_od * p);
+    out[d].joint_graph = position_errors(truth[d], est_w);
+    out[d].joint_graph_at_own_start = position_errors(truth[d], own_w);
+    out[d].odometry = position_errors(truth[d], od_w);
+  }
+  return out;
 }
 
 }  // namespace segmap::localization

@@ -223,4 +223,20 @@ class MultiRobotSystem {
   bool finished_ = false;
 };
 
+/// One drive's position errors against its truth, one per scan (trajectory_errors.hpp's position_errors).
+struct DrivePositionErrors {
+  bool linked = false;              ///< in robot 0's component: the joint graph's estimates are in its frame
+  std::vector<double> joint_graph;  ///< the graph's estimates in the reference frame (below)
+  std::vector<double> joint_graph_at_own_start;  ///< the estimates aligned at the drive's own true start (its shape alone)
+  std::vector<double> odometry;                  ///< the odometry aligned at the drive's own true start
+};
+
+/// The position errors of the drives of `sys` (its robots after the prior map, if any), `truth[d]`
+/// the true poses of drive d's scans. The reference frame of the joint graph is robot 0's, aligned to
+/// the truth at robot 0's first scan; with a prior map the map's, taken as the truth's (no
+/// alignment). A drive not linked to robot 0 is aligned at its own true start, and so is each
+/// drive's odometry (the odometry is given every start for free). Throws InputError when `truth`
+/// does not have one list per drive and one pose per scan.
+std::vector<DrivePositionErrors> drive_position_errors(const MultiRobotSystem& sys, const std::vector<PoseList>& truth);
+
 }  // namespace segmap::localization
