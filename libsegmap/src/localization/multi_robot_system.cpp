@@ -12,8 +12,25 @@
 
 #include "segmap/common/error.hpp"
 #include "segmap/config/fields.hpp"
+#include "segmap/localization/loop_closer.hpp"
+#include "segmap/localization/trajectory_errors.hpp"
 
 namespace segmap::localization {
+
+std::vector<std::vector<std::size_t>> split_drive(const std::vector<std::size_t>& frames, std::size_t robots,
+                                                  std::size_t min_scans_per_robot) {
+  if (robots == 0) throw ConfigError("multi-robot: robots must be at least 1");
+  const std::size_t per = frames.size() / robots;
+  if (per < min_scans_per_robot)
+    throw ConfigError("multi-robot: " + std::to_string(robots) + " robots leave fewer than " +
+                      std::to_string(min_scans_per_robot) + " scans per robot (" + std::to_string(frames.size()) +
+                      " scans)");
+  std::vector<std::vector<std::size_t>> drives(robots);
+  for (std::size_t r = 0; r < robots; ++r)
+    drives[r].assign(frames.begin() + static_cast<std::ptrdiff_t>(r * per),
+                     frames.begin() + static_cast<std::ptrdiff_t>((r + 1) * per));
+  return drives;
+}
 
 struct MultiRobotSystem::Robot {
   std::unique_ptr<Localizer> localizer;
@@ -23,8 +40,7 @@ struct MultiRobotSystem::Robot {
   std::vector<std::size_t> nodes;    ///< joint node of each scan
   std::vector<std::size_t> frames;   ///< frame of each scan
   std::unordered_map<std::size_t, std::size_t> index_of_frame;
-  std::size_t last_closure = 0;  ///< chain index of its last closure (intra or inter, as the localized robot)
-  bool any_closure = false;
+  ClosureGap gap;  ///< spacing of its closures (intra or inter, as the localized robot), by chain index
   bool prior = false;  ///< the saved map of a prior run: one fixed node, never processed
   Robot(int dim, const recognition::SegmentMapConfig& mc) : map(dim, mc) {}
   /// Chain index of the scan a map segment of this robot was described in (the prior's one node).
@@ -276,8 +292,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
   for (auto& d : me.localizer->take_completed())
     rep.segments_inserted += me.map.insert(std::move(d.segment), d.descriptor).inserted ? 1 : 0;
 
-  const bool gap_ok =
-      !me.any_closure || k >= me.last_closure + static_cast<std::size_t>(config_.loop_closure.min_scans_between_closures);
+  const bool gap_ok = me.gap.allows(config_.loop_closure, k);
   const auto gate_ok = [&](std::size_t a, const Pose& T_ab, double path_m) {  // LoopCloser's gate
     return closure_within_gate(config_.loop_closure, graph_.pose(a).inverse() * graph_.pose(rep.node), T_ab, path_m);
   };
@@ -297,7 +312,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     const auto it = me.index_of_frame.find(static_cast<std::size_t>(own.map_anchor_frame));
     if (it != me.index_of_frame.end()) {
       const std::size_t a = me.nodes[it->second];
-      const Pose T_ab = me.odometry[it->second].inverse() * own.T_map_local * in.T_odom_sensor;
+      const Pose T_ab = closure_measurement(me.odometry[it->second], own.T_map_local, in.T_odom_sensor);
       if (gate_ok(a, T_ab, path(r, a, rep.node))) {
         add_closure(ClosureKind::kIntra, r, a, r, rep.node, T_ab, own.clique_size);
         rep.intra_added = true;
@@ -319,7 +334,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     const auto ka = other.index_of(res.map_anchor_frame);
     if (!ka) continue;
     const std::size_t a = other.nodes[*ka];
-    const Pose T_ab = other.odometry[*ka].inverse() * res.T_map_local * in.T_odom_sensor;
+    const Pose T_ab = closure_measurement(other.odometry[*ka], res.T_map_local, in.T_odom_sensor);
     // Canonical pair (lo, hi): nodes and the frame transform hi -> lo.
     const bool a_lo = ra < r;
     const std::size_t lo = a_lo ? ra : r, hi = a_lo ? r : ra;
@@ -397,8 +412,7 @@ RobotScanReport MultiRobotSystem::process(std::size_t r, const ScanInput& in) {
     ++added_now;
   }
   if (added_now > 0) {
-    me.any_closure = true;
-    me.last_closure = k;
+    me.gap.closed_at(k);
     optimize(rep);
   }
   rep.T_world_sensor = graph_.pose(rep.node);
@@ -415,6 +429,36 @@ void MultiRobotSystem::finish() {
     rb->localizer->flush();
     for (auto& d : rb->localizer->take_completed()) rb->map.insert(std::move(d.segment), d.descriptor);
   }
+}
+
+std::vector<DrivePositionErrors> drive_position_errors(const MultiRobotSystem& sys, const std::vector<PoseList>& truth) {
+  const std::size_t off = sys.has_prior() ? 1 : 0;
+  const std::size_t drives = sys.robots() - off;
+  if (truth.size() != drives)
+    throw InputError("multi-robot errors: " + std::to_string(truth.size()) + " true trajectories for " +
+                     std::to_string(drives) + " drives");
+  for (std::size_t d = 0; d < drives; ++d)
+    if (truth[d].size() != sys.odometry(d + off).size() || truth[d].empty())
+      throw InputError("multi-robot errors: drive " + std::to_string(d) + " has " +
+                       std::to_string(sys.odometry(d + off).size()) + " scans and " + std::to_string(truth[d].size()) +
+                       " true poses");
+  const Pose align0 = off ? Pose::Identity() : Pose(truth[0].front() * sys.poses(0).front().inverse());
+  std::vector<DrivePositionErrors> out(drives);
+  for (std::size_t d = 0; d < drives; ++d) {
+    const PoseList est = sys.poses(d + off), od = sys.odometry(d + off);
+    const Pose& start = truth[d].front();
+    out[d].linked = sys.linked(d + off);
+    const Pose align = out[d].linked ? align0 : Pose(start * est.front().inverse());
+    const Pose align_od = start * od.front().inverse();
+    PoseList est_w, own_w, od_w;
+    for (const Pose& p : est) est_w.push_back(align * p);
+    for (const Pose& p : est) own_w.push_back(start * est.front().inverse() * p);
+    for (const Pose& p : od) od_w.push_back(align_od * p);
+    out[d].joint_graph = position_errors(truth[d], est_w);
+    out[d].joint_graph_at_own_start = position_errors(truth[d], own_w);
+    out[d].odometry = position_errors(truth[d], od_w);
+  }
+  return out;
 }
 
 }  // namespace segmap::localization

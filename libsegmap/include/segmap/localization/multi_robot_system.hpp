@@ -10,8 +10,9 @@
 //
 // ONE joint pose graph holds all robots' nodes: each robot a chain of odometry edges. Each scan
 // is localized against the shared map:
-//   own older segments (time filter)  -> intra-robot loop closure, T_ab = O_a^-1 T O_b, gated
-//                                       against the odometry exactly as LoopCloser does;
+//   own older segments (time filter)  -> intra-robot loop closure, T_ab = O_a^-1 T O_b, spaced and
+//                                       gated against the odometry as LoopCloser does (the same
+//                                       closure_measurement, ClosureGap and closure_within_gate);
 //   another robot's segments          -> inter-robot constraint between that robot's node a (the
 //                                       median frame of the matched segments) and this scan's b,
 //                                       T_ab = O_a^-1 T O_b with each robot's own odometry
@@ -96,6 +97,13 @@ struct InterRobotConfig {
             "Unconfirmed associations kept per robot pair (the oldest is dropped).", {1, 100000});
   }
 };
+
+/// One recorded drive as `robots` simultaneous drives (the multi-robot runs of segmap-localize):
+/// `frames` cut into `robots` contiguous drives of frames.size() / robots scans each (the remainder
+/// dropped), drive r holding frames[r * per, (r + 1) * per). Throws ConfigError when robots is 0 or
+/// that leaves fewer than `min_scans_per_robot` scans per robot.
+std::vector<std::vector<std::size_t>> split_drive(const std::vector<std::size_t>& frames, std::size_t robots,
+                                                  std::size_t min_scans_per_robot = 10);
 
 enum class ClosureKind { kNone, kIntra, kInter };
 
@@ -214,5 +222,21 @@ class MultiRobotSystem {
   std::uint64_t max_prior_id_ = 0;
   bool finished_ = false;
 };
+
+/// One drive's position errors against its truth, one per scan (trajectory_errors.hpp's position_errors).
+struct DrivePositionErrors {
+  bool linked = false;              ///< in robot 0's component: the joint graph's estimates are in its frame
+  std::vector<double> joint_graph;  ///< the graph's estimates in the reference frame (below)
+  std::vector<double> joint_graph_at_own_start;  ///< the estimates aligned at the drive's own true start (its shape alone)
+  std::vector<double> odometry;                  ///< the odometry aligned at the drive's own true start
+};
+
+/// The position errors of the drives of `sys` (its robots after the prior map, if any), `truth[d]`
+/// the true poses of drive d's scans. The reference frame of the joint graph is robot 0's, aligned to
+/// the truth at robot 0's first scan; with a prior map the map's, taken as the truth's (no
+/// alignment). A drive not linked to robot 0 is aligned at its own true start, and so is each
+/// drive's odometry (the odometry is given every start for free). Throws InputError when `truth`
+/// does not have one list per drive and one pose per scan.
+std::vector<DrivePositionErrors> drive_position_errors(const MultiRobotSystem& sys, const std::vector<PoseList>& truth);
 
 }  // namespace segmap::localization
