@@ -6,7 +6,7 @@
 # segmap_app, and src/cnn, which is segmap_cnn, below). A new file needs no edit here;
 # re-run cmake (CONFIGURE_DEPENDS). src/pcl is segmap_pcl, below.
 file(GLOB_RECURSE SEGMAP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn|pcl|rosbag|source)/")
+list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/(app|cnn|output|pcl|rosbag|source)/")
 # src/recognition/faiss_ivf.cpp: the FAISS backend of recognition/approximate_index.hpp, compiled
 # only when FAISS was found (cmake/SegmapDependencies.cmake, optional).
 list(FILTER SEGMAP_SOURCES EXCLUDE REGEX "/src/recognition/faiss_ivf\\.cpp$")
@@ -47,6 +47,17 @@ set_target_properties(segmap_cnn PROPERTIES
   VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
   EXPORT_NAME cnn)
 
+# segmap_output: files for viewing a run (output/viewer.hpp: the browser viewer's scene, level of detail and
+# chunks; output/map_export.hpp: the corrected map, its reconstruction and mesh as PLY), for segmap-localize, its
+# tests and bench_viewer; above localization, whose results it writes.
+file(GLOB SEGMAP_OUTPUT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/output/*.cpp)
+add_library(segmap_output SHARED ${SEGMAP_OUTPUT_SOURCES})
+add_library(segmap::output ALIAS segmap_output)
+target_link_libraries(segmap_output PUBLIC segmap PRIVATE segmap_warnings)
+set_target_properties(segmap_output PROPERTIES
+  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR}
+  EXPORT_NAME output)
+
 # segmap_pcl: reading PCD/PLY point clouds through pcl::io (io/point_cloud_file.hpp; --map-cloud).
 # A library of its own because libpcl_io loads VTK: only the programs that read such files pay
 # for it. Only pcl_io and pcl_common are linked (PCL_LIBRARIES lists VTK and Qt targets); PCL
@@ -79,6 +90,7 @@ add_library(segmap_app STATIC
   src/app/cli.cpp
   src/app/input_catalogue.cpp
   src/app/progress.cpp
+  src/app/viewer_page.cpp
   src/app/yaml_config.cpp)
 target_link_libraries(segmap_app PUBLIC segmap yaml-cpp CLI11::CLI11 PRIVATE segmap_warnings)
 
@@ -114,7 +126,7 @@ target_link_libraries(segmap-segment PRIVATE segmap_source)
 segmap_add_app(segmap-localize apps/localize.cpp apps/localize_online.cpp apps/localize_map_query.cpp
                apps/localize_map_export.cpp apps/localize_robots.cpp apps/localize_timing.cpp
                apps/localize_viewer.cpp apps/localize_odometry.cpp)
-target_link_libraries(segmap-localize PRIVATE segmap_cnn segmap_pcl segmap_source)
+target_link_libraries(segmap-localize PRIVATE segmap_cnn segmap_output segmap_pcl segmap_source)
 # The browser viewer's page (viewer/CMakeLists.txt, docs/viewer.md): built with segmap-localize when three.js is there.
 add_subdirectory(viewer)
 if(TARGET segmap_viewer_page)
@@ -137,7 +149,7 @@ install(PROGRAMS ${PROJECT_SOURCE_DIR}/experiments/plot_eval.py ${PROJECT_SOURCE
 
 # --- install as a CMake package: find_package(segmap) gives segmap::segmap ---
 include(CMakePackageConfigHelpers)
-install(TARGETS segmap segmap_cnn segmap_pcl EXPORT segmapTargets
+install(TARGETS segmap segmap_cnn segmap_output segmap_pcl EXPORT segmapTargets
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}

@@ -19,7 +19,7 @@ target_compile_definitions(segmap_test_support PRIVATE SEGMAP_TEST_BIN_DIR="${CM
 # alone is a large part of the sanitized build), the simulator and the programs' end-to-end tests run in the
 # whole sanitized suite, `scripts/test.sh --sanitize` (docs/architecture.md, "Sanitizers").
 set(SEGMAP_SANITIZE_CI_TESTS test_io test_config test_dataset test_recognition test_description_preprocessing
-    test_segmentation test_mapping test_evaluation)
+    test_segmentation test_mapping test_evaluation test_cloud_export)
 add_custom_target(sanitize-ci)
 
 # Labels: every Catch test case is `unit`, or `e2e` when it runs a program or a script (its tags hold [e2e]);

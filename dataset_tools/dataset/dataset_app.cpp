@@ -19,7 +19,7 @@
 #include "segmap/app/scan_source.hpp"
 #include "segmap/app/progress.hpp"
 #include "segmap/common/error.hpp"
-#include "segmap/segmentation/segment_export.hpp"
+#include "segmap/io/cloud_export.hpp"
 #include "segmap/io/atomic_file.hpp"
 
 using namespace segmap;
@@ -190,12 +190,12 @@ int export_ply(const std::string& file, std::int64_t track, const std::string& s
   // One "segment" per observation (its index along the track: 0 is the first, smallest one), through
   // the one point-cloud writer of the project (binary PLY or PCD by extension).
   std::size_t n = 0;
-  std::vector<segmentation::ExportSegment> parts;
+  std::vector<io::ExportSegment> parts;
   for (std::size_t k = 0; k < obs.size(); ++k) {
     parts.push_back({static_cast<std::uint32_t>(k), obs[k]->world_points()});
     n += obs[k]->points.size();
   }
-  segmentation::write_segments(out, parts);
+  io::write_segments(out, parts);
   std::printf("wrote %s: segment %lld, %zu observations, %zu points\n", out.c_str(), static_cast<long long>(track),
               obs.size(), n);
   return 0;

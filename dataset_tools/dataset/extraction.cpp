@@ -4,6 +4,7 @@
 #include <map>
 
 #include "segmap/common/error.hpp"
+#include "segmap/io/semantic_classes.hpp"
 
 namespace segmap::tools {
 
@@ -20,13 +21,9 @@ dataset::SegmentObservation to_dataset_observation(const segmentation::Observati
   const Eigen::Vector3f c = o.centroid.cast<float>();
   for (const auto& p : o.points) d.points.push_back(p - c);
   if (!o.labels.empty()) {
-    std::map<std::uint16_t, std::size_t> sem;
     std::map<std::uint32_t, std::size_t> inst;  // (semantic, instance): instance ids are per class
-    for (const auto& l : o.labels) {
-      ++sem[l.semantic];
-      ++inst[l.encode()];
-    }
-    d.semantic = std::max_element(sem.begin(), sem.end(), [](auto& a, auto& b) { return a.second < b.second; })->first;
+    for (const auto& l : o.labels) ++inst[l.encode()];
+    d.semantic = static_cast<std::uint16_t>(majority_semantic_id(o.labels));
     d.instance = PointLabel::decode(
                      std::max_element(inst.begin(), inst.end(), [](auto& a, auto& b) { return a.second < b.second; })->first)
                      .instance;

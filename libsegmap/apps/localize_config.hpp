@@ -13,7 +13,7 @@
 #include "segmap/localization/scan_context.hpp"
 #include "segmap/localization/segmap_system.hpp"
 #include "segmap/odometry/lidar_odometry.hpp"
-#include "localize_viewer.hpp"
+#include "segmap/output/viewer.hpp"
 
 namespace segmap::app {
 
@@ -33,7 +33,7 @@ struct LocalizeRunConfig {
   localization::QueryEvaluationConfig evaluation;
   localization::MapCloudConfig map_cloud;
   localization::InterRobotConfig multi_robot;
-  app::ViewerConfig viewer;
+  output::ViewerConfig viewer;
   odometry::LidarOdometryConfig odometry;
 
   template <class V>

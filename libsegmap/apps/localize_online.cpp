@@ -41,7 +41,7 @@ std::string run_online(const io::KittiSequence& gt_seq, DriveOdometry& drive_odo
   localization::SegMapSystem system(system_config, describer);
   csv << "query_frame,anchor_frame,inliers,x,y,z,qx,qy,qz,qw,error_m,rotation_error_deg\n";
   std::vector<double> closure_err;
-  ViewerScene viewer;  // the closures now; the map, trajectories and ends after finish()
+  output::ViewerScene viewer;  // the closures now; the map, trajectories and ends after finish()
   std::vector<std::size_t> used;
   std::size_t gated = 0;
   app::Progress prog("drive", frames.size(), "scans");
@@ -63,7 +63,7 @@ std::string run_online(const io::KittiSequence& gt_seq, DriveOdometry& drive_odo
     if (rep.closure.added) {
       csv << f << "," << rep.anchor_frame << "," << rep.localization.inliers << ",";
       pose_cols(csv, rep.closure.T_anchor_node);
-      ViewerClosure& vc = viewer.closures.emplace_back();
+      output::ViewerClosure& vc = viewer.closures.emplace_back();
       vc.scan = used.size() - 1, vc.query_frame = f, vc.anchor_frame = rep.anchor_frame;
       vc.error_m = rep.has_error ? rep.error_m : -1.0, vc.inliers = rep.localization.inliers;
       if (rep.has_error) {
@@ -137,8 +137,9 @@ std::string run_online(const io::KittiSequence& gt_seq, DriveOdometry& drive_odo
     localization::save_map_file(opt.map_out, system.map(), describer.signature(), est, opt.map_points, opt.producer);
   const bool want_viewer = opt.viewer.enabled;
   if (opt.export_map)
-    summary << export_corrected_map(system, used, describer, opt.reconstruction_threshold, opt.mesh_max_triangles,
-                                    outdir, want_viewer ? &viewer : nullptr);
+    summary << map_export_yaml(output::export_corrected_map(system, used, describer, opt.reconstruction_threshold,
+                                                            opt.mesh_max_triangles, outdir, want_viewer ? &viewer : nullptr),
+                               system.map());
   if (want_viewer)
     summary << write_online_viewer(std::move(viewer), system, used, gt_list, opt.viewer, opt.correct_within_m,
                                    opt.export_map, opt.producer, outdir);

@@ -27,7 +27,7 @@ struct OnlineRunOptions {
   std::string map_out;             ///< --save-map (empty: none)
   bool map_points = false;         ///< --map-points
   std::string producer;            ///< the map file's free text
-  ViewerConfig viewer;             ///< viewer/index.html (viewer.*)
+  output::ViewerConfig viewer;             ///< viewer/index.html (viewer.*)
 };
 
 /// Runs `frames` with the odometry of `drive_odometry` (truth and scans from `gt_seq`), appends the closures to

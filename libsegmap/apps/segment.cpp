@@ -13,7 +13,7 @@
 #include "segmap/app/scan_source.hpp"
 #include "segmap/io/kitti.hpp"
 #include "segmap/segmentation/pipeline.hpp"
-#include "segmap/segmentation/segment_export.hpp"
+#include "segmap/io/cloud_export.hpp"
 
 using namespace segmap;
 using namespace segmap::segmentation;
@@ -22,7 +22,7 @@ namespace {
 
 double percentile(const std::vector<double>& v, double q) { return percentile_interpolated(v, q); }
 
-void add_last_observations(const std::vector<Track>& tracks, std::vector<ExportSegment>& out) {
+void add_last_observations(const std::vector<Track>& tracks, std::vector<io::ExportSegment>& out) {
   for (const Track& t : tracks)
     if (!t.observations.empty()) out.push_back({t.id, t.observations.back().points});
 }
@@ -77,7 +77,7 @@ int main(int argc, char** argv) {
     std::size_t tracks = 0, observations = 0, merges = 0;
     GroundScore ground_score;
     std::size_t scored_scans = 0;
-    std::vector<ExportSegment> exported;
+    std::vector<io::ExportSegment> exported;
     for (int run = 0; run < repeat; ++run) {
       SegmentationPipeline pipe(cfg);
       app::Progress progress("segment", frames.size(), "scans", quiet);
@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
               r.num_reportable_segments, r.num_segments, r.merges.size(), r.completed.size(), r.total_ms(),
               r.ground_ms, r.map_ms, r.segmentation_ms + r.tracks_ms);
         if (!scans_dir.empty() && run == 0) {
-          std::vector<ExportSegment> now;
+          std::vector<io::ExportSegment> now;
           for (auto& s : pipe.segments()) now.push_back({s.id, std::move(s.points)});
           write_segments(std::filesystem::path(scans_dir) / (io::frame_name(f) + ".ply"), now);
         }

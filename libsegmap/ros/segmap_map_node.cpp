@@ -41,6 +41,7 @@
 #include "segmap/recognition/geometric_verification.hpp"
 #include "segmap/recognition/segment_map.hpp"
 #include "node_config.hpp"
+#include "node_signals.hpp"
 #include "ros_convert.hpp"
 #include "segment_messages.hpp"
 
@@ -50,10 +51,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::atomic<int> g_signals{0};
-void on_signal(int) {
-  if (g_signals.fetch_add(1) >= 1) _exit(130);
-}
 
 struct FatalError : std::runtime_error {
   using std::runtime_error::runtime_error;
@@ -542,11 +539,7 @@ Params read_params(ros::NodeHandle& pnh) {
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "segmap_map_node", ros::init_options::NoSigintHandler);
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  install_shutdown_signals();
   ros::NodeHandle nh, pnh("~");
   std::unique_ptr<MapNode> node;
   try {
@@ -561,8 +554,8 @@ int main(int argc, char** argv) {
   }
   ros::AsyncSpinner spinner(1);
   spinner.start();
-  while (g_signals.load() == 0 && ros::ok()) ros::WallDuration(0.05).sleep();
-  if (g_signals.load() > 0) ROS_INFO("segmap_map_node: signal received: finishing");
+  while (!shutdown_requested() && ros::ok()) ros::WallDuration(0.05).sleep();
+  if (shutdown_requested()) ROS_INFO("segmap_map_node: signal received: finishing");
   spinner.stop();
   int code = 0;
   try {

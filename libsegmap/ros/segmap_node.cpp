@@ -49,6 +49,7 @@
 #include <unordered_set>
 #include "segmap/odometry/lidar_odometry.hpp"
 #include "node_config.hpp"
+#include "node_signals.hpp"
 #include "node_support.hpp"
 #include "ros_convert.hpp"
 #include "segment_messages.hpp"
@@ -59,12 +60,6 @@ using namespace segmap::ros_node;
 
 namespace {
 
-std::atomic<int> g_signals{0};
-
-void on_signal(int) {
-  // A second signal while finishing: leave at once.
-  if (g_signals.fetch_add(1) >= 1) _exit(130);
-}
 
 /// A bad parameter or setup: one ROS_FATAL line; main() exits non-zero.
 struct FatalError : std::runtime_error {
@@ -754,11 +749,7 @@ class SegMapNode {
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "segmap_node", ros::init_options::NoSigintHandler);
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  install_shutdown_signals();
 
   ros::NodeHandle nh, pnh("~");
   std::unique_ptr<SegMapNode> node;
@@ -776,8 +767,8 @@ int main(int argc, char** argv) {
 
   ros::AsyncSpinner spinner(1);  // the global queue: cloud and odometry callbacks (and tf's listener has its own)
   spinner.start();
-  while (g_signals.load() == 0 && ros::ok() && !node->fatal()) ros::WallDuration(0.05).sleep();
-  if (g_signals.load() > 0) ROS_INFO("segmap_node: signal received: finishing");
+  while (!shutdown_requested() && ros::ok() && !node->fatal()) ros::WallDuration(0.05).sleep();
+  if (shutdown_requested()) ROS_INFO("segmap_node: signal received: finishing");
   const int code = node->shutdown();
   spinner.stop();
   node.reset();

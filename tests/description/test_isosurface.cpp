@@ -18,6 +18,7 @@
 #include "segmap/description/isosurface.hpp"
 #include "segmap/description/preprocessing.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/cloud_export.hpp"
 #include "test_support.hpp"
 
 using namespace segmap;
@@ -352,7 +353,7 @@ TEST_CASE("append offsets the indices of the second mesh", "[description][isosur
   CHECK(enclosed_volume(both) == Approx(enclosed_volume(a) + enclosed_volume(b)));
 }
 
-TEST_CASE("write_mesh_ply writes a binary PLY that reads back, failures throw and leave no file",
+TEST_CASE("io::write_mesh_ply writes an isosurface as a binary PLY that reads back, failures throw and leave no file",
           "[description][isosurface]") {
   test::TempDir dir("segmap-isosurface");
   const PreprocessingConfig cfg;
@@ -364,7 +365,7 @@ TEST_CASE("write_mesh_ply writes a binary PLY that reads back, failures throw an
     colours.push_back({static_cast<std::uint8_t>(i), static_cast<std::uint8_t>(100 + i), 7});
 
   const auto path = dir / "mesh.ply";
-  write_mesh_ply(path, m, colours);
+  io::write_mesh_ply(path, m.vertices, m.triangles, colours);
   const std::string bytes = io::read_file(path);
   const std::string end = "end_header\n";
   const auto header_end = bytes.find(end);
@@ -402,7 +403,7 @@ TEST_CASE("write_mesh_ply writes a binary PLY that reads back, failures throw an
   }
 
   SECTION("no colours: one grey for every vertex") {
-    write_mesh_ply(path, m);
+    io::write_mesh_ply(path, m.vertices, m.triangles);
     const std::string grey = io::read_file(path);
     REQUIRE(grey.size() == bytes.size());
     const std::size_t at0 = body + 12;
@@ -414,7 +415,7 @@ TEST_CASE("write_mesh_ply writes a binary PLY that reads back, failures throw an
     test::write_text(dir / "blocker", "x");
     const auto bad = dir / "blocker" / "sub" / "mesh.ply";
     try {
-      write_mesh_ply(bad, m, colours);
+      io::write_mesh_ply(bad, m.vertices, m.triangles, colours);
       FAIL("no exception");
     } catch (const OutputError& e) {
       CHECK_THAT(e.what(), Catch::Contains((dir / "blocker").string()));
@@ -427,12 +428,12 @@ TEST_CASE("write_mesh_ply writes a binary PLY that reads back, failures throw an
   SECTION("a wrong number of colours throws naming the file, and leaves nothing") {
     const auto other = dir / "other.ply";
     colours.pop_back();
-    CHECK_THROWS_WITH(write_mesh_ply(other, m, colours), Catch::Contains(other.string()));
+    CHECK_THROWS_WITH(io::write_mesh_ply(other, m.vertices, m.triangles, colours), Catch::Contains(other.string()));
     CHECK_FALSE(std::filesystem::exists(other));
   }
   SECTION("a missing folder is created, as io::write_file_atomic does for every output") {
     const auto nested = dir / "new" / "folder" / "mesh.ply";
-    write_mesh_ply(nested, m, colours);
+    io::write_mesh_ply(nested, m.vertices, m.triangles, colours);
     CHECK(io::read_file(nested) == bytes);
   }
 }

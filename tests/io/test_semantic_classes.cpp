@@ -22,3 +22,29 @@ TEST_CASE("SemanticKITTI ids map onto vehicle / building / other and ground", "[
   CHECK(PointLabel::decode(0x00050032u).semantic == 50);
   CHECK(PointLabel::decode(0x00050032u).instance == 5);
 }
+
+TEST_CASE("majority_semantic_id: the most frequent id, the smallest on a tie, -1 without labels", "[io]") {
+  CHECK(majority_semantic_id({}) == -1);
+  CHECK(majority_semantic_id({{50, 3}}) == 50);
+  CHECK(majority_semantic_id({{50, 0}, {10, 1}, {10, 2}, {70, 0}}) == 10);  // instances do not split a vote
+  CHECK(majority_semantic_id({{70, 0}, {50, 0}, {50, 0}, {70, 0}}) == 50);  // tie: the smaller id
+  // Against counting every candidate id over the whole list, on random labels.
+  std::uint32_t state = 12345;
+  for (int trial = 0; trial < 200; ++trial) {
+    std::vector<PointLabel> labels;
+    const int n = 1 + trial % 37;
+    for (int i = 0; i < n; ++i) {
+      state = state * 1664525u + 1013904223u;
+      labels.push_back({static_cast<std::uint16_t>((state >> 16) % 6 * 10), static_cast<std::uint16_t>(i)});
+    }
+    int want = -1;
+    std::size_t want_count = 0;
+    for (int id = 0; id <= 65535; id += 10) {
+      std::size_t c = 0;
+      for (const auto& l : labels) c += l.semantic == id;
+      if (c > want_count) want = id, want_count = c;
+      if (id > 100) break;
+    }
+    CHECK(majority_semantic_id(labels) == want);
+  }
+}

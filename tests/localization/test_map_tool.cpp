@@ -457,7 +457,7 @@ TEST_CASE("segmap-map export: CSV rows and values, PLY vertex counts", "[map_too
   REQUIRE(segmap_map("export " + m.file_a.string() + " --points --ply " + points.string()).exit_code == 0);
   std::size_t stored = 0;
   for (std::uint32_t s : slots) stored += m.a.points(s).size();
-  CHECK(vertices(points, 19) == stored);  // segmentation::write_segments: x y z, rgb, segment
+  CHECK(vertices(points, 19) == stored);  // io::write_segments: x y z, rgb, segment
 }
 
 TEST_CASE("segmap-map convert to faiss-ivf and back keeps the segments", "[map_tool][faiss][e2e]") {

@@ -347,6 +347,8 @@ TEST_CASE("LidarOdometry: the same scans give the same poses with any thread cou
   REQUIRE_THROWS_AS(odo.process(rev.points, 1.1, &times), InputError);
   LidarOdometryConfig bad;
   bad.min_range_m = 50, bad.max_range_m = 40;
+  REQUIRE_THROWS_WITH(LidarOdometry(bad), Catch::Contains("'min_range_m' = 50 must be below max_range_m"));
+  bad.min_range_m = 40;  // equal: no return could pass
   REQUIRE_THROWS_AS(LidarOdometry(bad), ConfigError);
   bad = {};
   bad.voxel_size_m = 0;

@@ -1,10 +1,9 @@
 # The browser viewer (docs/viewer.md).
-# test_viewer: its writer (libsegmap/apps/localize_viewer.cpp, compiled in) on synthetic scenes, and segmap-localize's
-# --no-viewer and missing-page paths; always built.
-segmap_add_test(test_viewer test_viewer_writer.cpp ${PROJECT_SOURCE_DIR}/libsegmap/apps/localize_viewer.cpp
-  ${PROJECT_SOURCE_DIR}/tests/localization/synthetic_drive.cpp
-  LIBS segmap_app yaml-cpp TEST_PROPERTIES LABELS viewer)
-target_include_directories(test_viewer PRIVATE ${PROJECT_SOURCE_DIR}/libsegmap/apps ${PROJECT_SOURCE_DIR}/tests/localization)
+# test_viewer: its writer (segmap_output) on synthetic scenes, and segmap-localize's --no-viewer and
+# missing-page paths; always built.
+segmap_add_test(test_viewer test_viewer_writer.cpp ${PROJECT_SOURCE_DIR}/tests/localization/synthetic_drive.cpp
+  LIBS segmap_output segmap_app yaml-cpp TEST_PROPERTIES LABELS viewer)
+target_include_directories(test_viewer PRIVATE ${PROJECT_SOURCE_DIR}/tests/localization)
 add_dependencies(test_viewer segmap-localize)
 
 # test_viewer_browser: the page in Debian's headless Chromium (software WebGL, SwiftShader), from file://.
@@ -20,11 +19,9 @@ if(NOT SEGMAP_VIEWER_TESTS STREQUAL "OFF")
   if(SEGMAP_CHROMIUM AND _viewer_page)
     message(STATUS "Viewer browser tests: ${SEGMAP_CHROMIUM}")
     segmap_add_test(test_viewer_browser test_viewer_browser.cpp
-      ${PROJECT_SOURCE_DIR}/libsegmap/apps/localize_viewer.cpp
       ${PROJECT_SOURCE_DIR}/tests/localization/synthetic_drive.cpp
-      LIBS segmap_app yaml-cpp TEST_PROPERTIES LABELS viewer)
-    target_include_directories(test_viewer_browser PRIVATE ${PROJECT_SOURCE_DIR}/libsegmap/apps
-                                                           ${PROJECT_SOURCE_DIR}/tests/localization)
+      LIBS segmap_output segmap_app yaml-cpp TEST_PROPERTIES LABELS viewer)
+    target_include_directories(test_viewer_browser PRIVATE ${PROJECT_SOURCE_DIR}/tests/localization)
     target_compile_definitions(test_viewer_browser PRIVATE SEGMAP_CHROMIUM="${SEGMAP_CHROMIUM}"
                                                            SEGMAP_VIEWER_PAGE="${_viewer_page}")
     add_dependencies(test_viewer_browser segmap-localize segmap_viewer_page)
@@ -38,9 +35,8 @@ if(NOT SEGMAP_VIEWER_TESTS STREQUAL "OFF")
 endif()
 
 # Benchmark (not a test; part of 'bench'): the writer on a real run's exported map (docs/viewer.md).
-add_executable(bench_viewer bench_viewer.cpp ${PROJECT_SOURCE_DIR}/libsegmap/apps/localize_viewer.cpp)
-target_include_directories(bench_viewer PRIVATE ${PROJECT_SOURCE_DIR}/libsegmap/apps)
-target_link_libraries(bench_viewer PRIVATE segmap segmap_app CLI11::CLI11 segmap_warnings)
+add_executable(bench_viewer bench_viewer.cpp)
+target_link_libraries(bench_viewer PRIVATE segmap_output segmap_app CLI11::CLI11 segmap_warnings)
 set_target_properties(bench_viewer PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
 function(_segmap_attach_viewer_bench)
   if(TARGET bench)

@@ -11,7 +11,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "localize_viewer.hpp"
+#include "segmap/app/viewer_page.hpp"
+#include "segmap/output/viewer.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/common/timing.hpp"
 #include "segmap/io/atomic_file.hpp"
@@ -96,7 +97,7 @@ PoseList poses(const fs::path& file) { return fs::exists(file) ? io::read_poses(
 int main(int argc, char** argv) {
   CLI::App cli{"Times the viewer writer on a segmap-localize run's exported map"};
   std::string loc, out;
-  app::ViewerConfig cfg;
+  output::ViewerConfig cfg;
   cli.add_option("--loc", loc, "Output folder of a segmap-localize online run")->required();
   cli.add_option("--out", out, "Folder to write the viewer into")->required();
   cli.add_option("--max-points", cfg.max_points, "viewer.max_points")->capture_default_str();
@@ -107,14 +108,14 @@ int main(int argc, char** argv) {
     auto map = read_segments(fs::path(loc) / "map.ply");
     auto rec = read_segments(fs::path(loc) / "map_reconstruction.ply");
     auto meshes = read_meshes(fs::path(loc) / "map_mesh.ply");
-    app::ViewerScene scene;
+    output::ViewerScene scene;
     scene.title = "bench_viewer " + loc;
     // One trajectory, for the timeline: poses_optimized.txt is in the camera frame (not the map's velodyne frame).
     scene.corrected = poses(fs::path(loc) / "poses_optimized.txt");
     for (std::size_t i = 0; i < scene.corrected.size(); ++i) scene.frames.push_back(i);
     std::size_t k = 0;
     for (auto& [id, pts] : map) {
-      app::ViewerSegment s;
+      output::ViewerSegment s;
       s.id = id;
       s.points = &pts;
       s.size = pts.size();
@@ -126,7 +127,7 @@ int main(int argc, char** argv) {
       scene.segments.push_back(std::move(s));
     }
     for (std::size_t i = 0; i < meshes.size(); ++i) {
-      app::ViewerSegment s;
+      output::ViewerSegment s;
       s.id = 1000000000ull + i;
       s.centroid = meshes[i].vertices.front().cast<double>();
       s.mesh = std::move(meshes[i]);
@@ -136,7 +137,7 @@ int main(int argc, char** argv) {
     const auto page = app::viewer_template_path();
     const fs::path tmpl = page.empty() ? fs::path(out) / "template.html" : page;
     if (page.empty()) io::write_file_atomic(tmpl, std::string("<html></html>\n"));
-    const app::ViewerReport rep = app::write_viewer(scene, cfg, out, tmpl);
+    const output::ViewerReport rep = output::write_viewer(scene, cfg, out, tmpl);
     std::printf("read_s: %.2f\n%s", read_s, rep.yaml().c_str());
   } catch (const std::exception& e) {
     std::cerr << "bench_viewer: error: " << e.what() << "\n";

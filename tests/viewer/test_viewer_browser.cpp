@@ -11,7 +11,7 @@
 #include <catch2/catch.hpp>
 #include <yaml-cpp/yaml.h>
 
-#include "localize_viewer.hpp"
+#include "segmap/output/viewer.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
 #include "synthetic_drive.hpp"
@@ -131,7 +131,7 @@ TEST_CASE("the viewer draws the reconstruction and mesh layers, and picks a give
   test::TempDir tmp("segmap-viewer-browser-layers");
   // Four separated blobs of points, each with a decoded cloud beside it and a tetrahedron for a mesh.
   std::vector<std::vector<Eigen::Vector3f>> pts(4);
-  app::ViewerScene scene;
+  output::ViewerScene scene;
   for (std::size_t i = 0; i < 10; ++i) {
     Pose p = Pose::Identity();
     p.translation() = Eigen::Vector3d(500.0 + 4.0 * double(i), 200.0, 0.0);
@@ -143,7 +143,7 @@ TEST_CASE("the viewer draws the reconstruction and mesh layers, and picks a give
     for (int a = 0; a < 20; ++a)
       for (int b = 0; b < 20; ++b)
         for (int k = 0; k < 3; ++k) pts[s].push_back(c + Eigen::Vector3f(0.1f * float(a), 0.1f * float(b), 0.5f * float(k)));
-    app::ViewerSegment v;
+    output::ViewerSegment v;
     v.id = 7000 + s;
     v.semantic_class = int(s) % 3;
     v.points = &pts[s];
@@ -158,9 +158,9 @@ TEST_CASE("the viewer draws the reconstruction and mesh layers, and picks a give
     v.mesh.triangles = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
     scene.segments.push_back(std::move(v));
   }
-  app::ViewerConfig cfg;
+  output::ViewerConfig cfg;
   cfg.chunk_points = 1000;
-  const app::ViewerReport rep = app::write_viewer(scene, cfg, tmp / "viewer", SEGMAP_VIEWER_PAGE);
+  const output::ViewerReport rep = output::write_viewer(scene, cfg, tmp / "viewer", SEGMAP_VIEWER_PAGE);
   REQUIRE(rep.chunks >= 2);
   const YAML::Node st =
       selftest(tmp / "viewer/index.html", "&layers=map,reconstruction,mesh,closures&pick=7002&colour=height", tmp / "profile");

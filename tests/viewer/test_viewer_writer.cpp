@@ -1,4 +1,4 @@
-// The browser viewer's writer (libsegmap/apps/localize_viewer.cpp, docs/viewer.md) on small synthetic scenes:
+// The browser viewer's writer (output/viewer.hpp, docs/viewer.md) on small synthetic scenes:
 // what the data files hold decodes back to the points, reconstructions, meshes, trajectories and closures
 // written; the level-of-detail rule keeps each layer within its budget, uniformly and deterministically.
 #include <fstream>
@@ -9,7 +9,7 @@
 #include <catch2/catch.hpp>
 #include <yaml-cpp/yaml.h>
 
-#include "localize_viewer.hpp"
+#include "segmap/output/viewer.hpp"
 #include "segmap/common/error.hpp"
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/kitti.hpp"
@@ -17,7 +17,7 @@
 #include "test_support.hpp"
 
 using namespace segmap;
-using namespace segmap::app;
+using namespace segmap::output;
 namespace fs = std::filesystem;
 
 namespace {

@@ -361,17 +361,11 @@ SegmentFeatures segment_features(const std::vector<Eigen::Vector3f>& points, con
   f.label_purity = kNaN;
   if (!labels.empty()) {
     std::array<std::size_t, kStatClasses> votes{};
-    std::map<std::uint16_t, std::size_t> sem;
-    for (const auto& l : labels) {
-      ++votes[static_cast<std::size_t>(stat_class_of(l.semantic))];
-      ++sem[l.semantic];
-    }
+    for (const auto& l : labels) ++votes[static_cast<std::size_t>(stat_class_of(l.semantic))];
     const auto best = std::max_element(votes.begin(), votes.end());
     f.majority_class = stat_class_name(static_cast<StatClass>(best - votes.begin()));
     f.label_purity = static_cast<double>(*best) / static_cast<double>(labels.size());
-    f.majority_semantic = std::max_element(sem.begin(), sem.end(), [](const auto& a, const auto& b) {
-                            return a.second < b.second;
-                          })->first;
+    f.majority_semantic = majority_semantic_id(labels);
   }
   return f;
 }

@@ -18,18 +18,8 @@ using segmentation::SegmentSnapshot;
 using segmentation::Track;
 
 /// The most frequent semantic id among `labels` (the smallest on a tie), or -1 without labels.
-int majority_semantic(const std::vector<PointLabel>& labels) {
-  if (labels.empty()) return -1;
-  std::map<std::uint16_t, std::size_t> votes;
-  for (const PointLabel& l : labels) ++votes[l.semantic];
-  auto best = votes.begin();
-  for (auto it = votes.begin(); it != votes.end(); ++it)
-    if (it->second > best->second) best = it;
-  return best->first;
-}
-
 int class_of(const std::vector<PointLabel>& labels) {
-  const int id = majority_semantic(labels);
+  const int id = majority_semantic_id(labels);
   return id < 0 ? -1 : static_cast<int>(segment_class_of(static_cast<std::uint16_t>(id)));
 }
 
@@ -42,7 +32,7 @@ void def_points_and_labels(py::class_<T>& c) {
           "labels", [](const T& s) { return from_labels(s.labels); },
           "(N,) uint32 majority label of each voxel; empty when no labels were given.")
       .def_property_readonly(
-          "semantic_id", [](const T& s) { return majority_semantic(s.labels); },
+          "semantic_id", [](const T& s) { return majority_semantic_id(s.labels); },
           "The most frequent SemanticKITTI id of its voxels (-1 without labels).")
       .def_property_readonly(
           "semantic_class", [](const T& s) { return class_of(s.labels); },

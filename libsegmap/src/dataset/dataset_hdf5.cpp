@@ -13,6 +13,7 @@
 #include "segmap/common/pose_math.hpp"
 #include "segmap/dataset/segment_dataset.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/binary.hpp"
 
 namespace segmap::dataset {
 
@@ -27,8 +28,8 @@ constexpr std::size_t kUserBlock = 512;
 constexpr char kBlockMagic[] = "SEGMAP-DATASET-CHECKSUM\n";
 constexpr unsigned char kHdf5Signature[8] = {0x89, 'H', 'D', 'F', '\r', '\n', 0x1a, '\n'};
 
-// FNV-1a style hash, four 64-bit lanes over 32-byte groups (memory speed), the tail byte by byte,
-// folded with the length. For corruption, not for adversaries.
+// FNV-1a style hash (io/binary.hpp's constants), four 64-bit lanes over 32-byte groups (memory speed),
+// the tail byte by byte, folded with the length. For corruption, not for adversaries.
 class ContentHash {
  public:
   void add(const unsigned char* p, std::size_t n) {  // n is a multiple of 32 except in the last call
@@ -43,14 +44,14 @@ class ContentHash {
     bytes_ += n;
   }
   std::uint64_t value() const {
-    std::uint64_t h = 0xcbf29ce484222325ull;
+    std::uint64_t h = io::kFnv1a64Basis;
     for (std::uint64_t x : {lane_[0], lane_[1], lane_[2], lane_[3], bytes_}) h = (h ^ x) * kPrime;
     return h;
   }
 
  private:
-  static constexpr std::uint64_t kPrime = 0x100000001b3ull;
-  std::uint64_t lane_[4] = {0xcbf29ce484222325ull, 0x84222325cbf29ce4ull, 0x9ce484222325cbf2ull, 0x2325cbf29ce48422ull};
+  static constexpr std::uint64_t kPrime = io::kFnv1a64Prime;
+  std::uint64_t lane_[4] = {io::kFnv1a64Basis, 0x84222325cbf29ce4ull, 0x9ce484222325cbf2ull, 0x2325cbf29ce48422ull};
   std::uint64_t bytes_ = 0;
 };
 

@@ -6,8 +6,6 @@
 #include <utility>
 
 #include "segmap/common/error.hpp"
-#include "segmap/io/atomic_file.hpp"
-#include "segmap/io/binary.hpp"
 
 namespace segmap::description {
 
@@ -248,31 +246,6 @@ class Extractor {
   Mesh mesh_;
 };
 
-
-std::string ply(const Mesh& mesh, const std::vector<std::array<std::uint8_t, 3>>& colours) {
-  std::string out =
-      "ply\nformat binary_little_endian 1.0\ncomment segmap isosurface mesh\nelement vertex " +
-      std::to_string(mesh.vertices.size()) +
-      "\nproperty float x\nproperty float y\nproperty float z\n"
-      "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face " +
-      std::to_string(mesh.triangles.size()) + "\nproperty list uchar uint vertex_indices\nend_header\n";
-  out.reserve(out.size() + mesh.vertices.size() * 15 + mesh.triangles.size() * 13);
-  const std::array<std::uint8_t, 3> grey = {190, 190, 190};
-  for (std::size_t i = 0; i < mesh.vertices.size(); ++i) {
-    const auto& v = mesh.vertices[i];
-    const auto& rgb = colours.empty() ? grey : colours[i];
-    io::append_bytes(out, v.x());
-    io::append_bytes(out, v.y());
-    io::append_bytes(out, v.z());
-    for (std::uint8_t c : rgb) io::append_bytes(out, c);
-  }
-  for (const auto& t : mesh.triangles) {
-    io::append_bytes(out, std::uint8_t{3});
-    for (std::uint32_t v : t) io::append_bytes(out, v);
-  }
-  return out;
-}
-
 }  // namespace
 
 Mesh isosurface(const float* probabilities, const Eigen::Vector3f& scales, const PreprocessingConfig& cfg,
@@ -291,21 +264,6 @@ void append(Mesh& a, const Mesh& b) {
   a.vertices.insert(a.vertices.end(), b.vertices.begin(), b.vertices.end());
   a.triangles.reserve(a.triangles.size() + b.triangles.size());
   for (const auto& t : b.triangles) a.triangles.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
-}
-
-void write_mesh_ply(const std::filesystem::path& path, const Mesh& mesh,
-                    const std::vector<std::array<std::uint8_t, 3>>& colours) {
-  if (!colours.empty() && colours.size() != mesh.vertices.size())
-    throw OutputError(path.string() + ": " + std::to_string(colours.size()) + " colours for " +
-                      std::to_string(mesh.vertices.size()) + " mesh vertices (one per vertex, or none for grey)");
-  // A face pointing past the vertex list would make the file unreadable for every viewer.
-  for (const auto& t : mesh.triangles)
-    for (std::uint32_t v : t)
-      if (v >= mesh.vertices.size())
-        throw OutputError(path.string() + ": triangle vertex index " + std::to_string(v) + " out of range (" +
-                          std::to_string(mesh.vertices.size()) + " vertices)");
-  const std::string data = ply(mesh, colours);
-  io::write_file_atomic(path, data.data(), data.size());
 }
 
 }  // namespace segmap::description

@@ -9,6 +9,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/common/statistics.hpp"
 #include "segmap/io/kitti.hpp"
+#include "segmap/io/semantic_classes.hpp"
 
 namespace segmap::evaluation {
 
@@ -111,11 +112,8 @@ SpanSegments segment_span(const io::KittiSequence& seq, const ScanSpan& span,
   for (const auto& s : out.segments) {
     out.centroids.push_back(s.centroid);
     if (!labelled) continue;
-    std::map<std::uint16_t, std::size_t> votes;
-    for (const auto& l : s.labels) ++votes[l.semantic];
-    const auto best =
-        std::max_element(votes.begin(), votes.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
-    out.classes.push_back(best == votes.end() ? SegmentClass::kOther : segment_class_of(best->first));
+    const int id = majority_semantic_id(s.labels);
+    out.classes.push_back(id < 0 ? SegmentClass::kOther : segment_class_of(static_cast<std::uint16_t>(id)));
   }
   return out;
 }

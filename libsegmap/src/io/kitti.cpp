@@ -14,30 +14,13 @@
 #include "segmap/common/pose_math.hpp"
 #include "segmap/common/printable.hpp"
 #include "segmap/io/atomic_file.hpp"
+#include "segmap/io/text_numbers.hpp"
 
 namespace segmap::io {
 
 namespace {
 
 constexpr std::size_t kRecordBytes = sizeof(PointXYZI);
-
-// Parses every whitespace-separated number of `text`; returns false on a non-number token.
-bool parse_numbers(const std::string& text, std::vector<double>& out, std::string& bad_token) {
-  out.clear();
-  std::istringstream is(text);
-  std::string tok;
-  while (is >> tok) {
-    char* end = nullptr;
-    errno = 0;
-    const double x = std::strtod(tok.c_str(), &end);
-    if (end == tok.c_str() || *end != '\0' || errno == ERANGE) {
-      bad_token = tok;
-      return false;
-    }
-    out.push_back(x);
-  }
-  return true;
-}
 
 std::string format_seconds(double t) {
   char buf[40];

@@ -1,5 +1,7 @@
 #include "segmap/io/semantic_classes.hpp"
 
+#include <map>
+
 namespace segmap {
 
 namespace {
@@ -54,6 +56,16 @@ const Entry* find(std::uint16_t id) {
   return nullptr;
 }
 }  // namespace
+
+int majority_semantic_id(const std::vector<PointLabel>& labels) {
+  if (labels.empty()) return -1;
+  std::map<std::uint16_t, std::size_t> votes;
+  for (const PointLabel& l : labels) ++votes[l.semantic];
+  auto best = votes.begin();
+  for (auto it = votes.begin(); it != votes.end(); ++it)
+    if (it->second > best->second) best = it;
+  return best->first;
+}
 
 SegmentClass segment_class_of(std::uint16_t id) {
   const Entry* e = find(id);

@@ -12,6 +12,7 @@
 #include "segmap/common/error.hpp"
 #include "segmap/common/pose_math.hpp"
 #include "segmap/io/kitti.hpp"
+#include "segmap/io/text_numbers.hpp"
 
 namespace segmap::io {
 
@@ -35,21 +36,8 @@ TrajectoryFile read_trajectory(const fs::path& path, const std::string& format) 
     const auto first = line.find_first_not_of(" \t");
     if (first == std::string::npos || line[first] == '#') continue;
     const std::string at = path.string() + ":" + std::to_string(lineno);
-    v.clear();
-    std::istringstream is(line);
-    std::string tok;
-    while (is >> tok) {
-      char* end = nullptr;
-      errno = 0;
-      const double x = std::strtod(tok.c_str(), &end);
-      if (end == tok.c_str() || *end != '\0' || errno == ERANGE) {
-        if (tok.size() > 40) tok = tok.substr(0, 40) + "...";
-        for (char& c : tok)
-          if (static_cast<unsigned char>(c) < 0x20 || static_cast<unsigned char>(c) > 0x7e) c = '?';
-        throw InputError(at + ": '" + printable(tok, 40) + "' is not a number");
-      }
-      v.push_back(x);
-    }
+    std::string bad;
+    if (!parse_numbers(line, v, bad)) throw InputError(at + ": '" + printable(bad, 40) + "' is not a number");
     if (out.format == "auto") {
       if (v.size() == 12) out.format = "kitti";
       else if (v.size() == 8) out.format = "tum";

@@ -12,7 +12,7 @@
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/binary.hpp"
 #include "segmap/io/semantic_classes.hpp"
-#include "segmap/segmentation/segment_export.hpp"
+#include "segmap/io/cloud_export.hpp"
 
 namespace segmap::localization {
 
@@ -121,7 +121,7 @@ MapFile load_map_as_stored(const std::filesystem::path& path) {
   c.descriptors.descriptor_storage = "int8";
   c.descriptors.int8_fit_size = std::numeric_limits<int>::max();
   c.index.type = "auto";
-  c.index.exact_below = std::numeric_limits<int>::max();
+  c.index.exact_below = 1000000000;  // the largest map.index.exact_below allows
   return load_map_file(path, c);
 }
 
@@ -311,7 +311,7 @@ void write_centroids_ply(const std::filesystem::path& path, const recognition::S
 }
 
 void write_points_ply(const std::filesystem::path& path, const recognition::SegmentMap& map, const std::string& name) {
-  std::vector<segmentation::ExportSegment> segments;
+  std::vector<io::ExportSegment> segments;
   std::size_t points = 0;
   for (std::uint32_t slot = 0; slot < map.slots(); ++slot)
     if (map.alive(slot) && !map.points(slot).empty()) {
@@ -321,7 +321,7 @@ void write_points_ply(const std::filesystem::path& path, const recognition::Segm
   if (points == 0)
     throw InputError(name + ": stores no segment points (a map saved with them: segmap-localize --save-map FILE "
                             "--map-points)");
-  segmentation::write_segments(path, segments);
+  io::write_segments(path, segments);
 }
 
 void write_segments_csv(const std::filesystem::path& path, const recognition::SegmentMap& map) {

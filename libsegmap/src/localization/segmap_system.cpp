@@ -24,8 +24,6 @@ SegMapSystem::SegMapSystem(const SegMapSystemConfig& config, description::Segmen
       map_(prior ? std::move(*prior) : recognition::SegmentMap(describer.dim(), config.map)),
       closer_(config.loop_closure, config.pose_graph) {
   config::validate(config_);
-  if (config_.mode != "online" && config_.mode != "map-query")
-    throw ConfigError("SegMapSystem: mode '" + config_.mode + "' is unknown (map-query or online)");
   if (map_.descriptor_dim() != describer.dim())
     throw InputError("the prior map's descriptors have " + std::to_string(map_.descriptor_dim()) + " values, the '" +
                      describer.name() + "' describer gives " + std::to_string(describer.dim()));

@@ -205,10 +205,7 @@ IcpResult register_scan(const std::vector<Eigen::Vector3d>& source, const VoxelP
 
 LidarOdometry::LidarOdometry(const LidarOdometryConfig& config, const Pose& initial_pose)
     : config_(config), map_(config.voxel_size_m, config.max_points_per_voxel), initial_(initial_pose) {
-  config::validate(config_);
-  if (config_.min_range_m >= config_.max_range_m)
-    throw ConfigError("odometry: min_range_m (" + std::to_string(config_.min_range_m) +
-                      ") must be below max_range_m (" + std::to_string(config_.max_range_m) + ")");
+  config::validate(config_);  // ranges and relations (min_range_m below max_range_m)
   if (!initial_pose.matrix().allFinite()) throw ConfigError("odometry: the initial pose is not finite");
 }
 

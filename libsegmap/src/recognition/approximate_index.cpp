@@ -10,6 +10,7 @@
 
 #include "faiss_ivf.hpp"
 #include "segmap/common/error.hpp"
+#include "segmap/config/fields.hpp"
 
 namespace segmap::recognition {
 
@@ -23,25 +24,17 @@ bool have_faiss() {
 
 namespace {
 
+// The ranges and choices of the config's visit list, then what they cannot say.
 void check_config(const ApproximateIndexConfig& c) {
-  if (c.type != "exact" && c.type != "auto" && c.type != "faiss-ivf")
-    throw ConfigError("map.index.type: '" + c.type + "' is not one of exact, auto, faiss-ivf");
+  config::validate(c, "map.index.");
   if (c.type == "faiss-ivf" && !have_faiss())
     throw ConfigError("map.index.type: faiss-ivf asked for, but this build of libsegmap has no FAISS "
                       "(apt-get install libfaiss-dev and re-run cmake), use exact or auto");
-  if (c.codes != "sq8" && c.codes != "pq")
-    throw ConfigError("map.index.codes: '" + c.codes + "' is not one of sq8, pq");
-  if (c.pq_bytes < 1) throw ConfigError("map.index.pq_bytes: must be at least 1");
   // FAISS trains each 8-bit sub-quantiser's 256 centres on the training sample: fewer points fail there,
   // at the insert that reaches exact_below, hours into a run.
   if (c.codes == "pq" && std::min(c.exact_below, c.training_size) < 256)
     throw ConfigError("map.index.codes: pq needs at least 256 training entries (min(exact_below, training_size) = " +
                       std::to_string(std::min(c.exact_below, c.training_size)) + ")");
-  if (c.exact_below < 1) throw ConfigError("map.index.exact_below: must be at least 1");
-  if (c.nlist < 1) throw ConfigError("map.index.nlist: must be at least 1");
-  if (c.nprobe < 1) throw ConfigError("map.index.nprobe: must be at least 1");
-  if (c.training_size < 1) throw ConfigError("map.index.training_size: must be at least 1");
-  if (c.seed < 0) throw ConfigError("map.index.seed: must be at least 0");
 }
 
 }  // namespace

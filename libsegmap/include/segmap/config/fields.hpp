@@ -149,9 +149,9 @@ class Validator {
 
 /// Throws ConfigError when a field of `cfg` is out of its documented range.
 template <class S>
-void validate(const S& cfg) {
+void validate(const S& cfg, const std::string& prefix = {}) {
   S copy = cfg;
-  Validator v;
+  Validator v(prefix);
   copy.visit(v);
   v.check_relations(copy);
 }

@@ -1,7 +1,7 @@
 #pragma once
 // A triangle mesh of a decoded segment: the isosurface of the occupancy-probability grid
-// (the autoencoder's output) by marching tetrahedra, and a binary PLY writer for viewing it
-// (MeshLab, CloudCompare, Blender).
+// (the autoencoder's output) by marching tetrahedra (written for viewing by io::write_mesh_ply,
+// io/cloud_export.hpp).
 //
 // Marching tetrahedra rather than marching cubes: every cube of 8 neighbouring samples is
 // split into the 6 tetrahedra around its main diagonal, and a tetrahedron has only three
@@ -11,7 +11,6 @@
 
 #include <array>
 #include <cstdint>
-#include <filesystem>
 #include <vector>
 
 #include <Eigen/Core>
@@ -39,13 +38,5 @@ Mesh isosurface(const float* probabilities, const Eigen::Vector3f& scales, const
 
 /// Appends b to a (b's indices offset by a's vertex count), e.g. to put several segments in one file.
 void append(Mesh& a, const Mesh& b);
-
-/// Writes atomically (io::write_file_atomic, which creates missing parent folders) a binary
-/// little-endian PLY: vertex x y z (float) red green blue (uchar); face vertex_indices (uchar
-/// count, uint indices). `colours` holds one colour per vertex, or is empty for grey. Throws
-/// OutputError naming the file when writing fails, when colours.size() is neither 0 nor the vertex
-/// count, or when a triangle names a vertex that does not exist.
-void write_mesh_ply(const std::filesystem::path& path, const Mesh& mesh,
-                    const std::vector<std::array<std::uint8_t, 3>>& colours = {});
 
 }  // namespace segmap::description

@@ -4,6 +4,9 @@
 #include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
+
+#include "segmap/common/types.hpp"
 
 namespace segmap {
 
@@ -23,6 +26,9 @@ constexpr std::uint16_t kUnlabeled = 0, kOutlier = 1, kCar = 10, kBicycle = 11, 
 
 /// Vehicle (car, truck, bus, bicycle, ..., moving or parked), building, or other.
 SegmentClass segment_class_of(std::uint16_t semantic_id);
+/// The most frequent semantic id of `labels` (the smallest of the most frequent on a tie), or -1
+/// when there is none: the semantic id of a segment or observation.
+int majority_semantic_id(const std::vector<PointLabel>& labels);
 /// Road, parking, sidewalk, other-ground, lane marking and terrain.
 bool is_ground(std::uint16_t semantic_id);
 /// SemanticKITTI's "moving-*" ids (252..259).

@@ -148,7 +148,7 @@ std::uint32_t read_map_file_version(const std::filesystem::path& path);
 /// blue (uchar, by semantic class), class (short), source (ushort), segment (uint, the id's low 32 bits).
 /// Written atomically; OutputError naming the file.
 void write_centroids_ply(const std::filesystem::path& path, const recognition::SegmentMap& map);
-/// The stored points of every live segment, coloured by segment (segmentation::write_segments: .ply or .pcd).
+/// The stored points of every live segment, coloured by segment (io::write_segments: .ply or .pcd).
 /// Throws InputError naming `name` when the map holds no points.
 void write_points_ply(const std::filesystem::path& path, const recognition::SegmentMap& map, const std::string& name);
 /// One row per live segment: id,x,y,z,frame,time,class,source,num_points,d0..d{D-1} (the decoded

@@ -132,7 +132,8 @@ struct LidarOdometryConfig {
 
   template <class R>
   void relations(R& r) const {
-    r.ordered("min_range_m", min_range_m, "max_range_m", max_range_m);
+    r.require(min_range_m < max_range_m, "min_range_m", min_range_m,
+              "must be below max_range_m (" + std::to_string(max_range_m) + ")");
   }
 };
 

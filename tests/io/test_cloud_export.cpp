@@ -7,11 +7,11 @@
 #include <catch2/catch.hpp>
 
 #include "segmap/common/error.hpp"
-#include "segmap/segmentation/segment_export.hpp"
+#include "segmap/io/cloud_export.hpp"
 #include "test_support.hpp"
 
 using namespace segmap;
-using namespace segmap::segmentation;
+using namespace segmap::io;
 
 namespace {
 std::vector<ExportSegment> two_segments() {

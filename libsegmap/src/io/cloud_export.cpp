@@ -1,4 +1,4 @@
-#include "segmap/segmentation/segment_export.hpp"
+#include "segmap/io/cloud_export.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -10,7 +10,7 @@
 #include "segmap/io/atomic_file.hpp"
 #include "segmap/io/binary.hpp"
 
-namespace segmap::segmentation {
+namespace segmap::io {
 
 std::array<std::uint8_t, 3> segment_color(std::uint32_t id) {
   // Golden-ratio hue steps, with saturation and value varied by further bits of a hash.
@@ -56,13 +56,13 @@ std::string ply(const std::vector<ExportSegment>& segments) {
   for (const auto& s : segments) {
     const auto rgb = segment_color(s.id);
     for (const auto& p : s.points) {
-      io::append_bytes(out, p.x());
-      io::append_bytes(out, p.y());
-      io::append_bytes(out, p.z());
-      io::append_bytes(out, rgb[0]);
-      io::append_bytes(out, rgb[1]);
-      io::append_bytes(out, rgb[2]);
-      io::append_bytes(out, s.id);
+      append_bytes(out, p.x());
+      append_bytes(out, p.y());
+      append_bytes(out, p.z());
+      append_bytes(out, rgb[0]);
+      append_bytes(out, rgb[1]);
+      append_bytes(out, rgb[2]);
+      append_bytes(out, s.id);
     }
   }
   return out;
@@ -79,12 +79,38 @@ std::string pcd(const std::vector<ExportSegment>& segments) {
     const auto c = segment_color(s.id);
     const std::uint32_t rgb = (static_cast<std::uint32_t>(c[0]) << 16) | (static_cast<std::uint32_t>(c[1]) << 8) | c[2];
     for (const auto& p : s.points) {
-      io::append_bytes(out, p.x());
-      io::append_bytes(out, p.y());
-      io::append_bytes(out, p.z());
-      io::append_bytes(out, rgb);
-      io::append_bytes(out, s.id);
+      append_bytes(out, p.x());
+      append_bytes(out, p.y());
+      append_bytes(out, p.z());
+      append_bytes(out, rgb);
+      append_bytes(out, s.id);
     }
+  }
+  return out;
+}
+
+std::string mesh_ply(const std::vector<Eigen::Vector3f>& vertices,
+                     const std::vector<std::array<std::uint32_t, 3>>& triangles,
+                     const std::vector<std::array<std::uint8_t, 3>>& colours) {
+  std::string out =
+      "ply\nformat binary_little_endian 1.0\ncomment segmap isosurface mesh\nelement vertex " +
+      std::to_string(vertices.size()) +
+      "\nproperty float x\nproperty float y\nproperty float z\n"
+      "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face " +
+      std::to_string(triangles.size()) + "\nproperty list uchar uint vertex_indices\nend_header\n";
+  out.reserve(out.size() + vertices.size() * 15 + triangles.size() * 13);
+  const std::array<std::uint8_t, 3> grey = {190, 190, 190};
+  for (std::size_t i = 0; i < vertices.size(); ++i) {
+    const auto& v = vertices[i];
+    const auto& rgb = colours.empty() ? grey : colours[i];
+    append_bytes(out, v.x());
+    append_bytes(out, v.y());
+    append_bytes(out, v.z());
+    for (std::uint8_t c : rgb) append_bytes(out, c);
+  }
+  for (const auto& t : triangles) {
+    append_bytes(out, std::uint8_t{3});
+    for (std::uint32_t v : t) append_bytes(out, v);
   }
   return out;
 }
@@ -101,7 +127,23 @@ void write_segments(const std::filesystem::path& path, const std::vector<ExportS
     data = pcd(segments);
   else
     throw ConfigError("segment export: '" + path.string() + "' must end in .ply or .pcd");
-  io::write_file_atomic(path, data.data(), data.size());
+  write_file_atomic(path, data.data(), data.size());
 }
 
-}  // namespace segmap::segmentation
+void write_mesh_ply(const std::filesystem::path& path, const std::vector<Eigen::Vector3f>& vertices,
+                    const std::vector<std::array<std::uint32_t, 3>>& triangles,
+                    const std::vector<std::array<std::uint8_t, 3>>& colours) {
+  if (!colours.empty() && colours.size() != vertices.size())
+    throw OutputError(path.string() + ": " + std::to_string(colours.size()) + " colours for " +
+                      std::to_string(vertices.size()) + " mesh vertices (one per vertex, or none for grey)");
+  // A face pointing past the vertex list would make the file unreadable for every viewer.
+  for (const auto& t : triangles)
+    for (std::uint32_t v : t)
+      if (v >= vertices.size())
+        throw OutputError(path.string() + ": triangle vertex index " + std::to_string(v) + " out of range (" +
+                          std::to_string(vertices.size()) + " vertices)");
+  const std::string data = mesh_ply(vertices, triangles, colours);
+  write_file_atomic(path, data.data(), data.size());
+}
+
+}  // namespace segmap::io
