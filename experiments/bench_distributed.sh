@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Benchmark of data-parallel segmap-train (issue #15) on this machine: global samples/s of
+# Benchmark of data-parallel segmap-train on this machine: global samples/s of
 # 1 rank x 2 threads, 2 ranks x 1 thread (with and without distributed.overlap) and 2 ranks x 2
 # threads at the same global batch, side by side in one run, with each distributed row's all-reduce time and gradient bytes per step, and a
 # scaling estimate for 2, 8 and 32 machines on 1 and 10 GbE (ring all-reduce, no overlap).

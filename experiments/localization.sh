@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The localization head-to-head of issue #17 (docs/localization.md, "Experiments"):
+# The localization head-to-head (docs/localization.md, "Experiments"):
 # map-then-query on the same queries for SegMap with the CNN descriptor, SegMini (when a model
 # is given), the eigenvalue descriptor, Scan Context and Scan Context + ICP, on a drive with
 # same-direction revisits (town-loops) and one with opposite-direction revisits (town-reverse),

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Global localization against the number of retrieved neighbours (issue #14: does a better
+# Global localization against the number of retrieved neighbours (does a better
 # descriptor localize better?). On the demo's test drive recall over revisits saturates at k = 64
 # (0.999 with either CNN), which hides the descriptor; with fewer neighbours per segment only a
 # descriptor that ranks the right map segment near the top keeps finding the 7 consistent

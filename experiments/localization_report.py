@@ -252,7 +252,7 @@ def main():
                 g("localized") or "-", g("queries") or "-", best_at_precision(d, key)))
         t = targets(ms)
         if t:
-            lines += ["", "Targets (issue #17), SegMap CNN against Scan Context:", "",
+            lines += ["", "Targets, SegMap CNN against Scan Context:", "",
                       "| target | measured | met |", "| --- | --- | --- |"]
             lines += ["| %s | %s | %s |" % (a, b, "yes" if ok else "**no**") for a, b, ok in t]
         lines.append("")

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The long SegMap training of docs/trainer.md (issue #14): about two hours on 2 CPU cores.
+# The long SegMap training of docs/trainer.md: about two hours on 2 CPU cores.
 # Simulates three train towns (the demo's town-loops, town-loops with seed 3, town-reverse with seed 5)
 # and the demo's test drive (configs/sim/demo-test.yaml: town-reverse's town, seed 2, never in training), extracts and merges the train
 # datasets, trains configs/train/segmap-long.yaml (or CONFIG), and evaluates the model against the

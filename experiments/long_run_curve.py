@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""Retrieval against training steps for a long run (issue #14): evaluates epoch snapshots of a
+"""Retrieval against training steps for a long run: evaluates epoch snapshots of a
 segmap-train run with segmap-eval on one test set and writes OUT/curve.csv and OUT/curve.png.
 
   experiments/long_run_curve.py --data test.h5 --out OUT --steps-per-epoch 300 \

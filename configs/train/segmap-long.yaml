@@ -1,4 +1,4 @@
-# SegMap, the long schedule on 2 CPU cores (issue #14): the recipe of segmap.yaml (0.3 x classification +
+# SegMap, the long schedule on 2 CPU cores: the recipe of segmap.yaml (0.3 x classification +
 # 200 x weighted BCE reconstruction of a quarter of each batch + batch-hard triplet on 32 x 2 batches,
 # 180-degree flips, Adam 1e-3 with warm-up and cosine decay) over about two hours with one LibTorch thread
 # (6300 steps of 64 at about 1.2 s), on the merged train towns (never the test town), then the semantic head.

@@ -1,4 +1,4 @@
-# SegMini, the long schedule (issue #14): segmap-long.yaml's recipe and steps (0.3 x classification +
+# SegMini, the long schedule: segmap-long.yaml's recipe and steps (0.3 x classification +
 # 200 x weighted BCE reconstruction of a quarter of each batch + batch-hard triplet on 32 x 2 batches,
 # 180-degree flips, Adam 1e-3 with warm-up and cosine decay, 6300 steps of 64, one LibTorch thread) at
 # SegMini's sizes (segmini.yaml: half the filters and dense sizes, 64-d descriptor), about half of

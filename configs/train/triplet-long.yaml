@@ -1,4 +1,4 @@
-# The triplet variant, the long schedule (issue #14): segmap-long.yaml's recipe and steps (batch-hard
+# The triplet variant, the long schedule: segmap-long.yaml's recipe and steps (batch-hard
 # triplet on 32 x 2 batches, margin 0.5, 180-degree flips, Adam 1e-3 with warm-up and cosine decay, 6300
 # steps of 64, one LibTorch thread) with neither the classification nor the reconstruction term (no
 # decoder: about a quarter of SegMap's time per step). On the long run's merged train towns:
