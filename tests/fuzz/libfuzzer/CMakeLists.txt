@@ -34,6 +34,7 @@ add_library(segmap_fuzz_readers STATIC
   ${ROOT}/libsegmap/src/common/printable.cpp
   ${ROOT}/libsegmap/src/io/point_cloud2.cpp
   ${ROOT}/libsegmap/src/io/trajectory_file.cpp
+  ${ROOT}/libsegmap/src/io/text_numbers.cpp
   ${ROOT}/libsegmap/src/io/atomic_file.cpp
   ${ROOT}/libsegmap/src/io/semantic_classes.cpp
   ${ROOT}/libsegmap/src/dataset/dataset_hdf5.cpp
